@@ -1,0 +1,94 @@
+"""The dual-circuit foot brake valve: piston forces and displacements (31)-(44).
+
+The pistons are massless: they sit where the forces balance (quasi-static,
+MODEL.md section 6). All pressures absolute [Pa], displacements [m], forces
+[N]; ``c`` is the coefficient vector of :mod:`emulator.model.coefficients`.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from emulator.model.coefficients import K
+
+
+@njit(cache=True)
+def clip(x: float, low: float, high: float) -> float:
+    """``x`` limited to [low, high]."""
+    return min(max(x, low), high)
+
+
+@njit(cache=True)
+def piston_forces(
+    p11: float, p12: float, p13: float, p21: float, p22: float, c
+) -> tuple[float, float, float, float]:
+    """Fs1..Fs4 [N], eqs. (41)-(44) with the areas of [A-4].
+
+    Fs1 = F10 + A12 (p12 - pa); Fs2 = F20 + A22 (p22 - pa) - A21 (p13 - pa);
+    Fs3 = F30 - c3 a1 + A31 p11 - A32 p12; Fs4 = F40 - c4 a2 + A41 p21 - A42 p22.
+    """
+    pa = c[K.PA]
+    fs1 = c[K.F10] + c[K.A12] * (p12 - pa)
+    fs2 = c[K.F20] + c[K.A22] * (p22 - pa) - c[K.A21] * (p13 - pa)
+    fs3 = c[K.F30] - c[K.C3] * c[K.CA1] + c[K.A31] * p11 - c[K.A32] * p12
+    fs4 = c[K.F40] - c[K.C4] * c[K.CA2] + c[K.A41] * p21 - c[K.A42] * p22
+    return fs1, fs2, fs3, fs4
+
+
+@njit(cache=True)
+def displacements(
+    yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
+) -> tuple[float, float]:
+    """Piston displacements y1, y2 [m] for plunger travel ``yh`` [m], eqs. (35)-(40).
+
+    Section 1 (35)-(36), section 2 (39)-(40): free piston, then inlet poppet
+    engaged after the clearance a; the clip to a is the lap position. Then
+    push-through (37)-(38) with the c*a3 terms of [A-5]: when piston 1
+    reaches piston 2 (y1 >= y2 + a3) they move together, y2 = y1 - a3.
+    """
+    ch, c1, c2, c3, c4 = c[K.CH], c[K.C1], c[K.C2], c[K.C3], c[K.C4]
+    a1, a2, a3 = c[K.CA1], c[K.CA2], c[K.CA3]
+    q1, q2 = c[K.Q1], c[K.Q2]
+    fs1, fs2, fs3, fs4 = piston_forces(p11, p12, p13, p21, p22, c)
+    drive = ch * yh
+
+    y = (drive - fs1) / (ch + c1)  # (35)
+    if y < a1:
+        y1 = max(y, 0.0)
+    else:
+        y1 = clip((drive - fs1 - fs3) / (ch + c1 + c3), a1, q1)  # (36)
+
+    y = -fs2 / c2  # (39)
+    if y < a2:
+        y2 = max(y, 0.0)
+    else:
+        y2 = clip((-fs2 - fs4) / (c2 + c4), a2, q2)  # (40)
+
+    if y1 >= y2 + a3:  # section 1 carries section 2 along
+        num = drive - fs1 - fs2 + c2 * a3
+        den = ch + c1 + c2
+        if y1 >= a1:  # inlet 1 engaged (37)
+            num -= fs3
+            den += c3
+        yc = num / den
+        if yc - a3 >= a2:  # inlet 2 engaged (38)
+            yc = (num - fs4 + c4 * a3) / (den + c4)
+        if yc >= y2 + a3:  # contact holds
+            y1 = min(yc, q1)
+            y2 = clip(y1 - a3, 0.0, q2)
+    return y1, y2
+
+
+@njit(cache=True)
+def openings(y1: float, y2: float, c) -> tuple[float, float, float, float]:
+    """Open fractions of the channels, eqs. (31)-(34) [-].
+
+    Returns (f_o1, f_d1, f_o2, f_d2) as fractions of f_max: exhaust
+    y31/a1 and inlet y32/q3 of section 1, y41/a2 and y42/q4 of section 2.
+    """
+    a1, a2, q3, q4 = c[K.CA1], c[K.CA2], c[K.Q3], c[K.Q4]
+    y31 = clip(a1 - y1, 0.0, a1)
+    y32 = clip(y1 - a1, 0.0, q3)
+    y41 = clip(a2 - y2, 0.0, a2)
+    y42 = clip(y2 - a2, 0.0, q4)
+    return y31 / a1, y32 / q3, y41 / a2, y42 / q4

@@ -1,0 +1,187 @@
+"""The derived coefficient vector the compiled right-hand side reads.
+
+:func:`build` turns a validated :class:`ParameterSet` into one float64 array
+indexed by :class:`K`: throttle coefficients psi [m^3/s], volumes [m^3],
+areas [m^2], springs [N/m], forces [N], lengths [m], all SI. The brake
+chambers S1..S4 have a block of :class:`KC` slots each, so that one chamber
+can differ from the others (faults).
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import numpy as np
+
+from emulator.model.flow import (
+    circle_area,
+    long_pipe_chamber_volume,
+    pipe_flow_coefficient,
+    psi,
+    segment_flow_coefficient,
+)
+from emulator.model.parameters import ParameterSet
+
+
+class K(IntEnum):
+    """Slots of the coefficient vector."""
+
+    PA = 0  # atmospheric pressure [Pa]
+    SHAPE = 1  # 1.13 of eq. (45)
+    VZ1 = 2
+    VZ2 = 3
+    VZ3 = 4
+    PSI5 = 5  # segment psi of long pipes 5, 6, 8, 9
+    PSI6 = 6
+    PSI8 = 7
+    PSI9 = 8
+    VL5 = 9  # internal chamber volume of long pipes
+    VL6 = 10
+    VL8 = 11
+    VL9 = 12
+    PSI10 = 13  # short pipes
+    PSI14 = 14
+    PSI18 = 15
+    PSI20 = 16
+    PSI21 = 17
+    VW = 18
+    V11 = 19
+    V12 = 20
+    V13 = 21
+    V21 = 22
+    V22 = 23
+    CH = 24
+    C1 = 25
+    C2 = 26
+    C3 = 27
+    C4 = 28
+    F10 = 29
+    F20 = 30
+    F30 = 31
+    F40 = 32
+    A12 = 33
+    A21 = 34
+    A22 = 35
+    A31 = 36
+    A32 = 37
+    A41 = 38
+    A42 = 39
+    CA1 = 40  # clearances a1, a2, a3
+    CA2 = 41
+    CA3 = 42
+    Q1 = 43
+    Q2 = 44
+    Q3 = 45
+    Q4 = 46
+    PSI_D1 = 47  # psi of the fully open channels (31)
+    PSI_O1 = 48
+    PSI_D2 = 49
+    PSI_O2 = 50
+    PSI13 = 51
+    VR1 = 52  # relay chambers
+    VR2 = 53
+    VR4 = 54
+    AR = 55  # relay piston area pi D^2 / 4
+    CR = 56
+    YR_MAX = 57
+    PSI_R = 58  # psi of f_rmax
+    RELAY_SWITCHING = 59  # 1.0: paper's switching exhaust; 0.0: proportional [A-7]
+    CHAMBER0 = 60  # first slot of S1's block; S_j's block starts at CHAMBER0 + j * KC_STRIDE
+
+
+class KC(IntEnum):
+    """Offsets within one brake chamber's block."""
+
+    FE = 0  # effective membrane area F_e [m^2]
+    V0 = 1
+    C = 2
+    CP = 3
+    BP = 4
+    M = 5
+    P = 6
+    S = 7
+
+
+KC_STRIDE = len(KC)
+N_COEFFICIENTS = int(K.CHAMBER0) + 4 * KC_STRIDE
+
+
+def chamber_slot(j: int, offset: KC) -> int:
+    """Index of ``offset`` in chamber S(j+1)'s block, j = 0..3."""
+    return int(K.CHAMBER0) + j * KC_STRIDE + int(offset)
+
+
+def membrane_area(d1: float, d2: float) -> float:
+    """F_e = pi (D1^2 + D1 D2 + D2^2) / 12 [m^2] of a membrane (paper, after eq. (30))."""
+    return math.pi * (d1 * d1 + d1 * d2 + d2 * d2) / 12.0
+
+
+def build(params: ParameterSet) -> np.ndarray:
+    """The coefficient vector of ``params`` (SI)."""
+    v = params.si
+    c = np.zeros(N_COEFFICIENTS)
+
+    def throttle(area: float) -> float:
+        return psi(area, v("air.kappa"), v("air.R"), v("air.T"), v("flow.choke_coefficient"))
+
+    bore, friction = v("pipes.bore"), v("pipes.lambda")
+    bore_area = circle_area(bore)
+    c[K.PA] = v("air.p_a")
+    c[K.SHAPE] = v("flow.shape")
+    c[K.VZ1], c[K.VZ2], c[K.VZ3] = v("containers.V_z1"), v("containers.V_z2"), v("containers.V_z3")
+    for pipe, k_psi, k_vol in ((5, K.PSI5, K.VL5), (6, K.PSI6, K.VL6), (8, K.PSI8, K.VL8), (9, K.PSI9, K.VL9)):
+        length = v(f"pipes.pipe{pipe}_length")
+        c[k_psi] = throttle(segment_flow_coefficient(length, bore, friction) * bore_area)
+        c[k_vol] = long_pipe_chamber_volume(length, bore)
+    for pipe, k_psi in ((10, K.PSI10), (14, K.PSI14), (18, K.PSI18), (20, K.PSI20), (21, K.PSI21)):
+        length = v(f"pipes.pipe{pipe}_length")
+        c[k_psi] = throttle(pipe_flow_coefficient(length, bore, friction) * bore_area)
+    c[K.VW] = v("pipes.tee_volume")
+
+    bv = "brake_valve."
+    for slot, key in (
+        (K.V11, "V11"), (K.V12, "V12"), (K.V13, "V13"), (K.V21, "V21"), (K.V22, "V22"),
+        (K.CH, "ch"), (K.C1, "c1"), (K.C2, "c2"), (K.C3, "c3"), (K.C4, "c4"),
+        (K.F10, "F10"), (K.F20, "F20"), (K.F30, "F30"), (K.F40, "F40"),
+    ):  # fmt: skip
+        c[slot] = v(bv + key)
+    c[K.A12] = circle_area(v(bv + "D1"))  # [A-4]
+    c[K.A21] = c[K.A22] = circle_area(v(bv + "D2"))
+    c[K.A31] = c[K.A32] = circle_area(v(bv + "D3"))
+    c[K.A41] = c[K.A42] = circle_area(v(bv + "D4"))
+    c[K.CA1], c[K.CA2], c[K.CA3] = v(bv + "a1"), v(bv + "a2"), v(bv + "a3")
+    c[K.Q1], c[K.Q2] = v(bv + "q1"), v(bv + "q2")
+    c[K.Q3] = c[K.Q1] - c[K.CA1]  # eq. (32)
+    c[K.Q4] = c[K.Q2] - c[K.CA2]
+    c[K.PSI_D1] = throttle(circle_area(v(bv + "d1d")))  # [A-3]: mu = 1
+    c[K.PSI_O1] = throttle(circle_area(v(bv + "d1o")))
+    c[K.PSI_D2] = throttle(circle_area(v(bv + "d2d")))
+    c[K.PSI_O2] = throttle(circle_area(v(bv + "d2o")))
+    c[K.PSI13] = throttle(circle_area(v(bv + "d13")))
+
+    rv = "relay_valve."
+    c[K.VR1], c[K.VR2], c[K.VR4] = v(rv + "V1"), v(rv + "V2"), v(rv + "V4")
+    c[K.AR] = circle_area(v(rv + "D"))
+    c[K.CR] = v(rv + "cr")
+    c[K.YR_MAX] = v(rv + "yr_max")
+    c[K.PSI_R] = throttle(circle_area(v(rv + "d_r")))  # [A-6]
+    c[K.RELAY_SWITCHING] = 1.0 if params.option("relay_valve.exhaust") == "switching" else 0.0
+
+    bc = "brake_chambers."
+    fe = membrane_area(v(bc + "D1j"), v(bc + "D2j"))
+    for j in range(4):
+        c[chamber_slot(j, KC.FE)] = fe
+        c[chamber_slot(j, KC.V0)] = v(bc + "V0")
+        c[chamber_slot(j, KC.C)] = v(bc + "c")
+        c[chamber_slot(j, KC.CP)] = v(bc + "c_p")
+        c[chamber_slot(j, KC.BP)] = v(bc + "b_p")
+        c[chamber_slot(j, KC.M)] = v(bc + "m")
+        c[chamber_slot(j, KC.P)] = v(bc + "P")
+        c[chamber_slot(j, KC.S)] = v(bc + "s")
+    return c
+
+
+def supply_pressure_abs(params: ParameterSet) -> float:
+    """p_s as an absolute pressure [Pa]: the set's gauge value plus p_a [A-8]."""
+    return params.si("supply.p_s") + params.si("air.p_a")

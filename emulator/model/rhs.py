@@ -1,0 +1,123 @@
+"""The right-hand side dy/dt of the 36-state model, eqs. (1)-(30) (MODEL.md section 4).
+
+``y``: state vector (:class:`emulator.model.states.S`); ``yh``: plunger travel
+[m], held constant by the caller over a frame; ``c``: coefficient vector
+(:mod:`emulator.model.coefficients`). Flows q(a->b) = psi g(p_a, p_b) are in
+[Pa m^3/s]: dp/dt = q / V.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from emulator.model import brake_valve, chambers, relay_valve
+from emulator.model.coefficients import K
+from emulator.model.flow import g
+from emulator.model.states import CHAMBERS, S
+
+#: State index of chamber S1..S4's pressure (a global array: a constant to numba).
+CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
+
+
+@njit(cache=True)
+def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, float]:
+    """Flows through the variable channels [Pa m^3/s]: (q_d1, q_o1, q_d2, q_o2, q_di, q_oi).
+
+    Brake valve inlets d1 (11->12), d2 (21->22) and exhausts o1 (12->a),
+    o2 (22->a), eqs. (31)-(44); relay inlet di (1->2) and exhaust oi (2->a),
+    eq. (46).
+    """
+    sh, pa = c[K.SHAPE], c[K.PA]
+    p11, p12, p13, p21, p22 = y[S.p11], y[S.p12], y[S.p13], y[S.p21], y[S.p22]
+    y1, y2 = brake_valve.displacements(yh, p11, p12, p13, p21, p22, c)
+    fo1, fd1, fo2, fd2 = brake_valve.openings(y1, y2, c)
+    q_d1 = c[K.PSI_D1] * fd1 * g(p11, p12, sh)
+    q_o1 = c[K.PSI_O1] * fo1 * g(p12, pa, sh)
+    q_d2 = c[K.PSI_D2] * fd2 * g(p21, p22, sh)
+    q_o2 = c[K.PSI_O2] * fo2 * g(p22, pa, sh)
+    p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
+    yr = relay_valve.displacement(p4, p2, c)
+    f_in, f_out = relay_valve.openings(yr, p4, p2, c)
+    q_di = c[K.PSI_R] * f_in * g(p1, p2, sh)
+    q_oi = c[K.PSI_R] * f_out * g(p2, pa, sh)
+    return q_d1, q_o1, q_d2, q_o2, q_di, q_oi
+
+
+@njit(cache=True)
+def rhs(y, yh: float, c, out) -> None:
+    """Write dy/dt into ``out``: eqs. (1)-(28) for the pressures, (29)-(30) for the rods."""
+    sh = c[K.SHAPE]
+    q_d1, q_o1, q_d2, q_o2, q_di, q_oi = valve_flows(y, yh, c)
+
+    # Containers (1), (2), (26)
+    q_z1 = c[K.PSI5] * g(y[S.pz1], y[S.pl11], sh)
+    q_z2 = c[K.PSI6] * g(y[S.pz2], y[S.pl21], sh)
+    q_z3 = c[K.PSI18] * g(y[S.pz3], y[S.p1], sh)
+    out[S.pz1] = -q_z1 / c[K.VZ1]
+    out[S.pz2] = -q_z2 / c[K.VZ2]
+    out[S.pz3] = -q_z3 / c[K.VZ3]
+
+    # Pipe 5 (3)-(5): z1 -> l11 -> l12 -> l13 -> 11
+    q_a = c[K.PSI5] * g(y[S.pl11], y[S.pl12], sh)
+    q_b = c[K.PSI5] * g(y[S.pl12], y[S.pl13], sh)
+    q_5 = c[K.PSI5] * g(y[S.pl13], y[S.p11], sh)
+    out[S.pl11] = (q_z1 - q_a) / c[K.VL5]
+    out[S.pl12] = (q_a - q_b) / c[K.VL5]
+    out[S.pl13] = (q_b - q_5) / c[K.VL5]
+
+    # Pipe 6 (6)-(8): z2 -> l21 -> l22 -> l23 -> 21
+    q_a = c[K.PSI6] * g(y[S.pl21], y[S.pl22], sh)
+    q_b = c[K.PSI6] * g(y[S.pl22], y[S.pl23], sh)
+    q_6 = c[K.PSI6] * g(y[S.pl23], y[S.p21], sh)
+    out[S.pl21] = (q_z2 - q_a) / c[K.VL6]
+    out[S.pl22] = (q_a - q_b) / c[K.VL6]
+    out[S.pl23] = (q_b - q_6) / c[K.VL6]
+
+    # Pipe 8 (20)-(22): 12 -> l41 -> l42 -> l43 -> 4
+    q_8in = c[K.PSI8] * g(y[S.p12], y[S.pl41], sh)
+    q_a = c[K.PSI8] * g(y[S.pl41], y[S.pl42], sh)
+    q_b = c[K.PSI8] * g(y[S.pl42], y[S.pl43], sh)
+    q_8 = c[K.PSI8] * g(y[S.pl43], y[S.p4], sh)
+    out[S.pl41] = (q_8in - q_a) / c[K.VL8]
+    out[S.pl42] = (q_a - q_b) / c[K.VL8]
+    out[S.pl43] = (q_b - q_8) / c[K.VL8]
+
+    # Pipe 9 (14)-(16): 22 -> l31 -> l32 -> l33 -> w
+    q_9in = c[K.PSI9] * g(y[S.p22], y[S.pl31], sh)
+    q_a = c[K.PSI9] * g(y[S.pl31], y[S.pl32], sh)
+    q_b = c[K.PSI9] * g(y[S.pl32], y[S.pl33], sh)
+    q_9 = c[K.PSI9] * g(y[S.pl33], y[S.pw], sh)
+    out[S.pl31] = (q_9in - q_a) / c[K.VL9]
+    out[S.pl32] = (q_a - q_b) / c[K.VL9]
+    out[S.pl33] = (q_b - q_9) / c[K.VL9]
+
+    # Brake valve (9)-(13)
+    q_13 = c[K.PSI13] * g(y[S.p12], y[S.p13], sh)
+    out[S.p11] = (q_5 - q_d1) / c[K.V11]
+    out[S.p12] = (q_d1 - q_o1 - q_13 - q_8in) / c[K.V12]
+    out[S.p13] = q_13 / c[K.V13]
+    out[S.p21] = (q_6 - q_d2) / c[K.V21]
+    out[S.p22] = (q_d2 - q_o2 - q_9in) / c[K.V22]
+
+    # Tee (17) and front chambers S1, S2 (18), (19) through pipes 10, 14
+    q_k1 = c[K.PSI10] * g(y[S.pw], y[S.pk1], sh)
+    q_k2 = c[K.PSI14] * g(y[S.pw], y[S.pk2], sh)
+    out[S.pw] = (q_9 - q_k1 - q_k2) / c[K.VW]
+
+    # Relay valve (23)-(25) and rear chambers S3, S4 (27), (28) through pipes 20, 21
+    q_k3 = c[K.PSI20] * g(y[S.p2], y[S.pk3], sh)
+    q_k4 = c[K.PSI21] * g(y[S.p2], y[S.pk4], sh)
+    out[S.p4] = q_8 / c[K.VR4]
+    out[S.p1] = (q_z3 - q_di) / c[K.VR1]
+    out[S.p2] = (q_di - q_oi - q_k3 - q_k4) / c[K.VR2]
+
+    # Chambers and rods (29), (30)
+    pa = c[K.PA]
+    inflow = (q_k1, q_k2, q_k3, q_k4)
+    for j in range(4):
+        k = CHAMBER_INDEX[j]
+        pk, x, v = y[k], y[S.x1 + j], y[S.v1 + j]
+        out[k] = chambers.pressure_rate(inflow[j], pk, x, v, c, j)
+        out[S.x1 + j] = v
+        out[S.v1 + j] = chambers.rod_acceleration(pk, x, v, pa, c, j)

@@ -1,0 +1,56 @@
+"""Units accepted in parameter files and overrides, by dimension.
+
+A parameter declares its dimension; its file may give it in any unit of that
+dimension. Values are converted to SI on load. There are no offset units
+(temperatures are in kelvin), so every conversion is one factor.
+"""
+
+from __future__ import annotations
+
+# dimension -> {unit spelling: factor to SI}
+UNITS: dict[str, dict[str, float]] = {
+    "1": {"1": 1.0, "-": 1.0},
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
+    "volume": {
+        "m^3": 1.0,
+        "L": 1e-3,
+        "l": 1e-3,
+        "dm^3": 1e-3,
+        "cm^3": 1e-6,
+        "mm^3": 1e-9,
+    },
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5},
+    "force": {"N": 1.0, "kN": 1e3},
+    "stiffness": {"N/m": 1.0, "N/mm": 1e3},
+    "damping": {"N s/m": 1.0, "N*s/m": 1.0},
+    "mass": {"kg": 1.0, "g": 1e-3},
+    "temperature": {"K": 1.0},
+    "gas_constant": {"J/(kg K)": 1.0, "J/(kg*K)": 1.0},
+}
+
+
+class UnitError(ValueError):
+    """A unit that is unknown or of the wrong dimension."""
+
+
+def to_si(value: float, unit: str, dimension: str) -> float:
+    """Convert ``value`` given in ``unit`` to SI, checking the dimension.
+
+    >>> to_si(5.0, "mm", "length")
+    0.005
+    """
+    table = UNITS[dimension]
+    if unit in table:
+        return value * table[unit]
+    for other, units in UNITS.items():
+        if unit in units:
+            raise UnitError(
+                f"unit {unit!r} is a {other} unit, expected a {dimension} unit "
+                f"({', '.join(table)})"
+            )
+    raise UnitError(f"unknown unit {unit!r}, expected one of {', '.join(table)}")
+
+
+def from_si(value_si: float, unit: str, dimension: str) -> float:
+    """Inverse of :func:`to_si`."""
+    return value_si / UNITS[dimension][unit]

@@ -1,0 +1,116 @@
+"""The frame integrator: the model's state and step size, advanced one frame at a time.
+
+An :class:`Integrator` owns the state vector, the step-size controller and
+all work arrays (allocated once), so that :meth:`Integrator.advance` does no
+allocation and no Python work beyond one call into compiled code. Sample
+times are ``frame_index * frame_s`` from an integer count, never summed floats.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emulator.model.states import N_PRESSURES, N_STATES
+from emulator.solver import rodas
+from emulator.solver.jacobian import Structure
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Tolerances and limits of the integrator (MODEL.md section 9 suggests the tolerances)."""
+
+    rtol: float = 1e-6
+    atol_pressure_pa: float = 1.0
+    atol_stroke_m: float = 1e-8
+    atol_velocity_m_s: float = 1e-5
+    #: Finite-difference step relative to max(|y|, typical); sqrt of machine epsilon.
+    fd_rel_step: float = float(np.sqrt(np.finfo(float).eps))
+    #: The "typical" magnitude of a state, for its difference step, as a multiple of its atol.
+    typical_over_atol: float = 1e3
+    #: First step of a run [s].
+    h_initial_s: float = 1e-5
+    #: Smallest step before the frame is given up [s].
+    h_min_s: float = 1e-14
+    #: Most steps (accepted or rejected) in one frame.
+    max_steps_per_frame: int = 20000
+
+    def atol(self) -> np.ndarray:
+        a = np.empty(N_STATES)
+        a[:N_PRESSURES] = self.atol_pressure_pa
+        a[N_PRESSURES : N_PRESSURES + 4] = self.atol_stroke_m
+        a[N_PRESSURES + 4 :] = self.atol_velocity_m_s
+        return a
+
+
+class SolverError(RuntimeError):
+    """The integrator could not complete a frame."""
+
+
+@dataclass
+class FrameStats:
+    """What one frame cost the integrator."""
+
+    accepted: int
+    rejected: int
+    rhs_evals: int
+    jac_evals: int
+
+
+class Integrator:
+    """Advances the model by fixed frames with the input held over each (zero-order hold)."""
+
+    def __init__(
+        self,
+        coefficients: np.ndarray,
+        y0: np.ndarray,
+        frame_s: float = 0.01,
+        settings: SolverSettings | None = None,
+    ) -> None:
+        if frame_s <= 0.0:
+            raise ValueError(f"frame_s must be positive, got {frame_s}")
+        self.settings = settings or SolverSettings()
+        self.coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
+        self.frame_s = float(frame_s)
+        self.y = np.array(y0, dtype=np.float64)
+        if self.y.shape != (N_STATES,):
+            raise ValueError(f"state must have {N_STATES} entries, got shape {self.y.shape}")
+        s = self.settings
+        self._atol = s.atol()
+        self._typical = self._atol * s.typical_over_atol
+        self._structure = Structure()
+        self._jac, self._e_lu, self._piv, self._wv = rodas.allocate_work(N_STATES)
+        self._stats = np.zeros(rodas.N_STATS)
+        self.ctl = np.zeros(rodas.N_CTL)
+        self.ctl[rodas.CTL_H] = s.h_initial_s
+        self.frame_index = 0
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s] of the current state: frame_index * frame_s."""
+        return self.frame_index * self.frame_s
+
+    def advance(self, yh_m: float) -> FrameStats:
+        """Integrate one frame with plunger travel ``yh_m`` [m] held; returns its cost."""
+        st = self._structure
+        s = self.settings
+        status = rodas.advance(
+            self.y, float(yh_m), self.frame_s, self.coefficients, self.ctl, self._stats,
+            self._atol, s.rtol, self._typical, s.fd_rel_step, s.h_min_s, s.max_steps_per_frame,
+            N_PRESSURES, st.group_ptr, st.group_cols, st.col_ptr, st.row_idx,
+            self._jac, self._e_lu, self._piv, self._wv,
+        )  # fmt: skip
+        if status != rodas.OK:
+            reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
+            raise SolverError(
+                f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh_m * 1e3:.3f} mm): {reason}"
+            )
+        self.frame_index += 1
+        st_ = self._stats
+        return FrameStats(int(st_[0]), int(st_[1]), int(st_[2]), int(st_[3]))
+
+    def warm_up(self) -> None:
+        """Compile (or load from the cache) everything :meth:`advance` runs, on a copy."""
+        probe = Integrator(self.coefficients, self.y, self.frame_s, self.settings)
+        probe.advance(0.0)

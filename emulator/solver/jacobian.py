@@ -1,0 +1,130 @@
+"""The Jacobian's sparsity, known from the model's structure, and its colored finite differences.
+
+Each derivative depends on a few states only (its neighbours along the pipe
+chains; the valve algebra couples the five brake-valve chambers). Columns
+that share no row are perturbed together, so the whole Jacobian costs one
+right-hand-side evaluation per color instead of one per state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from emulator.model.rhs import rhs
+from emulator.model.states import CHAMBERS, N_STATES, STROKES, VELOCITIES, S
+
+#: The five chambers whose pressures set the brake-valve pistons (41)-(44).
+_VALVE = (S.p11, S.p12, S.p13, S.p21, S.p22)
+#: The relay piston follows p4 - p2 (46).
+_RELAY = (S.p4, S.p2)
+
+
+def _chain(*states: S) -> dict[S, set[S]]:
+    """A chain of chambers joined by throttles: each depends on itself and its neighbours."""
+    deps: dict[S, set[S]] = {}
+    for i, s in enumerate(states):
+        deps[s] = {s, *states[max(i - 1, 0) : i + 2]}
+    return deps
+
+
+def dependencies() -> dict[S, set[S]]:
+    """For each state, the states its derivative depends on (MODEL.md section 4)."""
+    deps: dict[S, set[S]] = {s: {s} for s in S}
+
+    def add(target: S, *sources: S) -> None:
+        deps[target] |= set(sources)
+
+    for chain in (
+        (S.pz1, S.pl11, S.pl12, S.pl13, S.p11),  # pipe 5
+        (S.pz2, S.pl21, S.pl22, S.pl23, S.p21),  # pipe 6
+        (S.p22, S.pl31, S.pl32, S.pl33, S.pw),  # pipe 9
+        (S.p12, S.pl41, S.pl42, S.pl43, S.p4),  # pipe 8
+        (S.pz3, S.p1),  # pipe 18
+        (S.p12, S.p13),  # throttle d13
+        (S.pw, S.pk1),  # pipe 10
+        (S.pw, S.pk2),  # pipe 14
+        (S.p2, S.pk3),  # pipe 20
+        (S.p2, S.pk4),  # pipe 21
+    ):
+        for s, d in _chain(*chain).items():
+            add(s, *d)
+    for s in (S.p11, S.p12, S.p21, S.p22):  # valve flows d1, o1, d2, o2
+        add(s, *_VALVE)
+    for s in (S.p1, S.p2):  # relay flows di (1 -> 2), oi (2 -> a)
+        add(s, S.p1, S.p2, *_RELAY)
+    for k, x, v in zip(CHAMBERS, STROKES, VELOCITIES, strict=True):
+        add(k, x, v)  # (18): volume and volume rate
+        add(x, v)  # (29)
+        add(v, k, x)  # (30)
+    return deps
+
+
+def pattern() -> np.ndarray:
+    """Boolean sparsity pattern P[i, j]: d f_i / d y_j may be nonzero."""
+    p = np.zeros((N_STATES, N_STATES), dtype=bool)
+    for row, cols in dependencies().items():
+        for col in cols:
+            p[row, col] = True
+    return p
+
+
+def color_columns(p: np.ndarray) -> np.ndarray:
+    """Greedy coloring: columns of one color share no nonzero row. Returns color per column."""
+    n = p.shape[1]
+    colors = np.full(n, -1, dtype=np.int64)
+    rows_of_color: list[np.ndarray] = []
+    for j in range(n):
+        rows = p[:, j]
+        for k, used in enumerate(rows_of_color):
+            if not np.any(used & rows):
+                colors[j] = k
+                used |= rows
+                break
+        else:
+            colors[j] = len(rows_of_color)
+            rows_of_color.append(rows.copy())
+    return colors
+
+
+class Structure:
+    """Arrays the compiled finite-difference Jacobian walks (CSC pattern and color groups)."""
+
+    def __init__(self) -> None:
+        p = pattern()
+        self.pattern = p
+        colors = color_columns(p)
+        self.n_colors = int(colors.max()) + 1
+        order = np.argsort(colors, kind="stable")
+        self.group_cols = order.astype(np.int64)
+        self.group_ptr = np.searchsorted(colors[order], np.arange(self.n_colors + 1)).astype(np.int64)
+        cols_rows = [np.flatnonzero(p[:, j]) for j in range(p.shape[1])]
+        self.col_ptr = np.cumsum([0] + [len(r) for r in cols_rows]).astype(np.int64)
+        self.row_idx = np.concatenate(cols_rows).astype(np.int64)
+
+
+@njit(cache=True)
+def fd_jacobian(
+    y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical, rel_step, jac, y_work, f_work, delta
+) -> None:
+    """Forward-difference Jacobian of :func:`emulator.model.rhs.rhs` at ``y`` into ``jac``.
+
+    ``f0`` = rhs(y); one rhs evaluation per color group. The step of column j
+    is ``rel_step * max(|y_j|, typical_j)``, rounded so that y_j + step is exact.
+    """
+    jac[:, :] = 0.0
+    n_groups = group_ptr.shape[0] - 1
+    for grp in range(n_groups):
+        y_work[:] = y
+        for q in range(group_ptr[grp], group_ptr[grp + 1]):
+            j = group_cols[q]
+            step = rel_step * max(abs(y[j]), typical[j])
+            y_work[j] = y[j] + step
+            delta[j] = y_work[j] - y[j]
+        rhs(y_work, yh, c, f_work)
+        for q in range(group_ptr[grp], group_ptr[grp + 1]):
+            j = group_cols[q]
+            inv = 1.0 / delta[j]
+            for r in range(col_ptr[j], col_ptr[j + 1]):
+                i = row_idx[r]
+                jac[i, j] = (f_work[i] - f0[i]) * inv
