@@ -45,6 +45,12 @@ def displacements(
     engaged after the clearance a; the clip to a is the lap position. Then
     push-through (37)-(38) with the c*a3 terms of [A-5]: when piston 1
     reaches piston 2 (y1 >= y2 + a3) they move together, y2 = y1 - a3.
+
+    Correction to MODEL.md [A-5]: an engaged inlet poppet holds the pistons
+    at its lap (y1 >= a1, y2 >= a2), as the clips of (36) and (40) do for
+    each section alone. MODEL.md's push-through omits these clips, so its
+    engaged branch can return y2 < a2 (exhaust open) while applying the
+    force of a poppet the piston no longer touches.
     """
     ch, c1, c2, c3, c4 = c[K.CH], c[K.C1], c[K.C2], c[K.C3], c[K.C4]
     a1, a2, a3 = c[K.CA1], c[K.CA2], c[K.CA3]
@@ -67,12 +73,17 @@ def displacements(
     if y1 >= y2 + a3:  # section 1 carries section 2 along
         num = drive - fs1 - fs2 + c2 * a3
         den = ch + c1 + c2
-        if y1 >= a1:  # inlet 1 engaged (37)
+        low = 0.0
+        inlet1 = y1 >= a1
+        if inlet1:  # inlet 1 engaged (37)
             num -= fs3
             den += c3
+            low = a1  # its lap, as in (36): engaged means y1 >= a1
         yc = num / den
         if yc - a3 >= a2:  # inlet 2 engaged (38)
             yc = (num - fs4 + c4 * a3) / (den + c4)
+            low = max(low, a2 + a3)  # its lap, as in (40): engaged means y2 >= a2
+        yc = max(yc, low)  # correction to MODEL.md [A-5], see test_brake_valve.py
         if yc >= y2 + a3:  # contact holds
             y1 = min(yc, q1)
             y2 = clip(y1 - a3, 0.0, q2)

@@ -130,7 +130,12 @@ def build(params: ParameterSet) -> np.ndarray:
     c[K.PA] = v("air.p_a")
     c[K.SHAPE] = v("flow.shape")
     c[K.VZ1], c[K.VZ2], c[K.VZ3] = v("containers.V_z1"), v("containers.V_z2"), v("containers.V_z3")
-    for pipe, k_psi, k_vol in ((5, K.PSI5, K.VL5), (6, K.PSI6, K.VL6), (8, K.PSI8, K.VL8), (9, K.PSI9, K.VL9)):
+    for pipe, k_psi, k_vol in (
+        (5, K.PSI5, K.VL5),
+        (6, K.PSI6, K.VL6),
+        (8, K.PSI8, K.VL8),
+        (9, K.PSI9, K.VL9),
+    ):
         length = v(f"pipes.pipe{pipe}_length")
         c[k_psi] = throttle(segment_flow_coefficient(length, bore, friction) * bore_area)
         c[k_vol] = long_pipe_chamber_volume(length, bore)

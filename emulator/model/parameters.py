@@ -148,9 +148,7 @@ def parse(document: Mapping[str, object], origin: str, *, force: bool = False) -
         allowed_options = OPTIONS.get(section, {})
         unknown = sorted(set(table) - set(specs) - set(allowed_options))
         if unknown:
-            raise ParameterError(
-                f"{origin}: unknown key(s) {', '.join(f'{section}.{k}' for k in unknown)}"
-            )
+            raise ParameterError(f"{origin}: unknown key(s) {', '.join(f'{section}.{k}' for k in unknown)}")
         for key, spec in specs.items():
             name = f"{section}.{key}"
             if key not in table:
@@ -235,7 +233,11 @@ def _parse_override(name: str, value: object, current: Quantity, dimension: str)
 
 
 def apply_overrides(
-    params: ParameterSet, overrides: Mapping[str, object], *, force: bool = False, source: str = "override"
+    params: ParameterSet,
+    overrides: Mapping[str, object],
+    *,
+    force: bool = False,
+    source: str = "override",
 ) -> ParameterSet:
     """Apply ``{name: value}``; names are ``section.key`` or a unique key.
 

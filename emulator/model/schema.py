@@ -70,31 +70,19 @@ SCHEMA: dict[str, dict[str, Spec]] = {
         "tee_volume": _positive("volume", "volume of the tee w [A-11]"),
     },
     "brake_valve": {
-        **{
-            k: _positive("volume", f"brake valve chamber {k}")
-            for k in ("V11", "V12", "V13", "V21", "V22")
-        },
-        **{
-            k: _positive("stiffness", f"brake valve spring {k}")
-            for k in ("ch", "c1", "c2", "c3", "c4")
-        },
+        **{k: _positive("volume", f"brake valve chamber {k}") for k in ("V11", "V12", "V13", "V21", "V22")},
+        **{k: _positive("stiffness", f"brake valve spring {k}") for k in ("ch", "c1", "c2", "c3", "c4")},
         **{
             k: Spec("force", 0.0, 1e4, f"spring preload {k}", low_inclusive=True)
             for k in ("F10", "F20", "F30", "F40")
         },
-        **{
-            k: _positive("length", f"piston / poppet diameter {k}", 0.5)
-            for k in ("D1", "D2", "D3", "D4")
-        },
+        **{k: _positive("length", f"piston / poppet diameter {k}", 0.5) for k in ("D1", "D2", "D3", "D4")},
         "a1": _positive("length", "clearance of section 1", 10 * MM),
         "a2": _positive("length", "clearance of section 2", 10 * MM),
         "a3": Spec("length", 0.0, 10 * MM, "push-through clearance", low_inclusive=True),
         "q1": _positive("length", "max. displacement of piston 1 (> a1)", 20 * MM),
         "q2": _positive("length", "max. displacement of piston 2 (> a2)", 20 * MM),
-        **{
-            k: _positive("length", f"channel diameter {k}", 0.1)
-            for k in ("d1d", "d1o", "d13", "d2d", "d2o")
-        },
+        **{k: _positive("length", f"channel diameter {k}", 0.1) for k in ("d1d", "d1o", "d13", "d2d", "d2o")},
     },
     "relay_valve": {
         "V1": _positive("volume", "relay supply chamber"),

@@ -45,8 +45,7 @@ def to_si(value: float, unit: str, dimension: str) -> float:
     for other, units in UNITS.items():
         if unit in units:
             raise UnitError(
-                f"unit {unit!r} is a {other} unit, expected a {dimension} unit "
-                f"({', '.join(table)})"
+                f"unit {unit!r} is a {other} unit, expected a {dimension} unit ({', '.join(table)})"
             )
     raise UnitError(f"unknown unit {unit!r}, expected one of {', '.join(table)}")
 

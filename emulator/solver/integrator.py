@@ -31,10 +31,12 @@ class SolverSettings:
     typical_over_atol: float = 1e3
     #: First step of a run [s].
     h_initial_s: float = 1e-5
-    #: Smallest step before the frame is given up [s].
+    #: A step this short is accepted even if its error estimate is too large [s] (see rodas.advance).
+    h_floor_s: float = 1e-6
+    #: Smallest step before the frame is given up (only steps that fail outright go below h_floor) [s].
     h_min_s: float = 1e-14
     #: Most steps (accepted or rejected) in one frame.
-    max_steps_per_frame: int = 20000
+    max_steps_per_frame: int = 500_000
 
     def atol(self) -> np.ndarray:
         a = np.empty(N_STATES)
@@ -56,6 +58,7 @@ class FrameStats:
     rejected: int
     rhs_evals: int
     jac_evals: int
+    forced: int
 
 
 class Integrator:
@@ -97,7 +100,8 @@ class Integrator:
         s = self.settings
         status = rodas.advance(
             self.y, float(yh_m), self.frame_s, self.coefficients, self.ctl, self._stats,
-            self._atol, s.rtol, self._typical, s.fd_rel_step, s.h_min_s, s.max_steps_per_frame,
+            self._atol, s.rtol, self._typical, s.fd_rel_step, s.h_floor_s, s.h_min_s,
+            s.max_steps_per_frame,
             N_PRESSURES, st.group_ptr, st.group_cols, st.col_ptr, st.row_idx,
             self._jac, self._e_lu, self._piv, self._wv,
         )  # fmt: skip
@@ -108,7 +112,7 @@ class Integrator:
             )
         self.frame_index += 1
         st_ = self._stats
-        return FrameStats(int(st_[0]), int(st_[1]), int(st_[2]), int(st_[3]))
+        return FrameStats(*(int(v) for v in st_))
 
     def warm_up(self) -> None:
         """Compile (or load from the cache) everything :meth:`advance` runs, on a copy."""

@@ -105,7 +105,20 @@ class Structure:
 
 @njit(cache=True)
 def fd_jacobian(
-    y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical, rel_step, jac, y_work, f_work, delta
+    y,
+    yh,
+    c,
+    f0,
+    group_ptr,
+    group_cols,
+    col_ptr,
+    row_idx,
+    typical,
+    rel_step,
+    jac,
+    y_work,
+    f_work,
+    delta,
 ) -> None:
     """Forward-difference Jacobian of :func:`emulator.model.rhs.rhs` at ``y`` into ``jac``.
 

@@ -68,7 +68,8 @@ ST_ACCEPTED = 0
 ST_REJECTED = 1
 ST_RHS = 2
 ST_JAC = 3
-N_STATS = 4
+ST_FORCED = 4  # steps accepted at the floor step size despite an error norm > 1
+N_STATS = 5
 
 # Rows of the work matrix ``wv`` (n_work x n)
 W_F0, W_K1, W_K2, W_K3, W_K4, W_K5, W_K6, W_YT, W_DY, W_YW, W_FW, W_DELTA, W_YNEW = range(13)
@@ -87,7 +88,15 @@ def _stage_rhs(e_lu, piv, dy, acc, inv_h, kout) -> None:
 def _attempt(y, yh, c, h, jac, e_lu, piv, wv, atol, rtol) -> float:
     """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm."""
     n = y.shape[0]
-    f0, k1, k2, k3, k4, k5, k6 = wv[W_F0], wv[W_K1], wv[W_K2], wv[W_K3], wv[W_K4], wv[W_K5], wv[W_K6]
+    f0, k1, k2, k3, k4, k5, k6 = (
+        wv[W_F0],
+        wv[W_K1],
+        wv[W_K2],
+        wv[W_K3],
+        wv[W_K4],
+        wv[W_K5],
+        wv[W_K6],
+    )
     yt, dy, acc, ynew = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW]
     fac = 1.0 / (h * GAMMA)
     for i in range(n):
@@ -144,7 +153,7 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, wv, atol, rtol) -> float:
 
 @njit(cache=True)
 def advance(
-    y, yh, duration, c, ctl, stats, atol, rtol, typical, rel_step, h_min, max_steps,
+    y, yh, duration, c, ctl, stats, atol, rtol, typical, rel_step, h_floor, h_min, max_steps,
     n_pressures, group_ptr, group_cols, col_ptr, row_idx, jac, e_lu, piv, wv,
 ) -> int:  # fmt: skip
     """Advance ``y`` in place by ``duration`` [s] with the input ``yh`` held.
@@ -153,10 +162,12 @@ def advance(
     this frame's accepted/rejected steps and rhs/Jacobian evaluations. A step
     is refused (and retried smaller) if its error norm exceeds 1 or if it
     would make one of the first ``n_pressures`` states (absolute pressures)
-    non-positive. Returns OK, or STEP_TOO_SMALL / TOO_MANY_STEPS with ``y``
-    at the last accepted point.
+    non-positive. A finite step no longer than ``h_floor`` is accepted even
+    with an error norm above 1 (counted in stats[ST_FORCED]): a discontinuous
+    right-hand side, such as the paper's switching relay exhaust chattering
+    in sliding mode, would otherwise shrink the step without end. Returns
+    OK, or STEP_TOO_SMALL / TOO_MANY_STEPS with ``y`` at the last accepted point.
     """
-    n = y.shape[0]
     f0, ynew = wv[W_F0], wv[W_YNEW]
     for k in range(N_STATS):
         stats[k] = 0.0
@@ -190,7 +201,11 @@ def advance(
                 err = math.inf
         fac = min(FAC_MAX, max(FAC_MIN, (err**ORDER_EXP) / SAFE)) if err < math.inf else FAC_MAX
         h_new = h_step / fac
-        if err <= 1.0:
+        forced = err > 1.0 and err < math.inf and h_step <= h_floor
+        if forced:
+            stats[ST_FORCED] += 1
+            h_new = h_floor
+        if err <= 1.0 or forced:
             if ctl[CTL_N_ACC] >= 1.0:  # Gustafsson's predictive controller
                 fac_g = (ctl[CTL_H_ACC] / h_step) * (err * err / ctl[CTL_ERR_ACC]) ** ORDER_EXP / SAFE
                 fac_g = min(FAC_MAX, max(FAC_MIN, fac_g))

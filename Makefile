@@ -1,0 +1,34 @@
+# On a fresh machine `make demo` and `make test` do all the set-up themselves:
+# they create .venv, install the project into it (editable) and run.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+OUT := out
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/emulator simulate \
+	  --pedal "0:0,0.5:0,0.6:100,2.5:100,2.6:0,4:0,4.2:45,6:45,6.2:0" --duration 8 \
+	  --csv $(OUT)/demo.csv --plot $(OUT)/demo.png
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check emulator tests benchmarks
+	$(BIN)/ruff format --check emulator tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_physics.py
+
+clean:
+	rm -rf $(OUT) build *.egg-info
+	find . -name __pycache__ -prune -exec rm -rf {} +

@@ -1,0 +1,63 @@
+"""Quantities a user wants to see, by name, computed from a state and the input.
+
+Pressures leave the model absolute [Pa]; here they become gauge [kPa]
+(p - p_a), strokes and displacements [mm], exhaust flows [g/s].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emulator.model import brake_valve, chambers, relay_valve
+from emulator.model.coefficients import K
+from emulator.model.rhs import valve_flows
+from emulator.model.states import CHAMBERS, PRESSURES, STROKES, S
+
+#: Exhaust channels to atmosphere: brake-valve sections 1 and 2, relay valve.
+EXHAUSTS = ("o1", "o2", "oi")
+
+
+def gauge_kpa(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
+    """Every pressure state as gauge kPa, keyed ``<state>_kpa``."""
+    pa = c[K.PA]
+    return {f"{s.name}_kpa": (y[s] - pa) / 1e3 for s in PRESSURES}
+
+
+def valve_displacements_mm(y: np.ndarray, yh_m: float, c: np.ndarray) -> dict[str, float]:
+    """Brake-valve pistons y1, y2 and relay piston yr [mm]."""
+    y1, y2 = brake_valve.displacements(yh_m, y[S.p11], y[S.p12], y[S.p13], y[S.p21], y[S.p22], c)
+    yr = relay_valve.displacement(y[S.p4], y[S.p2], c)
+    return {"y1_mm": y1 * 1e3, "y2_mm": y2 * 1e3, "yr_mm": yr * 1e3}
+
+
+def exhaust_flows_g_s(y: np.ndarray, yh_m: float, c: np.ndarray, r_gas_t: float) -> dict[str, float]:
+    """Mass flows out of the three exhausts [g/s]; ``r_gas_t`` = R T [J/kg]."""
+    _, q_o1, _, q_o2, _, q_oi = valve_flows(y, yh_m, c)
+    return {f"q_{name}_g_s": q * 1e3 / r_gas_t for name, q in zip(EXHAUSTS, (q_o1, q_o2, q_oi), strict=True)}
+
+
+def volumes(y: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Volume [m^3] of each of the 28 pressure chambers (brake chambers at their stroke)."""
+    vol = np.empty(len(PRESSURES))
+    fixed = {
+        S.pz1: K.VZ1, S.pz2: K.VZ2, S.pz3: K.VZ3, S.p11: K.V11, S.p12: K.V12, S.p13: K.V13,
+        S.p21: K.V21, S.p22: K.V22, S.pw: K.VW, S.p1: K.VR1, S.p2: K.VR2, S.p4: K.VR4,
+    }  # fmt: skip
+    for s, k in fixed.items():
+        vol[s] = c[k]
+    for pipe, states in (
+        (K.VL5, (S.pl11, S.pl12, S.pl13)),
+        (K.VL6, (S.pl21, S.pl22, S.pl23)),
+        (K.VL9, (S.pl31, S.pl32, S.pl33)),
+        (K.VL8, (S.pl41, S.pl42, S.pl43)),
+    ):
+        for s in states:
+            vol[s] = c[pipe]
+    for j, (k, x) in enumerate(zip(CHAMBERS, STROKES, strict=True)):
+        vol[k] = chambers.volume(y[x], c, j)
+    return vol
+
+
+def air_mass_kg(y: np.ndarray, c: np.ndarray, r_gas_t: float) -> float:
+    """Total air mass sum p V / (R T) [kg] over all chambers (MODEL.md section 10)."""
+    return float(np.dot(y[: len(PRESSURES)], volumes(y, c)) / r_gas_t)

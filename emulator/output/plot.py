@@ -1,0 +1,80 @@
+"""The figure of a run: chamber, circuit and reservoir pressures, rod strokes and pedal."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from emulator.model.coefficients import K
+from emulator.model.states import S
+from emulator.output.files import atomic_write
+from emulator.runner.offline import Trace
+
+FRONT = ((S.pk1, "S1 front left"), (S.pk2, "S2 front right"))
+REAR = ((S.pk3, "S3 rear left"), (S.pk4, "S4 rear right"))
+CIRCUIT = (
+    (S.p12, "p12 section 1 delivery"),
+    (S.p22, "p22 section 2 delivery"),
+    (S.p4, "p4 relay control"),
+    (S.p2, "p2 relay output"),
+)
+RESERVOIRS = ((S.pz1, "Z1"), (S.pz2, "Z2"), (S.pz3, "Z3"))
+
+
+def figure(trace: Trace, title: str, shade: list[tuple[float, float, str]] | None = None):
+    """A matplotlib figure of ``trace``; ``shade``: (start, end, label) windows to shade."""
+    t = trace.t
+    pa = trace.coefficients[K.PA]
+    y = trace.y
+
+    def kpa(s: S):
+        return (y[:, s] - pa) / 1e3
+
+    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(10, 11), constrained_layout=True)
+    ax = axes[0]
+    for s, label in FRONT:
+        ax.plot(t, kpa(s), label=label)
+    for s, label in REAR:
+        ax.plot(t, kpa(s), "--", label=label)
+    ax.set_ylabel("chamber pressure\n[kPa gauge]")
+    ax.set_title(title)
+    ax = axes[1]
+    for s, label in CIRCUIT:
+        ax.plot(t, kpa(s), label=label)
+    ax.set_ylabel("circuit pressure\n[kPa gauge]")
+    ax = axes[2]
+    for s, label in RESERVOIRS:
+        ax.plot(t, kpa(s), label=label)
+    ax.set_ylabel("reservoir pressure\n[kPa gauge]")
+    ax = axes[3]
+    for j, s in enumerate((S.x1, S.x2, S.x3, S.x4)):
+        ax.plot(t, y[:, s] * 1e3, "-" if j < 2 else "--", label=f"x{j + 1} rod S{j + 1}")
+    ax.set_ylabel("rod stroke [mm]")
+    ax.set_xlabel("time [s]")
+    pedal = ax.twinx()
+    yh_full = trace.params.si("input.yh_full")
+    pedal.step(t, trace.yh_m / yh_full * 100.0, where="post", color="k", lw=1, label="pedal")
+    pedal.set_ylabel("pedal [%]")
+    pedal.set_ylim(-5, 105)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+        for start, end, label in shade or ():
+            a.axvspan(start, end, color="tab:red", alpha=0.12, label=None)
+            del label
+    pedal.legend(loc="center right", fontsize=8)
+    return fig
+
+
+def write(trace: Trace, path: str | Path, title: str) -> None:
+    """Save the figure of ``trace`` as PNG; the file appears complete or not at all."""
+    fig = figure(trace, title)
+    try:
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
+    finally:
+        plt.close(fig)

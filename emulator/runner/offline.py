@@ -1,0 +1,77 @@
+"""Offline runner: the model through a whole input sequence in simulated time, as fast as it goes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from emulator.model import coefficients, states
+from emulator.model.parameters import ParameterSet
+from emulator.solver.integrator import Integrator, SolverSettings
+
+FRAME_S = 0.01
+
+
+@dataclass
+class Trace:
+    """Rows at the frame boundaries t_n = n * frame_s, n = 0..N.
+
+    ``y[n]`` is the state at t_n; ``yh_m[n]`` the plunger travel applied
+    from t_n on (row N: the profile's value at t_N, applied to nothing).
+    ``accepted[n]``, ``rejected[n]``: solver steps of frame n (t_n -> t_n+1).
+    """
+
+    frame_s: float
+    y: np.ndarray
+    yh_m: np.ndarray
+    accepted: np.ndarray
+    rejected: np.ndarray
+    coefficients: np.ndarray
+    params: ParameterSet
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.arange(len(self.y)) * self.frame_s
+
+
+def make_integrator(
+    params: ParameterSet,
+    *,
+    frame_s: float = FRAME_S,
+    settings: SolverSettings | None = None,
+    drained: tuple[str, ...] = (),
+    coeffs: np.ndarray | None = None,
+) -> Integrator:
+    """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty)."""
+    c = coefficients.build(params) if coeffs is None else coeffs
+    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained)
+    return Integrator(c, y0, frame_s, settings)
+
+
+def simulate(
+    params: ParameterSet,
+    yh_per_row: np.ndarray,
+    *,
+    frame_s: float = FRAME_S,
+    settings: SolverSettings | None = None,
+    drained: tuple[str, ...] = (),
+    coeffs: np.ndarray | None = None,
+    on_frame: Callable[[int], None] | None = None,
+) -> Trace:
+    """Run ``len(yh_per_row) - 1`` frames; ``yh_per_row[n]`` [m] is held over frame n."""
+    integrator = make_integrator(params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs)
+    n_rows = len(yh_per_row)
+    y = np.empty((n_rows, states.N_STATES))
+    accepted = np.zeros(n_rows, dtype=np.int64)
+    rejected = np.zeros(n_rows, dtype=np.int64)
+    y[0] = integrator.y
+    for n in range(n_rows - 1):
+        stats = integrator.advance(float(yh_per_row[n]))
+        y[n + 1] = integrator.y
+        accepted[n], rejected[n] = stats.accepted, stats.rejected
+        if on_frame is not None:
+            on_frame(n)
+    return Trace(frame_s, y, np.asarray(yh_per_row, dtype=float), accepted, rejected,
+                 integrator.coefficients, params)  # fmt: skip

@@ -1,0 +1,32 @@
+"""Shared fixtures: the default parameter set and cached model runs."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from emulator.inputs import profile
+from emulator.model import parameters
+from emulator.model.parameters import ParameterSet
+from emulator.runner.offline import FRAME_S, Trace, simulate
+
+
+@pytest.fixture(scope="session")
+def params() -> ParameterSet:
+    return parameters.load()
+
+
+def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.ndarray:
+    """Plunger travel [m] per frame row for a pedal profile 't:percent,...'."""
+    prof = profile.parse(breakpoints, option="test", low=0.0, high=100.0, unit="%")
+    n = round(duration_s / FRAME_S)
+    return prof.scaled(params.si("input.yh_full") / 100.0).per_frame(n + 1, FRAME_S)
+
+
+@functools.cache
+def run_pedal(breakpoints: str, duration_s: float, overrides: tuple = (), drained: tuple = ()) -> Trace:
+    """A cached run of the default set (with ``overrides``) over a pedal profile."""
+    p = parameters.load().with_overrides(dict(overrides), force=True) if overrides else parameters.load()
+    return simulate(p, pedal_rows(p, breakpoints, duration_s), drained=drained)

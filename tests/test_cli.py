@@ -1,0 +1,102 @@
+"""``emulator simulate`` end to end, as a user runs it: files, columns, rows, errors."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from emulator.cli.main import main
+from emulator.model.states import PRESSURES
+
+CHECK = "0:0,0.1:0,0.15:100,2:100,2.05:0"
+
+
+def _read(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_simulate_writes_the_csv_and_the_plot(tmp_path, capsys):
+    out, png = tmp_path / "out.csv", tmp_path / "out.png"
+    code = main(["simulate", "--pedal", CHECK, "--duration", "3.5", "--csv", str(out), "--plot", str(png)])
+    assert code == 0
+    header, data = _read(out)
+    assert header[0] == "t_s"
+    for s in PRESSURES:
+        assert f"{s.name}_kpa" in header
+    for name in ("x1_mm", "x2_mm", "x3_mm", "x4_mm", "y1_mm", "y2_mm", "yh_mm"):
+        assert name in header
+    assert len(data) == 351
+    assert np.array_equal(data[:, 0], np.round(np.arange(351) * 0.01, 9))
+    col = {name: data[:, i] for i, name in enumerate(header)}
+    assert col["yh_mm"][15] == pytest.approx(20.0) and col["yh_mm"][12] == pytest.approx(8.0)
+    assert col["pk1_kpa"][0] == 0.0 and col["pz1_kpa"][0] == pytest.approx(800.0)
+    assert col["pk1_kpa"].max() > 700 and col["pk3_kpa"].max() > 700
+    assert col["pk1_kpa"][-1] < 5 and col["pk3_kpa"][-1] < 5
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "wrote" in capsys.readouterr().out
+    assert not list(tmp_path.glob(".*.part"))  # no temporary file left behind
+
+
+def test_plunger_input_equals_the_same_pedal_input(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    main(["simulate", "--pedal", "0:0,0.1:50", "--duration", "0.5", "--csv", str(a)])
+    main(["simulate", "--plunger-mm", "0:0,0.1:10", "--duration", "0.5", "--csv", str(b)])
+    assert a.read_text() == b.read_text()
+
+
+def test_overrides_change_the_result(tmp_path):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    main(["simulate", "--pedal", "0:100", "--duration", "0.3", "--csv", str(a)])
+    main(
+        [
+            "simulate",
+            "--pedal",
+            "0:100",
+            "--duration",
+            "0.3",
+            "--csv",
+            str(b),
+            "--supply-kpa",
+            "600",
+        ]
+    )
+    ha, da = _read(a)
+    _, db = _read(b)
+    assert da[0, ha.index("pz1_kpa")] == pytest.approx(800.0)
+    assert db[0, ha.index("pz1_kpa")] == pytest.approx(600.0)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["--pedal", "0:0,1:120", "--duration", "1"],
+            "--pedal: breakpoint 2 '1:120': 120 % is outside 0 to 100 %",
+        ),
+        (["--pedal", "0:0", "--duration", "1", "--long-pipe-m", "12"], "pipes.pipe5_length = 12 m"),
+        (["--pedal", "0:0", "--duration", "1", "--supply-kpa", "1300"], "supply.p_s = 1300 kPa"),
+        (["--pedal", "0:0", "--duration", "1", "--param", "c1=-3"], "brake_valve.c1 = -3 N/m"),
+        (["--pedal", "0:0", "--duration", "1", "--param", "nope=1"], "unknown parameter 'nope'"),
+        (["--pedal", "0:0", "--duration", "0.015"], "not a whole number of 10.0 ms frames"),
+        (["--pedal", "0:0", "--duration", "-1"], "--duration -1.0: must be a positive"),
+    ],
+)
+def test_bad_input_is_one_clear_line_and_exit_2(args, message):
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator", "simulate", *args], capture_output=True, text=True
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: ") and message in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_long_pipe_accepted_with_force(tmp_path):
+    out = tmp_path / "o.csv"
+    assert main(["simulate", "--pedal", "0:0", "--duration", "0.1", "--long-pipe-m", "12", "--force",
+                 "--csv", str(out)]) == 0  # fmt: skip

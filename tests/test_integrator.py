@@ -1,0 +1,93 @@
+"""The frame integrator: determinism, zero-order hold, and agreement with an independent solver."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import pedal_rows
+from scipy.integrate import solve_ivp
+
+from emulator.model import coefficients, states
+from emulator.model.rhs import rhs
+from emulator.model.states import S
+from emulator.runner.offline import make_integrator, simulate
+from emulator.solver.integrator import SolverSettings
+from emulator.solver.jacobian import Structure, fd_jacobian
+
+PROFILE = "0:0,0.1:0,0.15:100,0.6:100,0.65:30"
+
+
+def test_same_input_gives_bit_identical_output(params):
+    rows = pedal_rows(params, PROFILE, 1.0)
+    a = simulate(params, rows)
+    b = simulate(params, rows)
+    assert np.array_equal(a.y, b.y)
+    assert a.y.tobytes() == b.y.tobytes()
+
+
+def test_state_and_step_size_carry_across_frames(params):
+    it = make_integrator(params)
+    first = it.advance(0.0)
+    later = [it.advance(0.0) for _ in range(20)]
+    assert first.accepted >= 1 and later[-1].accepted == 1  # no cold restart: one step per quiet frame
+    assert it.frame_index == 21 and it.t == pytest.approx(0.21)
+
+
+def test_input_is_held_over_each_frame(params):
+    """Two frames with input u then 0 equal one frame of u then one of 0, not a ramp."""
+    rows = np.array([0.02, 0.0, 0.0])
+    trace = simulate(params, rows)
+    it = make_integrator(params)
+    it.advance(0.02)
+    assert np.array_equal(it.y, trace.y[1])
+    it.advance(0.0)
+    assert np.array_equal(it.y, trace.y[2])
+
+
+def test_chamber_pressures_agree_with_scipy_radau(params):
+    """The same model through scipy's Radau IIA at tighter tolerances, restarted each frame."""
+    rows = pedal_rows(params, PROFILE, 0.8)
+    ours = simulate(params, rows)
+    c = coefficients.build(params)
+    y = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"))
+    structure, settings = Structure(), SolverSettings()
+    typical = settings.atol() * settings.typical_over_atol
+    work = np.zeros((4, states.N_STATES))
+
+    def f(_t, yy, u):
+        out = np.zeros(states.N_STATES)
+        rhs(yy, u, c, out)
+        return out
+
+    def jac(_t, yy, u):
+        j = np.zeros((states.N_STATES, states.N_STATES))
+        rhs(yy, u, c, work[3])
+        fd_jacobian(
+            yy,
+            u,
+            c,
+            work[3],
+            structure.group_ptr,
+            structure.group_cols,
+            structure.col_ptr,
+            structure.row_idx,
+            typical,
+            settings.fd_rel_step,
+            j,
+            work[0],
+            work[1],
+            work[2],
+        )
+        return j
+
+    atol = np.r_[np.full(28, 1e-2), np.full(4, 1e-10), np.full(4, 1e-7)]
+    chambers = [S.pk1, S.pk2, S.pk3, S.pk4]
+    worst = 0.0
+    for n in range(len(rows) - 1):
+        sol = solve_ivp(
+            f, (0.0, 0.01), y, method="Radau", jac=jac, args=(float(rows[n]),), rtol=1e-8, atol=atol
+        )
+        assert sol.success, sol.message
+        y = sol.y[:, -1]
+        worst = max(worst, float(np.abs(y[chambers] - ours.y[n + 1][chambers]).max()))
+    assert worst < 50.0  # Pa; an independent implementation is held to 2 kPa

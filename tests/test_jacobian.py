@@ -1,0 +1,71 @@
+"""The declared sparsity covers every dependency, and the colored Jacobian matches a plain one."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from emulator.model import coefficients, states
+from emulator.model.rhs import rhs
+from emulator.model.states import N_PRESSURES, N_STATES
+from emulator.solver.integrator import SolverSettings
+from emulator.solver.jacobian import Structure, fd_jacobian
+
+
+def _random_states(c, rng, n):
+    pa = c[coefficients.K.PA]
+    for _ in range(n):
+        y = np.empty(N_STATES)
+        y[:N_PRESSURES] = rng.uniform(pa, pa + 8e5, N_PRESSURES)
+        y[N_PRESSURES : N_PRESSURES + 4] = rng.uniform(-1e-5, 0.0201, 4)
+        y[N_PRESSURES + 4 :] = rng.uniform(-0.5, 0.5, 4)
+        yield y, rng.uniform(0.0, 0.02)
+
+
+def _column_jacobian(y, yh, c):
+    f0 = np.zeros(N_STATES)
+    rhs(y, yh, c, f0)
+    jac = np.zeros((N_STATES, N_STATES))
+    f1 = np.zeros(N_STATES)
+    for j in range(N_STATES):
+        yp = y.copy()
+        yp[j] += 1e-7 * max(abs(y[j]), 1e-3)
+        rhs(yp, yh, c, f1)
+        jac[:, j] = (f1 - f0) / (yp[j] - y[j])
+    return jac, f0
+
+
+def test_every_dependency_is_in_the_pattern(params):
+    c = coefficients.build(params)
+    structure = Structure()
+    rng = np.random.default_rng(7)
+    for y, yh in _random_states(c, rng, 300):
+        jac, _ = _column_jacobian(y, yh, c)
+        outside = (jac != 0.0) & ~structure.pattern
+        assert not outside.any(), [
+            (states.S(i).name, states.S(j).name) for i, j in zip(*np.nonzero(outside), strict=True)
+        ]
+
+
+def test_colors_share_no_row_and_are_few():
+    structure = Structure()
+    p = structure.pattern
+    for g in range(structure.n_colors):
+        cols = structure.group_cols[structure.group_ptr[g] : structure.group_ptr[g + 1]]
+        assert p[:, cols].sum(axis=1).max() <= 1
+    assert structure.n_colors <= 8
+
+
+def test_colored_jacobian_matches_column_by_column(params):
+    c = coefficients.build(params)
+    s = SolverSettings()
+    st = Structure()
+    typical = s.atol() * s.typical_over_atol
+    rng = np.random.default_rng(11)
+    work = np.zeros((3, N_STATES))
+    for y, yh in _random_states(c, rng, 20):
+        ref, f0 = _column_jacobian(y, yh, c)
+        jac = np.zeros((N_STATES, N_STATES))
+        fd_jacobian(y, yh, c, f0, st.group_ptr, st.group_cols, st.col_ptr, st.row_idx, typical,
+                    s.fd_rel_step, jac, work[0], work[1], work[2])  # fmt: skip
+        scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-300
+        assert np.max(np.abs(jac - ref) / scale) < 1e-3
