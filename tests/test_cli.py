@@ -100,3 +100,13 @@ def test_long_pipe_accepted_with_force(tmp_path):
     out = tmp_path / "o.csv"
     assert main(["simulate", "--pedal", "0:0", "--duration", "0.1", "--long-pipe-m", "12", "--force",
                  "--csv", str(out)]) == 0  # fmt: skip
+
+
+def test_output_files_get_ordinary_permissions(tmp_path):
+    import os
+
+    out = tmp_path / "perm.csv"
+    main(["simulate", "--pedal", "0:0", "--duration", "0.02", "--csv", str(out)])
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -91,3 +91,20 @@ def test_chamber_pressures_agree_with_scipy_radau(params):
         y = sol.y[:, -1]
         worst = max(worst, float(np.abs(y[chambers] - ours.y[n + 1][chambers]).max()))
     assert worst < 50.0  # Pa; an independent implementation is held to 2 kPa
+
+
+def test_default_tolerances_track_a_tight_run_through_rod_lift_off(params):
+    """Full apply and release: the rods hit and leave their covers, the discontinuities of eq. (30).
+
+    Without resolving those crossings with short steps, an L-stable step over
+    the stiff cover once shifted a lift-off by 5 ms: 3.3 kPa at one frame.
+    """
+    rows = pedal_rows(params, "0:0,0.1:0,0.15:100,1:100,1.1:0,2:0,2.1:60,3:60,3.2:0", 4.0)
+    tight = SolverSettings(rtol=1e-9, atol_pressure_pa=1e-3, atol_stroke_m=1e-11, atol_velocity_m_s=1e-8,
+                           h_floor_s=1e-13, event_step_s=1e-6)  # fmt: skip
+    ours = simulate(params, rows)
+    reference = simulate(params, rows, settings=tight)
+    chambers = [S.pk1, S.pk2, S.pk3, S.pk4]
+    strokes = [S.x1, S.x2, S.x3, S.x4]
+    assert reference.y[:, strokes].max() > 0.02 and reference.y[-1, strokes].max() < 1e-3  # on and off
+    assert np.abs(ours.y[:, chambers] - reference.y[:, chambers]).max() < 50.0  # Pa, every frame

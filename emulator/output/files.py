@@ -16,6 +16,9 @@ def atomic_write(path: str | Path, mode: str = "w", **kwargs: object) -> Iterato
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # as an ordinary open() would create it, not mkstemp's 0600
     try:
         with os.fdopen(fd, mode, **kwargs) as f:  # type: ignore[call-overload]
             yield f

@@ -33,6 +33,8 @@ class SolverSettings:
     h_initial_s: float = 1e-5
     #: A step this short is accepted even if its error estimate is too large [s] (see rodas.advance).
     h_floor_s: float = 1e-6
+    #: A step that moves a rod onto or off a cover may be at most this long [s] (see rodas.advance).
+    event_step_s: float = 1e-4
     #: Smallest step before the frame is given up (only steps that fail outright go below h_floor) [s].
     h_min_s: float = 1e-14
     #: Most steps (accepted or rejected) in one frame.
@@ -59,6 +61,8 @@ class FrameStats:
     rhs_evals: int
     jac_evals: int
     forced: int
+    dense_lu: int
+    events: int
 
 
 class Integrator:
@@ -82,7 +86,20 @@ class Integrator:
         s = self.settings
         self._atol = s.atol()
         self._typical = self._atol * s.typical_over_atol
-        self._structure = Structure()
+        st = Structure()
+        self._structure = st
+        self._jac_idx = (st.group_ptr, st.group_cols, st.col_ptr, st.row_idx)
+        lu = st.lu
+        self._lu_idx = (
+            lu.perm, lu.entries_ptr, lu.entries, lu.below_ptr, lu.below, lu.right_ptr, lu.right,
+            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper,
+        )  # fmt: skip
+        self._tol = np.zeros(rodas.N_TOL)
+        self._tol[rodas.TOL_RTOL] = s.rtol
+        self._tol[rodas.TOL_FD_STEP] = s.fd_rel_step
+        self._tol[rodas.TOL_H_FLOOR] = s.h_floor_s
+        self._tol[rodas.TOL_H_MIN] = s.h_min_s
+        self._tol[rodas.TOL_H_EVENT] = s.event_step_s
         self._jac, self._e_lu, self._piv, self._wv = rodas.allocate_work(N_STATES)
         self._stats = np.zeros(rodas.N_STATS)
         self.ctl = np.zeros(rodas.N_CTL)
@@ -96,14 +113,10 @@ class Integrator:
 
     def advance(self, yh_m: float) -> FrameStats:
         """Integrate one frame with plunger travel ``yh_m`` [m] held; returns its cost."""
-        st = self._structure
-        s = self.settings
         status = rodas.advance(
-            self.y, float(yh_m), self.frame_s, self.coefficients, self.ctl, self._stats,
-            self._atol, s.rtol, self._typical, s.fd_rel_step, s.h_floor_s, s.h_min_s,
-            s.max_steps_per_frame,
-            N_PRESSURES, st.group_ptr, st.group_cols, st.col_ptr, st.row_idx,
-            self._jac, self._e_lu, self._piv, self._wv,
+            self.y, float(yh_m), self.frame_s, self.coefficients, self.ctl, self._stats, self._tol,
+            self._atol, self._typical, self.settings.max_steps_per_frame, N_PRESSURES,
+            self._jac_idx, self._lu_idx, self._jac, self._e_lu, self._piv, self._wv,
         )  # fmt: skip
         if status != rodas.OK:
             reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"

@@ -13,6 +13,7 @@ from numba import njit
 
 from emulator.model.rhs import rhs
 from emulator.model.states import CHAMBERS, N_STATES, STROKES, VELOCITIES, S
+from emulator.solver import sparse_lu
 
 #: The five chambers whose pressures set the brake-valve pistons (41)-(44).
 _VALVE = (S.p11, S.p12, S.p13, S.p21, S.p22)
@@ -88,11 +89,13 @@ def color_columns(p: np.ndarray) -> np.ndarray:
 
 
 class Structure:
-    """Arrays the compiled finite-difference Jacobian walks (CSC pattern and color groups)."""
+    """Arrays the compiled solver walks: CSC pattern and color groups of the Jacobian, and the
+    symbolic LU of the Newton matrix."""
 
     def __init__(self) -> None:
         p = pattern()
         self.pattern = p
+        self.lu = sparse_lu.symbolic(p)
         colors = color_columns(p)
         self.n_colors = int(colors.max()) + 1
         order = np.argsort(colors, kind="stable")
@@ -122,10 +125,10 @@ def fd_jacobian(
 ) -> None:
     """Forward-difference Jacobian of :func:`emulator.model.rhs.rhs` at ``y`` into ``jac``.
 
+    Only the pattern's entries are written: the others stay as allocated (zero).
     ``f0`` = rhs(y); one rhs evaluation per color group. The step of column j
     is ``rel_step * max(|y_j|, typical_j)``, rounded so that y_j + step is exact.
     """
-    jac[:, :] = 0.0
     n_groups = group_ptr.shape[0] - 1
     for grp in range(n_groups):
         y_work[:] = y

@@ -19,7 +19,10 @@ import math
 import numpy as np
 from numba import njit
 
+from emulator.model.coefficients import KC, KC_STRIDE, K
 from emulator.model.rhs import rhs
+from emulator.model.states import S
+from emulator.solver import sparse_lu
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
 
@@ -48,13 +51,21 @@ FAC_MIN = 1.0 / 6.0
 FAC_MAX = 5.0
 ORDER_EXP = 0.25
 ERR_ACC_FLOOR = 1e-2
+#: A step refused for crossing a rod region boundary is retried this much shorter (at least h_event).
+FAC_MIN_EVENT = 0.1
 #: A step that would land within this fraction of the frame end is stretched to land on it.
 LANDING_SLACK = 1e-9
+
+ROD_X0 = int(S.x1)
 
 # Status codes of advance()
 OK = 0
 STEP_TOO_SMALL = 1
 TOO_MANY_STEPS = 2
+
+# Slots of the tolerance vector ``tol``
+TOL_RTOL, TOL_FD_STEP, TOL_H_FLOOR, TOL_H_MIN, TOL_H_EVENT = range(5)
+N_TOL = 5
 
 # Slots of the persistent controller state ``ctl``
 CTL_H = 0  # step size proposed for the next step [s]
@@ -69,23 +80,82 @@ ST_REJECTED = 1
 ST_RHS = 2
 ST_JAC = 3
 ST_FORCED = 4  # steps accepted at the floor step size despite an error norm > 1
-N_STATS = 5
+ST_DENSE = 5  # Newton matrices that needed the dense pivoted LU instead of the sparse one
+ST_EVENTS = 6  # steps refused because they crossed a rod region boundary with a long step
+N_STATS = 7
 
 # Rows of the work matrix ``wv`` (n_work x n)
-W_F0, W_K1, W_K2, W_K3, W_K4, W_K5, W_K6, W_YT, W_DY, W_YW, W_FW, W_DELTA, W_YNEW = range(13)
-N_WORK = 13
+W_F0, W_K1, W_K2, W_K3, W_K4, W_K5, W_K6, W_YT, W_DY, W_YW, W_FW, W_DELTA, W_YNEW, W_PERM = range(14)
+N_WORK = 14
 
 
 @njit(cache=True)
-def _stage_rhs(e_lu, piv, dy, acc, inv_h, kout) -> None:
+def rod_regions(y, c) -> int:
+    """The region of each rod (below 0, free, on the cover beyond s) as one number, eq. (30).
+
+    A step whose end lies in other regions than its start crossed a
+    discontinuity of the right-hand side (the covers' stiffness and damping
+    switch in or out); :func:`advance` resolves such crossings with short steps.
+    """
+    code = 0
+    for j in range(4):
+        x = y[ROD_X0 + j]
+        region = 0 if x < 0.0 else (2 if x > c[K.CHAMBER0 + j * KC_STRIDE + KC.S] else 1)
+        code = code * 3 + region
+    return code
+
+
+# Index tuples passed to the compiled code (see jacobian.Structure)
+JI_GROUP_PTR, JI_GROUP_COLS, JI_COL_PTR, JI_ROW_IDX = range(4)
+LI_PERM, LI_ENTRIES_PTR, LI_ENTRIES, LI_BELOW_PTR, LI_BELOW, LI_RIGHT_PTR, LI_RIGHT = range(7)
+LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER = range(7, 11)
+
+
+@njit(cache=True)
+def _factor(jac, fac, li, e_lu, piv, diag0) -> int:
+    """Factor E = fac I - J, rows and columns in the order li[LI_PERM].
+
+    Sparse without row exchanges when no pivot is cancelled; else dense
+    with partial pivoting. Returns 1 (sparse), 2 (dense) or 0 (singular).
+    """
+    perm = li[LI_PERM]
+    sparse_lu.load(jac, fac, perm, li[LI_ENTRIES_PTR], li[LI_ENTRIES], e_lu)
+    if sparse_lu.factor(e_lu, li[LI_BELOW_PTR], li[LI_BELOW], li[LI_RIGHT_PTR], li[LI_RIGHT], diag0):
+        return 1
+    n = jac.shape[0]
+    for ip in range(n):
+        i = perm[ip]
+        for jp in range(n):
+            e_lu[ip, jp] = -jac[i, perm[jp]]
+        e_lu[ip, ip] += fac
+    return 2 if lu_factor(e_lu, piv) else 0
+
+
+@njit(cache=True)
+def _solve(e_lu, piv, li, mode, b, tmp) -> None:
+    """b <- E^-1 b with the factors of :func:`_factor`."""
+    perm = li[LI_PERM]
+    n = b.shape[0]
+    for ip in range(n):
+        tmp[ip] = b[perm[ip]]
+    if mode == 1:
+        sparse_lu.solve(e_lu, li[LI_LOWER_PTR], li[LI_LOWER], li[LI_UPPER_PTR], li[LI_UPPER], tmp)
+    else:
+        lu_solve(e_lu, piv, tmp)
+    for ip in range(n):
+        b[perm[ip]] = tmp[ip]
+
+
+@njit(cache=True)
+def _stage(e_lu, piv, li, mode, dy, acc, inv_h, kout, tmp) -> None:
     """k = E^-1 (dy + acc / h); ``acc`` is sum_j c_ij k_j."""
     for i in range(dy.shape[0]):
         kout[i] = dy[i] + acc[i] * inv_h
-    lu_solve(e_lu, piv, kout)
+    _solve(e_lu, piv, li, mode, kout, tmp)
 
 
 @njit(cache=True)
-def _attempt(y, yh, c, h, jac, e_lu, piv, wv, atol, rtol) -> float:
+def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
     """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm."""
     n = y.shape[0]
     f0, k1, k2, k3, k4, k5, k6 = (
@@ -97,48 +167,46 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, wv, atol, rtol) -> float:
         wv[W_K5],
         wv[W_K6],
     )
-    yt, dy, acc, ynew = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW]
-    fac = 1.0 / (h * GAMMA)
-    for i in range(n):
-        for j in range(n):
-            e_lu[i, j] = -jac[i, j]
-        e_lu[i, i] += fac
-    if not lu_factor(e_lu, piv):
+    yt, dy, acc, ynew, tmp = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM]
+    mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, wv[W_DELTA])
+    if mode == 0:
         return math.inf
+    if mode == 2:
+        stats[ST_DENSE] += 1
     inv_h = 1.0 / h
 
     k1[:] = f0
-    lu_solve(e_lu, piv, k1)
+    _solve(e_lu, piv, li, mode, k1, tmp)
 
     for i in range(n):
         yt[i] = y[i] + A21 * k1[i]
         acc[i] = C21 * k1[i]
     rhs(yt, yh, c, dy)
-    _stage_rhs(e_lu, piv, dy, acc, inv_h, k2)
+    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k2, tmp)
 
     for i in range(n):
         yt[i] = y[i] + A31 * k1[i] + A32 * k2[i]
         acc[i] = C31 * k1[i] + C32 * k2[i]
     rhs(yt, yh, c, dy)
-    _stage_rhs(e_lu, piv, dy, acc, inv_h, k3)
+    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k3, tmp)
 
     for i in range(n):
         yt[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
         acc[i] = C41 * k1[i] + C42 * k2[i] + C43 * k3[i]
     rhs(yt, yh, c, dy)
-    _stage_rhs(e_lu, piv, dy, acc, inv_h, k4)
+    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k4, tmp)
 
     for i in range(n):
         yt[i] = y[i] + A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]
         acc[i] = C51 * k1[i] + C52 * k2[i] + C53 * k3[i] + C54 * k4[i]
     rhs(yt, yh, c, dy)
-    _stage_rhs(e_lu, piv, dy, acc, inv_h, k5)
+    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k5, tmp)
 
     for i in range(n):
         yt[i] += k5[i]  # the embedded solution of order 3
         acc[i] = C61 * k1[i] + C62 * k2[i] + C63 * k3[i] + C64 * k4[i] + C65 * k5[i]
     rhs(yt, yh, c, dy)
-    _stage_rhs(e_lu, piv, dy, acc, inv_h, k6)
+    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k6, tmp)
 
     err = 0.0
     for i in range(n):
@@ -153,22 +221,28 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, wv, atol, rtol) -> float:
 
 @njit(cache=True)
 def advance(
-    y, yh, duration, c, ctl, stats, atol, rtol, typical, rel_step, h_floor, h_min, max_steps,
-    n_pressures, group_ptr, group_cols, col_ptr, row_idx, jac, e_lu, piv, wv,
+    y, yh, duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures, ji, li, jac, e_lu, piv, wv,
 ) -> int:  # fmt: skip
     """Advance ``y`` in place by ``duration`` [s] with the input ``yh`` held.
 
+    ``tol``: (rtol, finite-difference relative step, h_floor, h_min); ``ji``,
+    ``li``: index tuples of the Jacobian and of the sparse LU (JI_*, LI_*).
     ``ctl`` keeps the step-size controller between frames; ``stats`` gets
     this frame's accepted/rejected steps and rhs/Jacobian evaluations. A step
     is refused (and retried smaller) if its error norm exceeds 1 or if it
     would make one of the first ``n_pressures`` states (absolute pressures)
-    non-positive. A finite step no longer than ``h_floor`` is accepted even
+    non-positive, or if it moved a rod into another region of eq. (30) in a
+    step longer than ``h_event``. A finite step no longer than ``h_floor`` is accepted even
     with an error norm above 1 (counted in stats[ST_FORCED]): a discontinuous
     right-hand side, such as the paper's switching relay exhaust chattering
     in sliding mode, would otherwise shrink the step without end. Returns
     OK, or STEP_TOO_SMALL / TOO_MANY_STEPS with ``y`` at the last accepted point.
     """
     f0, ynew = wv[W_F0], wv[W_YNEW]
+    rtol, rel_step, h_floor, h_min = tol[TOL_RTOL], tol[TOL_FD_STEP], tol[TOL_H_FLOOR], tol[TOL_H_MIN]
+    h_event = tol[TOL_H_EVENT]
+    regions = rod_regions(y, c)
+    group_ptr = ji[JI_GROUP_PTR]
     for k in range(N_STATS):
         stats[k] = 0.0
     t = 0.0
@@ -188,19 +262,23 @@ def advance(
         if need_jac:
             rhs(y, yh, c, f0)
             fd_jacobian(
-                y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical, rel_step,
-                jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
+                y, yh, c, f0, group_ptr, ji[JI_GROUP_COLS], ji[JI_COL_PTR], ji[JI_ROW_IDX], typical,
+                rel_step, jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
             )  # fmt: skip
             stats[ST_RHS] += 1 + group_ptr.shape[0] - 1
             stats[ST_JAC] += 1
             need_jac = False
-        err = _attempt(y, yh, c, h_step, jac, e_lu, piv, wv, atol, rtol)
+        err = _attempt(y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol, stats)
         stats[ST_RHS] += 5
         for i in range(n_pressures):
             if ynew[i] <= 0.0:
                 err = math.inf
         fac = min(FAC_MAX, max(FAC_MIN, (err**ORDER_EXP) / SAFE)) if err < math.inf else FAC_MAX
         h_new = h_step / fac
+        if err <= 1.0 and h_step > h_event and rod_regions(ynew, c) != regions:
+            err = 2.0  # crossed a rod region boundary in a long step: retry shorter
+            h_new = max(h_event, h_step * FAC_MIN_EVENT)
+            stats[ST_EVENTS] += 1
         forced = err > 1.0 and err < math.inf and h_step <= h_floor
         if forced:
             stats[ST_FORCED] += 1
@@ -214,6 +292,7 @@ def advance(
             ctl[CTL_ERR_ACC] = max(ERR_ACC_FLOOR, err)
             ctl[CTL_N_ACC] += 1.0
             y[:] = ynew
+            regions = rod_regions(y, c)
             t = duration if landing else t + h_step
             if rejected_last:
                 h_new = min(h_new, h_step)
