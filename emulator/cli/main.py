@@ -7,9 +7,9 @@ import sys
 from collections.abc import Sequence
 
 from emulator import __version__
-from emulator.cli import simulate
+from emulator.cli import run, simulate
 
-SUBCOMMANDS = (simulate,)
+SUBCOMMANDS = (simulate, run)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,63 @@
+"""The DBC: the single source of truth for identifiers, layouts, scaling, ranges and cycle times."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Message, Signal
+
+from emulator.bus import j1939
+
+#: The repository's DBC (the package is installed editable from the checkout).
+DEFAULT_DBC = Path(__file__).resolve().parents[2] / "dbc" / "brake_emulator.dbc"
+
+
+class DbcError(ValueError):
+    """A DBC that cannot serve the emulator."""
+
+
+def load(path: str | Path | None = None) -> cantools.database.can.Database:
+    """Load the DBC strictly (overlapping or overlong signals are refused)."""
+    path = Path(path) if path is not None else DEFAULT_DBC
+    try:
+        db = cantools.database.load_file(str(path), strict=True)
+    except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
+        raise DbcError(f"{path}: cannot load the DBC: {exc}") from None
+    return db
+
+
+@dataclass(frozen=True)
+class Raw:
+    """How a physical value becomes a raw field of a signal: clamped to the DBC range, rounded."""
+
+    scale: float
+    offset: float
+    low: int
+    high: int
+
+    @classmethod
+    def of(cls, signal: Signal) -> Raw:
+        scale, offset = float(signal.scale), float(signal.offset)
+        lo = signal.minimum if signal.minimum is not None else offset
+        hi = signal.maximum if signal.maximum is not None else offset + scale * (2**signal.length - 1)
+        return cls(scale, offset, round((lo - offset) / scale), round((hi - offset) / scale))
+
+    def encode(self, value: float) -> int:
+        raw = round((value - self.offset) / self.scale)
+        return min(max(raw, self.low), self.high)
+
+    def decode(self, raw: int) -> float:
+        return raw * self.scale + self.offset
+
+
+def message(db: cantools.database.can.Database, name: str) -> Message:
+    try:
+        return db.get_message_by_name(name)
+    except KeyError:
+        raise DbcError(f"the DBC has no message {name}") from None
+
+
+def pgn_of(msg: Message) -> int:
+    return j1939.pgn(msg.frame_id)

@@ -1,0 +1,119 @@
+"""Frames out: each message of the DBC packed from sensor readings, with counter and CRC.
+
+Which reading goes into which signal is data (:data:`LAYOUT`); everything
+else (identifiers, bit positions, scaling, ranges, cycle times) is read from
+the DBC. A signal mapped to ``None`` is sent as J1939 "not available" (all
+ones). Messages with ``Counter`` and ``CRC`` signals get an alive counter of
+their own and a CRC-8/SAE-J1850 in byte 7.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+import cantools
+
+from emulator.bus import dbc, e2e, j1939
+from emulator.bus.sensors import APPLICATION, Readings
+
+#: message -> signal -> sensor name (None: not available). Status messages are filled by the pipeline.
+LAYOUT: dict[str, dict[str, str | None]] = {
+    "CHAMBER_PRESSURES": {"PressureFL": "pk1", "PressureFR": "pk2", "PressureRL": "pk3", "PressureRR": "pk4"},
+    "CIRCUIT_PRESSURES_1": {"PressureZ1": "pz1", "PressureZ2": "pz2", "PressureZ3": "pz3", "PressureP12": "p12"},
+    "CIRCUIT_PRESSURES_2": {"PressureP22": "p22", "PressureP4": "p4", "PressureP2": "p2", "PressureTee": "pw"},
+    "ROD_STROKES": {"StrokeFL": "x1", "StrokeFR": "x2", "StrokeRL": "x3", "StrokeRR": "x4"},
+    "EBC3": {
+        "BrkAppPressHighRangeFrontAxleLeft": "pk1", "BrkAppPressHighRangeFrontAxleRight": "pk2",
+        "BrkAppPressHighRangeRearAxle1Left": "pk3", "BrkAppPressHighRangeRearAxle1Right": "pk4",
+        "BrkAppPressHighRangeRearAxle2Left": None, "BrkAppPressHighRangeRearAxle2Right": None,
+        "BrkAppPressHighRangeRearAxle3Left": None, "BrkAppPressHighRangeRearAxle3Right": None,
+    },
+    "B": {"BrakeApplicationPressure": APPLICATION, "BrakePrimaryPressure": "pz1", "BrakeSecondaryPressure": "pz2"},
+    "AIR1": {
+        "PneumaticSupplyPressure": "pz3", "ParkingAndOrTrailerAirPressure": None,
+        "ServiceBrakeCircuit1AirPress": "pz1", "ServiceBrakeCircuit2AirPress": "pz2",
+    },
+}  # fmt: skip
+STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS")
+
+
+@dataclass
+class _Field:
+    start: int
+    bits: int
+    raw: dbc.Raw
+
+
+@dataclass
+class _Outgoing:
+    name: str
+    frame_id: int
+    length: int
+    cycle_ms: int
+    fields: dict[str, _Field]
+    e2e: bool
+    counter: int = 0
+
+
+class Transmitter:
+    """Packs the emulator's messages; one alive counter per message."""
+
+    def __init__(self, db: cantools.database.can.Database, source_address: int) -> None:
+        self.source_address = source_address
+        self._out: dict[str, _Outgoing] = {}
+        for name in (*LAYOUT, *STATUS_MESSAGES):
+            msg = dbc.message(db, name)
+            if not msg.cycle_time:
+                raise dbc.DbcError(f"the DBC gives {name} no GenMsgCycleTime")
+            fields = {s.name: _Field(s.start, s.length, dbc.Raw.of(s)) for s in msg.signals}
+            has_e2e = "Counter" in fields and "CRC" in fields
+            if has_e2e and (fields["CRC"].start != 8 * e2e.CRC_BYTE or fields["CRC"].bits != 8):
+                raise dbc.DbcError(f"{name}.CRC must be byte {e2e.CRC_BYTE}")
+            self._out[name] = _Outgoing(name, j1939.with_source(msg.frame_id, source_address), msg.length,
+                                        int(msg.cycle_time), fields, has_e2e)  # fmt: skip
+        self.period_ms = min(o.cycle_ms for o in self._out.values())
+
+    def frame_id(self, name: str) -> int:
+        return self._out[name].frame_id
+
+    def due(self, frame: int, frame_ms: int) -> list[str]:
+        """Messages due at frame index ``frame`` (t = frame * frame_ms)."""
+        t_ms = frame * frame_ms
+        return [name for name, o in self._out.items() if t_ms % o.cycle_ms == 0]
+
+    def pack(self, name: str, values: dict[str, float], *, raw: dict[str, int] | None = None) -> bytearray:
+        """Payload of ``name`` from physical ``values`` (and ``raw`` overrides), counter and CRC set."""
+        o = self._out[name]
+        word = 0
+        for sig, f in o.fields.items():
+            if sig in ("Counter", "CRC") and o.e2e:
+                continue
+            if raw is not None and sig in raw:
+                r = raw[sig] & ((1 << f.bits) - 1)
+            elif sig in values:
+                r = f.raw.encode(values[sig])
+            else:
+                r = (1 << f.bits) - 1  # J1939: not available
+            word |= r << f.start
+        if o.e2e:
+            c = o.fields["Counter"]
+            word |= (o.counter % e2e.COUNTER_MODULUS) << c.start
+            o.counter = (o.counter + 1) % e2e.COUNTER_MODULUS
+        payload = bytearray(word.to_bytes(o.length, "little"))
+        return e2e.seal(payload) if o.e2e else payload
+
+    def frames(self, frame: int, frame_ms: int, readings: Readings,
+               status: Callable[[str], dict[str, float]]) -> list[can.Message]:  # fmt: skip
+        """Every message due at ``frame``, from the sensor ``readings`` and ``status(name)`` values."""
+        out = []
+        for name in self.due(frame, frame_ms):
+            if name in LAYOUT:
+                values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
+            else:
+                values = status(name)
+            data = self.pack(name, values)
+            out.append(can.Message(arbitration_id=self._out[name].frame_id, is_extended_id=True, data=data,
+                                   is_rx=False))  # fmt: skip
+        return out

@@ -1,0 +1,154 @@
+"""``emulator run``: the live ECU on a CAN bus, in real time."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+import can
+
+from emulator.bus import dbc
+from emulator.bus.demand import DemandConfig, Policy, Source
+from emulator.cli.bus_args import add_bus_arguments, describe, open_bus
+from emulator.cli.model_args import add_model_arguments, params_from_namespace
+from emulator.pipeline import tick as pipeline
+from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
+
+DEFAULT_SOURCE_ADDRESS = 0x80
+
+
+def _address(text: str) -> int:
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an address (e.g. 0x80 or 128)") from None
+    if not 0 <= value <= 0xFD:
+        raise argparse.ArgumentTypeError(f"{text}: a J1939 source address is 0x00-0xFD")
+    return value
+
+
+def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of the ECU shared by ``run`` and ``demo``."""
+    g = p.add_argument_group("ECU")
+    g.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
+    g.add_argument(
+        "--source-address",
+        type=_address,
+        default=DEFAULT_SOURCE_ADDRESS,
+        metavar="SA",
+        help="J1939 source address of the emulator's frames (default 0x80)",
+    )
+    g.add_argument(
+        "--timeout-ms",
+        type=int,
+        default=100,
+        metavar="MS",
+        help="demand timeout: no valid demand for longer applies the policy (default 100)",
+    )
+    g.add_argument(
+        "--timeout-policy",
+        choices=[p.value for p in Policy],
+        default=Policy.RELEASE.value,
+        help="on demand timeout: release (pedal 0, default) or hold the last valid demand",
+    )
+    g.add_argument(
+        "--demand",
+        choices=[s.value for s in Source],
+        default=Source.BRAKE_DEMAND.value,
+        help="demand message: our E2E-protected BRAKE_DEMAND (default) or J1939 EBC1 BrakePedalPosition",
+    )
+    g.add_argument(
+        "--demand-source",
+        type=_address,
+        action="append",
+        metavar="SA",
+        help="accept the demand only from this source address (repeatable; default any)",
+    )
+    add_model_arguments(p)
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "run",
+        help="run the live ECU on a CAN bus",
+        description="Receive BRAKE_DEMAND, integrate the air brake in real time and broadcast the "
+        "pressure-sensor frames every 10 ms (see the DBC). Ends after --duration or on SIGINT/SIGTERM "
+        "(exit 0, log complete) and prints the period-jitter statistics.",
+    )
+    add_bus_arguments(p)
+    p.add_argument("--duration", type=float, metavar="S", help="run this long (default: until stopped)")
+    p.add_argument(
+        "--cpu",
+        default="auto",
+        metavar="N",
+        help="pin the loop to CPU N; auto (default): the last CPU if there are two or more; none",
+    )
+    p.add_argument(
+        "--rt-priority",
+        default="auto",
+        metavar="N",
+        help="run the loop under SCHED_FIFO priority N; auto (default): 10 where permitted; none",
+    )
+    p.add_argument(
+        "--log",
+        metavar="PATH",
+        help="log the bus traffic with python-can's writers (candump .log, .asc, .blf by suffix)",
+    )
+    add_common_ecu_arguments(p)
+    p.set_defaults(func=_do_run)
+
+
+def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
+    params = params_from_namespace(ns)
+    db = dbc.load(ns.dbc)
+    if ns.timeout_ms <= 0:
+        raise ValueError(f"--timeout-ms {ns.timeout_ms}: must be positive")
+    config = DemandConfig(
+        timeout_ms=ns.timeout_ms,
+        policy=Policy(ns.timeout_policy),
+        source=Source(ns.demand),
+        allowed_sources=frozenset(ns.demand_source) if ns.demand_source else None,
+    )
+    return pipeline.build(params, db, source_address=ns.source_address, demand=config)
+
+
+def _do_run(args: argparse.Namespace) -> int:
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    ecu = ecu_from_namespace(args)
+    cpu = pin_cpu(args.cpu)
+    prio = realtime_priority(args.rt_priority)
+    bus = open_bus(args)
+    stop = threading.Event()
+
+    def _stop(signum: int, _frame: object) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    logger = can.Logger(args.log) if args.log else None
+    try:
+        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0, ecu.frame_ms))} "
+              f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
+              f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
+              + ("" if prio is None else f", SCHED_FIFO {prio}"), flush=True)  # fmt: skip
+        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger)
+        stats = loop.run()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if logger is not None:
+            logger.stop()
+        bus.shutdown()
+    print(stats.summary(), flush=True)
+    print(
+        f"demand: {ecu.demand.accepted} accepted, rejected "
+        + ", ".join(f"{r.value} {n}" for r, n in ecu.demand.rejected.items())
+        + f"; {ecu.ignored} other frames ignored; {ecu.solver_errors} solver errors",
+        flush=True,
+    )
+    if args.log:
+        print(f"wrote {args.log}", flush=True)
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,126 @@
+"""One clock-free tick carries a frame through the pipeline.
+
+frames in -> decoded demand -> plunger travel -> integrate one frame -> sensor
+readings -> frames out. The real-time loop, the offline runners and the tests
+all call :func:`tick`; only the loop knows the wall clock. A tick at frame
+index n applies the demand received up to now over [t_n, t_n+1) and returns
+the frames of the state at t_n+1, which the loop sends at wall time t_n+1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import can
+import cantools
+
+from emulator.bus import sensors
+from emulator.bus.demand import DemandConfig, DemandReceiver, Policy, Reason
+from emulator.bus.transmit import Transmitter
+from emulator.model.parameters import ParameterSet
+from emulator.runner.offline import make_integrator
+from emulator.solver.integrator import Integrator, SolverError, SolverSettings
+
+PEDAL_FULL_PCT = 100.0
+REJECT_SATURATION = 250  # J1939: 251-255 are reserved / not available
+DEMAND_AGE_NEVER_MS = 65535
+#: Received frames processed per tick at most; the rest wait (a babbling node cannot stall the loop).
+MAX_RX_PER_TICK = 2000
+
+
+@dataclass
+class Ecu:
+    """Everything that persists between ticks."""
+
+    integrator: Integrator
+    demand: DemandReceiver
+    tx: Transmitter
+    yh_full_m: float
+    frame_ms: int
+    control_enabled: bool = False
+    overruns: int = 0
+    solver_errors: int = 0
+    active_faults: int = 0
+    control_accepted: int = 0
+    control_refused: int = 0
+    ignored: int = 0
+    last_pedal_pct: float = 0.0
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def frame(self) -> int:
+        return self.integrator.frame_index
+
+
+def build(
+    params: ParameterSet,
+    db: cantools.database.can.Database,
+    *,
+    source_address: int = 0x80,
+    demand: DemandConfig | None = None,
+    settings: SolverSettings | None = None,
+) -> Ecu:
+    """An ECU at rest: the model's initial state, no demand received yet."""
+    tx = Transmitter(db, source_address)
+    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings)
+    receiver = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
+    return Ecu(integrator, receiver, tx, params.si("input.yh_full"), tx.period_ms)
+
+
+def _saturate(n: int) -> int:
+    return min(n, REJECT_SATURATION)
+
+
+def _status(ecu: Ecu, name: str) -> dict[str, float]:
+    n = ecu.frame
+    if name == "EMULATOR_STATUS":
+        age = ecu.demand.age_frames(n)
+        age_ms = DEMAND_AGE_NEVER_MS if age is None else min(age * ecu.frame_ms, DEMAND_AGE_NEVER_MS)
+        return {
+            "DemandState": int(ecu.demand.state(n)),
+            "TimeoutPolicy": 1 if ecu.demand.config.policy is Policy.HOLD else 0,
+            "ControlEnabled": 1 if ecu.control_enabled else 0,
+            "ActiveFaults": min(ecu.active_faults, 15),
+            "Overruns": _saturate(ecu.overruns),
+            "SimTime": ecu.integrator.t,
+            "DemandAge": age_ms,
+        }
+    r = ecu.demand.rejected
+    return {
+        "RejectedDlc": _saturate(r[Reason.DLC]),
+        "RejectedCrc": _saturate(r[Reason.CRC]),
+        "RejectedRepeated": _saturate(r[Reason.REPEATED]),
+        "RejectedJumped": _saturate(r[Reason.JUMPED]),
+        "RejectedRange": _saturate(r[Reason.RANGE]),
+        "RejectedSender": _saturate(r[Reason.SENDER]),
+        "ControlAccepted": _saturate(ecu.control_accepted),
+        "ControlRefused": _saturate(ecu.control_refused),
+    }
+
+
+def frames_now(ecu: Ecu) -> list[can.Message]:
+    """The frames due at the current frame index, for the current state."""
+    readings = sensors.read(ecu.integrator.y, ecu.integrator.coefficients)
+    return ecu.tx.frames(ecu.frame, ecu.frame_ms, readings, lambda name: _status(ecu, name))
+
+
+def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
+    """Take the frames received since the last tick, integrate one frame, return the frames to send."""
+    n = ecu.frame
+    for k, msg in enumerate(rx):
+        if k >= MAX_RX_PER_TICK:
+            break
+        if ecu.demand.handles(msg):
+            ecu.demand.receive(msg, n)
+        else:
+            ecu.ignored += 1
+    pedal = ecu.demand.pedal_pct(n)
+    ecu.last_pedal_pct = pedal
+    try:
+        ecu.integrator.advance(pedal / PEDAL_FULL_PCT * ecu.yh_full_m)
+    except SolverError as exc:  # keep the loop and simulated time going; the state stays where it got
+        ecu.solver_errors += 1
+        ecu.integrator.frame_index += 1
+        ecu.log.append(str(exc))
+    return frames_now(ecu)

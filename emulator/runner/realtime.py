@@ -1,0 +1,196 @@
+"""The real-time loop: the tick on absolute deadlines of a monotonic clock.
+
+Each period: wait for the deadline, send the frames the previous tick
+computed (the state at exactly this simulated time), drain what was received,
+tick, and move the deadline on by one period (``due += period``, never
+"now + period": drift-free over hours). Sending first keeps the send times as
+regular as the wake-ups; the compute time (up to ~1 ms in transients) never
+shows in the period. A tick that ends after its frames' deadline is an
+overrun: it is counted, and the loop catches up by running late ticks back to
+back, so simulated time never slips against the wall clock. Errors of the bus
+are counted, never fatal.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from emulator.pipeline.tick import Ecu, frames_now, tick
+from emulator.runner import heap
+
+NS = 1_000_000_000
+#: Sleep until this long before a deadline, then spin. On this machine time.sleep(9 ms) overshot by
+#: p50 0.17 ms, p99 0.6-0.8 ms, max 3-4 ms (a VM): the margin must cover the p99 (it costs ~20 % of
+#: one core at a 10 ms period).
+SPIN_NS = 2_000_000
+#: Received frames drained per tick at most (the rest wait for the next tick).
+MAX_DRAIN = 2000
+#: Frames remembered as just sent, to recognise their echo (udp_multicast delivers own frames back).
+ECHO_MEMORY = 64
+
+
+@dataclass
+class LoopStats:
+    """What the loop measured: send times [ns] and counters."""
+
+    period_ns: int
+    send_ns: list[int] = field(default_factory=list)
+    ticks: int = 0
+    overruns: int = 0
+    sent: int = 0
+    received: int = 0
+    echoes: int = 0
+    send_errors: int = 0
+
+    def period_deviation_ms(self) -> np.ndarray:
+        """|actual period - nominal period| of consecutive sends [ms]."""
+        t = np.asarray(self.send_ns, dtype=np.int64)
+        return np.abs(np.diff(t) - self.period_ns) / 1e6
+
+    def summary(self) -> str:
+        dev = self.period_deviation_ms()
+        if len(dev) == 0:
+            return f"{self.ticks} ticks, no periods measured"
+        return (
+            f"{self.ticks} ticks; period deviation p50 {np.median(dev):.3f} ms, p99 "
+            f"{np.percentile(dev, 99):.3f} ms, max {dev.max():.3f} ms; {self.overruns} overruns; "
+            f"{self.sent} frames sent, {self.received} received, {self.send_errors} send errors"
+        )
+
+
+def _wait_until(due_ns: int, spin_ns: int) -> None:
+    remaining = due_ns - time.perf_counter_ns()
+    if remaining > spin_ns:
+        time.sleep((remaining - spin_ns) / NS)
+    while time.perf_counter_ns() < due_ns:
+        pass
+
+
+@dataclass
+class RealTimeLoop:
+    """Runs ``ecu`` on ``bus`` until ``stop`` is set or ``duration_s`` of simulated time has passed."""
+
+    ecu: Ecu
+    bus: can.BusABC
+    duration_s: float | None = None
+    stop: threading.Event = field(default_factory=threading.Event)
+    on_frame: Callable[[can.Message], None] | None = None  # every frame sent or received (a logger)
+    spin_ns: int = SPIN_NS
+
+    def run(self) -> LoopStats:
+        ecu, bus = self.ecu, self.bus
+        period_ns = ecu.frame_ms * 1_000_000
+        stats = LoopStats(period_ns)
+        limit = None if self.duration_s is None else round(self.duration_s * 1000 / ecu.frame_ms)
+        ecu.integrator.warm_up()
+        heap.settle()
+        pending = frames_now(ecu)
+        self._sent: deque[tuple[int, bytes]] = deque(maxlen=ECHO_MEMORY)
+        self._stats = stats
+        due = time.perf_counter_ns() + period_ns
+        while not self.stop.is_set() and (limit is None or stats.ticks < limit):
+            _wait_until(due, self.spin_ns)
+            stats.send_ns.append(time.perf_counter_ns())
+            wall = time.time()
+            for msg in pending:
+                msg.timestamp = wall
+                try:
+                    bus.send(msg)
+                    stats.sent += 1
+                    self._sent.append((msg.arbitration_id, bytes(msg.data)))
+                except can.CanError:
+                    stats.send_errors += 1
+                    continue
+                if self.on_frame is not None:
+                    self.on_frame(msg)
+            rx = self._drain()
+            stats.received += len(rx)
+            pending = tick(ecu, rx)
+            stats.ticks += 1
+            due += period_ns
+            if time.perf_counter_ns() > due:
+                stats.overruns += 1
+                ecu.overruns = stats.overruns
+        return stats
+
+    def _drain(self) -> list[can.Message]:
+        rx: list[can.Message] = []
+        while len(rx) < MAX_DRAIN:
+            try:
+                msg = self.bus.recv(timeout=0.0)
+            except can.CanError:
+                break
+            if msg is None:
+                break
+            if (msg.arbitration_id, bytes(msg.data)) in self._sent:
+                self._stats.echoes += 1  # our own frame, delivered back by the bus
+                continue
+            rx.append(msg)
+            if self.on_frame is not None:
+                self.on_frame(msg)
+        return rx
+
+
+def pin_cpu(spec: str) -> int | None:
+    """Pin this process to one CPU: ``auto`` (the highest of its CPUs, if it has two or more), a number,
+    or ``none``. Returns the CPU, or None if not pinned.
+
+    Measured here, with a tester process on the other core: the send-period deviation went from
+    p99 0.8-2.7 ms unpinned to p99 0.01-0.03 ms pinned (the scheduler no longer migrates the loop).
+    """
+    import os
+
+    if spec == "none":
+        return None
+    cpus = sorted(os.sched_getaffinity(0))
+    if spec == "auto":
+        if len(cpus) < 2:
+            return None
+        cpu = cpus[-1]
+    else:
+        try:
+            cpu = int(spec)
+        except ValueError:
+            raise ValueError(f"--cpu {spec!r}: expected auto, none or a CPU number") from None
+        if cpu not in cpus:
+            raise ValueError(f"--cpu {cpu}: not one of this process's CPUs {cpus}")
+    os.sched_setaffinity(0, {cpu})
+    return cpu
+
+
+#: SCHED_FIFO priority of the loop with --rt-priority auto: above every ordinary task, below the
+#: kernel's own real-time threads (which default to 50).
+DEFAULT_RT_PRIORITY = 10
+
+
+def realtime_priority(spec: str) -> int | None:
+    """Run this process under SCHED_FIFO: ``auto`` (priority 10 if permitted), a priority, or ``none``.
+
+    Pinned and FIFO, with a tester on the same machine, the send-period deviation was p99
+    0.007-0.18 ms here; pinned only, a waking tester on the same CPU preempted the loop for 3.6 ms.
+    Returns the priority, or None if the process stays an ordinary one.
+    """
+    import os
+
+    if spec == "none":
+        return None
+    try:
+        prio = DEFAULT_RT_PRIORITY if spec == "auto" else int(spec)
+    except ValueError:
+        raise ValueError(f"--rt-priority {spec!r}: expected auto, none or 1-99") from None
+    if not 1 <= prio <= 99:
+        raise ValueError(f"--rt-priority {prio}: SCHED_FIFO priorities are 1-99")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (PermissionError, OSError):
+        if spec == "auto":
+            return None
+        raise
+    return prio
