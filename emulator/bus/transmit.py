@@ -21,21 +21,41 @@ from emulator.bus.sensors import APPLICATION, Readings
 #: message -> signal -> sensor name (None: not available). Status messages are filled by the pipeline.
 LAYOUT: dict[str, dict[str, str | None]] = {
     "CHAMBER_PRESSURES": {"PressureFL": "pk1", "PressureFR": "pk2", "PressureRL": "pk3", "PressureRR": "pk4"},
-    "CIRCUIT_PRESSURES_1": {"PressureZ1": "pz1", "PressureZ2": "pz2", "PressureZ3": "pz3", "PressureP12": "p12"},
-    "CIRCUIT_PRESSURES_2": {"PressureP22": "p22", "PressureP4": "p4", "PressureP2": "p2", "PressureTee": "pw"},
+    "CIRCUIT_PRESSURES_1": {
+        "PressureZ1": "pz1",
+        "PressureZ2": "pz2",
+        "PressureZ3": "pz3",
+        "PressureP12": "p12",
+    },
+    "CIRCUIT_PRESSURES_2": {
+        "PressureP22": "p22",
+        "PressureP4": "p4",
+        "PressureP2": "p2",
+        "PressureTee": "pw",
+    },
     "ROD_STROKES": {"StrokeFL": "x1", "StrokeFR": "x2", "StrokeRL": "x3", "StrokeRR": "x4"},
     "EBC3": {
-        "BrkAppPressHighRangeFrontAxleLeft": "pk1", "BrkAppPressHighRangeFrontAxleRight": "pk2",
-        "BrkAppPressHighRangeRearAxle1Left": "pk3", "BrkAppPressHighRangeRearAxle1Right": "pk4",
-        "BrkAppPressHighRangeRearAxle2Left": None, "BrkAppPressHighRangeRearAxle2Right": None,
-        "BrkAppPressHighRangeRearAxle3Left": None, "BrkAppPressHighRangeRearAxle3Right": None,
+        "BrkAppPressHighRangeFrontAxleLeft": "pk1",
+        "BrkAppPressHighRangeFrontAxleRight": "pk2",
+        "BrkAppPressHighRangeRearAxle1Left": "pk3",
+        "BrkAppPressHighRangeRearAxle1Right": "pk4",
+        "BrkAppPressHighRangeRearAxle2Left": None,
+        "BrkAppPressHighRangeRearAxle2Right": None,
+        "BrkAppPressHighRangeRearAxle3Left": None,
+        "BrkAppPressHighRangeRearAxle3Right": None,
     },
-    "B": {"BrakeApplicationPressure": APPLICATION, "BrakePrimaryPressure": "pz1", "BrakeSecondaryPressure": "pz2"},
+    "B": {
+        "BrakeApplicationPressure": APPLICATION,
+        "BrakePrimaryPressure": "pz1",
+        "BrakeSecondaryPressure": "pz2",
+    },
     "AIR1": {
-        "PneumaticSupplyPressure": "pz3", "ParkingAndOrTrailerAirPressure": None,
-        "ServiceBrakeCircuit1AirPress": "pz1", "ServiceBrakeCircuit2AirPress": "pz2",
+        "PneumaticSupplyPressure": "pz3",
+        "ParkingAndOrTrailerAirPressure": None,
+        "ServiceBrakeCircuit1AirPress": "pz1",
+        "ServiceBrakeCircuit2AirPress": "pz2",
     },
-}  # fmt: skip
+}
 STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS")
 
 

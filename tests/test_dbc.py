@@ -1,0 +1,108 @@
+"""The DBC: strict, J1939, standard PGNs and scaling, and every message round-trips."""
+
+from __future__ import annotations
+
+import cantools
+import pytest
+
+from emulator.bus import dbc, j1939
+from emulator.bus.transmit import LAYOUT, Transmitter
+
+OURS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
+
+
+@pytest.fixture(scope="module")
+def db():
+    return dbc.load()
+
+
+def test_loads_strictly_with_every_message(db):
+    names = {m.name for m in db.messages}
+    assert {
+        "BRAKE_DEMAND",
+        *OURS,
+        "EMULATOR_STATUS",
+        "EMULATOR_REJECTS",
+        "EBC3",
+        "B",
+        "AIR1",
+        "EBC1",
+    } <= names
+    cantools.database.load_file(str(dbc.DEFAULT_DBC), strict=True)  # raises on overlaps
+
+
+def test_j1939_identifiers_senders_and_cycle_times(db):
+    for m in db.messages:
+        assert m.is_extended_frame and m.length == 8 and m.protocol == "j1939", m.name
+    for name in ("BRAKE_DEMAND", *OURS):
+        assert db.get_message_by_name(name).cycle_time == 10
+    for name in ("EMULATOR_STATUS", "EMULATOR_REJECTS", "EBC3", "EBC1"):
+        assert db.get_message_by_name(name).cycle_time == 100
+    for name in ("B", "AIR1"):
+        assert db.get_message_by_name(name).cycle_time == 1000
+    for m in db.messages:
+        sender = "EBS" if m.name in ("BRAKE_DEMAND", "EBC1") else "EMU"
+        assert m.senders == [sender], m.name
+        assert j1939.source_address(m.frame_id) == (0x0B if sender == "EBS" else 0x80)
+    proprietary_b = [m for m in db.messages if m.name in ("BRAKE_DEMAND", *OURS, "EMULATOR_STATUS")]
+    for m in proprietary_b:
+        assert 0xFF00 <= j1939.pgn(m.frame_id) <= 0xFFFF, m.name
+
+
+@pytest.mark.parametrize(
+    ("name", "pgn", "signal", "scale", "maximum"),
+    [
+        ("EBC3", 65197, "BrkAppPressHighRangeFrontAxleLeft", 5, 1250),
+        ("B", 65274, "BrakePrimaryPressure", 4, 1000),
+        ("AIR1", 65198, "ServiceBrakeCircuit1AirPress", 8, 2000),
+        ("EBC1", 61441, "BrakePedalPosition", 0.4, 100),
+    ],
+)
+def test_standard_j1939_messages(db, name, pgn, signal, scale, maximum):
+    m = db.get_message_by_name(name)
+    assert j1939.pgn(m.frame_id) == pgn
+    s = m.get_signal_by_name(signal)
+    assert s.scale == scale and s.maximum == maximum and s.length == 8
+
+
+def test_resolution_and_e2e_fields(db):
+    demand = db.get_message_by_name("BRAKE_DEMAND")
+    assert demand.get_signal_by_name("PedalPosition").scale <= 0.1
+    assert (
+        demand.get_signal_by_name("PedalPosition").minimum,
+        demand.get_signal_by_name("PedalPosition").maximum,
+    ) == (0, 100)
+    for name in ("BRAKE_DEMAND", *OURS):
+        m = db.get_message_by_name(name)
+        counter, crc = m.get_signal_by_name("Counter"), m.get_signal_by_name("CRC")
+        assert counter.length == 4 and (crc.start, crc.length) == (56, 8)
+    for sig in db.get_message_by_name("CHAMBER_PRESSURES").signals[:4]:
+        assert sig.scale <= 0.25 and sig.unit == "kPa"
+
+
+def test_every_message_round_trips(db):
+    for m in db.messages:
+        values = {s.name: (s.minimum + s.maximum) / 2 if s.maximum is not None else 0 for s in m.signals}
+        decoded = m.decode(m.encode(values))
+        for s in m.signals:
+            assert decoded[s.name] == pytest.approx(values[s.name], abs=s.scale), (m.name, s.name)
+
+
+def test_transmitter_packs_what_cantools_decodes(db):
+    tx = Transmitter(db, 0x80)
+    readings = {"pk1": 123.4, "pk2": 0.0, "pk3": 999.9, "pk4": 1500.0}  # the last beyond the DBC range
+    values = {sig: readings[src] for sig, src in LAYOUT["CHAMBER_PRESSURES"].items()}
+    payload = tx.pack("CHAMBER_PRESSURES", values)
+    decoded = db.get_message_by_name("CHAMBER_PRESSURES").decode(bytes(payload))
+    assert decoded["PressureFL"] == pytest.approx(123.5)  # quantised to 0.25 kPa
+    assert decoded["PressureRL"] == pytest.approx(1000.0) and decoded["PressureRR"] == 1000.0  # clamped
+    assert decoded["Counter"] == 0
+    assert tx.pack("CHAMBER_PRESSURES", values)[6] & 0x0F == 1  # the counter advances per frame
+
+
+def test_source_address_is_configurable(db):
+    tx = Transmitter(db, 0x42)
+    assert j1939.source_address(tx.frame_id("CHAMBER_PRESSURES")) == 0x42
+    assert j1939.pgn(tx.frame_id("CHAMBER_PRESSURES")) == 0xFF20
+    with pytest.raises(ValueError, match="0x00-0xFD"):
+        Transmitter(db, 0xFE)

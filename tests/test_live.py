@@ -1,0 +1,165 @@
+"""The live ECU in real time: on python-can's virtual bus in one process, on udp_multicast across
+processes, and ended by SIGTERM with a complete log. Timing is not asserted (shared machines);
+behaviour, protocol and cadence in simulated time are."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from emulator.bus import dbc, e2e
+from emulator.bus.tester import DemandSender, decode
+from emulator.pipeline.tick import build
+from emulator.runner.realtime import RealTimeLoop
+
+GROUP = "239.74.163.2"
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def db():
+    return dbc.load()
+
+
+def _drive(bus, db, seconds: float, pedal, stop_after: float | None = None) -> list[can.Message]:
+    """Send BRAKE_DEMAND every 10 ms (pedal(t) %), collect everything received."""
+    sender = DemandSender(db)
+    got: list[can.Message] = []
+    t0 = time.monotonic()
+    due = t0
+    while (t := time.monotonic() - t0) < seconds:
+        if stop_after is None or t < stop_after:
+            bus.send(sender.frame(pedal(t)))
+        due += 0.01
+        while (left := due - time.monotonic()) > 0:
+            m = bus.recv(timeout=left)
+            if m is not None:
+                got.append(m)
+    return got
+
+
+def _by_name(db, msgs):
+    out: dict[str, list] = {}
+    for m in msgs:
+        d = decode(db, m)
+        if d is not None:
+            out.setdefault(d[0], []).append((m, d[1]))
+    return out
+
+
+def _check_cadence(frames):
+    counters = np.array([d["Counter"] for _, d in frames["CHAMBER_PRESSURES"]], dtype=int)
+    assert np.all(np.diff(counters) % 16 == 1), "a CHAMBER_PRESSURES frame was lost"
+    assert all(e2e.crc_ok(m.data) for m, _ in frames["CHAMBER_PRESSURES"])
+    sim = np.array([d["SimTime"] for _, d in frames["EMULATOR_STATUS"]])
+    assert np.allclose(np.diff(sim), 0.1)  # one status per 10 frames of 10 ms, in simulated time
+    ratio = len(frames["CHAMBER_PRESSURES"]) / len(frames["EMULATOR_STATUS"])
+    assert 9 <= ratio <= 11
+
+
+def test_live_on_the_virtual_bus(params, db):
+    channel = f"test-{uuid.uuid4()}"
+    ecu_bus = can.Bus(interface="virtual", channel=channel)
+    tester_bus = can.Bus(interface="virtual", channel=channel)
+    ecu = build(params, db)
+    stop = threading.Event()
+    loop = RealTimeLoop(ecu, ecu_bus, stop=stop, spin_ns=0)
+    result = {}
+    thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
+    thread.start()
+    try:
+        got = _drive(tester_bus, db, 2.0, lambda t: 100.0 if t > 0.4 else 0.0)
+    finally:
+        stop.set()
+        thread.join(10)
+        ecu_bus.shutdown()
+        tester_bus.shutdown()
+    frames = _by_name(db, got)
+    fl = [d["PressureFL"] for _, d in frames["CHAMBER_PRESSURES"]]
+    assert fl[0] == 0.0 and max(fl) > 500.0  # demand in, pressure responds
+    _check_cadence(frames)
+    assert result["stats"].ticks >= len(frames["CHAMBER_PRESSURES"])
+    assert ecu.demand.accepted > 100 and sum(ecu.demand.rejected.values()) == 0
+
+
+def _emulator(*args: str, log: Path | None = None, port: int) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
+           "--bus-kwargs", f"port={port}", *args]  # fmt: skip
+    if log is not None:
+        cmd += ["--log", str(log)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    line = proc.stdout.readline()  # the start-up line: compiled and on the bus
+    assert line.startswith("emulator on udp_multicast"), line + proc.stderr.read()
+    return proc
+
+
+def _port() -> int:
+    return random.randint(40000, 59999)  # a group port of its own: parallel runs do not meet
+
+
+def test_live_across_processes_on_udp_multicast(db, tmp_path):
+    port = _port()
+    proc = _emulator("--duration", "4", port=port)
+    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+    try:
+        got = _drive(bus, db, 4.5, lambda t: 100.0 if 0.5 < t < 2.5 else 0.0)
+    finally:
+        bus.shutdown()
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "period deviation p50" in out and "overruns" in out
+    frames = _by_name(db, got)
+    fl = np.array([d["PressureFL"] for _, d in frames["CHAMBER_PRESSURES"]])
+    rr = np.array([d["PressureRR"] for _, d in frames["CHAMBER_PRESSURES"]])
+    assert fl.max() > 700 and rr.max() > 700 and fl[-1] < 20 and rr[-1] < 20
+    _check_cadence(frames)
+
+
+def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
+    log = tmp_path / "run.log"
+    port = _port()
+    proc = _emulator(log=log, port=port)
+    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+    try:
+        _drive(bus, db, 1.5, lambda t: 60.0)
+    finally:
+        bus.shutdown()
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert f"wrote {log}" in out
+    messages = list(can.LogReader(str(log)))
+    assert len(messages) > 100
+    names = _by_name(db, messages)
+    assert {"BRAKE_DEMAND", "CHAMBER_PRESSURES", "EMULATOR_STATUS"} <= set(names)
+    assert log.read_text().endswith("\n")
+    decoded = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", str(dbc.DEFAULT_DBC)],
+        input=log.read_text(),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "CHAMBER_PRESSURES(" in decoded and "PressureFL:" in decoded
+
+
+def test_missing_vcan_says_how_to_create_it():
+    channel = "vcannope9"
+    proc = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "socketcan", "--channel",
+                           channel, "--duration", "1"], capture_output=True, text=True, cwd=REPO,
+                          env={**os.environ, "CAN_INTERFACE": "", "CAN_CHANNEL": ""})  # fmt: skip
+    assert proc.returncode == 2
+    assert f"ip link add dev {channel} type vcan; ip link set up {channel}" in proc.stderr
+    assert "--interface udp_multicast --channel 239.74.163.2" in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
