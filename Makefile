@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT := out
 
-.PHONY: demo test lint bench clean
+.PHONY: demo demo-offline test lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,10 +14,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# The live ECU with a built-in tester: on vcan0 when it exists, else on an embedded bus.
 demo: $(STAMP)
+	$(BIN)/emulator demo --out $(OUT)
+
+# The offline model over the same pedal profile, to CSV and PNG.
+demo-offline: $(STAMP)
 	$(BIN)/emulator simulate \
-	  --pedal "0:0,0.5:0,0.6:100,2.5:100,2.6:0,4:0,4.2:45,6:45,6.2:0" --duration 8 \
-	  --csv $(OUT)/demo.csv --plot $(OUT)/demo.png
+	  --pedal "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0" --duration 8 \
+	  --csv $(OUT)/simulate.csv --plot $(OUT)/simulate.png
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -110,3 +110,21 @@ def test_output_files_get_ordinary_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
+    from emulator.bus import dbc
+    from emulator.bus.demand import DemandReceiver
+
+    assert main(["demand", "--pedal", "37.5"]) == 0
+    lines = capsys.readouterr().out.split()
+    assert len(lines) == 16
+    import can
+
+    db = dbc.load()
+    rx = DemandReceiver(db)
+    for n, line in enumerate(lines * 2):  # wraps from counter 15 to 0
+        ident, data = line.split("#")
+        msg = can.Message(arbitration_id=int(ident, 16), is_extended_id=True, data=bytes.fromhex(data))
+        assert rx.receive(msg, n) is None
+    assert rx.pedal_pct(32) == pytest.approx(37.5)

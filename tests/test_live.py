@@ -163,3 +163,20 @@ def test_missing_vcan_says_how_to_create_it():
     assert f"ip link add dev {channel} type vcan; ip link set up {channel}" in proc.stderr
     assert "--interface udp_multicast --channel 239.74.163.2" in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_demo_runs_the_ecu_with_its_tester(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "emulator", "demo", "--embedded", "--out", str(tmp_path)],
+                          capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "CHAMBER_PRESSURES kPa" in out and "0CFF2080" in out
+    assert "rejected: dlc 1, crc 1, repeated 1" in out  # the tester's three malformed frames
+    peaks = [
+        float(line.split("FL")[1].split(",")[0])
+        for line in out.splitlines()
+        if "CHAMBER_PRESSURES kPa" in line
+    ]
+    assert max(peaks) > 700 and peaks[-1] < 5
+    assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    assert len(list(can.LogReader(str(tmp_path / "demo.log")))) > 3000

@@ -78,3 +78,27 @@ def write(trace: Trace, path: str | Path, title: str) -> None:
             fig.savefig(f, format="png", dpi=110)
     finally:
         plt.close(fig)
+
+
+def write_bus_trace(
+    times: list[float], series: dict[str, list[float]], pedal: list[float], path: str | Path, title: str
+) -> None:
+    """Chamber pressures as a receiver saw them on the bus, with the pedal demand; PNG, atomically."""
+    fig, ax = plt.subplots(figsize=(10, 5), constrained_layout=True)
+    for name, values in series.items():
+        ax.plot(times, values, "-" if name[-2] == "F" else "--", label=name.removeprefix("Pressure"))
+    ax.set_xlabel("time since the tester started [s]")
+    ax.set_ylabel("CHAMBER_PRESSURES [kPa gauge]")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8)
+    twin = ax.twinx()
+    twin.plot(times, pedal, color="k", lw=1, label="BRAKE_DEMAND pedal")
+    twin.set_ylabel("pedal [%]")
+    twin.set_ylim(-5, 105)
+    twin.legend(loc="upper right", fontsize=8)
+    try:
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
+    finally:
+        plt.close(fig)

@@ -1,0 +1,139 @@
+"""Live benchmark: CHAMBER_PRESSURES arrival timing at a separate receiving process, on udp_multicast.
+
+In one run, on one udp_multicast group and port of its own:
+  - ``emulator run`` (default options) for the duration,
+  - a demand driver sending BRAKE_DEMAND every 10 ms (full and partial applications, so the
+    integrator meets its transients),
+  - python-can's thread-based ``send_periodic`` of a static 10 ms frame, for comparison,
+  - a receiver that only receives and timestamps.
+Prints period deviation |period - 10 ms| p50/p99/max and missed frames for both senders.
+Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --seconds 600).
+
+    python benchmarks/bench_live.py [--seconds 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+GROUP = "239.74.163.2"
+STATIC_ID = 0x18FF9980  # not in the DBC: python-can's cyclic task's frame
+REPO = Path(__file__).resolve().parents[1]
+PEDAL = "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0,8:0"  # repeated every 8 s
+
+
+def _bus(port: int):
+    import can
+
+    return can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+
+
+def receiver(port: int, seconds: float) -> None:
+    from emulator.bus import dbc
+
+    db = dbc.load()
+    chamber_id = db.get_message_by_name("CHAMBER_PRESSURES").frame_id
+    bus = _bus(port)
+    arrivals: dict[str, list] = {"chamber": [], "counter": [], "static": []}
+    end = time.perf_counter() + seconds
+    while (left := end - time.perf_counter()) > 0:
+        msg = bus.recv(timeout=min(left, 0.5))
+        if msg is None:
+            continue
+        now = time.perf_counter()
+        if msg.arbitration_id == chamber_id:
+            arrivals["chamber"].append(now)
+            arrivals["counter"].append(msg.data[6] & 0x0F)
+        elif msg.arbitration_id == STATIC_ID:
+            arrivals["static"].append(now)
+    bus.shutdown()
+    print(json.dumps(arrivals))
+
+
+def driver(port: int, seconds: float) -> None:
+    from emulator.bus import dbc
+    from emulator.bus.tester import DemandSender
+    from emulator.inputs import profile
+
+    prof = profile.parse(PEDAL, option="bench", low=0, high=100, unit="%")
+    sender = DemandSender(dbc.load())
+    bus = _bus(port)
+    t0 = time.perf_counter()
+    k = 0
+    while (t := time.perf_counter() - t0) < seconds:
+        bus.send(sender.frame(prof.at(t % prof.times[-1])))
+        k += 1
+        time.sleep(max(0.0, t0 + k * 0.01 - time.perf_counter()))
+    bus.shutdown()
+
+
+def periodic(port: int, seconds: float) -> None:
+    import can
+
+    bus = _bus(port)
+    task = bus.send_periodic(can.Message(arbitration_id=STATIC_ID, is_extended_id=True, data=bytes(8)), 0.01)
+    time.sleep(seconds)
+    task.stop()
+    bus.shutdown()
+
+
+def _figures(t: list[float]) -> tuple[float, float, float]:
+    dev = np.abs(np.diff(np.asarray(t)) - 0.01) * 1e3
+    return float(np.median(dev)), float(np.percentile(dev, 99)), float(dev.max())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
+    ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.role:
+        {"receiver": receiver, "driver": driver, "periodic": periodic}[args.role](args.port, args.seconds)
+        return
+    port = random.randint(40000, 59999)
+    me = [sys.executable, __file__, "--port", str(port)]
+    emu = subprocess.Popen([sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast",
+                            "--channel", GROUP, "--bus-kwargs", f"port={port}"],
+                           stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
+    print(emu.stdout.readline().strip())  # compiled and on the bus
+    margin = 1.0
+    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin)],
+                          stdout=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(0.3)
+    helpers = [subprocess.Popen([*me, "--role", role, "--seconds", str(args.seconds)]) for role in
+               ("driver", "periodic")]  # fmt: skip
+    arrivals = json.loads(rx.communicate()[0])
+    for h in helpers:
+        h.wait()
+    emu.send_signal(2)
+    emu_out = emu.communicate(timeout=30)[0].strip().splitlines()
+    chamber, static = arrivals["chamber"], arrivals["static"]
+    counters = np.asarray(arrivals["counter"])
+    missed_chamber = int(np.sum((np.diff(counters) - 1) % 16))
+    expected_static = round((static[-1] - static[0]) / 0.01) + 1 if static else 0
+    e, s = _figures(chamber), _figures(static)
+    print(f"live run of {args.seconds:g} s on udp_multicast, receiver in its own process")
+    print(
+        f"emulator CHAMBER_PRESSURES:   {len(chamber)} frames, period deviation p50 {e[0]:.3f} ms, "
+        f"p99 {e[1]:.3f} ms, max {e[2]:.3f} ms; missed {missed_chamber}"
+    )
+    print(
+        f"python-can send_periodic:     {len(static)} frames, period deviation p50 {s[0]:.3f} ms, "
+        f"p99 {s[1]:.3f} ms, max {s[2]:.3f} ms; missed {max(0, expected_static - len(static))}"
+    )
+    print("emulator's own account: " + (emu_out[-3] if len(emu_out) >= 3 else " ".join(emu_out)))
+    ok = e[1] <= 1.0 and e[2] <= 2.0 and missed_chamber == 0
+    print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,157 @@
+"""``emulator demo``: the live ECU with a tester in the same command, on vcan0 or an embedded bus."""
+
+from __future__ import annotations
+
+import argparse
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import can
+
+from emulator.bus import dbc
+from emulator.bus.tester import DemandSender, decode
+from emulator.cli.bus_args import BusError
+from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
+from emulator.inputs import profile
+from emulator.output import plot
+from emulator.runner.realtime import RealTimeLoop
+
+#: The tester's pedal profile: full application, release, partial application, release.
+PEDAL = "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0"
+DURATION_S = 8.0
+#: Hostile frames the tester slips in (t [s], kind), to show the E2E checks at work.
+HOSTILE = ((3.0, "bad crc"), (3.1, "repeated counter"), (3.2, "short frame"))
+TRACE_EVERY_S = 0.5
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "demo",
+        help="the live ECU driven by a built-in tester (vcan0 if present, else an embedded bus)",
+        description="Runs the ECU in real time and, in the same process, a tester that plays a pedal "
+        "profile as BRAKE_DEMAND frames (and a few malformed ones); prints a decoded trace and writes "
+        "the bus log and a plot of what the tester received.",
+    )
+    p.add_argument("--channel", default="vcan0", help="SocketCAN channel to try first (default vcan0)")
+    p.add_argument("--embedded", action="store_true", help="use the embedded bus even if vcan0 exists")
+    p.add_argument("--out", default="out", metavar="DIR", help="where to write demo.log and demo.png")
+    add_common_ecu_arguments(p)
+    p.set_defaults(func=_do_demo)
+
+
+def _buses(args: argparse.Namespace) -> tuple[can.BusABC, can.BusABC, str, str]:
+    """(ECU's bus, tester's bus, description, channel label for the trace)."""
+    if not args.embedded:
+        try:
+            ecu_bus = can.Bus(interface="socketcan", channel=args.channel)
+            tester_bus = can.Bus(interface="socketcan", channel=args.channel)
+            return ecu_bus, tester_bus, f"socketcan {args.channel}", args.channel
+        except (OSError, can.CanError, ImportError):
+            pass
+    channel = f"demo-{uuid.uuid4()}"
+    why = "--embedded" if args.embedded else f"no {args.channel} here"
+    return (can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual", channel=channel),
+            f"the embedded bus (python-can virtual; {why})", "virtual")  # fmt: skip
+
+
+def _candump(msg: can.Message, channel: str, text: str) -> str:
+    data = " ".join(f"{b:02X}" for b in msg.data)
+    return f"  {channel}  {msg.arbitration_id:08X}   [{msg.dlc}]  {data}  ::  {text}"
+
+
+def _do_demo(args: argparse.Namespace) -> int:
+    ecu = ecu_from_namespace(args)
+    db = dbc.load(args.dbc)
+    try:
+        ecu_bus, tester_bus, where, label = _buses(args)
+    except (OSError, can.CanError) as exc:
+        raise BusError(f"cannot open a bus for the demo: {exc}") from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_path = out / "demo.log"
+    logger = can.Logger(str(log_path))
+    lock = threading.Lock()
+
+    def log(msg: can.Message) -> None:
+        with lock:
+            logger(msg)
+
+    stop = threading.Event()
+    loop = RealTimeLoop(ecu, ecu_bus, stop=stop, on_frame=log, spin_ns=0)  # threads share the GIL: no spin
+    stats_box: dict = {}
+    worker = threading.Thread(target=lambda: stats_box.setdefault("stats", loop.run()), daemon=True)
+    print(f"demo on {where}: the ECU and a tester playing pedal '{PEDAL}' for {DURATION_S:g} s", flush=True)
+    worker.start()
+    pedal = profile.parse(PEDAL, option="demo", low=0, high=100, unit="%")
+    sender = DemandSender(db)
+    times, series, pedal_sent = (
+        [],
+        {k: [] for k in ("PressureFL", "PressureFR", "PressureRL", "PressureRR")},
+        [],
+    )
+    hostile = list(HOSTILE)
+    next_trace = 0.0
+    try:
+        while worker.is_alive() and not _started(ecu):  # compiled and sending
+            time.sleep(0.01)
+        t0 = time.monotonic()
+        due = t0
+        while (t := time.monotonic() - t0) < DURATION_S:
+            frame = sender.frame(pedal.at(t))
+            tester_bus.send(frame)
+            if hostile and t >= hostile[0][0]:
+                _, kind = hostile.pop(0)
+                bad = sender.frame(pedal.at(t))
+                if kind == "bad crc":
+                    bad.data[7] ^= 0x5A
+                elif kind == "repeated counter":
+                    sender.counter = (sender.counter - 2) % 16
+                    bad = sender.frame(pedal.at(t))
+                else:
+                    bad = can.Message(
+                        arbitration_id=bad.arbitration_id, is_extended_id=True, data=bad.data[:6]
+                    )
+                tester_bus.send(bad)
+                print(f"  t={t:4.2f} s  tester sends a BRAKE_DEMAND with a {kind}", flush=True)
+            due += 0.01
+            while (left := due - time.monotonic()) > 0:
+                msg = tester_bus.recv(timeout=left)
+                if msg is None:
+                    continue
+                d = decode(db, msg)
+                if d is None or d[0] != "CHAMBER_PRESSURES":
+                    continue
+                times.append(time.monotonic() - t0)
+                pedal_sent.append(pedal.at(times[-1]))
+                for k in series:
+                    series[k].append(d[1][k])
+                if times[-1] >= next_trace:
+                    text = ", ".join(f"{k[8:]} {d[1][k]:6.1f}" for k in series)
+                    note = f"CHAMBER_PRESSURES kPa {text}  (pedal {pedal_sent[-1]:5.1f} %)"
+                    print(_candump(msg, label, note), flush=True)
+                    next_trace += TRACE_EVERY_S
+    finally:
+        stop.set()
+        worker.join(10)
+        with lock:
+            logger.stop()
+        ecu_bus.shutdown()
+        tester_bus.shutdown()
+    stats = stats_box.get("stats")
+    if stats is not None:
+        print("ECU: " + stats.summary())
+    rejected = ", ".join(f"{r.value} {n}" for r, n in ecu.demand.rejected.items() if n)
+    print(f"ECU: {ecu.demand.accepted} demand frames accepted; rejected: {rejected or 'none'}")
+    png = out / "demo.png"
+    plot.write_bus_trace(
+        times, series, pedal_sent, png, f"Live ECU on {where}: chamber pressures as received"
+    )
+    print(f"wrote {log_path} (candump -L format) and {png}")
+    return 0
+
+
+def _started(ecu) -> bool:
+    """True once the loop has compiled and run its first tick."""
+    return ecu.frame > 0
