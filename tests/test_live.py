@@ -180,3 +180,51 @@ def test_demo_runs_the_ecu_with_its_tester(tmp_path):
     assert max(peaks) > 700 and peaks[-1] < 5
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
     assert len(list(can.LogReader(str(tmp_path / "demo.log")))) > 3000
+
+
+class _FlakyBus(can.BusABC):
+    """A bus whose receive raises now and then, and whose send fails now and then."""
+
+    def __init__(self, channel: str) -> None:
+        self._inner = can.Bus(interface="virtual", channel=channel)
+        self._n = 0
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        self._n += 1
+        if self._n % 7 == 0:
+            raise ValueError("garbage datagram")
+        return self._inner.recv(timeout), False
+
+    def send(self, msg, timeout=None):
+        if msg.arbitration_id & 0xFF00 == 0x2500:  # every EMULATOR_REJECTS frame
+            raise OSError(105, "No buffer space available")
+        self._inner.send(msg, timeout)
+
+    def shutdown(self):
+        self._inner.shutdown()
+        super().shutdown()
+
+
+def test_bus_errors_are_counted_never_fatal(params, db):
+    channel = f"test-{uuid.uuid4()}"
+    bus = _FlakyBus(channel)
+    tester = can.Bus(interface="virtual", channel=channel)
+    ecu = build(params, db)
+    stop = threading.Event()
+    loop = RealTimeLoop(ecu, bus, duration_s=1.0, stop=stop, spin_ns=0)
+    result = {}
+    thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
+    thread.start()
+    try:
+        got = _drive(tester, db, 1.5, lambda t: 80.0)
+    finally:
+        thread.join(10)
+        bus.shutdown()
+        tester.shutdown()
+    stats = result["stats"]
+    assert stats.ticks == 100 and stats.receive_errors > 0 and stats.send_errors == 10
+    names = _by_name(db, got)
+    assert (
+        "EMULATOR_REJECTS" not in names and max(d["PressureFL"] for _, d in names["CHAMBER_PRESSURES"]) > 300
+    )

@@ -25,7 +25,7 @@ from emulator.solver.integrator import Integrator, SolverError, SolverSettings
 PEDAL_FULL_PCT = 100.0
 REJECT_SATURATION = 250  # J1939: 251-255 are reserved / not available
 DEMAND_AGE_NEVER_MS = 65535
-#: Received frames processed per tick at most; the rest wait (a babbling node cannot stall the loop).
+#: Received frames processed per tick at most (a babbling node cannot stall the pipeline).
 MAX_RX_PER_TICK = 2000
 
 

@@ -30,8 +30,9 @@ NS = 1_000_000_000
 #: p50 0.17 ms, p99 0.6-0.8 ms, max 3-4 ms (a VM): the margin must cover the p99 (it costs ~20 % of
 #: one core at a 10 ms period).
 SPIN_NS = 2_000_000
-#: Received frames drained per tick at most (the rest wait for the next tick).
-MAX_DRAIN = 2000
+#: Received frames drained per tick at most (the rest wait for the next tick): a flood of frames
+#: cannot cost more than a few milliseconds of a 10 ms frame. A busy real bus carries ~80 per frame.
+MAX_DRAIN = 400
 #: Frames remembered as just sent, to recognise their echo (udp_multicast delivers own frames back).
 ECHO_MEMORY = 64
 
@@ -48,6 +49,7 @@ class LoopStats:
     received: int = 0
     echoes: int = 0
     send_errors: int = 0
+    receive_errors: int = 0
 
     def period_deviation_ms(self) -> np.ndarray:
         """|actual period - nominal period| of consecutive sends [ms]."""
@@ -61,7 +63,8 @@ class LoopStats:
         return (
             f"{self.ticks} ticks; period deviation p50 {np.median(dev):.3f} ms, p99 "
             f"{np.percentile(dev, 99):.3f} ms, max {dev.max():.3f} ms; {self.overruns} overruns; "
-            f"{self.sent} frames sent, {self.received} received, {self.send_errors} send errors"
+            f"{self.sent} frames sent, {self.received} received, {self.send_errors} send errors, "
+            f"{self.receive_errors} receive errors"
         )
 
 
@@ -105,7 +108,7 @@ class RealTimeLoop:
                     bus.send(msg)
                     stats.sent += 1
                     self._sent.append((msg.arbitration_id, bytes(msg.data)))
-                except can.CanError:
+                except (can.CanError, OSError):
                     stats.send_errors += 1
                     continue
                 if self.on_frame is not None:
@@ -125,7 +128,8 @@ class RealTimeLoop:
         while len(rx) < MAX_DRAIN:
             try:
                 msg = self.bus.recv(timeout=0.0)
-            except can.CanError:
+            except Exception:  # a backend that chokes on what it received must not end the loop
+                self._stats.receive_errors += 1
                 break
             if msg is None:
                 break
