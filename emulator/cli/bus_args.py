@@ -62,5 +62,16 @@ def open_bus(ns: argparse.Namespace, **kwargs: object) -> can.BusABC:
         raise BusError(f"cannot open {ns.interface} bus {ns.channel}: {exc}{hint}") from None
 
 
+def source_address(text: str) -> int:
+    """argparse type of a J1939 source address, 0x00-0xFD, in any base Python reads (0x80, 128)."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an address (e.g. 0x80 or 128)") from None
+    if not 0 <= value <= 0xFD:
+        raise argparse.ArgumentTypeError(f"{text}: a J1939 source address is 0x00-0xFD")
+    return value
+
+
 def describe(ns: argparse.Namespace) -> str:
     return f"{ns.interface} {ns.channel}"

@@ -6,6 +6,7 @@ import argparse
 
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
+from emulator.cli.bus_args import source_address
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -19,7 +20,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--pedal", type=float, required=True, metavar="PCT", help="pedal position [%%] 0-100")
     p.add_argument(
         "--source-address",
-        type=lambda s: int(s, 0),
+        type=source_address,
         default=TESTER_SOURCE_ADDRESS,
         metavar="SA",
         help="source address of the frames (default 0x0B)",

@@ -11,22 +11,12 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy, Source
-from emulator.cli.bus_args import add_bus_arguments, describe, open_bus
+from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.pipeline import tick as pipeline
 from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
-
-
-def _address(text: str) -> int:
-    try:
-        value = int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an address (e.g. 0x80 or 128)") from None
-    if not 0 <= value <= 0xFD:
-        raise argparse.ArgumentTypeError(f"{text}: a J1939 source address is 0x00-0xFD")
-    return value
 
 
 def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,7 +25,7 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
     g.add_argument(
         "--source-address",
-        type=_address,
+        type=source_address,
         default=DEFAULT_SOURCE_ADDRESS,
         metavar="SA",
         help="J1939 source address of the emulator's frames (default 0x80)",
@@ -61,7 +51,7 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--demand-source",
-        type=_address,
+        type=source_address,
         action="append",
         metavar="SA",
         help="accept the demand only from this source address (repeatable; default any)",
