@@ -27,6 +27,7 @@ import numpy as np
 GROUP = "239.74.163.2"
 STATIC_ID = 0x18FF9980  # not in the DBC: python-can's cyclic task's frame
 REPO = Path(__file__).resolve().parents[1]
+EMU = ["-m", "emulator"]  # how to start the emulator
 PEDAL = "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0,8:0"  # repeated every 8 s
 
 
@@ -101,7 +102,7 @@ def main() -> None:
         return
     port = random.randint(40000, 59999)
     me = [sys.executable, __file__, "--port", str(port)]
-    emu = subprocess.Popen([sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast",
+    emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
                             "--channel", GROUP, "--bus-kwargs", f"port={port}"],
                            stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
     print(emu.stdout.readline().strip())  # compiled and on the bus
