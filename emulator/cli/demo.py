@@ -15,7 +15,6 @@ from emulator.bus.tester import DemandSender, decode
 from emulator.cli.bus_args import BusError
 from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
 from emulator.inputs import profile
-from emulator.output import plot
 from emulator.runner.realtime import RealTimeLoop
 
 #: The tester's pedal profile: full application, release, partial application, release.
@@ -145,6 +144,8 @@ def _do_demo(args: argparse.Namespace) -> int:
     rejected = ", ".join(f"{r.value} {n}" for r, n in ecu.demand.rejected.items() if n)
     print(f"ECU: {ecu.demand.accepted} demand frames accepted; rejected: {rejected or 'none'}")
     png = out / "demo.png"
+    from emulator.output import plot  # matplotlib: imported only when a figure is made
+
     plot.write_bus_trace(
         times, series, pedal_sent, png, f"Live ECU on {where}: chamber pressures as received"
     )

@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.inputs import profile
-from emulator.output import csv_trace, plot
+from emulator.output import csv_trace
 from emulator.runner.offline import FRAME_S, simulate
 
 PEDAL_FULL_PCT = 100.0
@@ -68,6 +68,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
             f"{params.name}: long pipes {params.si('pipes.pipe5_length'):g} m, supply "
             f"{params.si('supply.p_s') / 1e3:g} kPa, relay exhaust {params.option('relay_valve.exhaust')}"
         )
+        from emulator.output import plot  # matplotlib: imported only when a figure is made
+
         plot.write(trace, args.plot, title)
         print(f"wrote {args.plot}")
     pk = trace.y[:, [17, 18, 26, 27]] - trace.coefficients[0]
