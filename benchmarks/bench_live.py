@@ -61,18 +61,12 @@ def receiver(port: int, seconds: float) -> None:
 
 def driver(port: int, seconds: float) -> None:
     from emulator.bus import dbc
-    from emulator.bus.tester import DemandSender
+    from emulator.bus.tester import DemandSender, drive
     from emulator.inputs import profile
 
     prof = profile.parse(PEDAL, option="bench", low=0, high=100, unit="%")
-    sender = DemandSender(dbc.load())
     bus = _bus(port)
-    t0 = time.perf_counter()
-    k = 0
-    while (t := time.perf_counter() - t0) < seconds:
-        bus.send(sender.frame(prof.at(t % prof.times[-1])))
-        k += 1
-        time.sleep(max(0.0, t0 + k * 0.01 - time.perf_counter()))
+    drive(bus, DemandSender(dbc.load()), seconds, lambda t: prof.at(t % prof.times[-1]))
     bus.shutdown()
 
 

@@ -22,7 +22,7 @@ def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.
     """Plunger travel [m] per frame row for a pedal profile 't:percent,...'."""
     prof = profile.parse(breakpoints, option="test", low=0.0, high=100.0, unit="%")
     n = round(duration_s / FRAME_S)
-    return prof.scaled(params.si("input.yh_full") / 100.0).per_frame(n + 1, FRAME_S)
+    return prof.scaled(profile.plunger_m(1.0, params.si("input.yh_full"))).per_frame(n + 1, FRAME_S)
 
 
 @functools.cache

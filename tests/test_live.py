@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 import uuid
 from pathlib import Path
 
@@ -19,7 +18,7 @@ import numpy as np
 import pytest
 
 from emulator.bus import dbc, e2e
-from emulator.bus.tester import DemandSender, decode
+from emulator.bus.tester import DemandSender, decode, drive
 from emulator.pipeline.tick import build
 from emulator.runner.realtime import RealTimeLoop
 
@@ -32,20 +31,10 @@ def db():
     return dbc.load()
 
 
-def _drive(bus, db, seconds: float, pedal, stop_after: float | None = None) -> list[can.Message]:
+def _drive(bus, db, seconds: float, pedal) -> list[can.Message]:
     """Send BRAKE_DEMAND every 10 ms (pedal(t) %), collect everything received."""
-    sender = DemandSender(db)
     got: list[can.Message] = []
-    t0 = time.monotonic()
-    due = t0
-    while (t := time.monotonic() - t0) < seconds:
-        if stop_after is None or t < stop_after:
-            bus.send(sender.frame(pedal(t)))
-        due += 0.01
-        while (left := due - time.monotonic()) > 0:
-            m = bus.recv(timeout=left)
-            if m is not None:
-                got.append(m)
+    drive(bus, DemandSender(db), seconds, pedal, on_receive=lambda _t, m: got.append(m))
     return got
 
 

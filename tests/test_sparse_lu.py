@@ -11,7 +11,7 @@ from emulator.solver.jacobian import pattern
 
 def _li(sym: sparse_lu.Symbolic) -> tuple:
     return (sym.perm, sym.entries_ptr, sym.entries, sym.below_ptr, sym.below, sym.right_ptr, sym.right,
-            sym.lower_ptr, sym.lower, sym.upper_ptr, sym.upper)  # fmt: skip
+            sym.lower_ptr, sym.lower, sym.upper_ptr, sym.upper, sym.dense_ptr, sym.dense)  # fmt: skip
 
 
 def _solve(jac: np.ndarray, fac: float, sym: sparse_lu.Symbolic, b: np.ndarray) -> tuple[int, np.ndarray]:

@@ -7,6 +7,8 @@ packer), so tests cross-check the two.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import can
@@ -41,3 +43,35 @@ def decode(db: cantools.database.can.Database, msg: can.Message) -> tuple[str, d
         if j1939.pgn(m.frame_id) == j1939.pgn(msg.arbitration_id) and msg.is_extended_id:
             return m.name, m.decode(bytes(msg.data), decode_choices=False, scaling=True)
     return None
+
+
+def drive(
+    bus: can.BusABC,
+    sender: DemandSender,
+    seconds: float,
+    pedal: Callable[[float], float],
+    on_receive: Callable[[float, can.Message], None] | None = None,
+    extra: Callable[[float], list[can.Message]] | None = None,
+    period_s: float = 0.01,
+) -> None:
+    """Play a demand for ``seconds``: a BRAKE_DEMAND of ``pedal(t)`` % every period on absolute deadlines.
+
+    ``extra(t)`` may return further frames to send after each demand (malformed ones, say);
+    every frame received meanwhile goes to ``on_receive(t, msg)`` (t since the start [s]);
+    without it the tester only sends.
+    """
+    t0 = time.monotonic()
+    k = 0
+    while (t := time.monotonic() - t0) < seconds:
+        bus.send(sender.frame(pedal(t)))
+        for msg in extra(t) if extra is not None else ():
+            bus.send(msg)
+        k += 1
+        due = t0 + k * period_s
+        if on_receive is None:
+            time.sleep(max(0.0, due - time.monotonic()))
+            continue
+        while (left := due - time.monotonic()) > 0:
+            msg = bus.recv(timeout=left)
+            if msg is not None:
+                on_receive(time.monotonic() - t0, msg)

@@ -11,7 +11,7 @@ from pathlib import Path
 import can
 
 from emulator.bus import dbc
-from emulator.bus.tester import DemandSender, decode
+from emulator.bus.tester import DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
 from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
 from emulator.inputs import profile
@@ -95,42 +95,38 @@ def _do_demo(args: argparse.Namespace) -> int:
     try:
         while worker.is_alive() and not _started(ecu):  # compiled and sending
             time.sleep(0.01)
-        t0 = time.monotonic()
-        due = t0
-        while (t := time.monotonic() - t0) < DURATION_S:
-            frame = sender.frame(pedal.at(t))
-            tester_bus.send(frame)
-            if hostile and t >= hostile[0][0]:
-                _, kind = hostile.pop(0)
+
+        def malformed(t: float) -> list[can.Message]:
+            if not hostile or t < hostile[0][0]:
+                return []
+            _, kind = hostile.pop(0)
+            bad = sender.frame(pedal.at(t))
+            if kind == "bad crc":
+                bad.data[7] ^= 0x5A
+            elif kind == "repeated counter":
+                sender.counter = (sender.counter - 2) % 16
                 bad = sender.frame(pedal.at(t))
-                if kind == "bad crc":
-                    bad.data[7] ^= 0x5A
-                elif kind == "repeated counter":
-                    sender.counter = (sender.counter - 2) % 16
-                    bad = sender.frame(pedal.at(t))
-                else:
-                    bad = can.Message(
-                        arbitration_id=bad.arbitration_id, is_extended_id=True, data=bad.data[:6]
-                    )
-                tester_bus.send(bad)
-                print(f"  t={t:4.2f} s  tester sends a BRAKE_DEMAND with a {kind}", flush=True)
-            due += 0.01
-            while (left := due - time.monotonic()) > 0:
-                msg = tester_bus.recv(timeout=left)
-                if msg is None:
-                    continue
-                d = decode(db, msg)
-                if d is None or d[0] != "CHAMBER_PRESSURES":
-                    continue
-                times.append(time.monotonic() - t0)
-                pedal_sent.append(pedal.at(times[-1]))
-                for k in series:
-                    series[k].append(d[1][k])
-                if times[-1] >= next_trace:
-                    text = ", ".join(f"{k[8:]} {d[1][k]:6.1f}" for k in series)
-                    note = f"CHAMBER_PRESSURES kPa {text}  (pedal {pedal_sent[-1]:5.1f} %)"
-                    print(_candump(msg, label, note), flush=True)
-                    next_trace += TRACE_EVERY_S
+            else:
+                bad = can.Message(arbitration_id=bad.arbitration_id, is_extended_id=True, data=bad.data[:6])
+            print(f"  t={t:4.2f} s  tester sends a BRAKE_DEMAND with a {kind}", flush=True)
+            return [bad]
+
+        def received(t: float, msg: can.Message) -> None:
+            nonlocal next_trace
+            d = decode(db, msg)
+            if d is None or d[0] != "CHAMBER_PRESSURES":
+                return
+            times.append(t)
+            pedal_sent.append(pedal.at(t))
+            for k in series:
+                series[k].append(d[1][k])
+            if t >= next_trace:
+                text = ", ".join(f"{k[8:]} {d[1][k]:6.1f}" for k in series)
+                note = f"CHAMBER_PRESSURES kPa {text}  (pedal {pedal_sent[-1]:5.1f} %)"
+                print(_candump(msg, label, note), flush=True)
+                next_trace += TRACE_EVERY_S
+
+        drive(tester_bus, sender, DURATION_S, pedal.at, on_receive=received, extra=malformed)
     finally:
         stop.set()
         worker.join(10)

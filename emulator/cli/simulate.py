@@ -10,10 +10,11 @@ from tqdm import tqdm
 
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.inputs import profile
+from emulator.inputs.profile import PEDAL_FULL_PCT
+from emulator.model.coefficients import K
+from emulator.model.states import CHAMBERS
 from emulator.output import csv_trace
 from emulator.runner.offline import FRAME_S, simulate
-
-PEDAL_FULL_PCT = 100.0
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -45,7 +46,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
     yh_full = params.si("input.yh_full")
     if args.pedal is not None:
         prof = profile.parse(args.pedal, option="--pedal", low=0.0, high=PEDAL_FULL_PCT, unit="%")
-        prof = prof.scaled(yh_full / PEDAL_FULL_PCT)
+        prof = prof.scaled(profile.plunger_m(1.0, yh_full))
     else:
         prof = profile.parse(args.plunger_mm, option="--plunger-mm", low=0.0, high=yh_full * 1e3, unit="mm")
         prof = prof.scaled(1e-3)
@@ -72,6 +73,6 @@ def _do_simulate(args: argparse.Namespace) -> int:
 
         plot.write(trace, args.plot, title)
         print(f"wrote {args.plot}")
-    pk = trace.y[:, [17, 18, 26, 27]] - trace.coefficients[0]
+    pk = trace.y[:, list(CHAMBERS)] - trace.coefficients[K.PA]
     print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {np.max(pk) / 1e3:.1f} kPa gauge")
     return 0

@@ -14,6 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: [A-12]: 100 % pedal is the plunger travel ``input.yh_full`` of the parameter set, linear.
+PEDAL_FULL_PCT = 100.0
+
+
+def plunger_m(pedal_pct: float, yh_full_m: float) -> float:
+    """Plunger travel yh [m] for a pedal position [%] (assumption [A-12])."""
+    return pedal_pct / PEDAL_FULL_PCT * yh_full_m
+
 
 class ProfileError(ValueError):
     """A profile that cannot be used; the message names the item."""

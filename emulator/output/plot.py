@@ -25,8 +25,8 @@ CIRCUIT = (
 RESERVOIRS = ((S.pz1, "Z1"), (S.pz2, "Z2"), (S.pz3, "Z3"))
 
 
-def figure(trace: Trace, title: str, shade: list[tuple[float, float, str]] | None = None):
-    """A matplotlib figure of ``trace``; ``shade``: (start, end, label) windows to shade."""
+def figure(trace: Trace, title: str):
+    """A matplotlib figure of ``trace``."""
     t = trace.t
     pa = trace.coefficients[K.PA]
     y = trace.y
@@ -63,9 +63,6 @@ def figure(trace: Trace, title: str, shade: list[tuple[float, float, str]] | Non
     for a in axes:
         a.grid(True, alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
-        for start, end, label in shade or ():
-            a.axvspan(start, end, color="tab:red", alpha=0.12, label=None)
-            del label
     pedal.legend(loc="center right", fontsize=8)
     return fig
 

@@ -18,15 +18,13 @@ import cantools
 from emulator.bus import sensors
 from emulator.bus.demand import DemandConfig, DemandReceiver, Policy, Reason
 from emulator.bus.transmit import Transmitter
+from emulator.inputs.profile import plunger_m
 from emulator.model.parameters import ParameterSet
 from emulator.runner.offline import make_integrator
 from emulator.solver.integrator import Integrator, SolverError, SolverSettings
 
-PEDAL_FULL_PCT = 100.0
 REJECT_SATURATION = 250  # J1939: 251-255 are reserved / not available
 DEMAND_AGE_NEVER_MS = 65535
-#: Received frames processed per tick at most (a babbling node cannot stall the pipeline).
-MAX_RX_PER_TICK = 2000
 
 
 @dataclass
@@ -108,9 +106,7 @@ def frames_now(ecu: Ecu) -> list[can.Message]:
 def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
     """Take the frames received since the last tick, integrate one frame, return the frames to send."""
     n = ecu.frame
-    for k, msg in enumerate(rx):
-        if k >= MAX_RX_PER_TICK:
-            break
+    for msg in rx:  # the caller bounds how many (the real-time loop's drain)
         if ecu.demand.handles(msg):
             ecu.demand.receive(msg, n)
         else:
@@ -118,7 +114,7 @@ def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
     pedal = ecu.demand.pedal_pct(n)
     ecu.last_pedal_pct = pedal
     try:
-        ecu.integrator.advance(pedal / PEDAL_FULL_PCT * ecu.yh_full_m)
+        ecu.integrator.advance(plunger_m(pedal, ecu.yh_full_m))
     except SolverError as exc:  # keep the loop and simulated time going; the state stays where it got
         ecu.solver_errors += 1
         ecu.integrator.frame_index += 1

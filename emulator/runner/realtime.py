@@ -13,6 +13,7 @@ are counted, never fatal.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections import deque
@@ -86,17 +87,18 @@ class RealTimeLoop:
     stop: threading.Event = field(default_factory=threading.Event)
     on_frame: Callable[[can.Message], None] | None = None  # every frame sent or received (a logger)
     spin_ns: int = SPIN_NS
+    stats: LoopStats | None = field(default=None, init=False)
+    _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
 
     def run(self) -> LoopStats:
         ecu, bus = self.ecu, self.bus
         period_ns = ecu.frame_ms * 1_000_000
-        stats = LoopStats(period_ns)
+        stats = self.stats = LoopStats(period_ns)
+        self._sent.clear()
         limit = None if self.duration_s is None else round(self.duration_s * 1000 / ecu.frame_ms)
         ecu.integrator.warm_up()
         heap.settle()
         pending = frames_now(ecu)
-        self._sent: deque[tuple[int, bytes]] = deque(maxlen=ECHO_MEMORY)
-        self._stats = stats
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
@@ -129,12 +131,12 @@ class RealTimeLoop:
             try:
                 msg = self.bus.recv(timeout=0.0)
             except Exception:  # a backend that chokes on what it received must not end the loop
-                self._stats.receive_errors += 1
+                self.stats.receive_errors += 1
                 break
             if msg is None:
                 break
             if (msg.arbitration_id, bytes(msg.data)) in self._sent:
-                self._stats.echoes += 1  # our own frame, delivered back by the bus
+                self.stats.echoes += 1  # our own frame, delivered back by the bus
                 continue
             rx.append(msg)
             if self.on_frame is not None:
@@ -149,8 +151,6 @@ def pin_cpu(spec: str) -> int | None:
     Measured here, with a tester process on the other core: the send-period deviation went from
     p99 0.8-2.7 ms unpinned to p99 0.01-0.03 ms pinned (the scheduler no longer migrates the loop).
     """
-    import os
-
     if spec == "none":
         return None
     cpus = sorted(os.sched_getaffinity(0))
@@ -181,8 +181,6 @@ def realtime_priority(spec: str) -> int | None:
     0.007-0.18 ms here; pinned only, a waking tester on the same CPU preempted the loop for 3.6 ms.
     Returns the priority, or None if the process stays an ordinary one.
     """
-    import os
-
     if spec == "none":
         return None
     try:

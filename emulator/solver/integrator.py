@@ -92,7 +92,7 @@ class Integrator:
         lu = st.lu
         self._lu_idx = (
             lu.perm, lu.entries_ptr, lu.entries, lu.below_ptr, lu.below, lu.right_ptr, lu.right,
-            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper,
+            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper, lu.dense_ptr, lu.dense,
         )  # fmt: skip
         self._tol = np.zeros(rodas.N_TOL)
         self._tol[rodas.TOL_RTOL] = s.rtol

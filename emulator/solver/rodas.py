@@ -108,7 +108,7 @@ def rod_regions(y, c) -> int:
 # Index tuples passed to the compiled code (see jacobian.Structure)
 JI_GROUP_PTR, JI_GROUP_COLS, JI_COL_PTR, JI_ROW_IDX = range(4)
 LI_PERM, LI_ENTRIES_PTR, LI_ENTRIES, LI_BELOW_PTR, LI_BELOW, LI_RIGHT_PTR, LI_RIGHT = range(7)
-LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER = range(7, 11)
+LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER, LI_DENSE_PTR, LI_DENSE = range(7, 13)
 
 
 @njit(cache=True)
@@ -122,12 +122,7 @@ def _factor(jac, fac, li, e_lu, piv, diag0) -> int:
     sparse_lu.load(jac, fac, perm, li[LI_ENTRIES_PTR], li[LI_ENTRIES], e_lu)
     if sparse_lu.factor(e_lu, li[LI_BELOW_PTR], li[LI_BELOW], li[LI_RIGHT_PTR], li[LI_RIGHT], diag0):
         return 1
-    n = jac.shape[0]
-    for ip in range(n):
-        i = perm[ip]
-        for jp in range(n):
-            e_lu[ip, jp] = -jac[i, perm[jp]]
-        e_lu[ip, ip] += fac
+    sparse_lu.load(jac, fac, perm, li[LI_DENSE_PTR], li[LI_DENSE], e_lu)
     return 2 if lu_factor(e_lu, piv) else 0
 
 

@@ -48,6 +48,8 @@ class Symbolic:
     lower: np.ndarray
     upper_ptr: np.ndarray  # row i: columns j > i of U (back substitution)
     upper: np.ndarray
+    dense_ptr: np.ndarray  # row ip: every column, for the dense fallback's :func:`load`
+    dense: np.ndarray
     multiply_adds: int
 
 
@@ -69,12 +71,14 @@ def symbolic(pattern: np.ndarray) -> Symbolic:
     right = _csr([list(np.flatnonzero(a[k, k + 1 :]) + k + 1) for k in range(n)])
     lower = _csr([list(np.flatnonzero(a[i, :i])) for i in range(n)])
     upper = _csr([list(np.flatnonzero(a[i, i + 1 :]) + i + 1) for i in range(n)])
-    return Symbolic(perm, a, *entries, *below, *right, *lower, *upper, multiply_adds=work)
+    dense = _csr([list(range(n)) for _ in range(n)])
+    return Symbolic(perm, a, *entries, *below, *right, *lower, *upper, *dense, multiply_adds=work)
 
 
 @njit(cache=True)
 def load(jac, fac, perm, entries_ptr, entries, e) -> None:
-    """e <- fac I - J on the pattern of the factors, rows and columns in the order ``perm``."""
+    """e <- fac I - J on the entries listed per row (the factors' pattern, or every column),
+    rows and columns in the order ``perm``."""
     n = jac.shape[0]
     for ip in range(n):
         i = perm[ip]
