@@ -1,3 +1,49 @@
 """Virtual air-brake ECU / valve emulator on CAN."""
 
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
 __version__ = "0.1.0"
+
+#: Folders whose modules numba compiles (and inlines into one another).
+_COMPILED = ("model", "solver")
+
+
+def _numba_cache_dir() -> Path:
+    """A cache folder of numba's keyed on the source of every compiled module.
+
+    numba checks a cached function against its own file only: a function compiled
+    before one of its callees in another file changed stays cached, stale (seen here:
+    the frame integrator ran a superseded brake valve). Keying the folder on all the
+    compiled sources makes any edit start from a clean cache.
+    """
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for folder in _COMPILED:
+        for path in sorted((here / folder).glob("*.py")):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    key = f"numba-{digest.hexdigest()[:16]}"
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        return Path(base) / key
+    local = here / "__pycache__"
+    if os.access(here, os.W_OK):
+        return local / key
+    return Path.home() / ".cache" / "air-brake-ecu" / key
+
+
+def _configure_numba_cache() -> None:
+    os.environ["NUMBA_CACHE_DIR"] = str(_numba_cache_dir())
+    import sys
+
+    if "numba" in sys.modules:  # imported before us: make it read the variable again
+        from numba.core import config
+
+        config.reload_config()
+
+
+_configure_numba_cache()
