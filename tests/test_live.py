@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -36,6 +37,12 @@ def _drive(bus, db, seconds: float, pedal) -> list[can.Message]:
     got: list[can.Message] = []
     drive(bus, DemandSender(db), seconds, pedal, on_receive=lambda _t, m: got.append(m))
     return got
+
+
+def _wait_started(ecu, thread) -> None:
+    """Until the loop has compiled and run its first tick (a cold numba cache takes seconds)."""
+    while thread.is_alive() and ecu.frame == 0:
+        time.sleep(0.01)
 
 
 def _by_name(db, msgs):
@@ -68,6 +75,7 @@ def test_live_on_the_virtual_bus(params, db):
     thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
     thread.start()
     try:
+        _wait_started(ecu, thread)
         got = _drive(tester_bus, db, 2.0, lambda t: 100.0 if t > 0.4 else 0.0)
     finally:
         stop.set()
@@ -206,6 +214,7 @@ def test_bus_errors_are_counted_never_fatal(params, db):
     thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
     thread.start()
     try:
+        _wait_started(ecu, thread)
         got = _drive(tester, db, 1.5, lambda t: 80.0)
     finally:
         thread.join(10)
