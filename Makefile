@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT := out
 
-.PHONY: demo demo-offline test lint bench clean
+.PHONY: demo demo-offline test vcan-test lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,8 +24,15 @@ demo-offline: $(STAMP)
 	  --pedal "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0" --duration 8 \
 	  --csv $(OUT)/simulate.csv --plot $(OUT)/simulate.png
 
+# Everything; the SocketCAN tests (marker vcan) last and by name: natively on vcan0, else in a
+# virtme-ng guest, else skipped with the reason.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not vcan"
+	$(BIN)/python -m pytest -v -rs -m vcan
+
+# Only the SocketCAN tests.
+vcan-test: $(STAMP)
+	$(BIN)/python -m pytest -v -rs -m vcan
 
 lint: $(STAMP)
 	$(BIN)/ruff check emulator tests benchmarks

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 
 __version__ = "0.1.0"
@@ -30,10 +31,29 @@ def _numba_cache_dir() -> Path:
     base = os.environ.get("NUMBA_CACHE_DIR")
     if base:
         return Path(base) / key
-    local = here / "__pycache__"
-    if os.access(here, os.W_OK):
-        return local / key
-    return Path.home() / ".cache" / "air-brake-ecu" / key
+    candidates = (
+        here / "__pycache__",
+        Path.home() / ".cache" / "air-brake-ecu",
+        Path(tempfile.gettempdir()) / f"air-brake-ecu-{os.getuid()}",
+    )
+    for folder in candidates:
+        if _writable(folder / key):
+            return folder / key
+    return candidates[-1] / key  # numba will say it cannot cache there
+
+
+def _writable(folder: Path) -> bool:
+    """Whether files can be created in ``folder`` (made if missing).
+
+    Tried, not asked: ``os.access`` says yes to root on a read-only mount, such as the
+    host's files seen from a virtme-ng guest.
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
 
 
 def _configure_numba_cache() -> None:

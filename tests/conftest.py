@@ -30,3 +30,11 @@ def run_pedal(breakpoints: str, duration_s: float, overrides: tuple = (), draine
     """A cached run of the default set (with ``overrides``) over a pedal profile."""
     p = parameters.load().with_overrides(dict(overrides), force=True) if overrides else parameters.load()
     return simulate(p, pedal_rows(p, breakpoints, duration_s), drained=drained)
+
+
+def pytest_report_header(config) -> str:
+    import vcan_harness
+
+    place = vcan_harness.locate()
+    where = {"native": "natively", "vm": f"in a virtme-ng guest on {place.kernel}", "skip": "skipped"}
+    return f"vcan tests: {where[place.kind]} ({place.reason})"

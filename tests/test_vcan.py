@@ -1,0 +1,233 @@
+"""The emulator on real SocketCAN (vcan0), driven and watched with can-utils.
+
+One session (``vcan_session.sh``) runs where :mod:`vcan_harness` finds vcan0:
+on this machine, or in a virtme-ng guest booted on a Debian kernel. It starts
+``emulator run --interface socketcan --channel vcan0``, sends BRAKE_DEMAND
+frames one ``cansend`` each (full pedal, release, full pedal then silence),
+records with ``candump -L``, pipes candump into ``cantools decode``, and
+replays the recorded demand into a fresh emulator with ``canplayer -I``. The
+tests read those captures. Inside a software-emulated guest the timing is not
+representative, so they assert behaviour, counts in simulated time and a loose
+rate, not jitter.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+import vcan_harness as harness
+from conftest import run_pedal
+
+from emulator.bus import dbc, e2e, j1939
+from emulator.bus.demand import DemandState
+from emulator.bus.tester import decode
+from emulator.model.states import S
+
+pytestmark = pytest.mark.vcan
+
+PLACE = harness.locate()
+EMULATOR_SA = 0x80
+TEN_MS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
+CHAMBERS = ("PressureFL", "PressureFR", "PressureRL", "PressureRR")
+#: Released: every chamber below this [kPa gauge] (a rest chamber reads 0).
+RELEASED_KPA = 10.0
+#: Loosest accepted mean rate of a 10 ms message, as a fraction of 100 Hz: a
+#: software-emulated guest runs the loop late and catches up, natively it keeps time.
+RATE_FLOOR = {"vm": 0.5, "native": 0.95}
+#: How far the bus and the emulator may disagree on when a demand took effect, in 10 ms frames
+#: (the loop catches up in bursts in a software-emulated guest).
+SLACK_FRAMES = {"vm": 40, "native": 10}
+
+
+@dataclass
+class Run:
+    """One emulator run's capture: every frame in bus order, decoded by the DBC."""
+
+    messages: list[can.Message]
+    db: object
+
+    @cached_property
+    def decoded(self) -> list[tuple[can.Message, str, dict]]:
+        out = []
+        for m in self.messages:
+            d = decode(self.db, m)
+            if d is not None:
+                out.append((m, *d))
+        return out
+
+    def named(self, name: str) -> list[tuple[can.Message, dict]]:
+        return [(m, s) for m, n, s in self.decoded if n == name]
+
+    @cached_property
+    def demand_positions(self) -> list[int]:
+        """For each BRAKE_DEMAND frame, how many CHAMBER_PRESSURES frames preceded it."""
+        out, seen = [], 0
+        for _, name, _ in self.decoded:
+            if name == "CHAMBER_PRESSURES":
+                seen += 1
+            elif name == "BRAKE_DEMAND":
+                out.append(seen)
+        return out
+
+    @cached_property
+    def first_demand_row(self) -> int:
+        """The CHAMBER_PRESSURES row (10 ms of simulated time each) at which the first demand was
+        taken, from the emulator's own account: SimTime - DemandAge of its first VALID status.
+        (Positions in the capture lag in a guest: the loop catches up in bursts.)"""
+        for _, s in self.named("EMULATOR_STATUS"):
+            if s["DemandState"] == int(DemandState.VALID):
+                return round((s["SimTime"] - s["DemandAge"] / 1e3) / 0.01)
+        raise AssertionError("no EMULATOR_STATUS reports a valid demand")
+
+    @cached_property
+    def chambers(self) -> np.ndarray:
+        """Chamber pressures [kPa], one row per CHAMBER_PRESSURES frame (= per 10 ms of simulated time)."""
+        return np.array([[s[c] for c in CHAMBERS] for _, s in self.named("CHAMBER_PRESSURES")])
+
+
+@pytest.fixture(scope="module")
+def session(tmp_path_factory) -> Path:
+    if PLACE.kind == "skip":
+        pytest.skip(PLACE.reason)
+    out = tmp_path_factory.mktemp("vcan")
+    result = harness.run_session(out, PLACE)
+    notes = (out / "session.txt").read_text() if (out / "session.txt").exists() else "(no session notes)"
+    assert result.returncode == 0 and (out / "status").exists(), (
+        f"vcan session ({PLACE.kind}) failed, rc {result.returncode}\n{notes}\n"
+        f"{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    )
+    return out
+
+
+@pytest.fixture(scope="module")
+def db():
+    return dbc.load()
+
+
+@pytest.fixture(scope="module")
+def run_a(session, db) -> Run:
+    return Run(harness.read_capture(session / "a_all.log"), db)
+
+
+@pytest.fixture(scope="module")
+def run_b(session, db) -> Run:
+    return Run(harness.read_capture(session / "b_all.log"), db)
+
+
+def _phase_bounds(run: Run) -> tuple[int, int, int, int]:
+    """CHAMBER_PRESSURES rows at the first frame of each phase and at the last demand frame."""
+    pos = run.demand_positions
+    n = harness.PHASE_FRAMES
+    assert len(pos) == 3 * n, f"{len(pos)} BRAKE_DEMAND frames on the bus, {3 * n} sent"
+    return pos[0], pos[n], pos[2 * n], pos[-1]
+
+
+def test_where_it_ran(session):
+    """The session reports the kernel it ran on (the guest's when in a VM)."""
+    notes = (session / "session.txt").read_text()
+    assert "vcan0 up" in notes
+    if PLACE.kind == "vm":
+        version = Path(PLACE.kernel).name.removeprefix("vmlinuz-")
+        assert f"vcan0 up: {version}" in notes
+
+
+def test_pressure_frames_at_their_rate(run_a):
+    for name in TEN_MS:
+        frames = run_a.named(name)
+        span = frames[-1][0].timestamp - frames[0][0].timestamp
+        rate = (len(frames) - 1) / span
+        assert rate >= 100.0 * RATE_FLOOR[PLACE.kind], f"{name}: {rate:.1f} Hz over {span:.1f} s"
+    status = run_a.named("EMULATOR_STATUS")
+    sim = np.array([s["SimTime"] for _, s in status])
+    assert np.allclose(np.diff(sim), 0.1), "EMULATOR_STATUS is sent every 100 ms of simulated time"
+    ratio = len(run_a.named("CHAMBER_PRESSURES")) / len(status)
+    assert 9.0 <= ratio <= 11.0
+
+
+def test_crcs_and_counters_of_every_emulator_frame(run_a, run_b):
+    for run in (run_a, run_b):
+        for name in TEN_MS:
+            frames = run.named(name)
+            assert len(frames) > 100
+            assert all(j1939.source_address(m.arbitration_id) == EMULATOR_SA for m, _ in frames)
+            assert all(e2e.crc_ok(m.data) for m, _ in frames), f"{name}: a CRC does not match"
+            counters = np.array([s["Counter"] for _, s in frames], dtype=int)
+            assert np.all(np.diff(counters) % e2e.COUNTER_MODULUS == 1), f"{name}: a counter skipped"
+
+
+def test_cansend_frames_are_accepted(run_a):
+    """Frames built from the DBC (counter, CRC) and sent with cansend: none rejected."""
+    _phase_bounds(run_a)
+    last = run_a.named("EMULATOR_REJECTS")[-1][1]
+    assert {k: v for k, v in last.items() if v} == {}
+    states = {s["DemandState"] for _, s in run_a.named("EMULATOR_STATUS")}
+    assert int(DemandState.VALID) in states
+
+
+def test_pressures_rise_after_full_pedal_and_fall_after_release(run_a):
+    apply0, release0, apply2, _ = _phase_bounds(run_a)
+    p = run_a.chambers
+    assert np.all(p[apply0] < RELEASED_KPA), "chambers at rest before the first demand"
+    n = release0 - apply0
+    # The model offline, full pedal held for as many frames as the bus saw it; the bus's count is
+    # uncertain by a few frames (more in a guest), so the bound includes the model's change over those.
+    offline = run_pedal("0:100", n * 0.01 + 0.5)
+    chambers = [S.pk1, S.pk2, S.pk3, S.pk4]
+    kpa = (offline.y[:, chambers] - offline.params.si("air.p_a")) / 1e3
+    slack = SLACK_FRAMES[PLACE.kind]
+    near = kpa[max(0, n - slack) : n + slack + 1]
+    got = p[release0 - 1]
+    assert np.all(got > 0.5 * kpa.max()), f"after full pedal: {got} kPa"
+    assert np.all(got >= near.min(axis=0) - 2.0) and np.all(got <= near.max(axis=0) + 2.0), (got, kpa[n])
+    assert np.all(p[apply2 - 1] < RELEASED_KPA), "released after the release phase"
+
+
+def test_demand_timeout_releases(run_a):
+    last_demand = _phase_bounds(run_a)[3]
+    p = run_a.chambers
+    assert np.all(p[last_demand] > 100.0), "applied when the demand stops"
+    assert np.all(p[-1] < RELEASED_KPA), "released by the timeout policy"
+    status = run_a.named("EMULATOR_STATUS")
+    timed_out = [s for _, s in status if s["DemandState"] == int(DemandState.TIMED_OUT)]
+    assert timed_out, "EMULATOR_STATUS never reported the timeout"
+    assert timed_out[0]["DemandAge"] >= harness.TIMEOUT_MS[PLACE.kind]
+
+
+def test_canplayer_replay_gives_the_same_pressures(run_a, run_b):
+    """The BRAKE_DEMAND frames recorded in run A, replayed by canplayer into a fresh emulator."""
+    a0, b0 = run_a.first_demand_row, run_b.first_demand_row
+    pa, pb = run_a.chambers[a0:], run_b.chambers[b0:]
+    n = min(len(pa), len(pb))
+    slack = SLACK_FRAMES[PLACE.kind]
+    worst = 0.0
+    for i in range(n):
+        window = pa[max(0, i - slack) : i + slack + 1]
+        below = np.maximum(window.min(axis=0) - pb[i], 0.0)
+        above = np.maximum(pb[i] - window.max(axis=0), 0.0)
+        worst = max(worst, float(np.max(below + above)))
+    assert worst <= 2.0, f"replay leaves the original's band by {worst:.2f} kPa"
+    assert abs(pa.max() - pb.max()) <= 2.0, (pa.max(), pb.max())
+
+
+LINE = re.compile(r"\s([0-9A-F]{3,8})#([0-9A-F]*)\s.*::\s*(\w+)\(")
+
+
+def test_candump_piped_into_cantools_decode(session, db, run_a):
+    lines = (session / "a_decoded.txt").read_text().splitlines()
+    assert len(lines) == harness.DECODE_FRAMES
+    captured = {(m.arbitration_id, bytes(m.data)) for m in run_a.messages}
+    names = {}
+    for line in lines:
+        match = LINE.search(line)
+        assert match, f"not decoded: {line}"
+        frame_id, data, name = int(match[1], 16), bytes.fromhex(match[2]), match[3]
+        assert (frame_id, data) in captured
+        assert decode(db, can.Message(arbitration_id=frame_id, data=data, is_extended_id=True))[0] == name
+        names[name] = names.get(name, 0) + 1
+    assert set(TEN_MS) <= set(names)

@@ -1,0 +1,178 @@
+"""Where the SocketCAN tests run (vcan0 here, or a virtme-ng guest), and what they record.
+
+:func:`locate` decides: natively when vcan0 exists or can be made; else in a
+guest booted by virtme-ng with qemu (software emulation, KVM hung on these
+machines) on a Debian kernel that has the vcan module; else nowhere, with
+one line saying why. :func:`run_session` then runs ``vcan_session.sh`` there
+and returns the folder of captures for the tests to read.
+
+``EMULATOR_VCAN=native|vm|skip`` forces the choice.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+
+from emulator.bus import dbc, j1939
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
+
+REPO = Path(__file__).resolve().parents[1]
+SESSION = REPO / "tests" / "vcan_session.sh"
+CAN_UTILS = ("candump", "cansend", "canplayer")
+
+#: Demand timeout of the emulator in the session [ms]: cansend starts a process per
+#: frame, up to 300 ms apart in a software-emulated guest running the emulator.
+TIMEOUT_MS = {"native": 100, "vm": 1500}
+#: Pause between two cansend frames [s].
+PACE_S = 0.02
+#: Frames of each phase: full pedal, released, full pedal then silence.
+PHASE_FRAMES = 40
+#: Frames piped from candump into cantools decode.
+DECODE_FRAMES = 400
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where the session runs: ``kind`` native, vm or skip; for vm, the kernel image."""
+
+    kind: str
+    reason: str
+    kernel: str = ""
+    made_vcan0: bool = False
+
+
+def _ip_link(*args: str) -> bool:
+    ip = shutil.which("ip")
+    if ip is None:
+        return False
+    return subprocess.run([ip, "link", *args], capture_output=True).returncode == 0
+
+
+def _vng() -> str | None:
+    here = Path(sys.executable).parent / "vng"
+    return str(here) if here.exists() else shutil.which("vng")
+
+
+def vcan_kernels() -> list[str]:
+    """Kernel images under /boot whose modules include vcan, newest first."""
+    found = []
+    for image in sorted(glob.glob("/boot/vmlinuz-*"), reverse=True):
+        version = image.removeprefix("/boot/vmlinuz-")
+        if glob.glob(f"/lib/modules/{version}/kernel/drivers/net/can/vcan.ko*"):
+            found.append(image)
+    return found
+
+
+def locate() -> Place:
+    forced = os.environ.get("EMULATOR_VCAN", "")
+    if forced == "skip":
+        return Place("skip", "EMULATOR_VCAN=skip")
+    missing_utils = [u for u in CAN_UTILS if shutil.which(u) is None]
+    if missing_utils:
+        return Place("skip", f"can-utils missing ({', '.join(missing_utils)}): apt-get install can-utils")
+    if forced != "vm":
+        if _ip_link("show", "vcan0"):
+            return Place("native", "vcan0 exists")
+        if _ip_link("add", "dev", "vcan0", "type", "vcan"):
+            return Place("native", "vcan0 made here", made_vcan0=True)
+        if forced == "native":
+            return Place("skip", "EMULATOR_VCAN=native but vcan0 neither exists nor can be made")
+    lacking = []
+    if _vng() is None:
+        lacking.append("virtme-ng (pip install virtme-ng)")
+    if shutil.which("qemu-system-x86_64") is None:
+        lacking.append("qemu (apt-get install qemu-system-x86)")
+    if not Path("/bin/busybox").exists() and shutil.which("busybox") is None:
+        lacking.append("busybox (apt-get install busybox-static)")
+    kernels = vcan_kernels()
+    if not kernels:
+        lacking.append("a kernel with the vcan module (apt-get install linux-image-amd64)")
+    if lacking:
+        return Place("skip", "no vcan0 here and no VM: missing " + "; ".join(lacking))
+    return Place("vm", "no vcan0 here (kernel without CAN): in a virtme-ng guest", kernel=kernels[0])
+
+
+def demand_frames(sender: DemandSender, pedal_pct: float, count: int) -> list[str]:
+    """``count`` BRAKE_DEMAND frames in cansend syntax, counters continuing from ``sender``."""
+    out = []
+    for _ in range(count):
+        m = sender.frame(pedal_pct)
+        out.append(f"{m.arbitration_id:08X}#{bytes(m.data).hex().upper()}")
+    return out
+
+
+def prepare(out: Path, place: Place) -> None:
+    """The session's inputs in ``out``: config.sh and the three frame lists."""
+    db = dbc.load()
+    sender = DemandSender(db)
+    phases = {
+        "apply.txt": demand_frames(sender, 100.0, PHASE_FRAMES),
+        "release.txt": demand_frames(sender, 0.0, PHASE_FRAMES),
+        "apply_then_silence.txt": demand_frames(sender, 100.0, PHASE_FRAMES),
+    }
+    for name, frames in phases.items():
+        (out / name).write_text("\n".join(frames) + "\n")
+    demand_id = j1939.with_source(dbc.message(db, "BRAKE_DEMAND").frame_id, TESTER_SOURCE_ADDRESS)
+    config = {
+        "PYTHON": sys.executable,
+        "DBC": str(dbc.DEFAULT_DBC),
+        "PACE_S": str(PACE_S),
+        "TIMEOUT_MS": str(TIMEOUT_MS[place.kind]),
+        "SILENCE_S": str(3 * TIMEOUT_MS[place.kind] / 1000 + 1),
+        "MPLCONFIGDIR": str(out / "matplotlib"),  # cantools decode imports matplotlib
+        "START_LIMIT_S": "900" if place.kind == "vm" else "120",
+        "DECODE_FRAMES": str(DECODE_FRAMES),
+        "DEMAND_FILTER": f"{demand_id:08X}:1FFFFFFF",
+    }
+    if place.kind == "vm":
+        # The guest's CPU is not the host's: compile for a generic one, here, where it is fast.
+        config["NUMBA_CPU_NAME"] = "generic"
+        config["NUMBA_CACHE_DIR"] = str(out / "numba")
+    lines = [f"export {k}={shlex.quote(v)}" for k, v in config.items()]
+    (out / "config.sh").write_text("\n".join(lines) + "\n")
+
+
+def _precompile(out: Path) -> None:
+    env = dict(os.environ, NUMBA_CPU_NAME="generic", NUMBA_CACHE_DIR=str(out / "numba"))
+    code = (
+        "from emulator.model import parameters\n"
+        "from emulator.runner.offline import make_integrator\n"
+        "make_integrator(parameters.load()).warm_up()\n"
+    )
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)
+
+
+def run_session(out: Path, place: Place) -> subprocess.CompletedProcess:
+    """Run the session where ``place`` says; its files land in ``out``."""
+    prepare(out, place)
+    if place.kind == "native":
+        cmd = ["sh", str(SESSION), str(out)]
+        timeout = 600
+    else:
+        _precompile(out)
+        guest = f"sh {shlex.quote(str(SESSION))} {shlex.quote(str(out))}"
+        cmd = [
+            _vng(), "--run", place.kernel, "--disable-kvm", "--cpus", "2", "--memory", "2G",
+            "--rwdir", str(out), "--exec", guest,
+        ]  # fmt: skip
+        timeout = 1800
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=REPO)
+    finally:
+        if place.made_vcan0:
+            _ip_link("delete", "vcan0")
+
+
+def read_capture(path: Path) -> list[can.Message]:
+    """The frames of a ``candump -L`` file, read with python-can's reader of that format."""
+    return list(can.CanutilsLogReader(path))
