@@ -40,6 +40,11 @@ RELEASED_KPA = 10.0
 #: Loosest accepted mean rate of a 10 ms message, as a fraction of 100 Hz: a
 #: software-emulated guest runs the loop late and catches up, natively it keeps time.
 RATE_FLOOR = {"vm": 0.5, "native": 0.95}
+#: A chamber moving by more than this per 10 ms frame [kPa] is responding (quantization: 0.25 kPa) ...
+MOVING_KPA = 1.0
+#: ... after this many frames of standing still; a response is compared over this many frames.
+STILL_FRAMES = 20
+RESPONSE_FRAMES = 150
 #: How far the bus and the emulator may disagree on when a demand took effect, in 10 ms frames
 #: (the loop catches up in bursts in a software-emulated guest).
 SLACK_FRAMES = {"vm": 40, "native": 10}
@@ -199,20 +204,28 @@ def test_demand_timeout_releases(run_a):
     assert timed_out[0]["DemandAge"] >= harness.TIMEOUT_MS[PLACE.kind]
 
 
+def _responses(p: np.ndarray) -> list[int]:
+    """Rows where the chambers start to move after being still: the response to each demand change."""
+    moving = np.abs(np.diff(p, axis=0)).max(axis=1) > MOVING_KPA
+    return [i for i in range(1, len(moving)) if moving[i] and not moving[max(0, i - STILL_FRAMES) : i].any()]
+
+
 def test_canplayer_replay_gives_the_same_pressures(run_a, run_b):
-    """The BRAKE_DEMAND frames recorded in run A, replayed by canplayer into a fresh emulator."""
-    a0, b0 = run_a.first_demand_row, run_b.first_demand_row
-    pa, pb = run_a.chambers[a0:], run_b.chambers[b0:]
-    n = min(len(pa), len(pb))
-    slack = SLACK_FRAMES[PLACE.kind]
-    worst = 0.0
-    for i in range(n):
-        window = pa[max(0, i - slack) : i + slack + 1]
-        below = np.maximum(window.min(axis=0) - pb[i], 0.0)
-        above = np.maximum(pb[i] - window.max(axis=0), 0.0)
-        worst = max(worst, float(np.max(below + above)))
-    assert worst <= 2.0, f"replay leaves the original's band by {worst:.2f} kPa"
-    assert abs(pa.max() - pb.max()) <= 2.0, (pa.max(), pb.max())
+    """The BRAKE_DEMAND frames recorded in run A, replayed by canplayer into a fresh emulator.
+
+    Each demand change takes effect at a tick, and from there the pressures are the model's, so
+    the responses of the two runs match frame for frame once aligned at their starts. (When a
+    change lands in the emulator's simulated time depends on the bus timing, which a guest does
+    not keep: the alignment is per response, not one offset for the run.)
+    """
+    pa, pb = run_a.chambers, run_b.chambers
+    ra, rb = _responses(pa), _responses(pb)
+    assert len(ra) == len(rb) == 4, f"responses at rows {ra}, {rb}: expected apply, release, apply, release"
+    for ia, ib in zip(ra, rb, strict=True):
+        n = min(RESPONSE_FRAMES, len(pa) - ia, len(pb) - ib)
+        diff = np.abs(pa[ia : ia + n] - pb[ib : ib + n]).max()
+        assert diff <= 1.0, f"responses at rows {ia} (original) and {ib} (replay) differ by {diff:.2f} kPa"
+    assert np.abs(pa[ra[0] + RESPONSE_FRAMES] - pb[rb[0] + RESPONSE_FRAMES]).max() <= 1.0
 
 
 LINE = re.compile(r"\s([0-9A-F]{3,8})#([0-9A-F]*)\s.*::\s*(\w+)\(")
