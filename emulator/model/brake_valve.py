@@ -70,6 +70,9 @@ def displacements(
     else:
         y2 = clip((-fs2 - fs4) / (c2 + c4), a2, q2)  # (40)
 
+    if c[K.Y1_FIXED_ON] != 0.0 or c[K.Y2_FIXED_ON] != 0.0:
+        return stuck_displacements(y1, y2, c)
+
     if y1 >= y2 + a3:  # section 1 carries section 2 along
         num = drive - fs1 - fs2 + c2 * a3
         den = ch + c1 + c2
@@ -88,6 +91,25 @@ def displacements(
             y1 = min(yc, q1)
             y2 = clip(y1 - a3, 0.0, q2)
     return y1, y2
+
+
+@njit(cache=True)
+def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
+    """y1, y2 [m] when a piston is stuck (a fault, not in the paper).
+
+    ``y1``, ``y2``: each section's own displacement, (35)-(36) and (39)-(40).
+    A stuck piston stays where the fault holds it; to the other piston it is
+    a wall: piston 1 cannot advance beyond contact (y1 <= y2 + a3) with a
+    stuck piston 2, and a stuck piston 1 holds piston 2 at y2 >= y1 - a3.
+    """
+    a3 = c[K.CA3]
+    if c[K.Y1_FIXED_ON] != 0.0 and c[K.Y2_FIXED_ON] != 0.0:
+        return c[K.Y1_FIXED], c[K.Y2_FIXED]
+    if c[K.Y2_FIXED_ON] != 0.0:
+        y2 = c[K.Y2_FIXED]
+        return min(y1, y2 + a3), y2
+    y1 = c[K.Y1_FIXED]
+    return y1, clip(max(y2, y1 - a3), 0.0, c[K.Q2])
 
 
 @njit(cache=True)

@@ -22,6 +22,7 @@ from emulator.model.flow import (
     segment_flow_coefficient,
 )
 from emulator.model.parameters import ParameterSet
+from emulator.model.states import CHAMBERS, N_PRESSURES, S
 
 
 class K(IntEnum):
@@ -87,7 +88,15 @@ class K(IntEnum):
     YR_MAX = 57
     PSI_R = 58  # psi of f_rmax
     RELAY_SWITCHING = 59  # 1.0: paper's switching exhaust; 0.0: proportional [A-7]
-    CHAMBER0 = 60  # first slot of S1's block; S_j's block starts at CHAMBER0 + j * KC_STRIDE
+    # Fault slots (healthy: off); set only by emulator.faults.pneumatic
+    Y1_FIXED_ON = 60  # 1.0: brake-valve section 1's piston held at Y1_FIXED [m]
+    Y1_FIXED = 61
+    Y2_FIXED_ON = 62  # the same for section 2
+    Y2_FIXED = 63
+    RELAY_STUCK = 64  # RELAY_FREE, RELAY_STUCK_CLOSED or RELAY_STUCK_OPEN
+    AIR_SCALE = 65  # kappa R T of the air [m^2/s^2], for leak orifices (leak_psi)
+    CHOKE = 66  # the 0.654 of psi, likewise
+    CHAMBER0 = 67  # first slot of S1's block; S_j's block starts at CHAMBER0 + j * KC_STRIDE
 
 
 class KC(IntEnum):
@@ -104,7 +113,15 @@ class KC(IntEnum):
 
 
 KC_STRIDE = len(KC)
-N_COEFFICIENTS = int(K.CHAMBER0) + 4 * KC_STRIDE
+#: psi of a leak orifice from pressure state i to atmosphere is c[LEAK0 + i] (0: no leak) ...
+LEAK0 = int(K.CHAMBER0) + 4 * KC_STRIDE
+#: ... and c[VOLUME0 + i] the fixed volume of state i [m^3] (0 for the brake chambers: variable).
+VOLUME0 = LEAK0 + N_PRESSURES
+N_COEFFICIENTS = VOLUME0 + N_PRESSURES
+
+RELAY_FREE = 0.0
+RELAY_STUCK_CLOSED = 1.0  # inlet and exhaust shut
+RELAY_STUCK_OPEN = 2.0  # inlet fully open, exhaust shut
 
 
 def chamber_slot(j: int, offset: KC) -> int:
@@ -184,7 +201,26 @@ def build(params: ParameterSet) -> np.ndarray:
         c[chamber_slot(j, KC.M)] = v(bc + "m")
         c[chamber_slot(j, KC.P)] = v(bc + "P")
         c[chamber_slot(j, KC.S)] = v(bc + "s")
+
+    c[K.AIR_SCALE] = v("air.kappa") * v("air.R") * v("air.T")
+    c[K.CHOKE] = v("flow.choke_coefficient")
+    for states, slot in (
+        ((S.pz1,), K.VZ1), ((S.pz2,), K.VZ2), ((S.pz3,), K.VZ3),
+        ((S.pl11, S.pl12, S.pl13), K.VL5), ((S.pl21, S.pl22, S.pl23), K.VL6),
+        ((S.pl41, S.pl42, S.pl43), K.VL8), ((S.pl31, S.pl32, S.pl33), K.VL9),
+        ((S.p11,), K.V11), ((S.p12,), K.V12), ((S.p13,), K.V13), ((S.p21,), K.V21), ((S.p22,), K.V22),
+        ((S.pw,), K.VW), ((S.p1,), K.VR1), ((S.p2,), K.VR2), ((S.p4,), K.VR4),
+    ):  # fmt: skip
+        for state in states:
+            c[VOLUME0 + int(state)] = c[slot]
+    missing = [s.name for s in S if int(s) < N_PRESSURES and s not in CHAMBERS and c[VOLUME0 + int(s)] == 0.0]
+    assert not missing, f"no volume for {missing}"
     return c
+
+
+def leak_psi(c: np.ndarray, diameter_m: float) -> float:
+    """psi [m^3/s] of a round orifice of ``diameter_m`` [m] (MODEL.md section 3, mu = 1 as [A-3])."""
+    return c[K.CHOKE] * circle_area(diameter_m) * math.sqrt(c[K.AIR_SCALE])
 
 
 def supply_pressure_abs(params: ParameterSet) -> float:

@@ -4,6 +4,11 @@
 [m], held constant by the caller over a frame; ``c``: coefficient vector
 (:mod:`emulator.model.coefficients`). Flows q(a->b) = psi g(p_a, p_b) are in
 [Pa m^3/s]: dp/dt = q / V.
+
+Beyond the paper, for fault injection only: a leak orifice from any pressure
+state to atmosphere (psi in the coefficient vector, 0 when healthy, same flow
+law (45)), and valve pistons held in place (stuck valves). Healthy
+coefficients leave eqs. (1)-(46) exactly as they are.
 """
 
 from __future__ import annotations
@@ -12,9 +17,9 @@ import numpy as np
 from numba import njit
 
 from emulator.model import brake_valve, chambers, relay_valve
-from emulator.model.coefficients import K
+from emulator.model.coefficients import LEAK0, RELAY_STUCK_CLOSED, RELAY_STUCK_OPEN, VOLUME0, K
 from emulator.model.flow import g
-from emulator.model.states import CHAMBERS, S
+from emulator.model.states import CHAMBERS, N_PRESSURES, S
 
 #: State index of chamber S1..S4's pressure (a global array: a constant to numba).
 CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
@@ -39,6 +44,10 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
     p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
     yr = relay_valve.displacement(p4, p2, c)
     f_in, f_out = relay_valve.openings(yr, p4, p2, c)
+    if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:  # fault: piston stuck
+        f_in, f_out = 0.0, 0.0
+    elif c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
+        f_in, f_out = 1.0, 0.0
     q_di = c[K.PSI_R] * f_in * g(p1, p2, sh)
     q_oi = c[K.PSI_R] * f_out * g(p2, pa, sh)
     return q_d1, q_o1, q_d2, q_o2, q_di, q_oi
@@ -118,6 +127,12 @@ def rhs(y, yh: float, c, out) -> None:
     for j in range(4):
         k = CHAMBER_INDEX[j]
         pk, x, v = y[k], y[S.x1 + j], y[S.v1 + j]
-        out[k] = chambers.pressure_rate(inflow[j], pk, x, v, c, j)
+        leak = c[LEAK0 + k] * g(pk, pa, sh) if c[LEAK0 + k] != 0.0 else 0.0
+        out[k] = chambers.pressure_rate(inflow[j] - leak, pk, x, v, c, j)
         out[S.x1 + j] = v
         out[S.v1 + j] = chambers.rod_acceleration(pk, x, v, pa, c, j)
+
+    # Fault: leak orifices to atmosphere (psi 0 when healthy); chambers above, at their volume
+    for i in range(N_PRESSURES):
+        if c[LEAK0 + i] != 0.0 and c[VOLUME0 + i] != 0.0:
+            out[i] -= c[LEAK0 + i] * g(y[i], pa, sh) / c[VOLUME0 + i]

@@ -1,0 +1,124 @@
+"""Pneumatic faults: they act on the coefficient vector (the parameters seam), never in the solver.
+
+Each fault edits a copy of the healthy coefficients while it is active; the
+integrator sees a changed model from the next frame on, as it sees a changed
+pedal. The slots they use (leak orifices, fixed valve positions, a stuck
+relay piston) are part of the model, zero or off when healthy: see
+:mod:`emulator.model.coefficients`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from emulator.model.coefficients import (
+    KC,
+    LEAK0,
+    RELAY_FREE,
+    RELAY_STUCK_CLOSED,
+    RELAY_STUCK_OPEN,
+    K,
+    chamber_slot,
+    leak_psi,
+)
+from emulator.model.states import PRESSURES, S
+
+#: Long pipes and their last internal chamber (the far end); short pipes and the chamber they end in.
+LONG_PIPES: dict[int, S] = {5: S.pl13, 6: S.pl23, 8: S.pl43, 9: S.pl33}
+SHORT_PIPES: dict[int, S] = {10: S.pk1, 14: S.pk2, 18: S.p1, 20: S.pk3, 21: S.pk4}
+PIPE_PSI: dict[int, K] = {
+    5: K.PSI5, 6: K.PSI6, 8: K.PSI8, 9: K.PSI9,
+    10: K.PSI10, 14: K.PSI14, 18: K.PSI18, 20: K.PSI20, 21: K.PSI21,
+}  # fmt: skip
+RESERVOIRS: dict[str, S] = {"z1": S.pz1, "z2": S.pz2, "z3": S.pz3}
+PRESSURE_NAMES: tuple[str, ...] = tuple(s.name for s in PRESSURES)
+
+
+@dataclass(frozen=True)
+class Leak:
+    """An orifice of ``diameter_mm`` from pressure state ``at`` to atmosphere."""
+
+    at: str
+    diameter_mm: float
+
+    def apply(self, c: np.ndarray) -> None:
+        i = LEAK0 + int(S[self.at])
+        c[i] += leak_psi(c, self.diameter_mm * 1e-3)
+
+
+@dataclass(frozen=True)
+class PipeBlockage:
+    """Pipe ``pipe``'s flow coefficient scaled by ``factor`` (0: blocked, 1: healthy)."""
+
+    pipe: int
+    factor: float
+
+    def apply(self, c: np.ndarray) -> None:
+        c[PIPE_PSI[self.pipe]] *= self.factor
+
+
+@dataclass(frozen=True)
+class CircuitRupture:
+    """Pipe ``pipe`` broken near its far end: its last internal chamber (long pipes) or the
+    chamber it feeds (short pipes) vents to atmosphere through ``diameter_mm``."""
+
+    pipe: int
+    diameter_mm: float
+
+    def apply(self, c: np.ndarray) -> None:
+        state = LONG_PIPES.get(self.pipe) or SHORT_PIPES[self.pipe]
+        c[LEAK0 + int(state)] += leak_psi(c, self.diameter_mm * 1e-3)
+
+
+@dataclass(frozen=True)
+class ReservoirDrained:
+    """Reservoir ``reservoir`` (z1, z2, z3) emptied through its drain valve of ``diameter_mm``."""
+
+    reservoir: str
+    diameter_mm: float
+
+    def apply(self, c: np.ndarray) -> None:
+        c[LEAK0 + int(RESERVOIRS[self.reservoir])] += leak_psi(c, self.diameter_mm * 1e-3)
+
+
+@dataclass(frozen=True)
+class RelayStuck:
+    """The relay piston stuck: ``closed`` (inlet and exhaust shut) or ``open`` (inlet fully open)."""
+
+    position: str
+
+    def apply(self, c: np.ndarray) -> None:
+        c[K.RELAY_STUCK] = RELAY_STUCK_CLOSED if self.position == "closed" else RELAY_STUCK_OPEN
+
+
+@dataclass(frozen=True)
+class ValveSectionStuck:
+    """Brake-valve section ``section`` (1, 2) stuck: ``released`` (y = 0: exhaust open), ``lap``
+    (both channels shut) or ``applied`` (inlet fully open)."""
+
+    section: int
+    position: str
+
+    def apply(self, c: np.ndarray) -> None:
+        on, pos = (K.Y1_FIXED_ON, K.Y1_FIXED) if self.section == 1 else (K.Y2_FIXED_ON, K.Y2_FIXED)
+        lap = c[K.CA1] if self.section == 1 else c[K.CA2]
+        full = c[K.Q1] if self.section == 1 else c[K.Q2]
+        c[on] = 1.0
+        c[pos] = {"released": 0.0, "lap": lap, "applied": full}[self.position]
+
+
+@dataclass(frozen=True)
+class BrokenSpring:
+    """The return spring of brake chamber ``chamber`` (1-4: FL, FR, RL, RR) broken: stiffness 0."""
+
+    chamber: int
+
+    def apply(self, c: np.ndarray) -> None:
+        c[chamber_slot(self.chamber - 1, KC.C)] = 0.0
+
+
+def healthy(c: np.ndarray) -> bool:
+    """No pneumatic fault in ``c``."""
+    return bool(np.all(c[LEAK0 : LEAK0 + len(PRESSURES)] == 0.0)) and c[K.RELAY_STUCK] == RELAY_FREE
