@@ -41,10 +41,12 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
     for name in ("B", "AIR1"):
         assert db.get_message_by_name(name).cycle_time == 1000
     for m in db.messages:
-        sender = "EBS" if m.name in ("BRAKE_DEMAND", "EBC1") else "EMU"
+        sender = "EBS" if m.name in ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL") else "EMU"
         assert m.senders == [sender], m.name
         assert j1939.source_address(m.frame_id) == (0x0B if sender == "EBS" else 0x80)
-    proprietary_b = [m for m in db.messages if m.name in ("BRAKE_DEMAND", *OURS, "EMULATOR_STATUS")]
+    proprietary_b = [
+        m for m in db.messages if m.name in ("BRAKE_DEMAND", *OURS, "EMULATOR_STATUS", "EMULATOR_CONTROL")
+    ]
     for m in proprietary_b:
         assert 0xFF00 <= j1939.pgn(m.frame_id) <= 0xFFFF, m.name
 

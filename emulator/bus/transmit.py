@@ -17,6 +17,7 @@ import cantools
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.sensors import APPLICATION, Readings
+from emulator.faults.sensor import Indication
 
 #: message -> signal -> sensor name (None: not available). Status messages are filled by the pipeline.
 LAYOUT: dict[str, dict[str, str | None]] = {
@@ -77,6 +78,18 @@ class _Outgoing:
     counter: int = 0
 
 
+def indication_raw(f: _Field, indication: Indication) -> int:
+    """The raw field for a J1939 indication: all ones (not available), 0xFE in the top byte
+    (error), or the first raw value above the DBC maximum (out of range)."""
+    ones = (1 << f.bits) - 1
+    if indication is Indication.NOT_AVAILABLE:
+        return ones
+    error = (0xFE << (f.bits - 8)) if f.bits >= 8 else ones - 1
+    if indication is Indication.ERROR:
+        return error
+    return min(f.raw.high + 1, error - 1)
+
+
 class Transmitter:
     """Packs the emulator's messages; one alive counter per message."""
 
@@ -125,15 +138,22 @@ class Transmitter:
         return e2e.seal(payload) if o.e2e else payload
 
     def frames(self, frame: int, frame_ms: int, readings: Readings,
-               status: Callable[[str], dict[str, float]]) -> list[can.Message]:  # fmt: skip
-        """Every message due at ``frame``, from the sensor ``readings`` and ``status(name)`` values."""
+               status: Callable[[str], dict[str, float]],
+               indications: dict[str, Indication] | None = None) -> list[can.Message]:  # fmt: skip
+        """Every message due at ``frame``, from the sensor ``readings`` and ``status(name)`` values;
+        a sensor in ``indications`` sends that indication instead of its reading."""
         out = []
         for name in self.due(frame, frame_ms):
+            raw = None
             if name in LAYOUT:
                 values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
+                if indications:
+                    fields = self._out[name].fields
+                    raw = {sig: indication_raw(fields[sig], indications[src])
+                           for sig, src in LAYOUT[name].items() if src in indications}  # fmt: skip
             else:
                 values = status(name)
-            data = self.pack(name, values)
+            data = self.pack(name, values, raw=raw)
             out.append(can.Message(arbitration_id=self._out[name].frame_id, is_extended_id=True, data=data,
                                    is_rx=False))  # fmt: skip
         return out

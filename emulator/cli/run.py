@@ -14,6 +14,7 @@ from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.pipeline import tick as pipeline
+from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
 from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
@@ -86,6 +87,19 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="PATH",
         help="log the bus traffic with python-can's writers (candump .log, .asc, .blf by suffix)",
     )
+    g = p.add_argument_group("fault injection at run time (EMULATOR_CONTROL, see `emulator faults`)")
+    g.add_argument(
+        "--allow-control",
+        action="store_true",
+        help="act on EMULATOR_CONTROL frames (default: refuse and count them)",
+    )
+    g.add_argument(
+        "--control-source",
+        type=source_address,
+        action="append",
+        metavar="SA",
+        help="accept EMULATOR_CONTROL only from this source address (repeatable; default 0x0B and 0xF9)",
+    )
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_run)
 
@@ -101,7 +115,17 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
         source=Source(ns.demand),
         allowed_sources=frozenset(ns.demand_source) if ns.demand_source else None,
     )
-    return pipeline.build(params, db, source_address=ns.source_address, demand=config)
+    control = ControlConfig(
+        enabled=bool(getattr(ns, "allow_control", False)),
+        allowed_sources=frozenset(ns.control_source)
+        if getattr(ns, "control_source", None)
+        else DEFAULT_SOURCES,
+    )
+    return pipeline.build(params, db, source_address=ns.source_address, demand=config, control=control)
+
+
+def _print_log(line: str) -> None:
+    print(line, flush=True)
 
 
 def _do_run(args: argparse.Namespace) -> int:
@@ -124,7 +148,9 @@ def _do_run(args: argparse.Namespace) -> int:
               f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
               f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
               + ("" if prio is None else f", SCHED_FIFO {prio}"), flush=True)  # fmt: skip
-        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger)
+        control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
+        print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
+        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log)
         stats = loop.run()
     finally:
         for s, handler in previous.items():
@@ -136,7 +162,8 @@ def _do_run(args: argparse.Namespace) -> int:
     print(
         f"demand: {ecu.demand.accepted} accepted, rejected "
         + ", ".join(f"{r.value} {n}" for r, n in ecu.demand.rejected.items())
-        + f"; {ecu.ignored} other frames ignored; {ecu.solver_errors} solver errors",
+        + f"; {ecu.ignored} other frames ignored; {ecu.solver_errors} solver errors; "
+        f"EMULATOR_CONTROL {ecu.control.accepted} accepted, {ecu.control.refused} refused",
         flush=True,
     )
     if args.log:

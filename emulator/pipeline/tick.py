@@ -1,7 +1,9 @@
 """One clock-free tick carries a frame through the pipeline.
 
-frames in -> decoded demand -> plunger travel -> integrate one frame -> sensor
-readings -> frames out. The real-time loop, the offline runners and the tests
+frames in -> [demand seam] -> decoded demand (and EMULATOR_CONTROL) -> plunger
+travel -> [parameters seam] -> integrate one frame -> sensor readings ->
+[sensors seam] -> frames out -> [frames seam]. The seams are where the active
+faults of ``Ecu.faults`` act (:mod:`emulator.faults`). The real-time loop, the offline runners and the tests
 all call :func:`tick`; only the loop knows the wall clock. A tick at frame
 index n applies the demand received up to now over [t_n, t_n+1) and returns
 the frames of the state at t_n+1, which the loop sends at wall time t_n+1.
@@ -18,8 +20,11 @@ import cantools
 from emulator.bus import sensors
 from emulator.bus.demand import DemandConfig, DemandReceiver, Policy, Reason
 from emulator.bus.transmit import Transmitter
+from emulator.faults.injector import FaultSet
+from emulator.faults.sensor import Indication
 from emulator.inputs.profile import plunger_m
 from emulator.model.parameters import ParameterSet
+from emulator.pipeline.control import ControlConfig, ControlReceiver
 from emulator.runner.offline import make_integrator
 from emulator.solver.integrator import Integrator, SolverError, SolverSettings
 
@@ -34,21 +39,31 @@ class Ecu:
     integrator: Integrator
     demand: DemandReceiver
     tx: Transmitter
+    control: ControlReceiver
+    faults: FaultSet
     yh_full_m: float
     frame_ms: int
-    control_enabled: bool = False
     overruns: int = 0
     solver_errors: int = 0
     active_faults: int = 0
-    control_accepted: int = 0
-    control_refused: int = 0
     ignored: int = 0
     last_pedal_pct: float = 0.0
+    #: The sensor readings of the last frames sent, after the sensor faults, and the indications sent.
+    readings: sensors.Readings = field(default_factory=dict)
+    indications: dict[str, Indication] = field(default_factory=dict)
     log: list[str] = field(default_factory=list)
 
     @property
     def frame(self) -> int:
         return self.integrator.frame_index
+
+    @property
+    def t(self) -> float:
+        return self.integrator.t
+
+    @property
+    def control_enabled(self) -> bool:
+        return self.control.config.enabled
 
 
 def build(
@@ -58,12 +73,16 @@ def build(
     source_address: int = 0x80,
     demand: DemandConfig | None = None,
     settings: SolverSettings | None = None,
+    control: ControlConfig | None = None,
+    drained: tuple[str, ...] = (),
 ) -> Ecu:
-    """An ECU at rest: the model's initial state, no demand received yet."""
+    """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet."""
     tx = Transmitter(db, source_address)
-    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings)
+    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings, drained=drained)
     receiver = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
-    return Ecu(integrator, receiver, tx, params.si("input.yh_full"), tx.period_ms)
+    faults = FaultSet(integrator.coefficients.copy())
+    ctl = ControlReceiver(db, control or ControlConfig())
+    return Ecu(integrator, receiver, tx, ctl, faults, params.si("input.yh_full"), tx.period_ms)
 
 
 def _saturate(n: int) -> int:
@@ -92,25 +111,36 @@ def _status(ecu: Ecu, name: str) -> dict[str, float]:
         "RejectedJumped": _saturate(r[Reason.JUMPED]),
         "RejectedRange": _saturate(r[Reason.RANGE]),
         "RejectedSender": _saturate(r[Reason.SENDER]),
-        "ControlAccepted": _saturate(ecu.control_accepted),
-        "ControlRefused": _saturate(ecu.control_refused),
+        "ControlAccepted": _saturate(ecu.control.accepted),
+        "ControlRefused": _saturate(ecu.control.refused),
     }
 
 
 def frames_now(ecu: Ecu) -> list[can.Message]:
-    """The frames due at the current frame index, for the current state."""
-    readings = sensors.read(ecu.integrator.y, ecu.integrator.coefficients)
-    return ecu.tx.frames(ecu.frame, ecu.frame_ms, readings, lambda name: _status(ecu, name))
+    """The frames due at the current frame index, for the current state, after the active faults."""
+    t = ecu.t
+    readings, shown = ecu.faults.sensors(sensors.read(ecu.integrator.y, ecu.integrator.coefficients), t)
+    ecu.readings, ecu.indications = readings, shown
+    ecu.active_faults = ecu.faults.count(t)
+    frames = ecu.tx.frames(ecu.frame, ecu.frame_ms, readings, lambda name: _status(ecu, name), shown)
+    return ecu.faults.outgoing(frames, ecu.frame, t)
 
 
 def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
     """Take the frames received since the last tick, integrate one frame, return the frames to send."""
-    n = ecu.frame
+    n, t = ecu.frame, ecu.t
+    if ecu.faults.faults:
+        rx = ecu.faults.incoming(list(rx), n, t)
     for msg in rx:  # the caller bounds how many (the real-time loop's drain)
         if ecu.demand.handles(msg):
             ecu.demand.receive(msg, n)
+        elif ecu.control.handles(msg):
+            ecu.control.receive(msg, ecu.faults, t, ecu.log)
         else:
             ecu.ignored += 1
+    c = ecu.faults.coefficients(t)
+    if c is not None:  # the pneumatic faults changed: the model from this frame on
+        ecu.integrator.coefficients[:] = c
     pedal = ecu.demand.pedal_pct(n)
     ecu.last_pedal_pct = pedal
     try:

@@ -86,6 +86,9 @@ class RealTimeLoop:
     duration_s: float | None = None
     stop: threading.Event = field(default_factory=threading.Event)
     on_frame: Callable[[can.Message], None] | None = None  # every frame sent or received (a logger)
+    #: After each tick, with the ECU (a recorder), and for each new line of the ECU's log.
+    on_tick: Callable[[Ecu], None] | None = None
+    on_log: Callable[[str], None] | None = None
     spin_ns: int = SPIN_NS
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
@@ -99,6 +102,7 @@ class RealTimeLoop:
         ecu.integrator.warm_up()
         heap.settle()
         pending = frames_now(ecu)
+        logged = len(ecu.log)
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
@@ -119,6 +123,12 @@ class RealTimeLoop:
             stats.received += len(rx)
             pending = tick(ecu, rx)
             stats.ticks += 1
+            if self.on_tick is not None:
+                self.on_tick(ecu)
+            if self.on_log is not None and len(ecu.log) > logged:
+                for line in ecu.log[logged:]:
+                    self.on_log(line)
+                logged = len(ecu.log)
             due += period_ns
             if time.perf_counter_ns() > due:
                 stats.overruns += 1

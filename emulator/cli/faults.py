@@ -1,0 +1,18 @@
+"""``emulator faults``: the fault catalogue, for scenario files and EMULATOR_CONTROL."""
+
+from __future__ import annotations
+
+import argparse
+
+from emulator.faults.catalogue import MESSAGES, describe
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "faults",
+        help="list the fault kinds, their parameters and codes",
+        description="Every fault kind: the seam it acts at, its parameters (scenario files), and its "
+        "code for EMULATOR_CONTROL (Kind byte; Target indexes the first choice parameter; Value "
+        "carries the value parameter in units of its scale).",
+    )
+    p.set_defaults(func=lambda _args: print(describe(MESSAGES)) or 0)

@@ -1,0 +1,111 @@
+"""EMULATOR_CONTROL: faults of the catalogue injected and cleared at run time, by frame.
+
+Refused (and counted) unless enabled (``emulator run --allow-control``), from a
+source address not allowed, with a bad length or CRC, or naming an unknown
+kind, target or value. Every frame taken or refused is logged with its reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import can
+import cantools
+
+from emulator.bus import dbc, e2e, j1939
+from emulator.faults.catalogue import BY_CODE, Kind, message_target, seam_of
+from emulator.faults.injector import Fault, FaultSet
+from emulator.faults.params import REQUIRED, FaultError
+
+CLEAR, INJECT, CLEAR_ALL = 0, 1, 2
+VALUE_DEFAULT = -32768  # the Value field's "use the kind's default"
+#: Allowed senders by default: the EBS / test tool (0x0B) and J1939's off-board diagnostic tool (0xF9).
+DEFAULT_SOURCES = frozenset({0x0B, 0xF9})
+
+
+@dataclass
+class ControlConfig:
+    enabled: bool = False
+    allowed_sources: frozenset[int] = DEFAULT_SOURCES
+
+
+@dataclass
+class ControlReceiver:
+    db: cantools.database.can.Database
+    config: ControlConfig = field(default_factory=ControlConfig)
+    accepted: int = 0
+    refused: int = 0
+
+    def __post_init__(self) -> None:
+        self._message = dbc.message(self.db, "EMULATOR_CONTROL")
+        self._key = (self._message.frame_id >> 8) & 0x3FFFF
+
+    def handles(self, msg: can.Message) -> bool:
+        return msg.is_extended_id and (msg.arbitration_id >> 8) & 0x3FFFF == self._key
+
+    def receive(self, msg: can.Message, faults: FaultSet, t_s: float, log: list[str]) -> bool:
+        """Act on one control frame at simulated time ``t_s``; True if accepted."""
+        sa = j1939.source_address(msg.arbitration_id)
+        try:
+            what = self._act(msg, sa, faults, t_s)
+        except FaultError as exc:
+            self.refused += 1
+            log.append(f"t={t_s:.2f} s: EMULATOR_CONTROL from 0x{sa:02X} refused: {exc}")
+            return False
+        self.accepted += 1
+        log.append(f"t={t_s:.2f} s: EMULATOR_CONTROL from 0x{sa:02X}: {what}")
+        return True
+
+    def _act(self, msg: can.Message, sa: int, faults: FaultSet, t_s: float) -> str:
+        if not self.config.enabled:
+            raise FaultError("control is off (emulator run --allow-control)")
+        if sa not in self.config.allowed_sources:
+            allowed = ", ".join(f"0x{a:02X}" for a in sorted(self.config.allowed_sources))
+            raise FaultError(f"source address 0x{sa:02X} not allowed ({allowed})")
+        data = bytes(msg.data)
+        if len(data) != self._message.length:
+            raise FaultError(f"DLC {len(data)}, expected {self._message.length}")
+        if not e2e.crc_ok(data):
+            raise FaultError("CRC does not match")
+        s = self._message.decode(data, decode_choices=False, scaling=False)
+        slot = f"ctl{int(s['Slot'])}"
+        command = int(s["Command"])
+        if command == CLEAR_ALL:
+            return f"cleared {faults.clear_all(t_s)} fault(s)"
+        if command == CLEAR:
+            if not faults.clear(slot, t_s):
+                raise FaultError(f"no active fault in slot {slot}")
+            return f"cleared {slot}"
+        if command != INJECT:
+            raise FaultError(f"Command {command}: expected 0 (clear), 1 (inject) or 2 (clear all)")
+        kind = BY_CODE.get(int(s["Kind"]))
+        if kind is None:
+            raise FaultError(f"Kind {int(s['Kind'])}: not a fault code (emulator faults lists them)")
+        given = self._params(kind, int(s["Target"]), int(s["Value"]))
+        obj = kind.build(given, lambda name: message_target(self.db, name))
+        duration = int(s["Duration"]) * 0.1
+        fault = Fault(
+            slot, kind.name, seam_of(kind, given), obj, t_s, t_s + duration if duration else None, given
+        )
+        faults.clear(slot, t_s)
+        faults.add(fault)
+        until = f" for {duration:.1f} s" if duration else " until cleared"
+        return f"injected {kind.name} {given} in {slot}{until}"
+
+    @staticmethod
+    def _params(kind: Kind, target: int, value: int) -> dict:
+        given: dict = {}
+        if kind.target is not None:
+            choices = kind.param(kind.target).choices
+            if not 0 <= target < len(choices):
+                listed = ", ".join(f"{i}={c}" for i, c in enumerate(choices))
+                raise FaultError(f"Target {target}: {kind.name} takes 0-{len(choices) - 1} ({listed})")
+            given[kind.target] = choices[target]
+        if kind.value is not None and value != VALUE_DEFAULT:
+            p = kind.param(kind.value)
+            number = value * kind.scale
+            given[kind.value] = round(number) if p.kind == "int" else number
+        for p in kind.params:
+            if p.default is REQUIRED and p.name not in given:
+                raise FaultError(f"{kind.name} needs {p.name}, which this frame does not give")
+        return given

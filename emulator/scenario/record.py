@@ -1,0 +1,120 @@
+"""What a scenario run leaves behind: per-frame rows (model, sensors) and every frame on the bus.
+
+Row n is the frame boundary t_n = n * frame_s: the model state and the sensor
+readings there, and the demand the ECU applied from t_n on. Bus signals are
+decoded from the frames on demand and held from one frame to the next.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
+from emulator.model.states import PRESSURES, STROKES
+from emulator.pipeline.tick import Ecu
+from emulator.scenario import signals
+
+SENSOR_ORDER: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
+
+
+@dataclass(frozen=True)
+class FaultWindow:
+    id: str
+    kind: str
+    start_s: float
+    end_s: float | None
+
+
+@dataclass
+class Recording:
+    frame_s: float
+    db: object
+    states: list[np.ndarray] = field(default_factory=list)
+    sensors: list[list[float]] = field(default_factory=list)
+    pedal: list[float] = field(default_factory=list)
+    active: list[int] = field(default_factory=list)
+    bus: list[tuple[float, can.Message]] = field(default_factory=list)
+    faults: list[FaultWindow] = field(default_factory=list)
+    p_atm: float = 0.0
+    _columns: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def row(self, ecu: Ecu) -> None:
+        """Record the ECU's state at its current frame boundary."""
+        self.states.append(ecu.integrator.y.copy())
+        r, shown = ecu.readings, ecu.indications
+        self.sensors.append([math.nan if n in shown else r[n] for n in SENSOR_ORDER])
+        self.pedal.append(ecu.last_pedal_pct)
+        self.active.append(ecu.active_faults)
+
+    def frames(self, t_s: float, msgs: list[can.Message]) -> None:
+        for m in msgs:
+            m.timestamp = t_s
+            self.bus.append((t_s, m))
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.states)
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.arange(self.n_rows) * self.frame_s
+
+    def column(self, name: str) -> np.ndarray:
+        """The values of signal ``name`` (see :mod:`emulator.scenario.signals`) per row."""
+        if name not in self._columns:
+            self._columns[name] = self._compute(name)
+        return self._columns[name]
+
+    def _compute(self, name: str) -> np.ndarray:
+        if name.endswith("_kpa") and not name.startswith(("bus.", "status.", "sensor.")):
+            i = next(int(s) for s in PRESSURES if f"{s.name}_kpa" == name)
+            return (np.array([y[i] for y in self.states]) - self.p_atm) / 1e3
+        if name.endswith("_mm") and not name.startswith(("bus.", "status.", "sensor.")):
+            i = next(int(s) for s in STROKES if f"{s.name}_mm" == name)
+            return np.array([y[i] for y in self.states]) * 1e3
+        if name == "pedal_pct":
+            return np.array(self.pedal)
+        if name == "active_faults":
+            return np.array(self.active, dtype=float)
+        if name.startswith("sensor."):
+            j = SENSOR_ORDER.index(name.removeprefix("sensor."))
+            return np.array([row[j] for row in self.sensors])
+        message, signal = signals.bus_of(name)
+        return self._bus_column(message, signal)
+
+    def _bus_column(self, message: str, signal: str) -> np.ndarray:
+        msg = self.db.get_message_by_name(message)
+        key = (msg.frame_id >> 8) & 0x3FFFF
+        out = np.full(self.n_rows, np.nan)
+        for t, m in self.bus:
+            if m.is_extended_id and (m.arbitration_id >> 8) & 0x3FFFF == key and len(m.data) == msg.length:
+                row = round(t / self.frame_s)
+                if 0 <= row < self.n_rows:
+                    out[row] = msg.decode(bytes(m.data), decode_choices=False)[signal]
+        # hold each value until the next frame
+        last = np.nan
+        for i in range(self.n_rows):
+            if np.isnan(out[i]):
+                out[i] = last
+            else:
+                last = out[i]
+        return out
+
+    def frame_times(self, message: str) -> np.ndarray:
+        """Times [s] of every frame of ``message`` on the bus."""
+        msg = self.db.get_message_by_name(message)
+        key = (msg.frame_id >> 8) & 0x3FFFF
+        return np.array(
+            [t for t, m in self.bus if m.is_extended_id and (m.arbitration_id >> 8) & 0x3FFFF == key]
+        )
+
+    def model_table(self) -> tuple[list[str], np.ndarray]:
+        """Columns and rows of the trace CSV: time, model, pedal, sensors, active faults."""
+        names = ["t_s", *(f"{s.name}_kpa" for s in PRESSURES), *(f"{s.name}_mm" for s in STROKES),
+                 "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults"]  # fmt: skip
+        cols = [self.t, *(self.column(n) for n in names[1:])]
+        return names, np.column_stack(cols)

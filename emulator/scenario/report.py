@@ -1,0 +1,147 @@
+"""The files and the summary of scenario runs: trace CSV, candump log, PNG, JUnit XML, table.
+
+Every file is written whole or not at all (:func:`emulator.output.files.atomic_write`).
+The ``.log`` is in candump -L format with simulated time as the timestamp, so
+``canplayer``, ``cantools decode`` and python-can read it.
+"""
+
+from __future__ import annotations
+
+import csv
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from emulator.output.files import atomic_write
+from emulator.scenario.runner import Result
+
+LOG_CHANNEL = "vcan0"
+
+
+def candump_line(t_s: float, msg, channel: str = LOG_CHANNEL) -> str:
+    ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
+    return f"({t_s:.6f}) {channel} {ident}#{bytes(msg.data).hex().upper()}\n"
+
+
+def write_log(result: Result, path: Path) -> None:
+    with atomic_write(path) as f:
+        for t, m in result.recording.bus:
+            f.write(candump_line(t, m))
+
+
+def write_csv(result: Result, path: Path) -> None:
+    names, rows = result.recording.model_table()
+    with atomic_write(path, newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for row in rows:
+            w.writerow([f"{row[0]:.2f}", *(f"{v:.6g}" for v in row[1:])])
+
+
+def write_plot(result: Result, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rec, scn = result.recording, result.scenario
+    t = rec.t
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 9), constrained_layout=True)
+    labels = {"pk1": "S1 front left", "pk2": "S2 front right", "pk3": "S3 rear left", "pk4": "S4 rear right"}
+    ax = axes[0]
+    for i, (k, label) in enumerate(labels.items()):
+        line = ax.plot(t, rec.column(f"{k}_kpa"), "-" if i < 2 else "--", label=f"{label} (model)")[0]
+        ax.plot(t, rec.column(f"sensor.{k}"), ":", color=line.get_color(), lw=2, label=f"{k} sensor")
+    ax.set_ylabel("chamber pressure\n[kPa gauge]")
+    ax.set_title(f"{scn.name}: {'PASS' if result.passed else 'FAIL'}")
+    ax = axes[1]
+    for name, label in (
+        ("pz1", "Z1"),
+        ("pz2", "Z2"),
+        ("pz3", "Z3"),
+        ("p12", "p12"),
+        ("p22", "p22"),
+        ("p2", "p2"),
+    ):
+        ax.plot(t, rec.column(f"{name}_kpa"), label=label)
+    ax.set_ylabel("reservoir and circuit\n[kPa gauge]")
+    ax = axes[2]
+    ax.step(t, rec.column("pedal_pct"), where="post", color="k", label="demand applied")
+    ax.set_ylabel("pedal [%]")
+    ax.set_ylim(-5, 105)
+    ax.set_xlabel("simulated time [s]")
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, w in enumerate(rec.faults):
+        end = w.end_s if w.end_s is not None else t[-1]
+        for a in axes:
+            a.axvspan(w.start_s, end, color=colors[(j + 3) % len(colors)], alpha=0.12,
+                      label=f"fault {w.id} ({w.kind})" if a is axes[0] else None)  # fmt: skip
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        a.legend(loc="upper right", fontsize=7, ncol=2)
+    try:
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=100)
+    finally:
+        plt.close(fig)
+
+
+def write_outputs(result: Result, out: Path, *, plot: bool = True) -> list[Path]:
+    """``<name>.csv``, ``<name>.log`` and (``plot``) ``<name>.png`` in ``out``."""
+    base = out / result.scenario.name
+    paths = [base.with_suffix(".csv"), base.with_suffix(".log")]
+    write_csv(result, paths[0])
+    write_log(result, paths[1])
+    if plot:
+        paths.append(base.with_suffix(".png"))
+        write_plot(result, paths[2])
+    return paths
+
+
+def junit(results: Sequence[Result], path: Path, suite: str = "emulator-scenarios") -> None:
+    """One testcase per expectation, named ``scenario/expectation``; failures carry measured and bound."""
+    root = ET.Element("testsuites", name=suite)
+    total = sum(len(r.verdicts) for r in results)
+    failed = sum(not v.passed for r in results for v in r.verdicts)
+    root.set("tests", str(total))
+    root.set("failures", str(failed))
+    for r in results:
+        s = ET.SubElement(root, "testsuite", name=r.scenario.name, tests=str(len(r.verdicts)),
+                          failures=str(sum(not v.passed for v in r.verdicts)), errors="0",
+                          time=f"{r.wall_s:.3f}", file=str(r.scenario.file))  # fmt: skip
+        for v in r.verdicts:
+            case = ET.SubElement(s, "testcase", classname=r.scenario.name, name=v.name,
+                                 time=f"{r.wall_s / max(1, len(r.verdicts)):.3f}")  # fmt: skip
+            text = f"measured {v.measured}; expected {v.bound}"
+            if v.passed:
+                ET.SubElement(case, "system-out").text = text
+            else:
+                ET.SubElement(case, "failure", message=text, type=v.kind).text = text
+    ET.indent(root)
+    with atomic_write(path, "wb") as f:
+        ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=True)
+
+
+def table(results: Sequence[Result]) -> str:
+    """The terminal summary: one line per verdict, then the totals."""
+    rows = [("verdict", "scenario/expectation", "measured", "bound")]
+    for r in results:
+        for v in r.verdicts:
+            rows.append(("PASS" if v.passed else "FAIL", v.name, v.measured, v.bound))
+    widths = [min(max(len(row[i]) for row in rows), cap) for i, cap in enumerate((7, 48, 60, 44))]
+    lines = []
+    for k, row in enumerate(rows):
+        cells = [c if len(c) <= w else c[: w - 1] + "…" for c, w in zip(row, widths, strict=True)]
+        lines.append("  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip())
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    n = sum(len(r.verdicts) for r in results)
+    failed = sum(not v.passed for r in results for v in r.verdicts)
+    sim = sum(r.scenario.duration_s for r in results)
+    wall = sum(r.wall_s for r in results)
+    ratio = sim / wall if wall > 0 else np.inf
+    lines.append(f"{n - failed} of {n} verdicts passed in {len(results)} scenario(s); "
+                 f"{sim:.1f} s simulated in {wall:.2f} s ({ratio:.0f}x real time)")  # fmt: skip
+    return "\n".join(lines)

@@ -1,0 +1,83 @@
+"""Running a scenario: offline in simulated time, through the same tick as the live ECU.
+
+Offline, the scenario's tester puts a BRAKE_DEMAND frame (counter, CRC) in
+front of every tick, or the recorded frames of a candump log at their times;
+the ECU's frames go to the recording. Nothing reads a clock, so the same
+file gives bit-identical traces and the same verdicts.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import can
+
+from emulator.bus import dbc
+from emulator.bus.demand import DemandConfig, Policy
+from emulator.bus.tester import DemandSender
+from emulator.pipeline.tick import Ecu, build, frames_now, tick
+from emulator.scenario.record import FaultWindow, Recording
+from emulator.scenario.spec import Scenario
+from emulator.scenario.verdicts import Verdict, judge
+
+
+@dataclass
+class Result:
+    scenario: Scenario
+    recording: Recording
+    verdicts: list[Verdict]
+    wall_s: float
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(v.passed for v in self.verdicts)
+
+
+def make_ecu(scn: Scenario, db, **kwargs) -> Ecu:
+    """The ECU of a scenario: its parameters, initial state, demand settings and faults."""
+    config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
+    ecu = build(scn.params, db, demand=config, drained=scn.drained, **kwargs)
+    for f in scn.make_faults(db):
+        ecu.faults.add(f)
+    return ecu
+
+
+def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
+    rec = Recording(ecu.integrator.frame_s, db, p_atm=scn.params.si("air.p_a"))
+    rec.faults = [FaultWindow(f.id, f.kind, f.start_s, f.end_s) for f in scn.faults]
+    return rec
+
+
+def demand_frames(scn: Scenario, db, n_frames: int) -> dict[int, list[can.Message]]:
+    """The BRAKE_DEMAND frames the offline tester sends, by tick."""
+    d = scn.demand
+    if d.form == "external":
+        return {}
+    if d.replay is not None:
+        return d.replay.ticks()
+    pedal = d.pedal_per_frame(n_frames)
+    sender = DemandSender(db)
+    return {n: [sender.frame(float(p))] for n, p in enumerate(pedal)}
+
+
+def run_offline(scn: Scenario, db=None) -> Result:
+    db = db or dbc.load()
+    ecu = make_ecu(scn, db)
+    rec = new_recording(scn, ecu, db)
+    n_frames = round(scn.duration_s / ecu.integrator.frame_s)
+    feed = demand_frames(scn, db, n_frames)
+    t0 = time.perf_counter()
+    pending = frames_now(ecu)
+    rec.row(ecu)
+    rec.frames(0.0, pending)
+    for n in range(n_frames):
+        rx = feed.get(n, [])
+        rec.frames(n * ecu.integrator.frame_s, rx)
+        pending = tick(ecu, rx)
+        rec.pedal[-1] = ecu.last_pedal_pct  # the demand applied from row n on
+        rec.row(ecu)
+        rec.frames(ecu.t, pending)
+    wall = time.perf_counter() - t0
+    return Result(scn, rec, judge(scn, rec), wall, list(ecu.log))

@@ -1,0 +1,106 @@
+"""Scenario runs end to end: verdicts, determinism, the outputs, the JUnit report, the exit status."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pytest
+
+from emulator.bus import dbc
+from emulator.scenario import report
+from emulator.scenario.runner import run_offline
+from emulator.scenario.spec import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+BUNDLED = sorted((REPO / "scenarios").glob("*.yaml"))
+
+
+def _emulator(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "emulator", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)  # fmt: skip
+
+
+def test_same_file_gives_bit_identical_traces_and_the_same_verdicts(tmp_path):
+    scn = load_scenario(REPO / "scenarios" / "sine_demand_noisy_sensor.yaml")
+    runs = [run_offline(load_scenario(scn.file)) for _ in range(2)]
+    outs = []
+    for i, r in enumerate(runs):
+        out = tmp_path / str(i)
+        report.write_outputs(r, out, plot=False)
+        outs.append(out)
+    for suffix in (".csv", ".log"):
+        a, b = (o / f"{scn.name}{suffix}" for o in outs)
+        assert a.read_bytes() == b.read_bytes()
+    assert np.array_equal(np.stack(runs[0].recording.states), np.stack(runs[1].recording.states))
+    assert runs[0].verdicts == runs[1].verdicts
+
+
+@pytest.fixture(scope="module")
+def bundled_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenarios")
+    result = _emulator("scenario", *map(str, BUNDLED), "--junit", str(out / "out.xml"), "--out", str(out),
+                       cwd=REPO)  # fmt: skip
+    return out, result
+
+
+def test_bundled_scenarios_all_pass(bundled_run):
+    _, result = bundled_run
+    assert result.returncode == 0, result.stdout + result.stderr
+    n = sum(len(load_scenario(p).expectations) for p in BUNDLED)
+    assert f"{n} of {n} verdicts passed in {len(BUNDLED)} scenario(s)" in result.stdout
+
+
+def test_junit_has_one_testcase_per_expectation(bundled_run):
+    out, _ = bundled_run
+    root = ET.parse(out / "out.xml").getroot()
+    cases = root.findall("./testsuite/testcase")
+    expected = [f"{load_scenario(p).name}/{e.id}" for p in BUNDLED for e in load_scenario(p).expectations]
+    assert sorted(c.get("name") for c in cases) == sorted(expected)
+    assert root.findall(".//failure") == []
+    assert root.get("tests") == str(len(expected)) and root.get("failures") == "0"
+
+
+def test_outputs_per_scenario_are_readable_by_the_can_tools(bundled_run):
+    out, _ = bundled_run
+    db = dbc.load()
+    scn = load_scenario(REPO / "scenarios" / "silent_ecu.yaml")
+    frames = list(can.CanutilsLogReader(out / f"{scn.name}.log"))
+    chamber = db.get_message_by_name("CHAMBER_PRESSURES")
+    decoded = [
+        db.decode_message(m.arbitration_id, m.data) for m in frames if m.arbitration_id == chamber.frame_id
+    ]
+    assert len(decoded) == round((scn.duration_s - 1.0) / 0.01) + 1  # one second silent
+    assert not any(2.0 <= m.timestamp < 3.0 - 1e-9 for m in frames if m.arbitration_id == chamber.frame_id)
+    header = (out / f"{scn.name}.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["t_s", "pz1_kpa", "pz2_kpa"] and "sensor.pk4" in header
+    assert (out / f"{scn.name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert isinstance(db, cantools.database.can.Database)
+
+
+def test_a_failed_verdict_exits_1_and_is_a_junit_failure(tmp_path):
+    text = (REPO / "scenarios" / "emergency_braking.yaml").read_text()
+    text = text.replace("name: emergency-braking", "name: too-strict").replace("value: 600", "value: 790")
+    path = tmp_path / "strict.yaml"
+    path.write_text(text)
+    result = _emulator("scenario", str(path), "--junit", str(tmp_path / "j.xml"), "--out", str(tmp_path),
+                       "--no-plot", cwd=tmp_path)  # fmt: skip
+    assert result.returncode == 1
+    assert "FAIL     too-strict/all-chambers-600kpa-in-0.5s" in result.stdout
+    failures = ET.parse(tmp_path / "j.xml").getroot().findall(".//failure")
+    assert len(failures) == 1 and "measured never" in failures[0].get("message")
+
+
+def test_a_bad_file_stops_everything_before_running(tmp_path):
+    good = REPO / "scenarios" / "silent_ecu.yaml"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(good.read_text().replace("kind: silent,", "kind: quiet,"))
+    result = _emulator("scenario", str(good), str(bad), "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"error: {bad}:") and "faults[0].kind: 'quiet'" in result.stderr
+    assert not (tmp_path / "o").exists()  # nothing ran, nothing written
