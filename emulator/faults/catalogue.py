@@ -193,10 +193,16 @@ def describe(messages: tuple[str, ...]) -> str:
     """The catalogue as text: kind, seam, what it does, its parameters."""
     lines = []
     for k in kinds(messages).values():
-        lines.append(f"{k.name} [{k.seam}] (code {k.code}): {k.doc}")
+        lines.append(f"{k.name} [{k.seam}]: {k.doc}")
         for p in k.params:
             default = "" if p.default is REQUIRED else f", default {p.default}"
             lines.append(f"    {p.name}: {p.expected()}{default}")
+        control = [f"Kind {k.code}"]
+        if k.target is not None:
+            control.append(f"Target = index of {k.target} (from 0)")
+        if k.value is not None:
+            control.append(f"Value = {k.value} / {k.scale:g}")
+        lines.append("    EMULATOR_CONTROL: " + ", ".join(control))
     return "\n".join(lines)
 
 

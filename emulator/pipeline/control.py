@@ -109,3 +109,54 @@ class ControlReceiver:
             if p.default is REQUIRED and p.name not in given:
                 raise FaultError(f"{kind.name} needs {p.name}, which this frame does not give")
         return given
+
+
+def encode(
+    db: cantools.database.can.Database,
+    command: int,
+    slot: int = 0,
+    kind: Kind | None = None,
+    params: dict | None = None,
+    duration_s: float = 0.0,
+    source_address: int = 0x0B,
+    counter: int = 0,
+) -> can.Message:
+    """An EMULATOR_CONTROL frame (CRC set): the inverse of :meth:`ControlReceiver.receive`.
+
+    ``params`` may give the kind's target and value parameters only; the
+    others take their defaults on the bus.
+    """
+    params = dict(params or {})
+    target = value = 0
+    if command == INJECT:
+        if kind is None:
+            raise FaultError("inject needs a fault kind")
+        value = VALUE_DEFAULT
+        if kind.target is not None:
+            p = kind.param(kind.target)
+            if kind.target not in params:
+                raise FaultError(f"{kind.target}: missing ({kind.name} needs it: {p.expected()})")
+            choice = params.pop(kind.target)
+            if choice not in p.choices:
+                raise FaultError(f"{kind.target}: {choice!r}: expected {p.expected()}")
+            target = p.choices.index(choice)
+        if kind.value is not None and kind.value in params:
+            number = kind.param(kind.value).check(params.pop(kind.value))
+            value = round(number / kind.scale)
+            if not -32767 <= value <= 32767:
+                raise FaultError(f"{kind.value}: {number}: beyond what the Value field carries")
+        if params:
+            carried = " and ".join(x for x in (kind.target, kind.value) if x) or "nothing"
+            raise FaultError(f"{', '.join(params)}: EMULATOR_CONTROL carries {carried} for {kind.name}")
+    if not 0 <= slot <= 15:
+        raise FaultError(f"slot {slot}: expected 0-15")
+    if not 0.0 <= duration_s <= 25.5:
+        raise FaultError(f"duration {duration_s} s: expected 0 (until cleared) to 25.5 s")
+    msg = dbc.message(db, "EMULATOR_CONTROL")
+    raw = {
+        "Command": command, "Slot": slot, "Kind": kind.code if kind else 0, "Target": target, "Value": value,
+        "Duration": round(duration_s * 10), "Counter": counter % e2e.COUNTER_MODULUS, "CRC": 0,
+    }  # fmt: skip
+    data = e2e.seal(bytearray(msg.encode(raw, scaling=False, strict=False)))
+    return can.Message(arbitration_id=j1939.with_source(msg.frame_id, source_address), is_extended_id=True,
+                       data=data)  # fmt: skip

@@ -1,0 +1,55 @@
+"""``emulator control``: the EMULATOR_CONTROL frame that injects or clears a fault, for cansend."""
+
+from __future__ import annotations
+
+import argparse
+
+import yaml
+
+from emulator.bus import dbc
+from emulator.cli.bus_args import source_address
+from emulator.faults.catalogue import CATALOGUE
+from emulator.faults.params import FaultError
+from emulator.pipeline import control
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "control",
+        help="print the EMULATOR_CONTROL frame that injects or clears a fault (cansend syntax)",
+        description="Prints one cansend frame for a running `emulator run --allow-control`, e.g. "
+        "`cansend vcan0 $(emulator control inject leak at=pk1 diameter_mm=2)`. See `emulator faults` "
+        "for the kinds and their parameters.",
+    )
+    p.add_argument("action", choices=("inject", "clear", "clear-all"))
+    p.add_argument("kind", nargs="?", help="fault kind (inject)")
+    p.add_argument("params", nargs="*", metavar="NAME=VALUE", help="the kind's target and value parameters")
+    p.add_argument("--slot", type=int, default=0, help="fault slot 0-15 (default 0)")
+    p.add_argument("--duration", type=float, default=0.0, metavar="S",
+                   help="active for S seconds (default 0: until cleared)")  # fmt: skip
+    p.add_argument("--source-address", type=source_address, default=0x0B, metavar="SA",
+                   help="source address of the frame (default 0x0B)")  # fmt: skip
+    p.set_defaults(func=_do_control)
+
+
+def _do_control(args: argparse.Namespace) -> int:
+    command = {"inject": control.INJECT, "clear": control.CLEAR, "clear-all": control.CLEAR_ALL}[args.action]
+    kind = None
+    params: dict = {}
+    if command == control.INJECT:
+        if args.kind not in CATALOGUE:
+            raise ValueError(f"fault kind {args.kind!r}: expected one of {', '.join(CATALOGUE)}")
+        kind = CATALOGUE[args.kind]
+        for item in args.params:
+            name, sep, value = item.partition("=")
+            if not sep:
+                raise ValueError(f"{item!r}: expected NAME=VALUE")
+            params[name] = yaml.safe_load(value)  # 2 -> int, 2.5 -> float, pk1 -> str
+    elif args.kind or args.params:
+        raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot)")
+    try:
+        msg = control.encode(dbc.load(), command, args.slot, kind, params, args.duration, args.source_address)
+    except FaultError as exc:
+        raise ValueError(str(exc)) from None
+    print(f"{msg.arbitration_id:08X}#{bytes(msg.data).hex().upper()}")
+    return 0

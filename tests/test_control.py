@@ -1,0 +1,183 @@
+"""EMULATOR_CONTROL: faults injected and cleared by frame, offline through the tick and live across
+processes; refused and counted without --allow-control or from a source address not allowed."""
+
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from emulator.bus import dbc
+from emulator.bus.tester import DemandSender, decode
+from emulator.faults.catalogue import CATALOGUE
+from emulator.faults.params import FaultError
+from emulator.model import parameters
+from emulator.pipeline import control
+from emulator.pipeline.control import ControlConfig
+from emulator.pipeline.tick import build, tick
+
+DB = dbc.load()
+GROUP = "239.74.163.2"
+REPO = Path(__file__).resolve().parents[1]
+STUCK_KPA = 123.4
+
+
+STUCK = {"sensor": "pk1", "value": STUCK_KPA}
+
+
+def _stuck_frame(**kw) -> can.Message:
+    return control.encode(DB, control.INJECT, 2, CATALOGUE["sensor_stuck"], STUCK, **kw)
+
+
+def _bad_crc(m: can.Message) -> can.Message:
+    return can.Message(arbitration_id=m.arbitration_id, is_extended_id=True, data=bytes(m.data[:7]) + b"\x00")
+
+
+def _ticks(ecu, n: int, rx=()) -> list[can.Message]:
+    sender = DemandSender(DB)
+    out = []
+    for k in range(n):
+        out = tick(ecu, [sender.frame(0.0), *(rx if k == 0 else ())])
+    return out
+
+
+def _chamber_fl(frames) -> float:
+    for m in frames:
+        d = decode(DB, m)
+        if d and d[0] == "CHAMBER_PRESSURES":
+            return d[1]["PressureFL"]
+    raise AssertionError("no CHAMBER_PRESSURES")
+
+
+def test_encode_decode_round_trip():
+    ecu = build_ecu(enabled=True)
+    _ticks(ecu, 1, [_stuck_frame()])
+    (fault,) = ecu.faults.faults.values()
+    assert (fault.id, fault.kind, fault.params) == (
+        "ctl2",
+        "sensor_stuck",
+        {"sensor": "pk1", "value": STUCK_KPA},
+    )
+
+
+def build_ecu(enabled: bool, sources=control.DEFAULT_SOURCES):
+    return build(
+        parameters.load(), DB, control=ControlConfig(enabled=enabled, allowed_sources=frozenset(sources))
+    )
+
+
+def test_inject_then_clear_offline():
+    ecu = build_ecu(enabled=True)
+    frames = _ticks(ecu, 3, [_stuck_frame()])
+    assert _chamber_fl(frames) == pytest.approx(STUCK_KPA, abs=0.125)  # 0.25 kPa per bit
+    assert ecu.active_faults == 1 and ecu.control.accepted == 1
+    frames = _ticks(ecu, 3, [control.encode(DB, control.CLEAR, 2)])
+    assert _chamber_fl(frames) == 0.0 and ecu.active_faults == 0 and ecu.control.accepted == 2
+    assert any("injected sensor_stuck" in line for line in ecu.log)
+    assert any("cleared ctl2" in line for line in ecu.log)
+
+
+def test_a_timed_fault_ends_by_itself():
+    ecu = build_ecu(enabled=True)
+    _ticks(ecu, 1, [_stuck_frame(duration_s=0.2)])
+    assert ecu.active_faults == 1
+    _ticks(ecu, 25)
+    assert ecu.active_faults == 0
+
+
+@pytest.mark.parametrize(
+    ("enabled", "frame", "reason"),
+    [
+        (False, _stuck_frame(), "control is off"),
+        (True, _stuck_frame(source_address=0x33), "source address 0x33 not allowed"),
+        (True, _bad_crc(_stuck_frame()), "CRC does not match"),
+        (True, control.encode(DB, control.CLEAR, 5), "no active fault in slot ctl5"),
+    ],
+)
+def test_refused_frames_are_counted_and_logged(enabled, frame, reason):
+    ecu = build_ecu(enabled=enabled)
+    frames = _ticks(ecu, 10, [frame])
+    assert ecu.active_faults == 0 and ecu.control.refused == 1 and ecu.control.accepted == 0
+    assert any(reason in line for line in ecu.log), ecu.log
+    rejects = [decode(DB, m)[1] for m in frames if decode(DB, m) and decode(DB, m)[0] == "EMULATOR_REJECTS"]
+    assert rejects[-1]["ControlRefused"] == 1
+
+
+def test_encode_refuses_what_the_frame_cannot_carry():
+    with pytest.raises(FaultError, match="EMULATOR_CONTROL carries message for drop"):
+        control.encode(DB, control.INJECT, 0, CATALOGUE["drop"], {"message": "B", "mode": "every"})
+    with pytest.raises(FaultError, match="at: missing"):
+        control.encode(DB, control.INJECT, 0, CATALOGUE["leak"], {"diameter_mm": 2})
+
+
+def _run_emulator(port: int, *extra: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
+           "--bus-kwargs", f"port={port}", "--duration", "8", *extra]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    line = proc.stdout.readline()
+    assert line.startswith("emulator on udp_multicast"), line + proc.stderr.read()
+    return proc
+
+
+def _inject_over_the_bus(allow: bool) -> tuple[list[dict], list[dict], str]:
+    """Start `emulator run` in its own process, send the cansend line of `emulator control` from this
+    one, and collect what the emulator then sends."""
+    port = random.randint(40000, 59999)
+    proc = _run_emulator(port, *(["--allow-control"] if allow else []))
+    line = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "control",
+            "inject",
+            "sensor_stuck",
+            "sensor=pk1",
+            f"value={STUCK_KPA}",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    ).stdout
+    ident, data = line.strip().split("#")
+    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+    chambers, status = [], []
+    try:
+        time.sleep(0.3)
+        bus.send(can.Message(arbitration_id=int(ident, 16), is_extended_id=True, data=bytes.fromhex(data)))
+        t_end = time.monotonic() + 1.5
+        while time.monotonic() < t_end:
+            m = bus.recv(timeout=0.1)
+            d = decode(DB, m) if m is not None else None
+            if d and d[0] == "CHAMBER_PRESSURES":
+                chambers.append(d[1])
+            elif d and d[0] in ("EMULATOR_STATUS", "EMULATOR_REJECTS"):
+                status.append(d[1])
+    finally:
+        bus.shutdown()
+        proc.terminate()
+    out, _ = proc.communicate(timeout=30)
+    return chambers, status, out
+
+
+def test_live_injection_from_another_process():
+    chambers, status, out = _inject_over_the_bus(allow=True)
+    assert chambers[-1]["PressureFL"] == pytest.approx(STUCK_KPA, abs=0.125)
+    assert any(s.get("ActiveFaults") == 1 and s.get("ControlEnabled") == 1 for s in status)
+    assert any(s.get("ControlAccepted") == 1 for s in status)
+    assert "EMULATOR_CONTROL from 0x0B: injected sensor_stuck" in out
+    assert "EMULATOR_CONTROL 1 accepted, 0 refused" in out
+
+
+def test_live_injection_refused_without_allow_control():
+    chambers, status, out = _inject_over_the_bus(allow=False)
+    assert chambers[-1]["PressureFL"] == 0.0
+    assert all(s.get("ActiveFaults", 0) == 0 for s in status)
+    assert any(s.get("ControlRefused") == 1 for s in status)
+    assert "refused: control is off" in out
