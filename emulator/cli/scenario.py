@@ -48,6 +48,9 @@ def _do_scenario(args: argparse.Namespace) -> int:
         raise ValueError(f"two scenarios are named {dupes[0]!r}: their outputs would collide")
     if args.demand == "external" and not args.live:
         raise ValueError("--demand external needs --live: offline, nobody else is on the bus")
+    for scn in scenarios:
+        if scn.demand.form == "external" and not args.live:
+            raise ValueError(f"{scn.file}: its demand is external (the EBS under test's): run it with --live")
     db = dbc.load()
     out = Path(args.out)
     results: list[Result] = []
