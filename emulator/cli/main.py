@@ -8,9 +8,9 @@ import sys
 from collections.abc import Sequence
 
 from emulator import __version__
-from emulator.cli import control, demand, demo, faults, run, scenario, simulate
+from emulator.cli import campaign, control, demand, demo, faults, run, scenario, simulate
 
-SUBCOMMANDS = (simulate, run, demo, demand, scenario, faults, control)
+SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -124,13 +124,13 @@ def junit(results: Sequence[Result], path: Path, suite: str = "emulator-scenario
         ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=True)
 
 
-def table(results: Sequence[Result]) -> str:
-    """The terminal summary: one line per verdict, then the totals."""
+def table(results: Sequence[Result], unit: str = "scenario") -> str:
+    """The terminal summary: one line per verdict, then the totals (``unit``: scenario or case)."""
     rows = [("verdict", "scenario/expectation", "measured", "bound")]
     for r in results:
         for v in r.verdicts:
             rows.append(("PASS" if v.passed else "FAIL", v.name, v.measured, v.bound))
-    widths = [min(max(len(row[i]) for row in rows), cap) for i, cap in enumerate((7, 48, 60, 44))]
+    widths = [min(max(len(row[i]) for row in rows), cap) for i, cap in enumerate((7, 90, 60, 44))]
     lines = []
     for k, row in enumerate(rows):
         cells = [c if len(c) <= w else c[: w - 1] + "…" for c, w in zip(row, widths, strict=True)]
@@ -142,6 +142,6 @@ def table(results: Sequence[Result]) -> str:
     sim = sum(r.scenario.duration_s for r in results)
     wall = sum(r.wall_s for r in results)
     ratio = sim / wall if wall > 0 else np.inf
-    lines.append(f"{n - failed} of {n} verdicts passed in {len(results)} scenario(s); "
+    lines.append(f"{n - failed} of {n} verdicts passed in {len(results)} {unit}(s); "
                  f"{sim:.1f} s simulated in {wall:.2f} s ({ratio:.0f}x real time)")  # fmt: skip
     return "\n".join(lines)

@@ -39,6 +39,7 @@ TOP_KEYS = (
 )
 DEMAND_FORMS = ("breakpoints", "segments", "csv", "candump")
 EXPECTATION_KINDS = ("within", "never_exceeds", "reaches", "frame_rate", "status")
+LONG_PIPES = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
 
 
 @dataclass(frozen=True)
@@ -414,9 +415,13 @@ def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
         raise r.fail(("force",), f"{_show(force)}: expected true or false")
     overrides = r.mapping(top.get("parameters", {}), ("parameters",), tuple(top.get("parameters", {}) or ()))
     params = base or parameters.load()
-    for key, val in overrides.items():
+    expanded: dict[str, Any] = {}
+    for key, val in overrides.items():  # long_pipe_m: the four long pipes at once, as --long-pipe-m
+        for name in LONG_PIPES if key == "long_pipe_m" else (key,):
+            expanded[name] = (key, val)
+    for name, (key, val) in expanded.items():
         try:
-            params = parameters.apply_overrides(params, {key: val}, force=force, source=str(doc.file))
+            params = parameters.apply_overrides(params, {name: val}, force=force, source=str(doc.file))
         except ParameterError as exc:
             raise r.fail(("parameters", key), str(exc)) from None
     drained: tuple[str, ...] = ()

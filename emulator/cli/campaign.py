@@ -1,0 +1,50 @@
+"""``emulator campaign``: scenarios over a parameter matrix, on all local cores or a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from emulator.scenario import report
+from emulator.scenario.campaign import load_campaign, run_dask, run_local
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "campaign",
+        help="run scenarios over a parameter matrix on all cores (or a Dask cluster)",
+        description="Runs every case of a campaign file (docs/scenarios.md, Campaigns): each scenario "
+        "for each combination of the matrix's parameter values and faults, offline, in worker processes "
+        "on all local cores, or with --dask on a Dask distributed cluster. Prints one summary table and "
+        "writes one JUnit file. Exit status 0 only when every verdict passes.",
+    )
+    p.add_argument("path", metavar="CAMPAIGN", help="campaign file (.yaml)")
+    p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")
+    p.add_argument("--junit", metavar="PATH", help="write a JUnit XML report (one testcase per expectation)")
+    p.set_defaults(func=_do_campaign)
+
+
+def _do_campaign(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers {args.workers}: expected at least 1")
+    campaign = load_campaign(args.path)  # every case validated before any runs
+    where = f"Dask at {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
+    print(f"campaign {campaign.name}: {len(campaign.cases)} case(s) on {where}", flush=True)
+    t0 = time.perf_counter()
+    with tqdm(total=len(campaign.cases), unit="case", file=sys.stderr) as bar:
+        if args.dask:
+            results = run_dask(campaign.cases, args.dask, bar.update)
+        else:
+            results = run_local(campaign.cases, args.workers, bar.update)
+    wall = time.perf_counter() - t0
+    print(report.table(results, unit="case"))
+    print(f"campaign wall time {wall:.1f} s")
+    if args.junit:
+        report.junit(results, Path(args.junit), suite=campaign.name)
+        print(f"wrote {args.junit}")
+    return 0 if all(r.passed for r in results) else 1

@@ -1,0 +1,217 @@
+"""Campaigns: scenarios over a parameter matrix (and a list of faults), on all local cores or on Dask.
+
+A campaign file names scenario files and a matrix; every combination is one
+case, run offline exactly as ``emulator scenario`` runs it. Cases are
+validated before any runs, executed by worker processes (or Dask workers),
+and reported in case order, so a local run and a Dask run give the same
+verdicts. A case's name says what it varies:
+``fmvss121-actuation[pipe5_length=10,p_s=689.5,fault=leak-pk1]``.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import os
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from emulator.scenario.document import Document, ScenarioError, load
+from emulator.scenario.spec import NAME, Scenario, _Reader, _show, parse
+from emulator.scenario.verdicts import Verdict
+
+TOP_KEYS = ("name", "description", "scenarios", "matrix", "force")
+MATRIX_KEYS = ("parameters", "faults")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One scenario with one set of overrides and at most one extra fault."""
+
+    name: str
+    file: Path
+    overrides: tuple[tuple[str, Any], ...] = ()
+    fault: dict[str, Any] | None = None
+    force: bool = False
+
+    def scenario(self) -> Scenario:
+        doc = load(self.file)
+        data = copy.deepcopy(doc.data)
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{self.file}:1: (top level): expected a mapping")
+        data["name"] = _case_id(self.name)
+        if self.overrides:
+            data["parameters"] = {**(data.get("parameters") or {}), **dict(self.overrides)}
+        if self.force:
+            data["force"] = True
+        if self.fault is not None:
+            data["faults"] = [*(data.get("faults") or []), dict(self.fault)]
+        try:
+            return parse(Document(doc.file, data, doc.lines))
+        except ScenarioError as exc:
+            raise ScenarioError(f"campaign case {self.name}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class CaseInfo:
+    """What the reports need of a case (as of a scenario)."""
+
+    name: str
+    file: Path
+    duration_s: float
+
+
+@dataclass
+class CaseResult:
+    scenario: CaseInfo
+    verdicts: list[Verdict]
+    wall_s: float
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(v.passed for v in self.verdicts)
+
+
+@dataclass
+class Campaign:
+    name: str
+    description: str
+    file: Path
+    cases: list[Case]
+
+
+def _case_id(name: str) -> str:
+    """A scenario name for a case name (outputs are named after it)."""
+    return "".join(c if c.isalnum() or c in "_.-" else "_" for c in name).strip("_")
+
+
+def _value_text(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _fault_label(fault: dict[str, Any] | None) -> str:
+    if fault is None:
+        return "none"
+    return str(
+        fault.get("id")
+        or "-".join(str(v) for k, v in fault.items() if k in ("kind", "at", "sensor", "message", "pipe"))
+    )
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """The campaign of ``path`` with every case validated (each case's scenario parses)."""
+    doc = load(path)
+    r = _Reader(doc)
+    top = r.mapping(doc.data, (), TOP_KEYS)
+    for key in ("name", "scenarios"):
+        r.required(top, key, ())
+    name = r.text(top["name"], ("name",), NAME, "a name of letters, digits, _ . -")
+    description = top.get("description", "")
+    force = top.get("force", False)
+    if not isinstance(force, bool):
+        raise r.fail(("force",), f"{_show(force)}: expected true or false")
+    files: list[Path] = []
+    for i, item in enumerate(r.items(top["scenarios"], ("scenarios",), "scenario files or globs")):
+        pattern = r.text(item, ("scenarios", i), what="a scenario file or glob")
+        is_glob = any(c in pattern for c in "*?[")
+        matched = sorted(doc.file.parent.glob(pattern)) if is_glob else [doc.relative(pattern)]
+        if not matched or not all(p.is_file() for p in matched):
+            raise r.fail(("scenarios", i), f"{pattern!r}: no such scenario file")
+        files.extend(matched)
+    matrix = r.mapping(top.get("matrix", {}), ("matrix",), MATRIX_KEYS)
+    axes: list[tuple[str, list[Any]]] = []
+    params = matrix.get("parameters", {})
+    r.mapping(params, ("matrix", "parameters"), tuple(params) if isinstance(params, dict) else ())
+    for key, values in params.items():
+        values = r.items(values, ("matrix", "parameters", key), "values")
+        if not values:
+            raise r.fail(("matrix", "parameters", key), "expected at least one value")
+        axes.append((key, values))
+    faults: list[dict[str, Any] | None] = [None]
+    if "faults" in matrix:
+        faults = []
+        for i, f in enumerate(r.items(matrix["faults"], ("matrix", "faults"), "faults (or none)")):
+            if f == "none" or f is None:
+                faults.append(None)
+            elif isinstance(f, dict):
+                faults.append(f)
+            else:
+                raise r.fail(("matrix", "faults", i), f"{_show(f)}: expected a fault mapping or none")
+    cases: list[Case] = []
+    for file in files:
+        base = load(file).data
+        base_name = base.get("name", file.stem) if isinstance(base, dict) else file.stem
+        for combo in itertools.product(*(values for _, values in axes)):
+            overrides = tuple(zip((k for k, _ in axes), combo, strict=True))
+            for fault in faults:
+                labels = [f"{k.rsplit('.', 1)[-1]}={_value_text(v)}" for k, v in overrides]
+                if "faults" in matrix:
+                    labels.append(f"fault={_fault_label(fault)}")
+                case_name = f"{base_name}[{','.join(labels)}]" if labels else str(base_name)
+                cases.append(Case(case_name, file, overrides, fault, force))
+    seen: set[str] = set()
+    for case in cases:
+        if case.name in seen:
+            raise r.fail(("scenarios",), f"two cases are both named {case.name!r}")
+        seen.add(case.name)
+        case.scenario()  # validates: a bad combination is refused before anything runs
+    return Campaign(name, str(description), doc.file, cases)
+
+
+def run_case(case: Case) -> CaseResult:
+    """Run one case offline (in a worker process or on a Dask worker)."""
+    from emulator.scenario.runner import run_offline
+
+    scn = case.scenario()
+    result = run_offline(scn)
+    verdicts = [replace(v, scenario=case.name) for v in result.verdicts]
+    return CaseResult(CaseInfo(case.name, case.file, scn.duration_s), verdicts, result.wall_s, result.log)
+
+
+def run_local(cases: list[Case], workers: int | None = None,
+              progress: Callable[[int], None] | None = None) -> list[CaseResult]:  # fmt: skip
+    """Every case on ``workers`` processes (default: all cores); results in case order."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    workers = workers or os.cpu_count() or 1
+    results: list[CaseResult | None] = [None] * len(cases)
+    context = multiprocessing.get_context("spawn")  # no fork of a process that has threads and LLVM
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(run_case, case): i for i, case in enumerate(cases)}
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            if progress is not None:
+                progress(1)
+    return [r for r in results if r is not None]
+
+
+def run_dask(cases: list[Case], address: Any,
+             progress: Callable[[int], None] | None = None) -> list[CaseResult]:  # fmt: skip
+    """Every case on the Dask distributed cluster at ``address`` (or a Client / cluster object)."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise RuntimeError("--dask needs the distributed package: pip install distributed") from None
+    own = not hasattr(address, "submit")
+    client = Client(address) if own else address
+    try:
+        futures = client.map(run_case, cases, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[CaseResult | None] = [None] * len(cases)
+        for future in as_completed(futures):
+            results[index[future.key]] = future.result()
+            if progress is not None:
+                progress(1)
+    finally:
+        if own:
+            client.close()
+    return [r for r in results if r is not None]
+
+
+def verdict_table(results: Iterable[CaseResult]) -> list[tuple[str, bool, str, str]]:
+    """(name, passed, measured, bound) of every verdict, in case order: what two runs must agree on."""
+    return [(v.name, v.passed, v.measured, v.bound) for r in results for v in r.verdicts]

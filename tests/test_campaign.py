@@ -1,0 +1,92 @@
+"""Campaigns: the matrix expands into cases, validated up front; local processes and a Dask
+LocalCluster give the same verdicts."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import distributed
+import pytest
+
+from emulator.scenario.campaign import load_campaign, run_dask, run_local, verdict_table
+from emulator.scenario.document import ScenarioError
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = """\
+name: small
+scenarios:
+  - {scenarios}/fmvss121_actuation.yaml
+  - {scenarios}/chamber_leak.yaml
+matrix:
+  parameters:
+    long_pipe_m: [5, 10]
+  faults:
+    - none
+    - {{id: leak-rl, kind: leak, at: pk3, diameter_mm: 6, start: 0.4}}
+"""
+
+
+def _campaign(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "c.yaml"
+    path.write_text(text.format(scenarios=REPO / "scenarios"))
+    return path
+
+
+def test_the_matrix_expands_into_named_cases(tmp_path):
+    c = load_campaign(_campaign(tmp_path, SMALL))
+    assert [case.name for case in c.cases] == [
+        f"{s}[long_pipe_m={m},fault={f}]"
+        for s in ("fmvss121-actuation", "chamber-leak")
+        for m in (5, 10)
+        for f in ("none", "leak-rl")
+    ]
+    scn = c.cases[3].scenario()
+    assert scn.params.si("pipes.pipe9_length") == pytest.approx(10.0)
+    assert [f.id for f in scn.faults] == ["leak-rl"]
+
+
+def test_a_bad_case_is_refused_before_anything_runs(tmp_path):
+    text = SMALL.replace("long_pipe_m: [5, 10]", "long_pipe_m: [5, 12]")
+    case = r"campaign case fmvss121-actuation\[long_pipe_m=12,fault=none\]: .*pipes.pipe5_length"
+    with pytest.raises(ScenarioError, match=case):
+        load_campaign(_campaign(tmp_path, text))
+    missing = r"c.yaml:4: scenarios\[1\]: 'nowhere.yaml': no such scenario file"
+    with pytest.raises(ScenarioError, match=missing):
+        load_campaign(_campaign(tmp_path, SMALL.replace("{scenarios}/chamber_leak.yaml", "nowhere.yaml")))
+
+
+@pytest.fixture(scope="module")
+def local_results(tmp_path_factory):
+    c = load_campaign(_campaign(tmp_path_factory.mktemp("c"), SMALL))
+    return c, run_local(c.cases, workers=2)
+
+
+def test_local_run_judges_every_case(local_results):
+    c, results = local_results
+    assert [r.scenario.name for r in results] == [case.name for case in c.cases]
+    leak = {r.scenario.name: r for r in results}["chamber-leak[long_pipe_m=5,fault=leak-rl]"]
+    # the extra 6 mm leak from 0.4 s: S4 no longer holds its usual pressure
+    assert not {v.id: v for v in leak.verdicts}["s4-holds"].passed
+
+
+def test_dask_local_cluster_gives_the_same_verdicts(local_results):
+    c, local = local_results
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None)
+    with cluster, distributed.Client(cluster) as client:
+        on_dask = run_dask(c.cases, client)
+    assert verdict_table(on_dask) == verdict_table(local)
+
+
+def test_campaign_cli_table_junit_and_exit_status(tmp_path):
+    path = _campaign(tmp_path, SMALL)
+    result = subprocess.run([sys.executable, "-m", "emulator", "campaign", str(path), "--junit",
+                             str(tmp_path / "c.xml"), "--workers", "2"], capture_output=True, text=True,
+                            cwd=REPO, timeout=600)  # fmt: skip
+    assert result.returncode == 1  # the extra leak breaks chamber-leak's s4-holds
+    assert "campaign small: 8 case(s) on 2 local worker(s)" in result.stdout
+    assert "FAIL     chamber-leak[long_pipe_m=5,fault=leak-rl]/s4-holds" in result.stdout
+    root = ET.parse(tmp_path / "c.xml").getroot()
+    assert root.get("name") == "small" and len(root.findall("./testsuite")) == 8
