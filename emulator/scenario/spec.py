@@ -289,8 +289,10 @@ def _faults(r: _Reader, value: Any, duration: float) -> list[FaultSpec]:
         try:
             kind.build(given, lambda name: message_target(_DB, name))
         except FaultError as exc:
-            key = str(exc).split(":", 1)[0]
-            raise r.fail((*p, key) if key in given else p, str(exc)) from None
+            key, _, rest = str(exc).partition(": ")
+            if key in given:  # the path names the parameter: say it once
+                raise r.fail((*p, key), rest) from None
+            raise r.fail(p, str(exc)) from None
         out.append(FaultSpec(fid, kind.name, start, end, given, r.doc.line(p)))
     return out
 
