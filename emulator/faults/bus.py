@@ -97,6 +97,14 @@ class Delay:
         return due
 
 
+def _rewrite(target: Target, frames: list[can.Message], fn) -> list[can.Message]:
+    """Each frame of ``target`` replaced by the frames ``fn(frame)`` returns; the others as they are."""
+    out: list[can.Message] = []
+    for m in frames:
+        out.extend(fn(m) if target.matches(m) else (m,))
+    return out
+
+
 @dataclass
 class Duplicate:
     """Sends each frame twice."""
@@ -104,12 +112,7 @@ class Duplicate:
     target: Target
 
     def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
-        out = []
-        for m in frames:
-            out.append(m)
-            if self.target.matches(m):
-                out.append(_copy(m))
-        return out
+        return _rewrite(self.target, frames, lambda m: (m, _copy(m)))
 
 
 @dataclass
@@ -120,20 +123,18 @@ class FreezeCounter:
     _frozen: int | None = field(default=None, init=False)
 
     def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
-        start, bits = self.target.counter_start, self.target.counter_bits
-        if start is None:
+        if self.target.counter_start is None:
             return frames
-        out = []
+        return _rewrite(self.target, frames, self._freeze)
+
+    def _freeze(self, m: can.Message) -> tuple[can.Message]:
+        start, bits = self.target.counter_start, self.target.counter_bits
         mask = ((1 << bits) - 1) << start
-        for m in frames:
-            if self.target.matches(m):
-                word = int.from_bytes(bytes(m.data), "little")
-                if self._frozen is None:
-                    self._frozen = (word & mask) >> start
-                word = (word & ~mask) | (self._frozen << start)
-                m = _copy(m, e2e.seal(bytearray(word.to_bytes(len(m.data), "little"))))
-            out.append(m)
-        return out
+        word = int.from_bytes(bytes(m.data), "little")
+        if self._frozen is None:
+            self._frozen = (word & mask) >> start
+        word = (word & ~mask) | (self._frozen << start)
+        return (_copy(m, e2e.seal(bytearray(word.to_bytes(len(m.data), "little")))),)
 
 
 @dataclass
@@ -143,14 +144,15 @@ class CorruptCrc:
     target: Target
 
     def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
-        out = []
-        for m in frames:
-            if self.target.matches(m) and len(m.data) > e2e.CRC_BYTE:
-                data = bytearray(m.data)
-                data[e2e.CRC_BYTE] ^= 0xFF
-                m = _copy(m, data)
-            out.append(m)
-        return out
+        return _rewrite(self.target, frames, self._corrupt)
+
+    @staticmethod
+    def _corrupt(m: can.Message) -> tuple[can.Message]:
+        if len(m.data) <= e2e.CRC_BYTE:
+            return (m,)
+        data = bytearray(m.data)
+        data[e2e.CRC_BYTE] ^= 0xFF
+        return (_copy(m, data),)
 
 
 @dataclass
@@ -185,10 +187,6 @@ class WrongDlc:
     dlc: int
 
     def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
-        out = []
-        for m in frames:
-            if self.target.matches(m):
-                data = bytes(m.data)[: self.dlc].ljust(self.dlc, b"\0")
-                m = _copy(m, data)
-            out.append(m)
-        return out
+        return _rewrite(
+            self.target, frames, lambda m: (_copy(m, bytes(m.data)[: self.dlc].ljust(self.dlc, b"\0")),)
+        )

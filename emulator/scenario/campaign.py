@@ -14,13 +14,13 @@ import copy
 import itertools
 import os
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from emulator.scenario.document import Document, ScenarioError, load
 from emulator.scenario.spec import NAME, Scenario, _Reader, _show, parse
-from emulator.scenario.verdicts import Verdict
+from emulator.scenario.verdicts import Outcome
 
 TOP_KEYS = ("name", "description", "scenarios", "matrix", "force")
 MATRIX_KEYS = ("parameters", "faults")
@@ -63,16 +63,8 @@ class CaseInfo:
     duration_s: float
 
 
-@dataclass
-class CaseResult:
-    scenario: CaseInfo
-    verdicts: list[Verdict]
-    wall_s: float
-    log: list[str] = field(default_factory=list)
-
-    @property
-    def passed(self) -> bool:
-        return all(v.passed for v in self.verdicts)
+class CaseResult(Outcome):
+    """A case's outcome (its scenario: a :class:`CaseInfo`)."""
 
 
 @dataclass

@@ -73,4 +73,4 @@ def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.B
         if open_tester_bus is not None:
             tester_bus.shutdown()
     wall = time.perf_counter() - t0
-    return Result(scn, rec, judge(scn, rec), wall, list(ecu.log))
+    return Result(scn, judge(scn, rec), wall, list(ecu.log), recording=rec)

@@ -16,6 +16,7 @@ import numpy as np
 
 from emulator.output.files import atomic_write
 from emulator.scenario.runner import Result
+from emulator.scenario.verdicts import Outcome
 
 LOG_CHANNEL = "vcan0"
 
@@ -100,7 +101,7 @@ def write_outputs(result: Result, out: Path, *, plot: bool = True) -> list[Path]
     return paths
 
 
-def junit(results: Sequence[Result], path: Path, suite: str = "emulator-scenarios") -> None:
+def junit(results: Sequence[Outcome], path: Path, suite: str = "emulator-scenarios") -> None:
     """One testcase per expectation, named ``scenario/expectation``; failures carry measured and bound."""
     root = ET.Element("testsuites", name=suite)
     total = sum(len(r.verdicts) for r in results)
@@ -124,7 +125,7 @@ def junit(results: Sequence[Result], path: Path, suite: str = "emulator-scenario
         ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=True)
 
 
-def table(results: Sequence[Result], unit: str = "scenario") -> str:
+def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     """The terminal summary: one line per verdict, then the totals (``unit``: scenario or case)."""
     rows = [("verdict", "scenario/expectation", "measured", "bound")]
     for r in results:

@@ -9,7 +9,7 @@ file gives bit-identical traces and the same verdicts.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import can
 
@@ -19,20 +19,14 @@ from emulator.bus.tester import DemandSender
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
-from emulator.scenario.verdicts import Verdict, judge
+from emulator.scenario.verdicts import Outcome, judge
 
 
 @dataclass
-class Result:
-    scenario: Scenario
-    recording: Recording
-    verdicts: list[Verdict]
-    wall_s: float
-    log: list[str] = field(default_factory=list)
+class Result(Outcome):
+    """A scenario's outcome with its recording."""
 
-    @property
-    def passed(self) -> bool:
-        return all(v.passed for v in self.verdicts)
+    recording: Recording | None = None
 
 
 def make_ecu(scn: Scenario, db, **kwargs) -> Ecu:
@@ -80,4 +74,4 @@ def run_offline(scn: Scenario, db=None) -> Result:
         rec.row(ecu)
         rec.frames(ecu.t, pending)
     wall = time.perf_counter() - t0
-    return Result(scn, rec, judge(scn, rec), wall, list(ecu.log))
+    return Result(scn, judge(scn, rec), wall, list(ecu.log), recording=rec)

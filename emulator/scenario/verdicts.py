@@ -8,7 +8,8 @@ an indication, a message not yet seen) fails any bound.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -16,6 +17,20 @@ from emulator.scenario.record import Recording
 from emulator.scenario.spec import Expectation, Scenario
 
 EPS = 1e-9
+
+
+@dataclass
+class Outcome:
+    """A run's verdicts, for the reports: ``scenario`` has a name, a file and a duration_s."""
+
+    scenario: Any
+    verdicts: list[Verdict]
+    wall_s: float
+    log: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(v.passed for v in self.verdicts)
 
 
 @dataclass(frozen=True)
