@@ -42,6 +42,14 @@ def test_the_good_file_loads(tmp_path):
     assert scn.name == "probe" and scn.faults[0].params == {"at": "pk1", "diameter_mm": 2}
 
 
+def test_parameter_overrides_and_the_long_pipe_shorthand(tmp_path):
+    text = GOOD + "parameters: {long_pipe_m: 7.5, supply.p_s: 700}\n"
+    scn = load_scenario(_write(tmp_path, text))
+    assert scn.name == "probe"  # the overrides leave the name alone
+    assert [scn.params.si(f"pipes.pipe{n}_length") for n in (5, 6, 8, 9)] == [7.5] * 4
+    assert scn.params.si("supply.p_s") == pytest.approx(700e3)
+
+
 CASES = [
     ("yaml", GOOD.replace("duration_s: 2.0", "duration_s: [2.0"), "s.yaml:4: not valid YAML"),
     ("empty", "", "s.yaml:1: the file is empty"),
@@ -135,3 +143,5 @@ def test_bundled_scenarios_are_valid():
     assert len(paths) >= 12
     names = [load_scenario(p).name for p in paths]
     assert len(set(names)) == len(names)
+    for path, name in zip(paths, names, strict=True):  # each as its file says
+        assert f"name: {name}\n" in path.read_text()

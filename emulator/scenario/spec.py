@@ -419,11 +419,11 @@ def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
     params = base or parameters.load()
     expanded: dict[str, Any] = {}
     for key, val in overrides.items():  # long_pipe_m: the four long pipes at once, as --long-pipe-m
-        for name in LONG_PIPES if key == "long_pipe_m" else (key,):
-            expanded[name] = (key, val)
-    for name, (key, val) in expanded.items():
+        for target in LONG_PIPES if key == "long_pipe_m" else (key,):
+            expanded[target] = (key, val)
+    for target, (key, val) in expanded.items():
         try:
-            params = parameters.apply_overrides(params, {name: val}, force=force, source=str(doc.file))
+            params = parameters.apply_overrides(params, {target: val}, force=force, source=str(doc.file))
         except ParameterError as exc:
             raise r.fail(("parameters", key), str(exc)) from None
     drained: tuple[str, ...] = ()
