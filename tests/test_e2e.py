@@ -1,8 +1,12 @@
-"""CRC-8/SAE-J1850 and the alive counter, against an independent bitwise CRC and hand-made vectors."""
+"""CRC-8/SAE-J1850 and the alive counter, against an independent bitwise CRC, crccheck and hand-made
+vectors."""
 
 from __future__ import annotations
 
+import random
+
 import pytest
+from crccheck.crc import Crc8SaeJ1850
 
 from emulator.bus import e2e
 
@@ -24,6 +28,15 @@ def test_standard_check_value():
 @pytest.mark.parametrize("data", [b"\x00" * 7, b"\xff" * 7, bytes(range(7)), b"\x10\x27\x00\x00\x00\x00\x05"])
 def test_matches_the_bitwise_definition(data):
     assert e2e.crc8(data) == _crc_bitwise(data)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_matches_crccheck(seed):
+    """The table-driven CRC against crccheck's CRC-8/SAE-J1850 on random frames of every length."""
+    rng = random.Random(seed)
+    for n in range(17):
+        data = bytes(rng.randrange(256) for _ in range(n))
+        assert e2e.crc8(data) == Crc8SaeJ1850.calc(data)
 
 
 def test_empty_and_zero_vectors():
