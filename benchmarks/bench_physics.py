@@ -1,7 +1,8 @@
 """Physics benchmark: the compiled frame integrator against a naive scipy baseline, in one run.
 
 Prints, for a 10 s cycle of full and partial applications:
-  (a) simulated seconds per wall second offline, start-up excluded;
+  (a) simulated seconds per wall second offline (all frames in one call into compiled code, as
+      `emulator simulate` runs them; and frame by frame, as the live tick), start-up excluded;
   (b) per-frame compute time median, p99, max;
   (c) the same for a naive baseline (scipy solve_ivp BDF restarted every
       frame, right-hand side in plain Python: numba disabled), and the ratios;
@@ -57,8 +58,16 @@ def measure_compiled() -> dict:
         st = it.advance(float(rows[n]))
         per_frame[n] = time.perf_counter() - t0
         steps += st.accepted + st.rejected
+    wall_by_frame = time.perf_counter() - t_all
+    # Offline as `emulator simulate` runs: all frames in compiled code (advance_many), a fresh integrator.
+    batch = make_integrator(params)
+    heap.settle()
+    t_all = time.perf_counter()
+    _, batch_steps = batch.advance_many(rows[:-1])
     wall = time.perf_counter() - t_all
-    return {"frames_ms": (per_frame * 1e3).tolist(), "wall_s": wall, "steps": steps}
+    assert int(batch_steps.sum()) == steps  # the same steps either way
+    return {"frames_ms": (per_frame * 1e3).tolist(), "wall_s": wall, "wall_by_frame_s": wall_by_frame,
+            "steps": steps}  # fmt: skip
 
 
 def measure_baseline(budget_s: float) -> dict:
@@ -144,7 +153,8 @@ def main() -> None:
     print(f"start-up: {cold:.1f} s with an empty compile cache, {warm:.2f} s with it warm")
     print(
         f"(a) offline: {DURATION_S / compiled['wall_s']:.0f}x real time "
-        f"({compiled['wall_s'] * 1e3:.1f} ms wall for {DURATION_S:g} s, {compiled['steps']} solver steps)"
+        f"({compiled['wall_s'] * 1e3:.1f} ms wall for {DURATION_S:g} s, {compiled['steps']} solver steps; "
+        f"frame by frame from Python, as the live tick: {DURATION_S / compiled['wall_by_frame_s']:.0f}x)"
     )
     print(
         f"(b) per frame, compiled RODAS4:  median {s['median']:.3f} ms  p99 {s['p99']:.3f} ms  "

@@ -108,3 +108,16 @@ def test_default_tolerances_track_a_tight_run_through_rod_lift_off(params):
     strokes = [S.x1, S.x2, S.x3, S.x4]
     assert reference.y[:, strokes].max() > 0.02 and reference.y[-1, strokes].max() < 1e-3  # on and off
     assert np.abs(ours.y[:, chambers] - reference.y[:, chambers]).max() < 50.0  # Pa, every frame
+
+
+def test_many_frames_in_one_call_take_the_same_steps(params):
+    """advance_many (offline runs) and frame-by-frame advance (the live tick) are bit-identical."""
+    rows = pedal_rows(params, "0:0,0.1:0,0.15:100,1:100,1.05:0", 2.0)
+    a, b = make_integrator(params), make_integrator(params)
+    states = []
+    for yh in rows[:-1]:
+        a.advance(float(yh))
+        states.append(a.y.copy())
+    y_many, _steps = b.advance_many(rows[:-1])
+    assert np.array_equal(np.array(states), y_many)
+    assert np.array_equal(a.ctl, b.ctl) and a.frame_index == b.frame_index == len(rows) - 1

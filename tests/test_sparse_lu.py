@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from emulator.solver import rodas, sparse_lu
-from emulator.solver.jacobian import pattern
+from emulator.solver import lu_codegen, lu_unrolled, rodas, sparse_lu
+from emulator.solver.jacobian import Structure, pattern
 
 
 def _li(sym: sparse_lu.Symbolic) -> tuple:
     return (sym.perm, sym.entries_ptr, sym.entries, sym.below_ptr, sym.below, sym.right_ptr, sym.right,
-            sym.lower_ptr, sym.lower, sym.upper_ptr, sym.upper, sym.dense_ptr, sym.dense)  # fmt: skip
+            sym.lower_ptr, sym.lower, sym.upper_ptr, sym.upper, sym.dense_ptr, sym.dense,
+            np.zeros(1, dtype=np.int64))  # fmt: skip
 
 
 def _solve(jac: np.ndarray, fac: float, sym: sparse_lu.Symbolic, b: np.ndarray) -> tuple[int, np.ndarray]:
@@ -53,3 +54,53 @@ def test_a_cancelled_pivot_falls_back_to_the_dense_pivoted_lu():
     mode, x = _solve(jac, 1.0, sym, b)
     assert mode == 2
     assert x == pytest.approx(np.linalg.solve(e, b), rel=1e-9)
+
+
+def test_the_unrolled_lu_is_generated_for_the_model_pattern():
+    sym = Structure().lu
+    # if not: python -m emulator.solver.lu_codegen
+    assert lu_codegen.fingerprint(sym) == lu_unrolled.FINGERPRINT
+    assert lu_codegen.TARGET.read_text() == lu_codegen.source(sym)
+
+
+def test_the_unrolled_lu_equals_the_index_loops_bit_for_bit():
+    """Same operations in the same order: factors and solutions identical, not just close."""
+    sym = Structure().lu
+    p = pattern()
+    rng = np.random.default_rng(11)
+    li_loops = _li(sym)
+    li_unrolled = (*li_loops[:-1], np.ones(1, dtype=np.int64))
+    n = 36
+    for fac in (4e2, 4e4, 4e6):
+        jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
+        np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+        b = rng.standard_normal(n)
+        results = []
+        for li in (li_loops, li_unrolled):
+            e, piv, diag0, tmp = np.zeros((n, n)), np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n)
+            mode = rodas._factor(jac, fac, li, e, piv, diag0)
+            x = b.copy()
+            rodas._solve(e, piv, li, mode, x, tmp)
+            results.append((mode, e, x))
+        (m1, e1, x1), (m2, e2, x2) = results
+        assert (m1, m2) == (rodas.SPARSE, rodas.UNROLLED)
+        assert np.array_equal(e1[sym.fill], e2[sym.fill]) and np.array_equal(x1, x2)
+
+
+def test_the_unrolled_lu_refuses_a_cancelled_pivot_too():
+    """A 2x2 block [[1, 1], [1, 1.001]] on the pattern: the second pivot cancels to 0.001 of itself,
+    the unrolled code refuses, and the dense pivoted LU takes over."""
+    sym = Structure().lu
+    k, j = next((k, j) for k in range(36) for j in range(k + 1, 36) if sym.fill[k, j] and sym.fill[j, k])
+    a, b = int(sym.perm[k]), int(sym.perm[j])
+    jac = np.zeros((36, 36))
+    jac[a, b] = jac[b, a] = -1.0
+    jac[b, b] = -0.001
+    li = (*_li(sym)[:-1], np.ones(1, dtype=np.int64))
+    e, piv, diag0, tmp = np.zeros((36, 36)), np.zeros(36, dtype=np.int64), np.zeros(36), np.zeros(36)
+    mode = rodas._factor(jac, 1.0, li, e, piv, diag0)
+    assert mode == rodas.DENSE
+    rhs = np.arange(36.0)
+    x = rhs.copy()
+    rodas._solve(e, piv, li, mode, x, tmp)
+    assert x == pytest.approx(np.linalg.solve(np.eye(36) - jac, rhs), rel=1e-9)

@@ -50,6 +50,10 @@ def make_integrator(
     return Integrator(c, y0, frame_s, settings)
 
 
+#: Frames per call into compiled code in :func:`simulate` (a second of simulated time at 10 ms).
+CHUNK_FRAMES = 100
+
+
 def simulate(
     params: ParameterSet,
     yh_per_row: np.ndarray,
@@ -67,11 +71,14 @@ def simulate(
     accepted = np.zeros(n_rows, dtype=np.int64)
     rejected = np.zeros(n_rows, dtype=np.int64)
     y[0] = integrator.y
-    for n in range(n_rows - 1):
-        stats = integrator.advance(float(yh_per_row[n]))
-        y[n + 1] = integrator.y
-        accepted[n], rejected[n] = stats.accepted, stats.rejected
+    frames = np.asarray(yh_per_row[:-1], dtype=np.float64)
+    for start in range(0, len(frames), CHUNK_FRAMES):  # chunks: a progress bar can follow
+        chunk = frames[start : start + CHUNK_FRAMES]
+        y_chunk, steps = integrator.advance_many(chunk)
+        y[start + 1 : start + 1 + len(chunk)] = y_chunk
+        accepted[start : start + len(chunk)], rejected[start : start + len(chunk)] = steps[:, 0], steps[:, 1]
         if on_frame is not None:
-            on_frame(n)
+            for n in range(start, start + len(chunk)):
+                on_frame(n)
     return Trace(frame_s, y, np.asarray(yh_per_row, dtype=float), accepted, rejected,
                  integrator.coefficients, params)  # fmt: skip

@@ -8,12 +8,13 @@ times are ``frame_index * frame_s`` from an integer count, never summed floats.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from emulator.model.states import N_PRESSURES, N_STATES
-from emulator.solver import rodas
+from emulator.solver import lu_codegen, lu_unrolled, rodas
 from emulator.solver.jacobian import Structure
 
 
@@ -46,6 +47,18 @@ class SolverSettings:
         a[N_PRESSURES : N_PRESSURES + 4] = self.atol_stroke_m
         a[N_PRESSURES + 4 :] = self.atol_velocity_m_s
         return a
+
+
+def unrolled_flag(lu) -> np.ndarray:
+    """[1] if :mod:`.lu_unrolled` was generated for this structure, else [0] (with a warning)."""
+    if lu_codegen.fingerprint(lu) == lu_unrolled.FINGERPRINT:
+        return np.ones(1, dtype=np.int64)
+    warnings.warn(
+        "emulator/solver/lu_unrolled.py does not match the model's Jacobian pattern: using the slower "
+        "generic sparse LU; regenerate with `python -m emulator.solver.lu_codegen`",
+        stacklevel=2,
+    )
+    return np.zeros(1, dtype=np.int64)
 
 
 class SolverError(RuntimeError):
@@ -92,7 +105,7 @@ class Integrator:
         lu = st.lu
         self._lu_idx = (
             lu.perm, lu.entries_ptr, lu.entries, lu.below_ptr, lu.below, lu.right_ptr, lu.right,
-            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper, lu.dense_ptr, lu.dense,
+            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper, lu.dense_ptr, lu.dense, unrolled_flag(lu),
         )  # fmt: skip
         self._tol = np.zeros(rodas.N_TOL)
         self._tol[rodas.TOL_RTOL] = s.rtol
@@ -127,7 +140,33 @@ class Integrator:
         st_ = self._stats
         return FrameStats(*(int(v) for v in st_))
 
+    def advance_many(self, yh_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate one frame per entry of ``yh_m`` [m] in one call into compiled code.
+
+        The same steps as calling :meth:`advance` for each (bit-identical); for
+        offline runs, where the inputs are known ahead. Returns the end state of
+        every frame and its (accepted, rejected) steps.
+        """
+        yh = np.ascontiguousarray(yh_m, dtype=np.float64)
+        y_out = np.empty((len(yh), len(self.y)))
+        steps = np.zeros((len(yh), 3), dtype=np.int64)
+        status = rodas.advance_frames(
+            self.y, yh, self.frame_s, self.coefficients, self.ctl, self._stats, self._tol, self._atol,
+            self._typical, self.settings.max_steps_per_frame, N_PRESSURES, self._jac_idx, self._lu_idx,
+            self._jac, self._e_lu, self._piv, self._wv, y_out, steps,
+        )  # fmt: skip
+        if status != rodas.OK:
+            failed = int(np.flatnonzero(steps[:, 2])[0])
+            self.frame_index += failed
+            reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
+            raise SolverError(
+                f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh[failed] * 1e3:.3f} mm): {reason}"
+            )
+        self.frame_index += len(yh)
+        return y_out, steps[:, :2]
+
     def warm_up(self) -> None:
         """Compile (or load from the cache) everything :meth:`advance` runs, on a copy."""
         probe = Integrator(self.coefficients, self.y, self.frame_s, self.settings)
         probe.advance(0.0)
+        probe.advance_many(np.zeros(1))

@@ -22,7 +22,7 @@ from numba import njit
 from emulator.model.coefficients import KC, KC_STRIDE, K
 from emulator.model.rhs import rhs
 from emulator.model.states import S
-from emulator.solver import sparse_lu
+from emulator.solver import lu_unrolled, sparse_lu
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
 
@@ -109,31 +109,45 @@ def rod_regions(y, c) -> int:
 JI_GROUP_PTR, JI_GROUP_COLS, JI_COL_PTR, JI_ROW_IDX = range(4)
 LI_PERM, LI_ENTRIES_PTR, LI_ENTRIES, LI_BELOW_PTR, LI_BELOW, LI_RIGHT_PTR, LI_RIGHT = range(7)
 LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER, LI_DENSE_PTR, LI_DENSE = range(7, 13)
+#: li[LI_UNROLLED][0] == 1: the structure is the model's, and lu_unrolled's straight-line code serves it.
+LI_UNROLLED = 13
+
+# Factorizations made by _factor
+SINGULAR, SPARSE, DENSE, UNROLLED = 0, 1, 2, 3
 
 
 @njit(cache=True)
 def _factor(jac, fac, li, e_lu, piv, diag0) -> int:
     """Factor E = fac I - J, rows and columns in the order li[LI_PERM].
 
-    Sparse without row exchanges when no pivot is cancelled; else dense
-    with partial pivoting. Returns 1 (sparse), 2 (dense) or 0 (singular).
+    Sparse without row exchanges when no pivot is cancelled (the unrolled
+    code of :mod:`.lu_unrolled` for the model's structure, the index loops of
+    :mod:`.sparse_lu` for any other); else dense with partial pivoting.
+    Returns UNROLLED, SPARSE, DENSE or SINGULAR.
     """
     perm = li[LI_PERM]
-    sparse_lu.load(jac, fac, perm, li[LI_ENTRIES_PTR], li[LI_ENTRIES], e_lu)
-    if sparse_lu.factor(e_lu, li[LI_BELOW_PTR], li[LI_BELOW], li[LI_RIGHT_PTR], li[LI_RIGHT], diag0):
-        return 1
+    if li[LI_UNROLLED][0] == 1:
+        if lu_unrolled.load_factor(jac, fac, e_lu):
+            return UNROLLED
+    else:
+        sparse_lu.load(jac, fac, perm, li[LI_ENTRIES_PTR], li[LI_ENTRIES], e_lu)
+        if sparse_lu.factor(e_lu, li[LI_BELOW_PTR], li[LI_BELOW], li[LI_RIGHT_PTR], li[LI_RIGHT], diag0):
+            return SPARSE
     sparse_lu.load(jac, fac, perm, li[LI_DENSE_PTR], li[LI_DENSE], e_lu)
-    return 2 if lu_factor(e_lu, piv) else 0
+    return DENSE if lu_factor(e_lu, piv) else SINGULAR
 
 
 @njit(cache=True)
 def _solve(e_lu, piv, li, mode, b, tmp) -> None:
     """b <- E^-1 b with the factors of :func:`_factor`."""
+    if mode == UNROLLED:
+        lu_unrolled.solve(e_lu, b)
+        return
     perm = li[LI_PERM]
     n = b.shape[0]
     for ip in range(n):
         tmp[ip] = b[perm[ip]]
-    if mode == 1:
+    if mode == SPARSE:
         sparse_lu.solve(e_lu, li[LI_LOWER_PTR], li[LI_LOWER], li[LI_UPPER_PTR], li[LI_UPPER], tmp)
     else:
         lu_solve(e_lu, piv, tmp)
@@ -164,9 +178,9 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
     )
     yt, dy, acc, ynew, tmp = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM]
     mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, wv[W_DELTA])
-    if mode == 0:
+    if mode == SINGULAR:
         return math.inf
-    if mode == 2:
+    if mode == DENSE:
         stats[ST_DENSE] += 1
     inv_h = 1.0 / h
 
@@ -302,6 +316,29 @@ def advance(
             rejected_last = True
             stats[ST_REJECTED] += 1
     ctl[CTL_H] = h
+    return OK
+
+
+@njit(cache=True)
+def advance_frames(
+    y, yh_frames, duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures, ji, li, jac, e_lu, piv,
+    wv, y_out, steps_out,
+) -> int:  # fmt: skip
+    """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.
+
+    Frame k's end state goes to ``y_out[k]``, its accepted and rejected steps to
+    ``steps_out[k]``. Returns OK, or the status of the frame that failed; the
+    frames before it are complete (``ctl[CTL_N_ACC]`` and the outputs say how far).
+    """
+    for k in range(yh_frames.shape[0]):
+        status = advance(y, yh_frames[k], duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures,
+                         ji, li, jac, e_lu, piv, wv)  # fmt: skip
+        steps_out[k, 0] = stats[ST_ACCEPTED]
+        steps_out[k, 1] = stats[ST_REJECTED]
+        if status != OK:
+            steps_out[k, 2] = 1
+            return status
+        y_out[k, :] = y
     return OK
 
 
