@@ -6,6 +6,7 @@ from __future__ import annotations
 import random
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -181,3 +182,22 @@ def test_live_injection_refused_without_allow_control():
     assert all(s.get("ActiveFaults", 0) == 0 for s in status)
     assert any(s.get("ControlRefused") == 1 for s in status)
     assert "refused: control is off" in out
+
+
+def test_the_event_log_is_bounded_and_its_printer_never_blocks():
+    from emulator.pipeline.events import EventLog
+    from emulator.runner.realtime import _Printer
+
+    log = EventLog(max_lines=10)
+    for i in range(25):
+        log.append(f"line {i}")
+    assert len(log) == 10 and log.total == 25 and next(iter(log)) == "line 15"
+    release = threading.Event()
+    printed: list[str] = []
+    printer = _Printer(lambda line: (release.wait(), printed.append(line)), size=5)
+    for i in range(20):  # a reader that does not read: put() returns at once, the rest is dropped
+        printer.put(f"line {i}")
+    assert printer.dropped >= 20 - 5 - 1
+    release.set()
+    printer.close()
+    assert printed[0] == "line 0" and len(printed) == 20 - printer.dropped

@@ -16,6 +16,7 @@ from emulator.bus import dbc, e2e, j1939
 from emulator.faults.catalogue import BY_CODE, Kind, message_target, seam_of
 from emulator.faults.injector import Fault, FaultSet
 from emulator.faults.params import REQUIRED, FaultError
+from emulator.pipeline.events import EventLog
 
 CLEAR, INJECT, CLEAR_ALL = 0, 1, 2
 VALUE_DEFAULT = -32768  # the Value field's "use the kind's default"
@@ -43,7 +44,7 @@ class ControlReceiver:
     def handles(self, msg: can.Message) -> bool:
         return msg.is_extended_id and (msg.arbitration_id >> 8) & 0x3FFFF == self._key
 
-    def receive(self, msg: can.Message, faults: FaultSet, t_s: float, log: list[str]) -> bool:
+    def receive(self, msg: can.Message, faults: FaultSet, t_s: float, log: EventLog) -> bool:
         """Act on one control frame at simulated time ``t_s``; True if accepted."""
         sa = j1939.source_address(msg.arbitration_id)
         try:

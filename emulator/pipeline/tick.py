@@ -25,6 +25,7 @@ from emulator.faults.sensor import Indication
 from emulator.inputs.profile import plunger_m
 from emulator.model.parameters import ParameterSet
 from emulator.pipeline.control import ControlConfig, ControlReceiver
+from emulator.pipeline.events import EventLog
 from emulator.runner.offline import make_integrator
 from emulator.solver.integrator import Integrator, SolverError, SolverSettings
 
@@ -51,7 +52,7 @@ class Ecu:
     #: The sensor readings of the last frames sent, after the sensor faults, and the indications sent.
     readings: sensors.Readings = field(default_factory=dict)
     indications: dict[str, Indication] = field(default_factory=dict)
-    log: list[str] = field(default_factory=list)
+    log: EventLog = field(default_factory=EventLog)
 
     @property
     def frame(self) -> int:

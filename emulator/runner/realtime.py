@@ -14,6 +14,7 @@ are counted, never fatal.
 from __future__ import annotations
 
 import os
+import queue
 import threading
 import time
 from collections import deque
@@ -51,6 +52,7 @@ class LoopStats:
     echoes: int = 0
     send_errors: int = 0
     receive_errors: int = 0
+    log_dropped: int = 0  # log lines the printer had no room for
 
     def period_deviation_ms(self) -> np.ndarray:
         """|actual period - nominal period| of consecutive sends [ms]."""
@@ -66,6 +68,7 @@ class LoopStats:
             f"{np.percentile(dev, 99):.3f} ms, max {dev.max():.3f} ms; {self.overruns} overruns; "
             f"{self.sent} frames sent, {self.received} received, {self.send_errors} send errors, "
             f"{self.receive_errors} receive errors"
+            + (f"; {self.log_dropped} log lines dropped (stdout too slow)" if self.log_dropped else "")
         )
 
 
@@ -77,6 +80,32 @@ def _wait_until(due_ns: int, spin_ns: int) -> None:
         pass
 
 
+class _Printer:
+    """Hands the ECU's log lines to ``write`` from a thread of its own: the loop never waits for a
+    slow reader of stdout. Lines beyond a full queue are dropped and counted."""
+
+    def __init__(self, write: Callable[[str], None], size: int = 1000) -> None:
+        self._write = write
+        self._queue: queue.Queue[str | None] = queue.Queue(maxsize=size)
+        self.dropped = 0
+        self._thread = threading.Thread(target=self._run, name="ecu-log", daemon=True)
+        self._thread.start()
+
+    def put(self, line: str) -> None:
+        try:
+            self._queue.put_nowait(line)
+        except queue.Full:
+            self.dropped += 1
+
+    def _run(self) -> None:
+        while (line := self._queue.get()) is not None:
+            self._write(line)
+
+    def close(self) -> None:
+        self._queue.put(None)
+        self._thread.join(timeout=5.0)
+
+
 @dataclass
 class RealTimeLoop:
     """Runs ``ecu`` on ``bus`` until ``stop`` is set or ``duration_s`` of simulated time has passed."""
@@ -86,15 +115,16 @@ class RealTimeLoop:
     duration_s: float | None = None
     stop: threading.Event = field(default_factory=threading.Event)
     on_frame: Callable[[can.Message], None] | None = None  # every frame sent or received (a logger)
-    #: After each tick, with the ECU (a recorder), and for each new line of the ECU's log.
+    #: After each tick, with the ECU (a recorder).
     on_tick: Callable[[Ecu], None] | None = None
+    #: Each line of the ECU's log, called from a printer thread (never from the loop).
     on_log: Callable[[str], None] | None = None
     spin_ns: int = SPIN_NS
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
 
     def run(self) -> LoopStats:
-        ecu, bus = self.ecu, self.bus
+        ecu = self.ecu
         period_ns = ecu.frame_ms * 1_000_000
         stats = self.stats = LoopStats(period_ns)
         self._sent.clear()
@@ -102,7 +132,20 @@ class RealTimeLoop:
         ecu.integrator.warm_up()
         heap.settle()
         pending = frames_now(ecu)
-        logged = len(ecu.log)
+        printer = _Printer(self.on_log) if self.on_log is not None else None
+        if printer is not None:
+            ecu.log.sink = printer.put
+        try:
+            self._loop(stats, pending, limit, period_ns)
+        finally:
+            if printer is not None:
+                ecu.log.sink = None
+                printer.close()
+                stats.log_dropped = printer.dropped
+        return stats
+
+    def _loop(self, stats: LoopStats, pending: list[can.Message], limit: int | None, period_ns: int) -> None:
+        ecu, bus = self.ecu, self.bus
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
@@ -125,15 +168,10 @@ class RealTimeLoop:
             stats.ticks += 1
             if self.on_tick is not None:
                 self.on_tick(ecu)
-            if self.on_log is not None and len(ecu.log) > logged:
-                for line in ecu.log[logged:]:
-                    self.on_log(line)
-                logged = len(ecu.log)
             due += period_ns
             if time.perf_counter_ns() > due:
                 stats.overruns += 1
                 ecu.overruns = stats.overruns
-        return stats
 
     def _drain(self) -> list[can.Message]:
         rx: list[can.Message] = []
