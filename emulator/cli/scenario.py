@@ -6,11 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
+from tqdm import tqdm
+
 from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, open_bus
 from emulator.scenario import report
 from emulator.scenario.runner import Result, run_offline
 from emulator.scenario.spec import load_scenario
+from emulator.scenario.timeline import FRAME_S
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -65,7 +68,9 @@ def _do_scenario(args: argparse.Namespace) -> int:
             finally:
                 bus.shutdown()
         else:
-            result = run_offline(scn, db)
+            n_frames = round(scn.duration_s / FRAME_S)
+            with tqdm(total=n_frames, unit="frame", delay=1.0, desc=scn.name, leave=False) as bar:
+                result = run_offline(scn, db, progress=bar.update)
         report.write_outputs(result, out, plot=not args.no_plot)
         results.append(result)
         state = "pass" if result.passed else "FAIL"

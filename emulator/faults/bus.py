@@ -15,6 +15,9 @@ import numpy as np
 
 from emulator.bus import e2e
 
+#: The tick period [ms]: the DBC's shortest cycle time, which the delay line counts in.
+FRAME_MS = 10
+
 
 @dataclass(frozen=True)
 class Target:

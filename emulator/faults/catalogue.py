@@ -154,7 +154,7 @@ def kinds(messages: tuple[str, ...]) -> dict[str, Kind]:
         Kind("delay", Seam.FRAMES, "holds frames for a while",
              (_messages(all_messages),
               Param("delay_ms", "float", REQUIRED, low=0.0, high=60_000.0, unit="ms")),
-             lambda target, delay_ms: bus.Delay(target, round(delay_ms / 10.0)), 41,
+             lambda target, delay_ms: bus.Delay(target, round(delay_ms / bus.FRAME_MS)), 41,
              target="message", value="delay_ms"),
         Kind("duplicate", Seam.FRAMES, "sends each frame twice", (_messages(all_messages),),
              bus.Duplicate, 42, target="message"),

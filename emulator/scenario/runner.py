@@ -9,6 +9,7 @@ file gives bit-identical traces and the same verdicts.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
@@ -20,6 +21,9 @@ from emulator.pipeline.tick import Ecu, build, frames_now, tick
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome, judge
+
+#: Frames between two progress reports of :func:`run_offline`.
+PROGRESS_FRAMES = 100
 
 
 @dataclass
@@ -56,7 +60,8 @@ def demand_frames(scn: Scenario, db, n_frames: int) -> dict[int, list[can.Messag
     return {n: [sender.frame(float(p))] for n, p in enumerate(pedal)}
 
 
-def run_offline(scn: Scenario, db=None) -> Result:
+def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
+    """Run ``scn`` in simulated time; ``progress(k)`` is told of every k frames done."""
     db = db or dbc.load()
     ecu = make_ecu(scn, db)
     rec = new_recording(scn, ecu, db)
@@ -73,5 +78,7 @@ def run_offline(scn: Scenario, db=None) -> Result:
         rec.pedal[-1] = ecu.last_pedal_pct  # the demand applied from row n on
         rec.row(ecu)
         rec.frames(ecu.t, pending)
+        if progress is not None and (n + 1) % PROGRESS_FRAMES == 0:
+            progress(PROGRESS_FRAMES)
     wall = time.perf_counter() - t0
     return Result(scn, judge(scn, rec), wall, list(ecu.log), recording=rec)
