@@ -60,6 +60,8 @@ CASES = [
     ("name", GOOD.replace("name: probe", "name: 'a b'"), "s.yaml:1: name: 'a b': expected a name of letters"),
     ("duration", GOOD.replace("duration_s: 2.0", "duration_s: -1"),
      "s.yaml:3: duration_s: -1: expected a number > 0 and <= 3600 s"),
+    ("duration-frames", GOOD.replace("duration_s: 2.0", "duration_s: 2.005"),
+     "s.yaml:3: duration_s: 2.005: expected a whole number of 10 ms frames"),
     ("duration-type", GOOD.replace("duration_s: 2.0", "duration_s: two"),
      "s.yaml:3: duration_s: 'two': expected a number > 0 and <= 3600 s"),
     ("param-unknown", GOOD + "parameters: {pipes.nope: 3}\n", "s.yaml:10: parameters.pipes.nope: unknown parameter"),

@@ -412,6 +412,10 @@ def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
     name = r.text(top["name"], ("name",), NAME, "a name of letters, digits, _ . -")
     description = r.text(top["description"], ("description",), what="a description")
     duration = r.number(top["duration_s"], ("duration_s",), low=0, high=3600, unit="s", strict_low=True)
+    frames = duration / timeline.FRAME_S
+    if abs(frames - round(frames)) > 1e-6:
+        frame_ms = timeline.FRAME_S * 1e3
+        raise r.fail(("duration_s",), f"{duration:g}: expected a whole number of {frame_ms:g} ms frames")
     force = top.get("force", False)
     if not isinstance(force, bool):
         raise r.fail(("force",), f"{_show(force)}: expected true or false")
