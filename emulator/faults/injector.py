@@ -67,10 +67,12 @@ class FaultSet:
         return [f for f in self.faults.values() if f.active(t_s) and (seam is None or f.seam is seam)]
 
     def count(self, t_s: float) -> int:
-        return sum(1 for f in self.faults.values() if f.active(t_s))
+        return sum(1 for f in self.faults.values() if f.active(t_s)) if self.faults else 0
 
     def coefficients(self, t_s: float) -> np.ndarray | None:
         """New coefficients if the active pneumatic faults changed since the last call, else None."""
+        if not self.faults:  # the healthy case, every tick: nothing to look at
+            return None
         active = self.active(t_s, Seam.PARAMETERS)
         ids = tuple(f.id for f in active)
         if ids == self._applied:
@@ -83,7 +85,7 @@ class FaultSet:
 
     def sensors(self, readings: Readings, t_s: float) -> tuple[Readings, dict[str, Indication]]:
         """Readings after the active sensor faults, and the sensors sending an indication instead."""
-        active = self.active(t_s, Seam.SENSORS)
+        active = self.active(t_s, Seam.SENSORS) if self.faults else ()
         if not active:
             return readings, {}
         out = dict(readings)

@@ -19,11 +19,12 @@ from emulator.bus import dbc
 from emulator.faults.catalogue import CATALOGUE, message_target, seam_of
 from emulator.faults.injector import Fault
 from emulator.faults.params import FaultError
+from emulator.inputs import profile
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
 from emulator.scenario import timeline
-from emulator.scenario.document import Document, Path_, ScenarioError, load
+from emulator.scenario.document import Document, Path_, ScenarioError, load, path_text
 
 NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 TOP_KEYS = (
@@ -185,22 +186,13 @@ def _show(value: Any) -> str:
 
 
 def _breakpoints(r: _Reader, value: Any, path: Path_) -> tuple[tuple[float, float], ...]:
+    """Breakpoints as ``emulator simulate --pedal`` takes them (the same parser, the same messages)."""
     text = r.text(value, path, what="breakpoints 't:percent,t:percent,...'")
-    out: list[tuple[float, float]] = []
-    for i, item in enumerate(text.split(",")):
-        t_text, sep, v_text = item.strip().partition(":")
-        try:
-            t, v = float(t_text), float(v_text)
-        except ValueError:
-            t = v = float("nan")
-        if not sep or t != t or v != v:
-            raise r.fail(path, f"breakpoint {i + 1} {item.strip()!r}: expected t:percent, e.g. 0.5:100")
-        if t < 0 or (out and t < out[-1][0]):
-            raise r.fail(path, f"breakpoint {i + 1} {item.strip()!r}: times must start >= 0 and not decrease")
-        if not 0.0 <= v <= 100.0:
-            raise r.fail(path, f"breakpoint {i + 1} {item.strip()!r}: percent must be within 0-100")
-        out.append((t, v))
-    return tuple(out)
+    try:
+        prof = profile.parse(text, option=path_text(path), low=0.0, high=100.0, unit="%")
+    except profile.ProfileError as exc:
+        raise ScenarioError(f"{r.doc.file}:{r.doc.line(path)}: {exc}") from None
+    return tuple(zip(prof.times, prof.values, strict=True))
 
 
 def _segments(r: _Reader, value: Any, path: Path_) -> tuple[Segment, ...]:
