@@ -4,8 +4,9 @@ One session (``vcan_session.sh``) runs where :mod:`vcan_harness` finds vcan0:
 on this machine, or in a virtme-ng guest booted on a Debian kernel. It starts
 ``emulator run --interface socketcan --channel vcan0``, sends BRAKE_DEMAND
 frames one ``cansend`` each (full pedal, release, full pedal then silence),
-records with ``candump -L``, pipes candump into ``cantools decode``, and
-replays the recorded demand into a fresh emulator with ``canplayer -I``. The
+records with ``candump -L``, pipes candump into ``cantools decode``, injects a
+fault with one ``cansend`` of EMULATOR_CONTROL, and replays the recorded demand
+into a fresh emulator with ``canplayer -I``. The
 tests read those captures. Inside a software-emulated guest the timing is not
 representative, so they assert behaviour, counts in simulated time and a loose
 rate, not jitter.
@@ -170,7 +171,7 @@ def test_cansend_frames_are_accepted(run_a):
     """Frames built from the DBC (counter, CRC) and sent with cansend: none rejected."""
     _phase_bounds(run_a)
     last = run_a.named("EMULATOR_REJECTS")[-1][1]
-    assert {k: v for k, v in last.items() if v} == {}
+    assert {k: v for k, v in last.items() if v and k != "ControlAccepted"} == {}
     states = {s["DemandState"] for _, s in run_a.named("EMULATOR_STATUS")}
     assert int(DemandState.VALID) in states
 
@@ -208,6 +209,22 @@ def _responses(p: np.ndarray) -> list[int]:
     """Rows where the chambers start to move after being still: the response to each demand change."""
     moving = np.abs(np.diff(p, axis=0)).max(axis=1) > MOVING_KPA
     return [i for i in range(1, len(moving)) if moving[i] and not moving[max(0, i - STILL_FRAMES) : i].any()]
+
+
+def test_a_fault_injected_by_one_cansend(run_a):
+    """`cansend vcan0 <EMULATOR_CONTROL frame>` into `emulator run --allow-control`: the Z3 sensor
+    sticks at the value sent, EMULATOR_STATUS counts the fault, EMULATOR_REJECTS the frame."""
+    ids = [m.arbitration_id for m in run_a.messages]
+    control_id = j1939.with_source(dbc.message(run_a.db, "EMULATOR_CONTROL").frame_id, 0x0B)
+    assert ids.count(control_id) == 1
+    after = run_a.messages[ids.index(control_id) :]
+    z3 = [decode(run_a.db, m)[1]["PressureZ3"] for m in after if decode(run_a.db, m)
+          and decode(run_a.db, m)[0] == "CIRCUIT_PRESSURES_1"]  # fmt: skip
+    assert z3 and z3[-1] == pytest.approx(harness.CONTROL_FAULT["value"], abs=0.125)  # 0.25 kPa per bit
+    before = next(s for _, s in run_a.named("CIRCUIT_PRESSURES_1"))["PressureZ3"]
+    assert before > 700.0  # the sensor read the reservoir before
+    assert run_a.named("EMULATOR_STATUS")[-1][1]["ActiveFaults"] == 1
+    assert run_a.named("EMULATOR_REJECTS")[-1][1]["ControlAccepted"] == 1
 
 
 def test_canplayer_replay_gives_the_same_pressures(run_a, run_b):

@@ -24,6 +24,8 @@ import can
 
 from emulator.bus import dbc, j1939
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
+from emulator.faults.catalogue import CATALOGUE
+from emulator.pipeline import control
 
 REPO = Path(__file__).resolve().parents[1]
 SESSION = REPO / "tests" / "vcan_session.sh"
@@ -38,6 +40,9 @@ PACE_S = 0.02
 PHASE_FRAMES = 40
 #: Frames piped from candump into cantools decode.
 DECODE_FRAMES = 400
+#: The fault one EMULATOR_CONTROL frame injects at the end of run A (a reservoir sensor, so that the
+#: chamber checks are untouched): the Z3 sensor stuck at this value [kPa].
+CONTROL_FAULT = {"sensor": "pz3", "value": 123.4}
 
 
 @dataclass(frozen=True)
@@ -121,6 +126,8 @@ def prepare(out: Path, place: Place) -> None:
     }
     for name, frames in phases.items():
         (out / name).write_text("\n".join(frames) + "\n")
+    fault = control.encode(db, control.INJECT, 0, CATALOGUE["sensor_stuck"], CONTROL_FAULT)
+    (out / "control.txt").write_text(f"{fault.arbitration_id:08X}#{bytes(fault.data).hex().upper()}\n")
     demand_id = j1939.with_source(dbc.message(db, "BRAKE_DEMAND").frame_id, TESTER_SOURCE_ADDRESS)
     config = {
         "PYTHON": sys.executable,

@@ -6,7 +6,8 @@
 #   sh tests/vcan_session.sh OUT      (OUT/config.sh and the frame lists written by the harness)
 #
 # Run A: emulator started, demand frames sent one cansend per frame (apply, release,
-# apply then silence for the timeout), captured with candump -L, decoded live by
+# apply then silence for the timeout), then one EMULATOR_CONTROL frame that injects a
+# sensor fault; captured with candump -L, decoded live by
 # `candump -L vcan0 | python -m cantools decode`. Run B: a fresh emulator, the
 # BRAKE_DEMAND frames recorded in run A replayed with canplayer -I.
 set -eu
@@ -19,7 +20,7 @@ note() { echo "$(date +%s.%N) $*" >>"$OUT/session.txt"; }
 fail() { note "FAILED: $*"; echo "vcan session failed: $*" >&2; exit 1; }
 
 start_emulator() {  # $1: run name; the emulator's output in OUT/$1_emulator.txt
-  "$PYTHON" -m emulator run --interface socketcan --channel vcan0 \
+  "$PYTHON" -m emulator run --interface socketcan --channel vcan0 --allow-control \
     --timeout-ms "$TIMEOUT_MS" --timeout-policy release >"$OUT/$1_emulator.txt" 2>&1 &
   EMU_PID=$!
   waited=0
@@ -68,6 +69,8 @@ sleep 1
 send_frames apply_then_silence.txt
 note "silence"
 sleep "$SILENCE_S"
+send_frames control.txt  # one EMULATOR_CONTROL frame: a fault injected at run time
+sleep 2
 stop_emulator
 note "run A stopped"
 wait "$DECODE" || fail "candump | cantools decode exited with status $?"
