@@ -29,8 +29,8 @@ def _numba_cache_dir() -> Path:
             digest.update(path.read_bytes())
     key = f"numba-{digest.hexdigest()[:16]}"
     base = os.environ.get("NUMBA_CACHE_DIR")
-    if base:
-        return Path(base) / key
+    if base:  # the user's folder, or ours inherited by a child process (already keyed: keep it)
+        return Path(base) if Path(base).name == key else Path(base) / key
     candidates = (
         here / "__pycache__",
         Path.home() / ".cache" / "air-brake-ecu",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +17,12 @@ DEFAULT_DBC = Path(__file__).resolve().parents[2] / "dbc" / "brake_emulator.dbc"
 
 class DbcError(ValueError):
     """A DBC that cannot serve the emulator."""
+
+
+@functools.cache
+def default() -> cantools.database.can.Database:
+    """The repository's DBC, loaded once (read-only use: the catalogue, scenario validation)."""
+    return load()
 
 
 def load(path: str | Path | None = None) -> cantools.database.can.Database:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from emulator.faults.catalogue import MESSAGES, describe
+from emulator.faults.catalogue import describe
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -15,4 +15,4 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "code for EMULATOR_CONTROL (Kind byte; Target indexes the first choice parameter; Value "
         "carries the value parameter in units of its scale).",
     )
-    p.set_defaults(func=lambda _args: print(describe(MESSAGES)) or 0)
+    p.set_defaults(func=lambda _args: print(describe()) or 0)

@@ -33,13 +33,24 @@ class Target:
         return self.key is None or (msg.is_extended_id and (msg.arbitration_id >> 8) & 0x3FFFF == self.key)
 
 
+class BusFault:
+    """A fault on frames: ``apply`` while it is active, ``idle`` while it is not (the frames pass,
+    unless the fault still holds some, as a delay line does)."""
+
+    def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
+        raise NotImplementedError
+
+    def idle(self, frames: list[can.Message], frame: int) -> list[can.Message]:
+        return frames
+
+
 def _copy(msg: can.Message, data: bytes | bytearray | None = None) -> can.Message:
     return can.Message(arbitration_id=msg.arbitration_id, is_extended_id=msg.is_extended_id,
                        data=bytearray(msg.data if data is None else data), is_rx=msg.is_rx)  # fmt: skip
 
 
 @dataclass
-class Drop:
+class Drop(BusFault):
     """Drops ``mode`` = all frames, every ``n``-th, or each with probability ``rate`` (seeded)."""
 
     target: Target
@@ -66,7 +77,7 @@ class Drop:
 
 
 @dataclass
-class Delay:
+class Delay(BusFault):
     """Holds each frame for ``frames`` ticks (``delay_ms`` rounded to the frame period)."""
 
     target: Target
@@ -82,7 +93,7 @@ class Delay:
                 out.append(m)
         return self._due(frame) + out
 
-    def release(self, frames: list[can.Message], frame: int) -> list[can.Message]:
+    def idle(self, frames: list[can.Message], frame: int) -> list[can.Message]:
         """After the fault: the held frames leave when due and the target's new frames queue
         behind them (first in, first out), until the line is empty."""
         out = []
@@ -109,7 +120,7 @@ def _rewrite(target: Target, frames: list[can.Message], fn) -> list[can.Message]
 
 
 @dataclass
-class Duplicate:
+class Duplicate(BusFault):
     """Sends each frame twice."""
 
     target: Target
@@ -119,7 +130,7 @@ class Duplicate:
 
 
 @dataclass
-class FreezeCounter:
+class FreezeCounter(BusFault):
     """The alive counter stays at its value in the first frame of the fault; the CRC stays right."""
 
     target: Target
@@ -141,7 +152,7 @@ class FreezeCounter:
 
 
 @dataclass
-class CorruptCrc:
+class CorruptCrc(BusFault):
     """The CRC byte inverted: a frame whose check fails."""
 
     target: Target
@@ -159,7 +170,7 @@ class CorruptCrc:
 
 
 @dataclass
-class Silent:
+class Silent(BusFault):
     """Nothing of the target is sent (a silent ECU when the target is every frame)."""
 
     target: Target
@@ -169,7 +180,7 @@ class Silent:
 
 
 @dataclass
-class Babble:
+class Babble(BusFault):
     """A babbling node: ``per_frame`` frames of identifier ``frame_id`` every tick (0: top priority)."""
 
     target: Target
@@ -183,7 +194,7 @@ class Babble:
 
 
 @dataclass
-class WrongDlc:
+class WrongDlc(BusFault):
     """The target's frames cut (or padded with zeros) to ``dlc`` bytes."""
 
     target: Target

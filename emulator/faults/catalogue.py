@@ -189,10 +189,10 @@ def seam_of(kind: Kind, given: dict[str, Any]) -> Seam:
     return kind.seam
 
 
-def describe(messages: tuple[str, ...]) -> str:
+def describe() -> str:
     """The catalogue as text: kind, seam, what it does, its parameters."""
     lines = []
-    for k in kinds(messages).values():
+    for k in CATALOGUE.values():
         lines.append(f"{k.name} [{k.seam}]: {k.doc}")
         for p in k.params:
             default = "" if p.default is REQUIRED else f", default {p.default}"

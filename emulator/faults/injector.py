@@ -17,7 +17,6 @@ import can
 import numpy as np
 
 from emulator.bus.sensors import APPLICATION, Readings
-from emulator.faults import bus
 from emulator.faults.catalogue import Seam
 from emulator.faults.sensor import Indication
 
@@ -113,10 +112,7 @@ class FaultSet:
         for f in self.faults.values():
             if f.seam is not seam:
                 continue
-            if f.active(t_s):
-                frames = f.obj.apply(frames, frame)
-            elif isinstance(f.obj, bus.Delay):  # a delay line empties after its fault
-                frames = f.obj.release(frames, frame)
+            frames = f.obj.apply(frames, frame) if f.active(t_s) else f.obj.idle(frames, frame)
         return frames
 
     def incoming(self, frames: list[can.Message], frame: int, t_s: float) -> list[can.Message]:

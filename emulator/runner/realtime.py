@@ -115,7 +115,7 @@ class RealTimeLoop:
     duration_s: float | None = None
     stop: threading.Event = field(default_factory=threading.Event)
     on_frame: Callable[[can.Message], None] | None = None  # every frame sent or received (a logger)
-    #: After each tick, with the ECU (a recorder).
+    #: With the ECU at its initial state, then after each tick (a recorder).
     on_tick: Callable[[Ecu], None] | None = None
     #: Each line of the ECU's log, called from a printer thread (never from the loop).
     on_log: Callable[[str], None] | None = None
@@ -132,6 +132,8 @@ class RealTimeLoop:
         ecu.integrator.warm_up()
         heap.settle()
         pending = frames_now(ecu)
+        if self.on_tick is not None:
+            self.on_tick(ecu)
         printer = _Printer(self.on_log) if self.on_log is not None else None
         if printer is not None:
             ecu.log.sink = printer.put

@@ -115,8 +115,7 @@ def load_campaign(path: str | Path) -> Campaign:
         files.extend(matched)
     matrix = r.mapping(top.get("matrix", {}), ("matrix",), MATRIX_KEYS)
     axes: list[tuple[str, list[Any]]] = []
-    params = matrix.get("parameters", {})
-    r.mapping(params, ("matrix", "parameters"), tuple(params) if isinstance(params, dict) else ())
+    params = r.any_mapping(matrix.get("parameters", {}), ("matrix", "parameters"), "parameter names to lists")
     for key, values in params.items():
         values = r.items(values, ("matrix", "parameters", key), "values")
         if not values:

@@ -43,27 +43,18 @@ def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.B
     ecu = make_ecu(scn, db)
     rec = new_recording(scn, ecu, db)
 
-    def on_tick(e) -> None:
-        rec.pedal[-1] = e.last_pedal_pct
-        rec.row(e)
-
-    loop = RealTimeLoop(ecu, bus, scn.duration_s, on_frame=lambda m: rec.frames(ecu.t, [m]), on_tick=on_tick,
-                        on_log=on_log)  # fmt: skip
-    ecu.integrator.warm_up()
-    from emulator.pipeline.tick import frames_now
-
-    frames_now(ecu)  # the readings of row 0
-    rec.row(ecu)
+    loop = RealTimeLoop(ecu, bus, scn.duration_s, on_frame=lambda m: rec.frames(ecu.t, [m]),
+                        on_tick=rec.next_row, on_log=on_log)  # fmt: skip
     stop = threading.Event()
     tester = None
     if not external and scn.demand.form != "external":
         tester_bus = open_tester_bus() if open_tester_bus is not None else bus
         tester = threading.Thread(target=_tester, args=(scn, tester_bus, db, stop), daemon=True)
-    t0 = time.perf_counter()
     runner = threading.Thread(target=loop.run, daemon=True)
     runner.start()
-    while runner.is_alive() and ecu.frame == 0:
+    while runner.is_alive() and ecu.frame == 0:  # the loop compiles (or loads) the model first
         time.sleep(0.001)
+    t0 = time.perf_counter()
     if tester is not None:
         tester.start()
     runner.join()

@@ -50,6 +50,12 @@ class Recording:
         self.pedal.append(ecu.last_pedal_pct)
         self.active.append(ecu.active_faults)
 
+    def next_row(self, ecu: Ecu) -> None:
+        """After a tick: the last row gets the demand applied from it on, then the new row."""
+        if self.pedal:
+            self.pedal[-1] = ecu.last_pedal_pct
+        self.row(ecu)
+
     def frames(self, t_s: float, msgs: list[can.Message]) -> None:
         for m in msgs:
             m.timestamp = t_s

@@ -75,8 +75,7 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
         rx = feed.get(n, [])
         rec.frames(n * ecu.integrator.frame_s, rx)
         pending = tick(ecu, rx)
-        rec.pedal[-1] = ecu.last_pedal_pct  # the demand applied from row n on
-        rec.row(ecu)
+        rec.next_row(ecu)
         rec.frames(ecu.t, pending)
         if progress is not None and (n + 1) % PROGRESS_FRAMES == 0:
             progress(PROGRESS_FRAMES)

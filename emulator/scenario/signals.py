@@ -25,8 +25,9 @@ MODEL: tuple[str, ...] = (
 SENSORS: tuple[str, ...] = tuple(f"sensor.{n}" for n in (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION))
 STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS")
 
-_db = dbc.load()
-BUS: dict[str, tuple[str, ...]] = {m: tuple(s.name for s in dbc.message(_db, m).signals) for m in MESSAGES}
+BUS: dict[str, tuple[str, ...]] = {
+    m: tuple(s.name for s in dbc.message(dbc.default(), m).signals) for m in MESSAGES
+}
 STATUS_SIGNALS: tuple[str, ...] = tuple(s for m in STATUS_MESSAGES for s in BUS[m])
 HELP = (
     "<state>_kpa, x1_mm..x4_mm, pedal_pct, active_faults, sensor.<name>, bus.<MESSAGE>.<Signal>, "

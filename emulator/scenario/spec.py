@@ -132,6 +132,12 @@ class _Reader:
                 raise self.fail((*path, key), f"unknown key (expected one of {', '.join(allowed)})")
         return value
 
+    def any_mapping(self, value: Any, path: Path_, what: str) -> dict[str, Any]:
+        """A mapping with keys of the caller's choosing (checked by the caller)."""
+        if not isinstance(value, dict):
+            raise self.fail(path, f"{_show(value)}: expected a mapping of {what}")
+        return value
+
     def required(self, m: dict[str, Any], key: str, path: Path_) -> Any:
         if key not in m:
             raise self.fail(path, f"missing key {key!r}")
@@ -251,7 +257,8 @@ def _demand(r: _Reader, value: Any) -> DemandSpec:
     file = r.file(m[form], q)
     if form == "csv":
         return DemandSpec(source, int(timeout), policy, form, breakpoints=timeline.read_csv(file), file=file)
-    return DemandSpec(source, int(timeout), policy, form, file=file, replay=timeline.read_candump(file, _DB))
+    replay = timeline.read_candump(file, dbc.default())
+    return DemandSpec(source, int(timeout), policy, form, file=file, replay=replay)
 
 
 def _faults(r: _Reader, value: Any, duration: float) -> list[FaultSpec]:
@@ -279,7 +286,7 @@ def _faults(r: _Reader, value: Any, duration: float) -> list[FaultSpec]:
                 raise r.fail((*p, "end"), f"{end:g}: expected a time after start ({start:g} s)")
         given = {k: v for k, v in m.items() if k not in ("id", "kind", "start", "end")}
         try:
-            kind.build(given, lambda name: message_target(_DB, name))
+            kind.build(given, lambda name: message_target(dbc.default(), name))
         except FaultError as exc:
             key, _, rest = str(exc).partition(": ")
             if key in given:  # the path names the parameter: say it once
@@ -393,9 +400,6 @@ def _expectations(r: _Reader, value: Any, duration: float, faults: list[FaultSpe
     return out
 
 
-_DB = dbc.load()
-
-
 def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
     r = _Reader(doc)
     top = r.mapping(doc.data, (), TOP_KEYS)
@@ -411,7 +415,7 @@ def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
     force = top.get("force", False)
     if not isinstance(force, bool):
         raise r.fail(("force",), f"{_show(force)}: expected true or false")
-    overrides = r.mapping(top.get("parameters", {}), ("parameters",), tuple(top.get("parameters", {}) or ()))
+    overrides = r.any_mapping(top.get("parameters", {}), ("parameters",), "parameter names to values")
     params = base or parameters.load()
     expanded: dict[str, Any] = {}
     for key, val in overrides.items():  # long_pipe_m: the four long pipes at once, as --long-pipe-m

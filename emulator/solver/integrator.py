@@ -132,10 +132,7 @@ class Integrator:
             self._jac_idx, self._lu_idx, self._jac, self._e_lu, self._piv, self._wv,
         )  # fmt: skip
         if status != rodas.OK:
-            reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
-            raise SolverError(
-                f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh_m * 1e3:.3f} mm): {reason}"
-            )
+            raise self._failure(status, float(yh_m))
         self.frame_index += 1
         st_ = self._stats
         return FrameStats(*(int(v) for v in st_))
@@ -158,12 +155,14 @@ class Integrator:
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])
             self.frame_index += failed
-            reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
-            raise SolverError(
-                f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh[failed] * 1e3:.3f} mm): {reason}"
-            )
+            raise self._failure(status, float(yh[failed]))
         self.frame_index += len(yh)
         return y_out, steps[:, :2]
+
+    def _failure(self, status: int, yh_m: float) -> SolverError:
+        reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
+        where = f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh_m * 1e3:.3f} mm)"
+        return SolverError(f"{where}: {reason}")
 
     def warm_up(self) -> None:
         """Compile (or load from the cache) everything :meth:`advance` runs, on a copy."""
