@@ -9,10 +9,8 @@ from emulator.solver import lu_codegen, lu_unrolled, rodas, sparse_lu
 from emulator.solver.jacobian import Structure, pattern
 
 
-def _li(sym: sparse_lu.Symbolic) -> tuple:
-    return (sym.perm, sym.entries_ptr, sym.entries, sym.below_ptr, sym.below, sym.right_ptr, sym.right,
-            sym.lower_ptr, sym.lower, sym.upper_ptr, sym.upper, sym.dense_ptr, sym.dense,
-            np.zeros(1, dtype=np.int64))  # fmt: skip
+def _li(sym: sparse_lu.Symbolic, unrolled: int = 0) -> np.ndarray:
+    return sym.packed(np.array([unrolled], dtype=np.int64))
 
 
 def _solve(jac: np.ndarray, fac: float, sym: sparse_lu.Symbolic, b: np.ndarray) -> tuple[int, np.ndarray]:
@@ -69,7 +67,7 @@ def test_the_unrolled_lu_equals_the_index_loops_bit_for_bit():
     p = pattern()
     rng = np.random.default_rng(11)
     li_loops = _li(sym)
-    li_unrolled = (*li_loops[:-1], np.ones(1, dtype=np.int64))
+    li_unrolled = _li(sym, unrolled=1)
     n = 36
     for fac in (4e2, 4e4, 4e6):
         jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
@@ -96,7 +94,7 @@ def test_the_unrolled_lu_refuses_a_cancelled_pivot_too():
     jac = np.zeros((36, 36))
     jac[a, b] = jac[b, a] = -1.0
     jac[b, b] = -0.001
-    li = (*_li(sym)[:-1], np.ones(1, dtype=np.int64))
+    li = _li(sym, unrolled=1)
     e, piv, diag0, tmp = np.zeros((36, 36)), np.zeros(36, dtype=np.int64), np.zeros(36), np.zeros(36)
     mode = rodas._factor(jac, 1.0, li, e, piv, diag0)
     assert mode == rodas.DENSE

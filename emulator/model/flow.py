@@ -23,6 +23,21 @@ def g(p: float, pj: float, shape: float) -> float:
     return pj * (p - pj) / (shape * pj - p)
 
 
+@njit(cache=True)
+def dg(p: float, pj: float, shape: float) -> tuple[float, float]:
+    """Partial derivatives (dg/dp, dg/dpj) of eq. (45) [-].
+
+    For p >= pj, with d = shape p - pj: dg/dp = ((2p - pj) d - shape p (p - pj)) / d^2 and
+    dg/dpj = -(shape - 1) p^2 / d^2; for p < pj the mirror image (g is antisymmetric).
+    Both are continuous at p == pj, where they are +-1/(shape - 1).
+    """
+    if p >= pj:
+        d = shape * p - pj
+        return ((2.0 * p - pj) * d - shape * p * (p - pj)) / (d * d), -(shape - 1.0) * p * p / (d * d)
+    d = shape * pj - p
+    return (shape - 1.0) * pj * pj / (d * d), -((2.0 * pj - p) * d - shape * pj * (pj - p)) / (d * d)
+
+
 def psi(f_e: float, kappa: float, r_gas: float, temperature: float, choke: float) -> float:
     """Throttle coefficient psi = choke * f_e * sqrt(kappa R T) [m^3/s] (MODEL.md section 3).
 

@@ -32,3 +32,18 @@ def openings(yr: float, p4: float, p2: float, c) -> tuple[float, float]:
     else:
         exhaust = clip(-yr / ymax, 0.0, 1.0)
     return inlet, exhaust
+
+
+@njit(cache=True)
+def opening_slopes(yr: float, c) -> tuple[float, float]:
+    """d/dyr of the open fractions of :func:`openings` [1/m]: (inlet, exhaust).
+
+    The switching exhaust is a step: its slope is zero off the switch.
+    """
+    ymax = c[K.YR_MAX]
+    u = yr / ymax
+    inlet = 1.0 / ymax if 0.0 < u < 1.0 else 0.0
+    exhaust = 0.0
+    if c[K.RELAY_SWITCHING] == 0.0 and 0.0 < -u < 1.0:
+        exhaust = -1.0 / ymax
+    return inlet, exhaust

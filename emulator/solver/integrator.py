@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from emulator.model.states import N_PRESSURES, N_STATES
-from emulator.solver import lu_codegen, lu_unrolled, rodas
+from emulator.solver import lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
+
+JACOBIANS = ("analytic", "finite-differences")
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,8 @@ class SolverSettings:
     atol_pressure_pa: float = 1.0
     atol_stroke_m: float = 1e-8
     atol_velocity_m_s: float = 1e-5
+    #: "analytic" (emulator.model.derivatives) or "finite-differences" (colored, emulator.solver.jacobian).
+    jacobian: str = "analytic"
     #: Finite-difference step relative to max(|y|, typical); sqrt of machine epsilon.
     fd_rel_step: float = float(np.sqrt(np.finfo(float).eps))
     #: The "typical" magnitude of a state, for its difference step, as a multiple of its atol.
@@ -91,6 +95,9 @@ class Integrator:
         if frame_s <= 0.0:
             raise ValueError(f"frame_s must be positive, got {frame_s}")
         self.settings = settings or SolverSettings()
+        if self.settings.jacobian not in JACOBIANS:
+            choices = ", ".join(JACOBIANS)
+            raise ValueError(f"jacobian must be one of {choices}, got {self.settings.jacobian!r}")
         self.coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
         self.frame_s = float(frame_s)
         self.y = np.array(y0, dtype=np.float64)
@@ -101,18 +108,15 @@ class Integrator:
         self._typical = self._atol * s.typical_over_atol
         st = Structure()
         self._structure = st
-        self._jac_idx = (st.group_ptr, st.group_cols, st.col_ptr, st.row_idx)
-        lu = st.lu
-        self._lu_idx = (
-            lu.perm, lu.entries_ptr, lu.entries, lu.below_ptr, lu.below, lu.right_ptr, lu.right,
-            lu.lower_ptr, lu.lower, lu.upper_ptr, lu.upper, lu.dense_ptr, lu.dense, unrolled_flag(lu),
-        )  # fmt: skip
+        self._jac_idx = packed.pack((st.group_ptr, st.group_cols, st.col_ptr, st.row_idx))
+        self._lu_idx = st.lu.packed(unrolled_flag(st.lu))
         self._tol = np.zeros(rodas.N_TOL)
         self._tol[rodas.TOL_RTOL] = s.rtol
         self._tol[rodas.TOL_FD_STEP] = s.fd_rel_step
         self._tol[rodas.TOL_H_FLOOR] = s.h_floor_s
         self._tol[rodas.TOL_H_MIN] = s.h_min_s
         self._tol[rodas.TOL_H_EVENT] = s.event_step_s
+        self._tol[rodas.TOL_FD_JACOBIAN] = float(s.jacobian == "finite-differences")
         self._jac, self._e_lu, self._piv, self._wv = rodas.allocate_work(N_STATES)
         self._stats = np.zeros(rodas.N_STATS)
         self.ctl = np.zeros(rodas.N_CTL)

@@ -8,8 +8,10 @@ solution is the argument of stage 6 and the error estimate is k_6. The
 model is autonomous within a frame (the input is held), so no df/dt terms.
 ``tests/test_rodas_tableau.py`` checks the order conditions of these numbers.
 
-The whole frame runs compiled: the right-hand side, its colored Jacobian,
-the LU and the stages, with no Python on the way.
+The whole frame runs compiled: the right-hand side, its analytic Jacobian
+(:mod:`emulator.model.derivatives`; the colored finite differences of
+:mod:`emulator.solver.jacobian` on request), the LU and the stages, with no
+Python on the way.
 """
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ import numpy as np
 from numba import njit
 
 from emulator.model.coefficients import KC, KC_STRIDE, K
+from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
 from emulator.solver import lu_unrolled, sparse_lu
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
+from emulator.solver.packed import part
 
 GAMMA = 0.25
 A21 = 1.544
@@ -64,8 +68,8 @@ STEP_TOO_SMALL = 1
 TOO_MANY_STEPS = 2
 
 # Slots of the tolerance vector ``tol``
-TOL_RTOL, TOL_FD_STEP, TOL_H_FLOOR, TOL_H_MIN, TOL_H_EVENT = range(5)
-N_TOL = 5
+TOL_RTOL, TOL_FD_STEP, TOL_H_FLOOR, TOL_H_MIN, TOL_H_EVENT, TOL_FD_JACOBIAN = range(6)
+N_TOL = 6
 
 # Slots of the persistent controller state ``ctl``
 CTL_H = 0  # step size proposed for the next step [s]
@@ -105,11 +109,12 @@ def rod_regions(y, c) -> int:
     return code
 
 
-# Index tuples passed to the compiled code (see jacobian.Structure)
+# Lists of the packed index arrays (emulator.solver.packed) passed to the compiled code:
+# ``ji`` the Jacobian's colors and pattern (jacobian.Structure), ``li`` the sparse LU (sparse_lu.Symbolic).
 JI_GROUP_PTR, JI_GROUP_COLS, JI_COL_PTR, JI_ROW_IDX = range(4)
 LI_PERM, LI_ENTRIES_PTR, LI_ENTRIES, LI_BELOW_PTR, LI_BELOW, LI_RIGHT_PTR, LI_RIGHT = range(7)
 LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER, LI_DENSE_PTR, LI_DENSE = range(7, 13)
-#: li[LI_UNROLLED][0] == 1: the structure is the model's, and lu_unrolled's straight-line code serves it.
+#: part(li, LI_UNROLLED)[0] == 1: the structure is the model's; lu_unrolled's straight-line code serves it.
 LI_UNROLLED = 13
 
 # Factorizations made by _factor
@@ -118,44 +123,46 @@ SINGULAR, SPARSE, DENSE, UNROLLED = 0, 1, 2, 3
 
 @njit(cache=True)
 def _factor(jac, fac, li, e_lu, piv, diag0) -> int:
-    """Factor E = fac I - J, rows and columns in the order li[LI_PERM].
+    """Factor E = fac I - J, rows and columns in the order part(li, LI_PERM).
 
     Sparse without row exchanges when no pivot is cancelled (the unrolled
     code of :mod:`.lu_unrolled` for the model's structure, the index loops of
     :mod:`.sparse_lu` for any other); else dense with partial pivoting.
     Returns UNROLLED, SPARSE, DENSE or SINGULAR.
     """
-    perm = li[LI_PERM]
-    if li[LI_UNROLLED][0] == 1:
+    perm = part(li, LI_PERM)
+    if part(li, LI_UNROLLED)[0] == 1:
         if lu_unrolled.load_factor(jac, fac, e_lu):
             return UNROLLED
     else:
-        sparse_lu.load(jac, fac, perm, li[LI_ENTRIES_PTR], li[LI_ENTRIES], e_lu)
-        if sparse_lu.factor(e_lu, li[LI_BELOW_PTR], li[LI_BELOW], li[LI_RIGHT_PTR], li[LI_RIGHT], diag0):
+        sparse_lu.load(jac, fac, perm, part(li, LI_ENTRIES_PTR), part(li, LI_ENTRIES), e_lu)
+        below_ptr, below = part(li, LI_BELOW_PTR), part(li, LI_BELOW)
+        if sparse_lu.factor(e_lu, below_ptr, below, part(li, LI_RIGHT_PTR), part(li, LI_RIGHT), diag0):
             return SPARSE
-    sparse_lu.load(jac, fac, perm, li[LI_DENSE_PTR], li[LI_DENSE], e_lu)
+    sparse_lu.load(jac, fac, perm, part(li, LI_DENSE_PTR), part(li, LI_DENSE), e_lu)
     return DENSE if lu_factor(e_lu, piv) else SINGULAR
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve(e_lu, piv, li, mode, b, tmp) -> None:
     """b <- E^-1 b with the factors of :func:`_factor`."""
     if mode == UNROLLED:
         lu_unrolled.solve(e_lu, b)
         return
-    perm = li[LI_PERM]
+    perm = part(li, LI_PERM)
     n = b.shape[0]
     for ip in range(n):
         tmp[ip] = b[perm[ip]]
     if mode == SPARSE:
-        sparse_lu.solve(e_lu, li[LI_LOWER_PTR], li[LI_LOWER], li[LI_UPPER_PTR], li[LI_UPPER], tmp)
+        lower_ptr, lower = part(li, LI_LOWER_PTR), part(li, LI_LOWER)
+        sparse_lu.solve(e_lu, lower_ptr, lower, part(li, LI_UPPER_PTR), part(li, LI_UPPER), tmp)
     else:
         lu_solve(e_lu, piv, tmp)
     for ip in range(n):
         b[perm[ip]] = tmp[ip]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stage(e_lu, piv, li, mode, dy, acc, inv_h, kout, tmp) -> None:
     """k = E^-1 (dy + acc / h); ``acc`` is sum_j c_ij k_j."""
     for i in range(dy.shape[0]):
@@ -234,8 +241,9 @@ def advance(
 ) -> int:  # fmt: skip
     """Advance ``y`` in place by ``duration`` [s] with the input ``yh`` held.
 
-    ``tol``: (rtol, finite-difference relative step, h_floor, h_min); ``ji``,
-    ``li``: index tuples of the Jacobian and of the sparse LU (JI_*, LI_*).
+    ``tol``: (rtol, finite-difference relative step, h_floor, h_min, h_event, 1 for the
+    colored finite-difference Jacobian instead of the analytic one); ``ji``,
+    ``li``: packed index lists of the Jacobian and of the sparse LU (JI_*, LI_*).
     ``ctl`` keeps the step-size controller between frames; ``stats`` gets
     this frame's accepted/rejected steps and rhs/Jacobian evaluations. A step
     is refused (and retried smaller) if its error norm exceeds 1 or if it
@@ -250,8 +258,10 @@ def advance(
     f0, ynew = wv[W_F0], wv[W_YNEW]
     rtol, rel_step, h_floor, h_min = tol[TOL_RTOL], tol[TOL_FD_STEP], tol[TOL_H_FLOOR], tol[TOL_H_MIN]
     h_event = tol[TOL_H_EVENT]
+    fd_jac = tol[TOL_FD_JACOBIAN] != 0.0
     regions = rod_regions(y, c)
-    group_ptr = ji[JI_GROUP_PTR]
+    group_ptr, group_cols = part(ji, JI_GROUP_PTR), part(ji, JI_GROUP_COLS)
+    col_ptr, row_idx = part(ji, JI_COL_PTR), part(ji, JI_ROW_IDX)
     for k in range(N_STATS):
         stats[k] = 0.0
     t = 0.0
@@ -270,11 +280,15 @@ def advance(
             return STEP_TOO_SMALL
         if need_jac:
             rhs(y, yh, c, f0)
-            fd_jacobian(
-                y, yh, c, f0, group_ptr, ji[JI_GROUP_COLS], ji[JI_COL_PTR], ji[JI_ROW_IDX], typical,
-                rel_step, jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
-            )  # fmt: skip
-            stats[ST_RHS] += 1 + group_ptr.shape[0] - 1
+            stats[ST_RHS] += 1
+            if fd_jac:
+                fd_jacobian(
+                    y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical,
+                    rel_step, jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
+                )  # fmt: skip
+                stats[ST_RHS] += group_ptr.shape[0] - 1
+            else:
+                jacobian(y, yh, c, jac)
             stats[ST_JAC] += 1
             need_jac = False
         err = _attempt(y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol, stats)

@@ -19,6 +19,8 @@ from numba import njit
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from emulator.solver.packed import pack
+
 #: Refuse the pivot-free LU if a pivot has shrunk below this fraction of its original diagonal entry.
 #: (Large entries below the diagonal are harmless when elimination only adds to the pivots, as for
 #: the rods on their covers, where partial pivoting would swap for nothing; cancellation is what
@@ -51,6 +53,15 @@ class Symbolic:
     dense_ptr: np.ndarray  # row ip: every column, for the dense fallback's :func:`load`
     dense: np.ndarray
     multiply_adds: int
+
+    def packed(self, unrolled: np.ndarray) -> np.ndarray:
+        """The index lists in one array (:mod:`.packed`), in the order of rodas.LI_*; ``unrolled``
+        is [1] if :mod:`.lu_unrolled` serves this pattern, else [0]."""
+        return pack((
+            self.perm, self.entries_ptr, self.entries, self.below_ptr, self.below, self.right_ptr,
+            self.right, self.lower_ptr, self.lower, self.upper_ptr, self.upper, self.dense_ptr,
+            self.dense, unrolled,
+        ))  # fmt: skip
 
 
 def symbolic(pattern: np.ndarray) -> Symbolic:

@@ -1,0 +1,225 @@
+"""The analytic Jacobian d(rhs)/dy of the 36-state model, eqs. (1)-(46) differentiated.
+
+Every flow of :func:`emulator.model.rhs.rhs` is q = psi f g(p_a, p_b) with
+the open fraction f = 1 for throttles; its partials are psi f dg/dp_a and
+psi f dg/dp_b (:func:`emulator.model.flow.dg`), plus psi g df/dp for the
+valve channels, whose openings follow the piecewise-linear valve algebra
+(:func:`emulator.model.brake_valve.displacement_gradients`,
+:func:`emulator.model.relay_valve.opening_slopes`). On a kink of the valve
+algebra or of the covers (30) the one-sided derivative of the branch the
+right-hand side takes is used.
+
+:func:`jacobian` writes every entry of the model's sparsity pattern
+(:func:`emulator.solver.jacobian.pattern`), zeros included, and nothing
+else; ``tests/test_derivatives.py`` checks both, and every entry against
+central differences of the right-hand side, healthy and with each fault slot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from emulator.model import brake_valve, relay_valve
+from emulator.model.coefficients import (
+    KC,
+    KC_STRIDE,
+    LEAK0,
+    RELAY_STUCK_CLOSED,
+    RELAY_STUCK_OPEN,
+    VOLUME0,
+    K,
+)
+from emulator.model.flow import dg, g
+from emulator.model.rhs import CHAMBER_INDEX
+from emulator.model.states import N_PRESSURES, S
+
+#: The brake-valve pressures of the gradients' 5-tuples, in their order (a global array: a constant to numba).
+VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)
+#: Where each chamber S1..S4 takes its air from: the tee, or the relay output.
+CHAMBER_SUPPLY = np.array([S.pw, S.pw, S.p2, S.p2], dtype=np.int64)
+
+
+@njit(cache=True)
+def _throttle(y, a: int, b: int, psi: float, shape: float) -> tuple[float, float]:
+    """Partials of q = psi g(y[a], y[b]) with respect to y[a] and y[b] [m^3/s]."""
+    da, db = dg(y[a], y[b], shape)
+    return psi * da, psi * db
+
+
+@njit(cache=True)
+def _pipe(y, c, jac, up: int, l1: int, l2: int, l3: int, down: int, psi: float, volume: float):
+    """Rows of a long pipe's three inner chambers, eqs. (3)-(8), (14)-(16), (20)-(22).
+
+    Returns the partials of its inflow (up -> l1) and outflow (l3 -> down)
+    for the rows of its ends: (dq_in/dp_up, dq_in/dp_l1, dq_out/dp_l3, dq_out/dp_down).
+    """
+    sh = c[K.SHAPE]
+    i_up, i_1 = _throttle(y, up, l1, psi, sh)
+    a_1, a_2 = _throttle(y, l1, l2, psi, sh)
+    b_2, b_3 = _throttle(y, l2, l3, psi, sh)
+    o_3, o_dn = _throttle(y, l3, down, psi, sh)
+    inv = 1.0 / volume
+    jac[l1, up] = i_up * inv
+    jac[l1, l1] = (i_1 - a_1) * inv
+    jac[l1, l2] = -a_2 * inv
+    jac[l2, l1] = a_1 * inv
+    jac[l2, l2] = (a_2 - b_2) * inv
+    jac[l2, l3] = -b_3 * inv
+    jac[l3, l2] = b_2 * inv
+    jac[l3, l3] = (b_3 - o_3) * inv
+    jac[l3, down] = -o_dn * inv
+    return i_up, i_1, o_3, o_dn
+
+
+@njit(cache=True)
+def _at(k: int, a: int, b: int, va: float, vb: float) -> float:
+    return (va if k == a else 0.0) + (vb if k == b else 0.0)
+
+
+@njit(cache=True)
+def _channel(psi: float, f: float, df, ga: float, gb: float, flow: float, a: int, b: int):
+    """Gradient over VALVE_PRESSURES of q = psi f g(p_a, p_b) for a brake-valve channel [m^3/s].
+
+    ``df``: gradient of the open fraction f; ``flow``: g; ``ga``, ``gb``: dg/dp_a and
+    dg/dp_b, at positions ``a`` and ``b`` of VALVE_PRESSURES (-1: the atmosphere, a constant).
+    """
+    s, fa, fb = psi * flow, psi * f * ga, psi * f * gb
+    return (
+        s * df[0] + _at(0, a, b, fa, fb),
+        s * df[1] + _at(1, a, b, fa, fb),
+        s * df[2] + _at(2, a, b, fa, fb),
+        s * df[3] + _at(3, a, b, fa, fb),
+        s * df[4] + _at(4, a, b, fa, fb),
+    )
+
+
+@njit(cache=True)
+def jacobian(y, yh: float, c, jac) -> None:
+    """Write d(rhs)/dy at ``y`` with plunger travel ``yh`` into ``jac`` (pattern entries only)."""
+    sh, pa = c[K.SHAPE], c[K.PA]
+
+    # Reservoirs (1), (2), (26) and the long pipes 5, 6, 8, 9 between their ends
+    z1_z, z1_l, o5_l, o5_v = _pipe(y, c, jac, S.pz1, S.pl11, S.pl12, S.pl13, S.p11, c[K.PSI5], c[K.VL5])
+    z2_z, z2_l, o6_l, o6_v = _pipe(y, c, jac, S.pz2, S.pl21, S.pl22, S.pl23, S.p21, c[K.PSI6], c[K.VL6])
+    i8_v, i8_l, o8_l, o8_r = _pipe(y, c, jac, S.p12, S.pl41, S.pl42, S.pl43, S.p4, c[K.PSI8], c[K.VL8])
+    i9_v, i9_l, o9_l, o9_w = _pipe(y, c, jac, S.p22, S.pl31, S.pl32, S.pl33, S.pw, c[K.PSI9], c[K.VL9])
+    jac[S.pz1, S.pz1] = -z1_z / c[K.VZ1]
+    jac[S.pz1, S.pl11] = -z1_l / c[K.VZ1]
+    jac[S.pz2, S.pz2] = -z2_z / c[K.VZ2]
+    jac[S.pz2, S.pl21] = -z2_l / c[K.VZ2]
+    z3_z, z3_1 = _throttle(y, S.pz3, S.p1, c[K.PSI18], sh)
+    jac[S.pz3, S.pz3] = -z3_z / c[K.VZ3]
+    jac[S.pz3, S.p1] = -z3_1 / c[K.VZ3]
+
+    # Brake valve (9)-(13) with the channels (31)-(44)
+    p11, p12, p13, p21, p22 = y[S.p11], y[S.p12], y[S.p13], y[S.p21], y[S.p22]
+    y1, y2, gy1, gy2 = brake_valve.displacement_gradients(yh, p11, p12, p13, p21, p22, c)
+    fo1, fd1, fo2, fd2 = brake_valve.openings(y1, y2, c)
+    so1, sd1, so2, sd2 = brake_valve.opening_slopes(y1, y2, c)
+    g_d1, g_o1, g_d2, g_o2 = g(p11, p12, sh), g(p12, pa, sh), g(p21, p22, sh), g(p22, pa, sh)
+    d1a, d1b = dg(p11, p12, sh)
+    o1a, _ = dg(p12, pa, sh)
+    d2a, d2b = dg(p21, p22, sh)
+    o2a, _ = dg(p22, pa, sh)
+    # positions in VALVE_PRESSURES: p11 0, p12 1, p13 2, p21 3, p22 4
+    q_d1 = _channel(c[K.PSI_D1], fd1, brake_valve.scaled(gy1, sd1), d1a, d1b, g_d1, 0, 1)
+    q_o1 = _channel(c[K.PSI_O1], fo1, brake_valve.scaled(gy1, so1), o1a, 0.0, g_o1, 1, -1)
+    q_d2 = _channel(c[K.PSI_D2], fd2, brake_valve.scaled(gy2, sd2), d2a, d2b, g_d2, 3, 4)
+    q_o2 = _channel(c[K.PSI_O2], fo2, brake_valve.scaled(gy2, so2), o2a, 0.0, g_o2, 4, -1)
+    t13_12, t13_13 = _throttle(y, S.p12, S.p13, c[K.PSI13], sh)
+    inv11, inv12, inv21, inv22 = 1.0 / c[K.V11], 1.0 / c[K.V12], 1.0 / c[K.V21], 1.0 / c[K.V22]
+    for k in range(5):
+        col = VALVE_PRESSURES[k]
+        jac[S.p11, col] = -q_d1[k] * inv11
+        jac[S.p12, col] = (q_d1[k] - q_o1[k]) * inv12
+        jac[S.p21, col] = -q_d2[k] * inv21
+        jac[S.p22, col] = (q_d2[k] - q_o2[k]) * inv22
+    jac[S.p11, S.pl13] = o5_l * inv11
+    jac[S.p11, S.p11] += o5_v * inv11
+    jac[S.p12, S.p12] -= (t13_12 + i8_v) * inv12
+    jac[S.p12, S.p13] -= t13_13 * inv12
+    jac[S.p12, S.pl41] = -i8_l * inv12
+    jac[S.p13, S.p12] = t13_12 / c[K.V13]
+    jac[S.p13, S.p13] = t13_13 / c[K.V13]
+    jac[S.p21, S.pl23] = o6_l * inv21
+    jac[S.p21, S.p21] += o6_v * inv21
+    jac[S.p22, S.p22] -= i9_v * inv22
+    jac[S.p22, S.pl31] = -i9_l * inv22
+
+    # Tee (17) with pipes 10, 14 to S1, S2
+    k1_w, k1_k = _throttle(y, S.pw, S.pk1, c[K.PSI10], sh)
+    k2_w, k2_k = _throttle(y, S.pw, S.pk2, c[K.PSI14], sh)
+    inv_w = 1.0 / c[K.VW]
+    jac[S.pw, S.pl33] = o9_l * inv_w
+    jac[S.pw, S.pw] = (o9_w - k1_w - k2_w) * inv_w
+    jac[S.pw, S.pk1] = -k1_k * inv_w
+    jac[S.pw, S.pk2] = -k2_k * inv_w
+
+    # Relay valve (23)-(25), (46) with pipes 20, 21 to S3, S4
+    p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
+    yr = relay_valve.displacement(p4, p2, c)
+    f_in, f_out = relay_valve.openings(yr, p4, p2, c)
+    s_in, s_out = relay_valve.opening_slopes(yr, c)
+    if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:
+        f_in, f_out, s_in, s_out = 0.0, 0.0, 0.0, 0.0
+    elif c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
+        f_in, f_out, s_in, s_out = 1.0, 0.0, 0.0, 0.0
+    dyr = c[K.AR] / c[K.CR]  # dyr/dp4 = -dyr/dp2
+    psi_r = c[K.PSI_R]
+    di_1, di_2 = dg(p1, p2, sh)
+    oi_2, _ = dg(p2, pa, sh)
+    g_di, g_oi = g(p1, p2, sh), g(p2, pa, sh)
+    qdi_1 = psi_r * f_in * di_1
+    qdi_2 = psi_r * (f_in * di_2 - s_in * dyr * g_di)
+    qdi_4 = psi_r * s_in * dyr * g_di
+    qoi_2 = psi_r * (f_out * oi_2 - s_out * dyr * g_oi)
+    qoi_4 = psi_r * s_out * dyr * g_oi
+    k3_2, k3_k = _throttle(y, S.p2, S.pk3, c[K.PSI20], sh)
+    k4_2, k4_k = _throttle(y, S.p2, S.pk4, c[K.PSI21], sh)
+    inv_r1, inv_r2, inv_r4 = 1.0 / c[K.VR1], 1.0 / c[K.VR2], 1.0 / c[K.VR4]
+    jac[S.p4, S.pl43] = o8_l * inv_r4
+    jac[S.p4, S.p4] = o8_r * inv_r4
+    jac[S.p1, S.pz3] = z3_z * inv_r1
+    jac[S.p1, S.p1] = (z3_1 - qdi_1) * inv_r1
+    jac[S.p1, S.p2] = -qdi_2 * inv_r1
+    jac[S.p1, S.p4] = -qdi_4 * inv_r1
+    jac[S.p2, S.p1] = qdi_1 * inv_r2
+    jac[S.p2, S.p2] = (qdi_2 - qoi_2 - k3_2 - k4_2) * inv_r2
+    jac[S.p2, S.p4] = (qdi_4 - qoi_4) * inv_r2
+    jac[S.p2, S.pk3] = -k3_k * inv_r2
+    jac[S.p2, S.pk4] = -k4_k * inv_r2
+
+    # Chambers and rods (18), (19), (27)-(30): inflow from the tee or the relay output
+    inflow_up = (k1_w, k2_w, k3_2, k4_2)
+    inflow_k = (k1_k, k2_k, k3_k, k4_k)
+    psis = (c[K.PSI10], c[K.PSI14], c[K.PSI20], c[K.PSI21])
+    for j in range(4):
+        k = CHAMBER_INDEX[j]
+        xi, vi = S.x1 + j, S.v1 + j
+        b = K.CHAMBER0 + j * KC_STRIDE
+        pk, x, v = y[k], y[xi], y[vi]
+        fe = c[b + KC.FE]
+        vol = c[b + KC.V0] + fe * x
+        leak = 0.0
+        leak_k = 0.0
+        if c[LEAK0 + k] != 0.0:
+            leak = c[LEAK0 + k] * g(pk, pa, sh)
+            leak_k = c[LEAK0 + k] * dg(pk, pa, sh)[0]
+        net = psis[j] * g(y[CHAMBER_SUPPLY[j]], pk, sh) - leak - pk * fe * v
+        jac[k, CHAMBER_SUPPLY[j]] = inflow_up[j] / vol
+        jac[k, k] = (inflow_k[j] - leak_k - fe * v) / vol
+        jac[k, xi] = -net * fe / (vol * vol)
+        jac[k, vi] = -pk * fe / vol
+        jac[xi, xi] = 0.0
+        jac[xi, vi] = 1.0
+        m = c[b + KC.M]
+        on_cover = x < 0.0 or x > c[b + KC.S]
+        jac[vi, k] = fe / m
+        jac[vi, xi] = -(c[b + KC.C] + (c[b + KC.CP] if on_cover else 0.0)) / m
+        jac[vi, vi] = -(c[b + KC.BP] if on_cover else 0.0) / m
+
+    # Fault: leak orifices of the fixed-volume chambers
+    for i in range(N_PRESSURES):
+        if c[LEAK0 + i] != 0.0 and c[VOLUME0 + i] != 0.0:
+            jac[i, i] -= c[LEAK0 + i] * dg(y[i], pa, sh)[0] / c[VOLUME0 + i]
