@@ -59,7 +59,7 @@ def source(sym: Symbolic) -> str:
         "",
         "@njit(cache=True)",
         "def load_factor(jac, fac, e) -> bool:",
-        '    """e <- LU of (fac I - J), rows and columns in the factor order; False if a pivot cancels."""',
+        '    """e <- LU of (fac I - J) in factor order, reciprocal pivots; False if a pivot cancels."""',
     ]
     for ip in range(n):
         for jp in _rows(sym.entries_ptr, sym.entries, ip):
@@ -73,10 +73,9 @@ def source(sym: Symbolic) -> str:
         out.append(f"    p = e[{k}, {k}]")
         out.append(f"    if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d{k}:")
         out.append("        return False")
-        below = _rows(sym.below_ptr, sym.below, k)
-        if not below:
-            continue
         out.append("    inv = 1.0 / p")
+        out.append(f"    e[{k}, {k}] = inv")
+        below = _rows(sym.below_ptr, sym.below, k)
         right = _rows(sym.right_ptr, sym.right, k)
         for i in below:
             out.append(f"    lik = e[{i}, {k}] * inv")
@@ -101,7 +100,7 @@ def source(sym: Symbolic) -> str:
     for i in range(n - 1, -1, -1):
         upper = _rows(sym.upper_ptr, sym.upper, i)
         terms = "".join(f" - e[{i}, {j}] * x{j}" for j in upper)
-        out.append(f"    x{i} = (x{i}{terms}) / e[{i}, {i}]")
+        out.append(f"    x{i} = (x{i}{terms}) * e[{i}, {i}]")
     for ip in range(n):
         out.append(f"    b[{perm[ip]}] = x{ip}")
     return "\n".join(out) + "\n"

@@ -16,7 +16,7 @@ N = 36
 
 @njit(cache=True)
 def load_factor(jac, fac, e) -> bool:
-    """e <- LU of (fac I - J), rows and columns in the factor order; False if a pivot cancels."""
+    """e <- LU of (fac I - J) in factor order, reciprocal pivots; False if a pivot cancels."""
     e[0, 0] = -jac[35, 35] + fac
     e[0, 1] = -jac[35, 31]
     e[0, 8] = -jac[35, 27]
@@ -181,6 +181,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d0:
         return False
     inv = 1.0 / p
+    e[0, 0] = inv
     lik = e[1, 0] * inv
     e[1, 0] = lik
     e[1, 1] -= lik * e[0, 1]
@@ -193,6 +194,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d1:
         return False
     inv = 1.0 / p
+    e[1, 1] = inv
     lik = e[8, 1] * inv
     e[8, 1] = lik
     e[8, 8] -= lik * e[1, 8]
@@ -200,6 +202,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d2:
         return False
     inv = 1.0 / p
+    e[2, 2] = inv
     lik = e[3, 2] * inv
     e[3, 2] = lik
     e[3, 3] -= lik * e[2, 3]
@@ -212,6 +215,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d3:
         return False
     inv = 1.0 / p
+    e[3, 3] = inv
     lik = e[9, 3] * inv
     e[9, 3] = lik
     e[9, 9] -= lik * e[3, 9]
@@ -219,6 +223,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d4:
         return False
     inv = 1.0 / p
+    e[4, 4] = inv
     lik = e[5, 4] * inv
     e[5, 4] = lik
     e[5, 5] -= lik * e[4, 5]
@@ -231,6 +236,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d5:
         return False
     inv = 1.0 / p
+    e[5, 5] = inv
     lik = e[11, 5] * inv
     e[11, 5] = lik
     e[11, 11] -= lik * e[5, 11]
@@ -238,6 +244,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d6:
         return False
     inv = 1.0 / p
+    e[6, 6] = inv
     lik = e[7, 6] * inv
     e[7, 6] = lik
     e[7, 7] -= lik * e[6, 7]
@@ -250,6 +257,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d7:
         return False
     inv = 1.0 / p
+    e[7, 7] = inv
     lik = e[12, 7] * inv
     e[12, 7] = lik
     e[12, 12] -= lik * e[7, 12]
@@ -257,6 +265,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d8:
         return False
     inv = 1.0 / p
+    e[8, 8] = inv
     lik = e[13, 8] * inv
     e[13, 8] = lik
     e[13, 13] -= lik * e[8, 13]
@@ -264,6 +273,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d9:
         return False
     inv = 1.0 / p
+    e[9, 9] = inv
     lik = e[13, 9] * inv
     e[13, 9] = lik
     e[13, 13] -= lik * e[9, 13]
@@ -271,6 +281,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d10:
         return False
     inv = 1.0 / p
+    e[10, 10] = inv
     lik = e[14, 10] * inv
     e[14, 10] = lik
     e[14, 14] -= lik * e[10, 14]
@@ -278,6 +289,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d11:
         return False
     inv = 1.0 / p
+    e[11, 11] = inv
     lik = e[15, 11] * inv
     e[15, 11] = lik
     e[15, 15] -= lik * e[11, 15]
@@ -285,6 +297,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d12:
         return False
     inv = 1.0 / p
+    e[12, 12] = inv
     lik = e[15, 12] * inv
     e[15, 12] = lik
     e[15, 15] -= lik * e[12, 15]
@@ -292,6 +305,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d13:
         return False
     inv = 1.0 / p
+    e[13, 13] = inv
     lik = e[14, 13] * inv
     e[14, 13] = lik
     e[14, 14] -= lik * e[13, 14]
@@ -299,10 +313,13 @@ def load_factor(jac, fac, e) -> bool:
     p = e[14, 14]
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d14:
         return False
+    inv = 1.0 / p
+    e[14, 14] = inv
     p = e[15, 15]
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d15:
         return False
     inv = 1.0 / p
+    e[15, 15] = inv
     lik = e[18, 15] * inv
     e[18, 15] = lik
     e[18, 18] -= lik * e[15, 18]
@@ -310,6 +327,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d16:
         return False
     inv = 1.0 / p
+    e[16, 16] = inv
     lik = e[19, 16] * inv
     e[19, 16] = lik
     e[19, 19] -= lik * e[16, 19]
@@ -317,6 +335,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d17:
         return False
     inv = 1.0 / p
+    e[17, 17] = inv
     lik = e[20, 17] * inv
     e[20, 17] = lik
     e[20, 20] -= lik * e[17, 20]
@@ -324,6 +343,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d18:
         return False
     inv = 1.0 / p
+    e[18, 18] = inv
     lik = e[21, 18] * inv
     e[21, 18] = lik
     e[21, 21] -= lik * e[18, 21]
@@ -331,6 +351,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d19:
         return False
     inv = 1.0 / p
+    e[19, 19] = inv
     lik = e[22, 19] * inv
     e[22, 19] = lik
     e[22, 22] -= lik * e[19, 22]
@@ -338,6 +359,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d20:
         return False
     inv = 1.0 / p
+    e[20, 20] = inv
     lik = e[23, 20] * inv
     e[23, 20] = lik
     e[23, 23] -= lik * e[20, 23]
@@ -345,6 +367,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d21:
         return False
     inv = 1.0 / p
+    e[21, 21] = inv
     lik = e[24, 21] * inv
     e[24, 21] = lik
     e[24, 24] -= lik * e[21, 24]
@@ -352,6 +375,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d22:
         return False
     inv = 1.0 / p
+    e[22, 22] = inv
     lik = e[25, 22] * inv
     e[25, 22] = lik
     e[25, 25] -= lik * e[22, 25]
@@ -359,6 +383,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d23:
         return False
     inv = 1.0 / p
+    e[23, 23] = inv
     lik = e[26, 23] * inv
     e[26, 23] = lik
     e[26, 26] -= lik * e[23, 26]
@@ -366,6 +391,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d24:
         return False
     inv = 1.0 / p
+    e[24, 24] = inv
     lik = e[27, 24] * inv
     e[27, 24] = lik
     e[27, 27] -= lik * e[24, 27]
@@ -373,6 +399,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d25:
         return False
     inv = 1.0 / p
+    e[25, 25] = inv
     lik = e[28, 25] * inv
     e[28, 25] = lik
     e[28, 28] -= lik * e[25, 28]
@@ -380,6 +407,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d26:
         return False
     inv = 1.0 / p
+    e[26, 26] = inv
     lik = e[29, 26] * inv
     e[29, 26] = lik
     e[29, 29] -= lik * e[26, 29]
@@ -387,6 +415,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d27:
         return False
     inv = 1.0 / p
+    e[27, 27] = inv
     lik = e[28, 27] * inv
     e[28, 27] = lik
     e[28, 28] -= lik * e[27, 28]
@@ -409,6 +438,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d28:
         return False
     inv = 1.0 / p
+    e[28, 28] = inv
     lik = e[29, 28] * inv
     e[29, 28] = lik
     e[29, 29] -= lik * e[28, 29]
@@ -423,6 +453,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d29:
         return False
     inv = 1.0 / p
+    e[29, 29] = inv
     lik = e[30, 29] * inv
     e[30, 29] = lik
     e[30, 30] -= lik * e[29, 30]
@@ -435,6 +466,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d30:
         return False
     inv = 1.0 / p
+    e[30, 30] = inv
     lik = e[31, 30] * inv
     e[31, 30] = lik
     e[31, 31] -= lik * e[30, 31]
@@ -442,6 +474,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d31:
         return False
     inv = 1.0 / p
+    e[31, 31] = inv
     lik = e[32, 31] * inv
     e[32, 31] = lik
     e[32, 32] -= lik * e[31, 32]
@@ -449,6 +482,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d32:
         return False
     inv = 1.0 / p
+    e[32, 32] = inv
     lik = e[33, 32] * inv
     e[33, 32] = lik
     e[33, 33] -= lik * e[32, 33]
@@ -456,6 +490,7 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d33:
         return False
     inv = 1.0 / p
+    e[33, 33] = inv
     lik = e[34, 33] * inv
     e[34, 33] = lik
     e[34, 34] -= lik * e[33, 34]
@@ -463,12 +498,15 @@ def load_factor(jac, fac, e) -> bool:
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d34:
         return False
     inv = 1.0 / p
+    e[34, 34] = inv
     lik = e[35, 34] * inv
     e[35, 34] = lik
     e[35, 35] -= lik * e[34, 35]
     p = e[35, 35]
     if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d35:
         return False
+    inv = 1.0 / p
+    e[35, 35] = inv
     return True
 
 
@@ -540,42 +578,42 @@ def solve(e, b) -> None:
     x33 = x33 - e[33, 32] * x32
     x34 = x34 - e[34, 33] * x33
     x35 = x35 - e[35, 34] * x34
-    x35 = (x35) / e[35, 35]
-    x34 = (x34 - e[34, 35] * x35) / e[34, 34]
-    x33 = (x33 - e[33, 34] * x34) / e[33, 33]
-    x32 = (x32 - e[32, 33] * x33) / e[32, 32]
-    x31 = (x31 - e[31, 32] * x32) / e[31, 31]
-    x30 = (x30 - e[30, 31] * x31) / e[30, 30]
-    x29 = (x29 - e[29, 30] * x30 - e[29, 31] * x31) / e[29, 29]
-    x28 = (x28 - e[28, 29] * x29 - e[28, 30] * x30 - e[28, 31] * x31) / e[28, 28]
-    x27 = (x27 - e[27, 28] * x28 - e[27, 29] * x29 - e[27, 30] * x30 - e[27, 31] * x31) / e[27, 27]
-    x26 = (x26 - e[26, 29] * x29) / e[26, 26]
-    x25 = (x25 - e[25, 28] * x28) / e[25, 25]
-    x24 = (x24 - e[24, 27] * x27) / e[24, 24]
-    x23 = (x23 - e[23, 26] * x26) / e[23, 23]
-    x22 = (x22 - e[22, 25] * x25) / e[22, 22]
-    x21 = (x21 - e[21, 24] * x24) / e[21, 21]
-    x20 = (x20 - e[20, 23] * x23) / e[20, 20]
-    x19 = (x19 - e[19, 22] * x22) / e[19, 19]
-    x18 = (x18 - e[18, 21] * x21) / e[18, 18]
-    x17 = (x17 - e[17, 20] * x20) / e[17, 17]
-    x16 = (x16 - e[16, 19] * x19) / e[16, 16]
-    x15 = (x15 - e[15, 18] * x18) / e[15, 15]
-    x14 = (x14 - e[14, 17] * x17) / e[14, 14]
-    x13 = (x13 - e[13, 14] * x14 - e[13, 17] * x17) / e[13, 13]
-    x12 = (x12 - e[12, 15] * x15) / e[12, 12]
-    x11 = (x11 - e[11, 15] * x15) / e[11, 11]
-    x10 = (x10 - e[10, 14] * x14) / e[10, 10]
-    x9 = (x9 - e[9, 13] * x13) / e[9, 9]
-    x8 = (x8 - e[8, 13] * x13) / e[8, 8]
-    x7 = (x7 - e[7, 12] * x12) / e[7, 7]
-    x6 = (x6 - e[6, 7] * x7 - e[6, 12] * x12) / e[6, 6]
-    x5 = (x5 - e[5, 11] * x11) / e[5, 5]
-    x4 = (x4 - e[4, 5] * x5 - e[4, 11] * x11) / e[4, 4]
-    x3 = (x3 - e[3, 9] * x9) / e[3, 3]
-    x2 = (x2 - e[2, 3] * x3 - e[2, 9] * x9) / e[2, 2]
-    x1 = (x1 - e[1, 8] * x8) / e[1, 1]
-    x0 = (x0 - e[0, 1] * x1 - e[0, 8] * x8) / e[0, 0]
+    x35 = (x35) * e[35, 35]
+    x34 = (x34 - e[34, 35] * x35) * e[34, 34]
+    x33 = (x33 - e[33, 34] * x34) * e[33, 33]
+    x32 = (x32 - e[32, 33] * x33) * e[32, 32]
+    x31 = (x31 - e[31, 32] * x32) * e[31, 31]
+    x30 = (x30 - e[30, 31] * x31) * e[30, 30]
+    x29 = (x29 - e[29, 30] * x30 - e[29, 31] * x31) * e[29, 29]
+    x28 = (x28 - e[28, 29] * x29 - e[28, 30] * x30 - e[28, 31] * x31) * e[28, 28]
+    x27 = (x27 - e[27, 28] * x28 - e[27, 29] * x29 - e[27, 30] * x30 - e[27, 31] * x31) * e[27, 27]
+    x26 = (x26 - e[26, 29] * x29) * e[26, 26]
+    x25 = (x25 - e[25, 28] * x28) * e[25, 25]
+    x24 = (x24 - e[24, 27] * x27) * e[24, 24]
+    x23 = (x23 - e[23, 26] * x26) * e[23, 23]
+    x22 = (x22 - e[22, 25] * x25) * e[22, 22]
+    x21 = (x21 - e[21, 24] * x24) * e[21, 21]
+    x20 = (x20 - e[20, 23] * x23) * e[20, 20]
+    x19 = (x19 - e[19, 22] * x22) * e[19, 19]
+    x18 = (x18 - e[18, 21] * x21) * e[18, 18]
+    x17 = (x17 - e[17, 20] * x20) * e[17, 17]
+    x16 = (x16 - e[16, 19] * x19) * e[16, 16]
+    x15 = (x15 - e[15, 18] * x18) * e[15, 15]
+    x14 = (x14 - e[14, 17] * x17) * e[14, 14]
+    x13 = (x13 - e[13, 14] * x14 - e[13, 17] * x17) * e[13, 13]
+    x12 = (x12 - e[12, 15] * x15) * e[12, 12]
+    x11 = (x11 - e[11, 15] * x15) * e[11, 11]
+    x10 = (x10 - e[10, 14] * x14) * e[10, 10]
+    x9 = (x9 - e[9, 13] * x13) * e[9, 9]
+    x8 = (x8 - e[8, 13] * x13) * e[8, 8]
+    x7 = (x7 - e[7, 12] * x12) * e[7, 7]
+    x6 = (x6 - e[6, 7] * x7 - e[6, 12] * x12) * e[6, 6]
+    x5 = (x5 - e[5, 11] * x11) * e[5, 5]
+    x4 = (x4 - e[4, 5] * x5 - e[4, 11] * x11) * e[4, 4]
+    x3 = (x3 - e[3, 9] * x9) * e[3, 3]
+    x2 = (x2 - e[2, 3] * x3 - e[2, 9] * x9) * e[2, 2]
+    x1 = (x1 - e[1, 8] * x8) * e[1, 1]
+    x0 = (x0 - e[0, 1] * x1 - e[0, 8] * x8) * e[0, 0]
     b[35] = x0
     b[31] = x1
     b[34] = x2

@@ -101,7 +101,10 @@ def load(jac, fac, perm, entries_ptr, entries, e) -> None:
 
 @njit(cache=True)
 def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
-    """Pivot-free LU of ``e`` in place on the symbolic pattern; False if a pivot was cancelled."""
+    """Pivot-free LU of ``e`` in place on the symbolic pattern; False if a pivot was cancelled.
+
+    The diagonal holds the pivots' reciprocals, so that :func:`solve` multiplies instead of dividing.
+    """
     n = e.shape[0]
     for k in range(n):
         diag0[k] = abs(e[k, k])
@@ -110,6 +113,7 @@ def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
         if pivot == 0.0 or abs(pivot) < PIVOT_CANCELLATION * diag0[k]:
             return False
         inv = 1.0 / pivot
+        e[k, k] = inv
         for q in range(below_ptr[k], below_ptr[k + 1]):
             i = below[q]
             lik = e[i, k] * inv
@@ -122,7 +126,7 @@ def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
 
 @njit(cache=True)
 def solve(e, lower_ptr, lower, upper_ptr, upper, b) -> None:
-    """Solve with the factors of :func:`factor`, in place, ``b`` in the factor order."""
+    """Solve with the factors of :func:`factor` (reciprocal pivots), in place, ``b`` in the factor order."""
     n = e.shape[0]
     for i in range(n):
         s = b[i]
@@ -133,4 +137,4 @@ def solve(e, lower_ptr, lower, upper_ptr, upper, b) -> None:
         s = b[i]
         for q in range(upper_ptr[i], upper_ptr[i + 1]):
             s -= e[i, upper[q]] * b[upper[q]]
-        b[i] = s / e[i, i]
+        b[i] = s * e[i, i]
