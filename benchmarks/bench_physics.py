@@ -2,7 +2,8 @@
 
 Prints, for a 10 s cycle of full and partial applications:
   (a) simulated seconds per wall second offline (all frames in one call into compiled code, as
-      `emulator simulate` runs them; and frame by frame, as the live tick), start-up excluded;
+      `emulator simulate` runs them: the median of 9 runs, each Jacobian in turn; and frame by
+      frame, as the live tick), start-up excluded;
   (b) per-frame compute time median, p99, max;
   (c) the same for a naive baseline (scipy solve_ivp BDF restarted every
       frame, right-hand side in plain Python: numba disabled), and the ratios;
@@ -40,10 +41,15 @@ def _stats(ms: np.ndarray) -> dict[str, float]:
     return {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())}
 
 
+#: Offline runs of the whole cycle per Jacobian, alternated; the figure is their median.
+OFFLINE_RUNS = 9
+
+
 def measure_compiled() -> dict:
     from emulator.model import parameters
     from emulator.runner import heap
     from emulator.runner.offline import make_integrator
+    from emulator.solver.integrator import SolverSettings
 
     params = parameters.load()
     rows = _rows(params)
@@ -59,15 +65,23 @@ def measure_compiled() -> dict:
         per_frame[n] = time.perf_counter() - t0
         steps += st.accepted + st.rejected
     wall_by_frame = time.perf_counter() - t_all
-    # Offline as `emulator simulate` runs: all frames in compiled code (advance_many), a fresh integrator.
-    batch = make_integrator(params)
-    heap.settle()
-    t_all = time.perf_counter()
-    _, batch_steps = batch.advance_many(rows[:-1])
-    wall = time.perf_counter() - t_all
-    assert int(batch_steps.sum()) == steps  # the same steps either way
-    return {"frames_ms": (per_frame * 1e3).tolist(), "wall_s": wall, "wall_by_frame_s": wall_by_frame,
-            "steps": steps}  # fmt: skip
+    # Offline as `emulator simulate` runs: all frames in compiled code (advance_many), a fresh
+    # integrator each run; the analytic Jacobian (the default) and colored finite differences alternate.
+    settings = {name: SolverSettings(jacobian=name) for name in ("analytic", "finite-differences")}
+    make_integrator(params, settings=settings["finite-differences"]).warm_up()
+    walls: dict[str, list[float]] = {name: [] for name in settings}
+    run_steps: dict[str, int] = {}
+    for _ in range(OFFLINE_RUNS):
+        for name, st_ in settings.items():
+            batch = make_integrator(params, settings=st_)
+            heap.settle()
+            t_all = time.perf_counter()
+            _, batch_steps = batch.advance_many(rows[:-1])
+            walls[name].append(time.perf_counter() - t_all)
+            run_steps[name] = int(batch_steps.sum())
+    assert run_steps["analytic"] == steps  # the same steps either way
+    return {"frames_ms": (per_frame * 1e3).tolist(), "walls_s": walls, "wall_by_frame_s": wall_by_frame,
+            "steps": run_steps}  # fmt: skip
 
 
 def measure_baseline(budget_s: float) -> dict:
@@ -151,11 +165,22 @@ def main() -> None:
     s, b, s_same = _stats(ours), _stats(base), _stats(ours_same)
     print(f"cycle: {CYCLE} ({DURATION_S:g} s, {len(ours)} frames of {FRAME_S * 1e3:g} ms)")
     print(f"start-up: {cold:.1f} s with an empty compile cache, {warm:.2f} s with it warm")
+    walls = {name: np.array(w) for name, w in compiled["walls_s"].items()}
+    wall = float(np.median(walls["analytic"]))
     print(
-        f"(a) offline: {DURATION_S / compiled['wall_s']:.0f}x real time "
-        f"({compiled['wall_s'] * 1e3:.1f} ms wall for {DURATION_S:g} s, {compiled['steps']} solver steps; "
-        f"frame by frame from Python, as the live tick: {DURATION_S / compiled['wall_by_frame_s']:.0f}x)"
+        f"(a) offline: {DURATION_S / wall:.0f}x real time "
+        f"(median {wall * 1e3:.1f} ms wall for {DURATION_S:g} s over {len(walls['analytic'])} runs, "
+        f"{1e3 * walls['analytic'].min():.1f}-{1e3 * walls['analytic'].max():.1f} ms; "
+        f"{compiled['steps']['analytic']} solver steps)"
     )
+    fd = float(np.median(walls["finite-differences"]))
+    print(
+        f"    with the colored finite-difference Jacobian, alternated with it: {DURATION_S / fd:.0f}x "
+        f"(median {fd * 1e3:.1f} ms, {compiled['steps']['finite-differences']} steps): "
+        f"the analytic one is {fd / wall:.2f}x faster"
+    )
+    by_frame = DURATION_S / compiled["wall_by_frame_s"]
+    print(f"    frame by frame from Python, as the live tick: {by_frame:.0f}x")
     print(
         f"(b) per frame, compiled RODAS4:  median {s['median']:.3f} ms  p99 {s['p99']:.3f} ms  "
         f"max {s['max']:.3f} ms"
@@ -173,7 +198,7 @@ def main() -> None:
         f"p99 {b['p99'] / s_same['p99']:.0f}x  max {b['max'] / s_same['max']:.0f}x"
     )
     print(f"    baseline frames over the 10 ms deadline: {(base > FRAME_S * 1e3).sum()} of {len(base)}")
-    ok = s["p99"] <= 0.5 and s["max"] <= 2.0 and DURATION_S / compiled["wall_s"] >= 1000
+    ok = s["p99"] <= 0.5 and s["max"] <= 2.0 and DURATION_S / wall >= 1000
     print(f"targets (p99 <= 0.5 ms, max <= 2 ms, >= 1000x real time): {'met' if ok else 'NOT met'}")
 
 

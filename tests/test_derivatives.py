@@ -11,12 +11,15 @@ from emulator.model import brake_valve, coefficients
 from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import N_PRESSURES, N_STATES, S
+from emulator.solver.integrator import SolverSettings
 from emulator.solver.jacobian import pattern
 
 CYCLE = "0:0,0.1:0,0.15:100,0.8:100,0.9:35,1.5:35,1.6:0,2:0,2.05:60,2.6:60,2.7:0"
 DURATION = 3.0
 #: Central-difference step relative to max(|y|, typical): pressures in Pa, strokes in m, speeds in m/s.
 REL_STEP = 1e-6
+#: The solver's finite-difference steps (typical magnitudes, relative step), for the relay's secants.
+STEPS = (SolverSettings().atol() * SolverSettings().typical_over_atol, SolverSettings().fd_rel_step)
 TYPICAL = np.r_[np.full(N_PRESSURES, 1e5), np.full(4, 1e-2), np.full(4, 1e-1)]
 
 FAULTS = {
@@ -47,7 +50,7 @@ def _samples(params, drained: tuple[str, ...] = ()):
 def _compare(y, yh, c) -> tuple[int, int]:
     """(entries checked, entries skipped on a kink); asserts each checked entry."""
     ja = np.zeros((N_STATES, N_STATES))
-    jacobian(y, yh, c, ja)
+    jacobian(y, yh, c, *STEPS, ja)
     checked = skipped = 0
     for j in range(N_STATES):
         h = REL_STEP * max(abs(y[j]), TYPICAL[j])
@@ -73,7 +76,7 @@ def test_it_writes_every_pattern_entry_and_nothing_else(params):
     p = pattern()
     for y, yh in _samples(params)[::10]:
         jac = np.full((N_STATES, N_STATES), np.nan)
-        jacobian(y, yh, c, jac)
+        jacobian(y, yh, c, *STEPS, jac)
         assert np.isfinite(jac[p]).all()
         assert np.isnan(jac[~p]).all()
 
@@ -118,7 +121,7 @@ def test_rods_on_their_covers_have_the_covers_stiffness_and_damping(params):
     n, _ = _compare(y, yh, c)
     assert n > 0
     ja = np.zeros((N_STATES, N_STATES))
-    jacobian(y, yh, c, ja)
+    jacobian(y, yh, c, *STEPS, ja)
     m, stiff, damp, spring = (params.si(f"brake_chambers.{k}") for k in ("m", "c_p", "b_p", "c"))
     assert ja[S.v1, S.v1] == pytest.approx(-damp / m)
     assert ja[S.v3, S.x3] == pytest.approx(-(spring + stiff) / m)

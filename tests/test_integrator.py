@@ -121,3 +121,31 @@ def test_many_frames_in_one_call_take_the_same_steps(params):
     y_many, _steps = b.advance_many(rows[:-1])
     assert np.array_equal(np.array(states), y_many)
     assert np.array_equal(a.ctl, b.ctl) and a.frame_index == b.frame_index == len(rows) - 1
+
+
+def test_analytic_and_finite_difference_jacobians_give_the_same_pressures(params):
+    """The Jacobian only steers the Newton matrices: both give the solution to tolerance."""
+    rows = pedal_rows(params, "0:0,0.1:0,0.15:100,1:100,1.1:0,1.5:0,1.6:45,2.5:45,2.6:0", 3.0)
+    analytic = simulate(params, rows)
+    fd = simulate(params, rows, settings=SolverSettings(jacobian="finite-differences"))
+    pressures = slice(0, states.N_PRESSURES)
+    assert not np.array_equal(analytic.y, fd.y)  # two different runs ...
+    assert np.abs(analytic.y[:, pressures] - fd.y[:, pressures]).max() < 50.0  # ... the same pressures [Pa]
+
+
+def test_an_unknown_jacobian_is_refused(params):
+    with pytest.raises(ValueError, match="jacobian must be one of analytic, finite-differences, got 'exact'"):
+        make_integrator(params, settings=SolverSettings(jacobian="exact"))
+
+
+def test_a_held_application_rests_on_the_relay_lap_without_bleeding_its_supply(params):
+    """Held at 45 %, the relay sits on its lap (p4 = p2) with inlet and exhaust shut, so its
+    supply chamber p1 and reservoir Z3 keep their air. A Jacobian that saw one side of the lap
+    only made the steps chatter across it: p1 lost 28 Pa in the first second of the hold."""
+    rows = pedal_rows(params, "0:0,0.1:0,0.2:45,4:45", 4.0)
+    trace = simulate(params, rows)
+    hold = trace.y[round(1.0 / 0.01) :]  # from 0.8 s after the pedal stopped
+    relay_gap = np.abs(hold[:, S.p4] - hold[:, S.p2])
+    assert relay_gap.max() < 1.0  # on the lap [Pa]
+    for state in (S.p1, S.pz3):
+        assert np.ptp(hold[:, state]) < 1.0, state.name  # [Pa], atol is 1 Pa

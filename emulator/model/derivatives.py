@@ -4,10 +4,19 @@ Every flow of :func:`emulator.model.rhs.rhs` is q = psi f g(p_a, p_b) with
 the open fraction f = 1 for throttles; its partials are psi f dg/dp_a and
 psi f dg/dp_b (:func:`emulator.model.flow.dg`), plus psi g df/dp for the
 valve channels, whose openings follow the piecewise-linear valve algebra
-(:func:`emulator.model.brake_valve.displacement_gradients`,
-:func:`emulator.model.relay_valve.opening_slopes`). On a kink of the valve
-algebra or of the covers (30) the one-sided derivative of the branch the
-right-hand side takes is used.
+:func:`emulator.model.brake_valve.displacement_gradients`). On a kink of
+the brake valve's algebra or of the covers (30) the one-sided derivative of
+the branch the right-hand side takes is used: the brake valve laps on a band
+of pressures (the clips of (36), (40)), inside which a held application rests.
+
+The relay valve laps at one point, p4 = p2, and a held application rests on
+it. There a one-sided derivative made the Rosenbrock steps chatter across the
+lap, each overshoot filled from p1 and vented: p1 lost 28 Pa in a second of
+held braking, where the solution holds it. The relay's openings therefore
+enter as secants over the finite-difference steps of p4 and p2
+(:func:`emulator.model.relay_valve.opening_secants`), which straddle the lap
+when the valve sits on it, as the colored finite differences do;
+``tests/test_integrator.py`` holds an application and checks p1.
 
 :func:`jacobian` writes every entry of the model's sparsity pattern
 (:func:`emulator.solver.jacobian.pattern`), zeros included, and nothing
@@ -95,8 +104,17 @@ def _channel(psi: float, f: float, df, ga: float, gb: float, flow: float, a: int
 
 
 @njit(cache=True)
-def jacobian(y, yh: float, c, jac) -> None:
-    """Write d(rhs)/dy at ``y`` with plunger travel ``yh`` into ``jac`` (pattern entries only)."""
+def _secant_step(y, i: int, typical, rel_step: float) -> float:
+    """The finite-difference step of state i: rel_step max(|y_i|, typical_i), exact in binary."""
+    return (y[i] + rel_step * max(abs(y[i]), typical[i])) - y[i]
+
+
+@njit(cache=True)
+def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
+    """Write d(rhs)/dy at ``y`` with plunger travel ``yh`` into ``jac`` (pattern entries only).
+
+    ``typical``, ``rel_step``: the states' finite-difference steps, for the relay's secants.
+    """
     sh, pa = c[K.SHAPE], c[K.PA]
 
     # Reservoirs (1), (2), (26) and the long pipes 5, 6, 8, 9 between their ends
@@ -160,21 +178,21 @@ def jacobian(y, yh: float, c, jac) -> None:
     p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
     yr = relay_valve.displacement(p4, p2, c)
     f_in, f_out = relay_valve.openings(yr, p4, p2, c)
-    s_in, s_out = relay_valve.opening_slopes(yr, c)
+    h4, h2 = _secant_step(y, S.p4, typical, rel_step), _secant_step(y, S.p2, typical, rel_step)
+    in_4, out_4, in_2, out_2 = relay_valve.opening_secants(p4, p2, h4, h2, c)
     if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:
-        f_in, f_out, s_in, s_out = 0.0, 0.0, 0.0, 0.0
+        f_in, f_out, in_4, out_4, in_2, out_2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     elif c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
-        f_in, f_out, s_in, s_out = 1.0, 0.0, 0.0, 0.0
-    dyr = c[K.AR] / c[K.CR]  # dyr/dp4 = -dyr/dp2
+        f_in, f_out, in_4, out_4, in_2, out_2 = 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
     psi_r = c[K.PSI_R]
     di_1, di_2 = dg(p1, p2, sh)
     oi_2, _ = dg(p2, pa, sh)
     g_di, g_oi = g(p1, p2, sh), g(p2, pa, sh)
     qdi_1 = psi_r * f_in * di_1
-    qdi_2 = psi_r * (f_in * di_2 - s_in * dyr * g_di)
-    qdi_4 = psi_r * s_in * dyr * g_di
-    qoi_2 = psi_r * (f_out * oi_2 - s_out * dyr * g_oi)
-    qoi_4 = psi_r * s_out * dyr * g_oi
+    qdi_2 = psi_r * (f_in * di_2 + in_2 * g_di)
+    qdi_4 = psi_r * in_4 * g_di
+    qoi_2 = psi_r * (f_out * oi_2 + out_2 * g_oi)
+    qoi_4 = psi_r * out_4 * g_oi
     k3_2, k3_k = _throttle(y, S.p2, S.pk3, c[K.PSI20], sh)
     k4_2, k4_k = _throttle(y, S.p2, S.pk4, c[K.PSI21], sh)
     inv_r1, inv_r2, inv_r4 = 1.0 / c[K.VR1], 1.0 / c[K.VR2], 1.0 / c[K.VR4]

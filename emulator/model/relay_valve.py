@@ -35,15 +35,15 @@ def openings(yr: float, p4: float, p2: float, c) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def opening_slopes(yr: float, c) -> tuple[float, float]:
-    """d/dyr of the open fractions of :func:`openings` [1/m]: (inlet, exhaust).
+def opening_secants(p4: float, p2: float, h4: float, h2: float, c) -> tuple[float, float, float, float]:
+    """Secant slopes of :func:`openings` over steps ``h4`` of p4 and ``h2`` of p2 [1/Pa]:
+    (d inlet/dp4, d exhaust/dp4, d inlet/dp2, d exhaust/dp2).
 
-    The switching exhaust is a step: its slope is zero off the switch.
+    The lap p4 = p2 is a single point, where a held application rests; a
+    secant over a step that straddles it takes in both sides' slopes, which a
+    one-sided derivative would not (see :mod:`emulator.model.derivatives`).
     """
-    ymax = c[K.YR_MAX]
-    u = yr / ymax
-    inlet = 1.0 / ymax if 0.0 < u < 1.0 else 0.0
-    exhaust = 0.0
-    if c[K.RELAY_SWITCHING] == 0.0 and 0.0 < -u < 1.0:
-        exhaust = -1.0 / ymax
-    return inlet, exhaust
+    f_in, f_out = openings(displacement(p4, p2, c), p4, p2, c)
+    in4, out4 = openings(displacement(p4 + h4, p2, c), p4 + h4, p2, c)
+    in2, out2 = openings(displacement(p4, p2 + h2, c), p4, p2 + h2, c)
+    return (in4 - f_in) / h4, (out4 - f_out) / h4, (in2 - f_in) / h2, (out2 - f_out) / h2

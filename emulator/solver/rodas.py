@@ -288,7 +288,7 @@ def advance(
                 )  # fmt: skip
                 stats[ST_RHS] += group_ptr.shape[0] - 1
             else:
-                jacobian(y, yh, c, jac)
+                jacobian(y, yh, c, typical, rel_step, jac)
             stats[ST_JAC] += 1
             need_jac = False
         err = _attempt(y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol, stats)
