@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -29,8 +30,13 @@ def _numba_cache_dir() -> Path:
             digest.update(path.read_bytes())
     key = f"numba-{digest.hexdigest()[:16]}"
     base = os.environ.get("NUMBA_CACHE_DIR")
-    if base:  # the user's folder, or ours inherited by a child process (already keyed: keep it)
-        return Path(base) if Path(base).name == key else Path(base) / key
+    if base:
+        inherited = Path(base)
+        if re.fullmatch(r"numba-[0-9a-f]{16}", inherited.name):
+            # ours, inherited by a child process: its sibling for these sources (the same
+            # folder unless a source changed since the parent started)
+            return inherited.parent / key
+        return inherited / key  # the user's folder
     candidates = (
         here / "__pycache__",
         Path.home() / ".cache" / "air-brake-ecu",
