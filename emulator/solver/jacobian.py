@@ -131,7 +131,8 @@ def fd_jacobian(
     """
     n_groups = group_ptr.shape[0] - 1
     for grp in range(n_groups):
-        y_work[:] = y
+        for i in range(y.shape[0]):
+            y_work[i] = y[i]
         for q in range(group_ptr[grp], group_ptr[grp + 1]):
             j = group_cols[q]
             step = rel_step * max(abs(y[j]), typical[j])

@@ -191,7 +191,8 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
         stats[ST_DENSE] += 1
     inv_h = 1.0 / h
 
-    k1[:] = f0
+    for i in range(n):
+        k1[i] = f0[i]
     _solve(e_lu, piv, li, mode, k1, tmp)
 
     for i in range(n):
@@ -314,7 +315,8 @@ def advance(
             ctl[CTL_H_ACC] = h_step
             ctl[CTL_ERR_ACC] = max(ERR_ACC_FLOOR, err)
             ctl[CTL_N_ACC] += 1.0
-            y[:] = ynew
+            for i in range(y.shape[0]):
+                y[i] = ynew[i]
             regions = rod_regions(y, c)
             t = duration if landing else t + h_step
             if rejected_last:
@@ -352,7 +354,8 @@ def advance_frames(
         if status != OK:
             steps_out[k, 2] = 1
             return status
-        y_out[k, :] = y
+        for i in range(y.shape[0]):
+            y_out[k, i] = y[i]
     return OK
 
 
