@@ -34,8 +34,6 @@ from emulator.model.coefficients import (
     KC,
     KC_STRIDE,
     LEAK0,
-    RELAY_STUCK_CLOSED,
-    RELAY_STUCK_OPEN,
     VOLUME0,
     K,
 )
@@ -104,8 +102,10 @@ def _channel(psi: float, f: float, df, ga: float, gb: float, flow: float, a: int
 
 
 @njit(cache=True)
-def _secant_step(y, i: int, typical, rel_step: float) -> float:
-    """The finite-difference step of state i: rel_step max(|y_i|, typical_i), exact in binary."""
+def difference_step(y, i: int, typical, rel_step: float) -> float:
+    """The finite-difference step of state i: rel_step max(|y_i|, typical_i), rounded so that
+    y_i + step is exact [the unit of state i]. The secants here and the colored finite
+    differences of :mod:`emulator.solver.jacobian` take the same steps."""
     return (y[i] + rel_step * max(abs(y[i]), typical[i])) - y[i]
 
 
@@ -178,12 +178,8 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
     yr = relay_valve.displacement(p4, p2, c)
     f_in, f_out = relay_valve.openings(yr, p4, p2, c)
-    h4, h2 = _secant_step(y, S.p4, typical, rel_step), _secant_step(y, S.p2, typical, rel_step)
+    h4, h2 = difference_step(y, S.p4, typical, rel_step), difference_step(y, S.p2, typical, rel_step)
     in_4, out_4, in_2, out_2 = relay_valve.opening_secants(p4, p2, h4, h2, c)
-    if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:
-        f_in, f_out, in_4, out_4, in_2, out_2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    elif c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
-        f_in, f_out, in_4, out_4, in_2, out_2 = 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
     psi_r = c[K.PSI_R]
     di_1, di_2 = dg(p1, p2, sh)
     oi_2, _ = dg(p2, pa, sh)

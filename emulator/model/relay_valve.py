@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 from emulator.model.brake_valve import clip
-from emulator.model.coefficients import K
+from emulator.model.coefficients import RELAY_STUCK_CLOSED, RELAY_STUCK_OPEN, K
 
 
 @njit(cache=True)
@@ -23,8 +23,13 @@ def openings(yr: float, p4: float, p2: float, c) -> tuple[float, float]:
 
     Inlet: clip(yr / yr_max, 0, 1). Exhaust: the paper's switch (full open
     when p4 < p2) if the coefficient vector selects "switching", else the
-    proportional form clip(-yr / yr_max, 0, 1) of [A-7].
+    proportional form clip(-yr / yr_max, 0, 1) of [A-7]. A piston stuck by a
+    fault (not in the paper) holds both: shut, or inlet fully open.
     """
+    if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:
+        return 0.0, 0.0
+    if c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
+        return 1.0, 0.0
     ymax = c[K.YR_MAX]
     inlet = clip(yr / ymax, 0.0, 1.0)
     if c[K.RELAY_SWITCHING] != 0.0:

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from emulator.model import brake_valve, chambers, relay_valve
-from emulator.model.coefficients import LEAK0, RELAY_STUCK_CLOSED, RELAY_STUCK_OPEN, VOLUME0, K
+from emulator.model.coefficients import LEAK0, VOLUME0, K
 from emulator.model.flow import g
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
 
@@ -44,10 +44,6 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
     p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
     yr = relay_valve.displacement(p4, p2, c)
     f_in, f_out = relay_valve.openings(yr, p4, p2, c)
-    if c[K.RELAY_STUCK] == RELAY_STUCK_CLOSED:  # fault: piston stuck
-        f_in, f_out = 0.0, 0.0
-    elif c[K.RELAY_STUCK] == RELAY_STUCK_OPEN:
-        f_in, f_out = 1.0, 0.0
     q_di = c[K.PSI_R] * f_in * g(p1, p2, sh)
     q_oi = c[K.PSI_R] * f_out * g(p2, pa, sh)
     return q_d1, q_o1, q_d2, q_o2, q_di, q_oi

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from emulator.model.derivatives import difference_step
 from emulator.model.rhs import rhs
 from emulator.model.states import CHAMBERS, N_STATES, STROKES, VELOCITIES, S
 from emulator.solver import sparse_lu
@@ -127,7 +128,7 @@ def fd_jacobian(
 
     Only the pattern's entries are written: the others stay as allocated (zero).
     ``f0`` = rhs(y); one rhs evaluation per color group. The step of column j
-    is ``rel_step * max(|y_j|, typical_j)``, rounded so that y_j + step is exact.
+    is :func:`emulator.model.derivatives.difference_step`.
     """
     n_groups = group_ptr.shape[0] - 1
     for grp in range(n_groups):
@@ -135,9 +136,8 @@ def fd_jacobian(
             y_work[i] = y[i]
         for q in range(group_ptr[grp], group_ptr[grp + 1]):
             j = group_cols[q]
-            step = rel_step * max(abs(y[j]), typical[j])
-            y_work[j] = y[j] + step
-            delta[j] = y_work[j] - y[j]
+            delta[j] = difference_step(y, j, typical, rel_step)
+            y_work[j] = y[j] + delta[j]
         rhs(y_work, yh, c, f_work)
         for q in range(group_ptr[grp], group_ptr[grp + 1]):
             j = group_cols[q]
