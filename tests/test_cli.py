@@ -114,7 +114,7 @@ def test_output_files_get_ordinary_permissions(tmp_path):
 
 def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
     from emulator.bus import dbc
-    from emulator.bus.demand import DemandReceiver
+    from emulator.bus.demand import DemandReceiver, Reason
 
     assert main(["demand", "--pedal", "37.5"]) == 0
     lines = capsys.readouterr().out.split()
@@ -123,8 +123,11 @@ def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
 
     db = dbc.load()
     rx = DemandReceiver(db)
+    verdicts = []
     for n, line in enumerate(lines * 2):  # wraps from counter 15 to 0
         ident, data = line.split("#")
         msg = can.Message(arbitration_id=int(ident, 16), is_extended_id=True, data=bytes.fromhex(data))
-        assert rx.receive(msg, n) is None
+        verdicts.append(rx.receive(msg, n))
+    resync = rx.config.e2e_resync  # the reference frame and N in sequence, then every frame used
+    assert verdicts == [Reason.SYNC] * resync + [None] * (32 - resync)
     assert rx.pedal_pct(32) == pytest.approx(37.5)

@@ -77,7 +77,7 @@ def test_inject_then_clear_offline():
     frames = _ticks(ecu, 3, [_stuck_frame()])
     assert _chamber_fl(frames) == pytest.approx(STUCK_KPA, abs=0.125)  # 0.25 kPa per bit
     assert ecu.active_faults == 1 and ecu.control.accepted == 1
-    frames = _ticks(ecu, 3, [control.encode(DB, control.CLEAR, 2)])
+    frames = _ticks(ecu, 3, [control.encode(DB, control.CLEAR, 2, counter=1)])
     assert _chamber_fl(frames) == 0.0 and ecu.active_faults == 0 and ecu.control.accepted == 2
     assert any("injected sensor_stuck" in line for line in ecu.log)
     assert any("cleared ctl2" in line for line in ecu.log)

@@ -1,4 +1,4 @@
-"""Every rejection reason, the counter resynchronisation, the timeout policies, EBC1 as the demand."""
+"""Every rejection reason, the E2E resynchronisation, the timeout policies, EBC1 as the demand."""
 
 from __future__ import annotations
 
@@ -19,12 +19,40 @@ def _receiver(db, **kw) -> DemandReceiver:
     return DemandReceiver(db, DemandConfig(**kw))
 
 
-def test_valid_sequence_is_accepted(db):
+def _synced(db, pedal: float = 10.0, **kw) -> tuple[DemandReceiver, DemandSender, int]:
+    """A receiver that has taken a demand: the reference frame and N=2 in sequence; the next frame index."""
+    rx, tx = _receiver(db, **kw), DemandSender(db)
+    resync = rx.config.e2e_resync
+    for n in range(resync + 1):
+        assert rx.receive(tx.frame(pedal), n) is (None if n == resync else Reason.SYNC)
+    return rx, tx, resync + 1
+
+
+def test_valid_sequence_is_used_after_n_in_sequence_frames(db):
     rx, tx = _receiver(db), DemandSender(db)
-    for n in range(20):
+    assert rx.state(0) is DemandState.NEVER
+    pedal = []
+    for n, expected in enumerate([Reason.SYNC, Reason.SYNC, None]):
+        assert rx.receive(tx.frame(42.5), n) is expected
+        pedal.append(rx.pedal_pct(n))
+    assert pedal == [0.0, 0.0, pytest.approx(42.5)]
+    for n in range(3, 20):
         assert rx.receive(tx.frame(42.5), n) is None
-    assert rx.accepted == 20 and rx.pedal_pct(20) == pytest.approx(42.5)
+    assert (
+        rx.accepted == 18
+        and rx.syncing == 2
+        and sum(rx.rejected.values()) == 0
+        and rx.pedal_pct(20) == pytest.approx(42.5)
+    )
     assert rx.state(20) is DemandState.VALID
+
+
+@pytest.mark.parametrize("resync", [1, 2, 5])
+def test_resync_count_is_configurable(db, resync):
+    rx, tx = _receiver(db, e2e_resync=resync), DemandSender(db)
+    verdicts = [rx.receive(tx.frame(20.0), n) for n in range(resync + 2)]
+    assert verdicts == [Reason.SYNC] * resync + [None, None]  # the reference, then N in sequence
+    assert rx.state(resync) is DemandState.VALID
 
 
 def test_wrong_dlc(db):
@@ -36,32 +64,41 @@ def test_wrong_dlc(db):
 
 
 def test_bad_crc_keeps_the_last_good_demand(db):
-    rx, tx = _receiver(db), DemandSender(db)
-    rx.receive(tx.frame(30), 0)
+    rx, tx, n = _synced(db, 30)
     bad = tx.frame(90)
     bad.data[7] ^= 0x55
-    assert rx.receive(bad, 1) is Reason.CRC
-    assert rx.pedal_pct(1) == pytest.approx(30)
-    assert rx.receive(tx.frame(31), 2) is Reason.JUMPED  # the CRC-failed frame consumed counter 1
+    assert rx.receive(bad, n) is Reason.CRC
+    assert rx.pedal_pct(n) == pytest.approx(30)
+    # The failed frame took one counter value: the next step is 2, a lost frame, not an error.
+    assert rx.receive(tx.frame(31), n + 1) is None
+    assert rx.machine.lost == 1 and rx.pedal_pct(n + 1) == pytest.approx(31)
 
 
 def test_repeated_counter(db):
-    rx, tx = _receiver(db), DemandSender(db)
-    rx.receive(tx.frame(10), 0)
-    tx.counter = 0
-    assert rx.receive(tx.frame(80), 1) is Reason.REPEATED
-    assert rx.pedal_pct(1) == pytest.approx(10)
-    assert rx.receive(tx.frame(20), 2) is None  # counter 1 follows 0
+    rx, tx, n = _synced(db, 10)
+    tx.counter = (tx.counter - 1) % 16
+    assert rx.receive(tx.frame(80), n) is Reason.REPEATED
+    assert rx.pedal_pct(n) == pytest.approx(10)
+    assert rx.receive(tx.frame(20), n + 1) is None  # the next counter follows
+    assert rx.pedal_pct(n + 1) == pytest.approx(20)
 
 
-def test_jump_is_rejected_then_resynchronised(db):
-    rx, tx = _receiver(db), DemandSender(db)
-    rx.receive(tx.frame(10), 0)  # counter 0
-    tx.counter = 5
-    assert rx.receive(tx.frame(70), 1) is Reason.JUMPED
-    assert rx.pedal_pct(1) == pytest.approx(10)
-    assert rx.receive(tx.frame(70), 2) is None  # counter 6 follows 5
-    assert rx.pedal_pct(2) == pytest.approx(70)
+def test_a_jump_loses_sync_and_needs_n_frames_again(db):
+    rx, tx, n = _synced(db, 10)
+    tx.counter = (tx.counter + 4) % 16  # a step of 5 > MaxDeltaCounter 3
+    assert rx.receive(tx.frame(70), n) is Reason.JUMPED
+    assert rx.state(n) is DemandState.RESYNC and rx.pedal_pct(n) == 0.0  # the release policy applies
+    assert rx.receive(tx.frame(70), n + 1) is Reason.SYNC
+    assert rx.receive(tx.frame(70), n + 2) is None
+    assert rx.pedal_pct(n + 2) == pytest.approx(70) and rx.machine.sync_losses == 1
+
+
+@pytest.mark.parametrize("step", [2, 3])
+def test_a_small_loss_is_no_error(db, step):
+    rx, tx, n = _synced(db, 10)
+    tx.counter = (tx.counter + step - 1) % 16
+    assert rx.receive(tx.frame(55), n) is None
+    assert rx.machine.lost == step - 1 and rx.pedal_pct(n) == pytest.approx(55)
 
 
 def test_out_of_range_value(db):
@@ -78,9 +115,11 @@ def test_out_of_range_value(db):
 
 
 def test_sender_allowlist(db):
-    rx = _receiver(db, allowed_sources=frozenset({0x0B}))
-    assert rx.receive(DemandSender(db, source_address=0x27).frame(50), 0) is Reason.SENDER
-    assert rx.receive(DemandSender(db, source_address=0x0B).frame(50), 1) is None
+    rx = _receiver(db, allowed_sources=frozenset({0x0B}), e2e_resync=1)
+    good, other = DemandSender(db, source_address=0x0B), DemandSender(db, source_address=0x27)
+    assert rx.receive(good.frame(50), 0) is Reason.SYNC
+    assert rx.receive(other.frame(50), 1) is Reason.SENDER  # another node's counter is not ours
+    assert rx.receive(good.frame(50), 2) is None
 
 
 def test_only_demand_pgns_are_handled(db):
@@ -93,18 +132,18 @@ def test_only_demand_pgns_are_handled(db):
 
 @pytest.mark.parametrize(("policy", "expected"), [(Policy.RELEASE, 0.0), (Policy.HOLD, 60.0)])
 def test_timeout_policy(db, policy, expected):
-    rx, tx = _receiver(db, timeout_ms=100, policy=policy), DemandSender(db)
-    rx.receive(tx.frame(60), 0)
-    assert rx.pedal_pct(10) == pytest.approx(60) and rx.state(10) is DemandState.VALID  # 100 ms: not yet
-    assert rx.state(11) is DemandState.TIMED_OUT
-    assert rx.pedal_pct(11) == pytest.approx(expected)
-    tx.counter = 9  # after a timeout any counter is taken as the new reference
-    assert rx.receive(tx.frame(25), 30) is None
-    assert rx.state(30) is DemandState.VALID and rx.pedal_pct(30) == pytest.approx(25)
+    rx, tx, n = _synced(db, 60, timeout_ms=100, policy=policy)
+    last = n - 1
+    assert rx.pedal_pct(last + 10) == pytest.approx(60) and rx.state(last + 10) is DemandState.VALID
+    assert rx.state(last + 11) is DemandState.TIMED_OUT  # 110 ms without a demand used
+    assert rx.pedal_pct(last + 11) == pytest.approx(expected)
+    tx.counter = 9  # after a timeout the first frame sets a new reference, then N more in sequence
+    assert [rx.receive(tx.frame(25), 30 + k) for k in range(3)] == [Reason.JUMPED, Reason.SYNC, None]
+    assert rx.state(31) is DemandState.VALID and rx.pedal_pct(32) == pytest.approx(25)
 
 
 def test_ebc1_brake_pedal_position_as_the_demand(db):
-    rx = _receiver(db, source=Source.EBC1)
+    rx = _receiver(db, source=Source.EBC1)  # no counter: used at once
     m = db.get_message_by_name("EBC1")
     data = bytearray([0xFF] * 8)
     data[1] = round(40.0 / 0.4)

@@ -57,7 +57,7 @@ LAYOUT: dict[str, dict[str, str | None]] = {
         "ServiceBrakeCircuit2AirPress": "pz2",
     },
 }
-STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS")
+STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS", "EMULATOR_E2E")
 
 
 @dataclass

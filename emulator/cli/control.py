@@ -29,7 +29,20 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
                    help="active for S seconds (default 0: until cleared)")  # fmt: skip
     p.add_argument("--source-address", type=source_address, default=0x0B, metavar="SA",
                    help="source address of the frame (default 0x0B)")  # fmt: skip
+    p.add_argument("--counter", type=_counter, default=0, metavar="N",
+                   help="alive counter 0-15 (default 0); the emulator refuses a frame that repeats "
+                   "the counter of the control frame before it: give each command the next")  # fmt: skip
     p.set_defaults(func=_do_control)
+
+
+def _counter(text: str) -> int:
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number 0-15") from None
+    if not 0 <= value <= 15:
+        raise argparse.ArgumentTypeError(f"{value}: expected 0-15 (a 4-bit counter)")
+    return value
 
 
 def _do_control(args: argparse.Namespace) -> int:
@@ -48,7 +61,9 @@ def _do_control(args: argparse.Namespace) -> int:
     elif args.kind or args.params:
         raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot)")
     try:
-        msg = control.encode(dbc.load(), command, args.slot, kind, params, args.duration, args.source_address)
+        msg = control.encode(
+            dbc.load(), command, args.slot, kind, params, args.duration, args.source_address, args.counter
+        )
     except FaultError as exc:
         raise ValueError(str(exc)) from None
     print(f"{msg.arbitration_id:08X}#{bytes(msg.data).hex().upper()}")

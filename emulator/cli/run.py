@@ -57,6 +57,22 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
         metavar="SA",
         help="accept the demand only from this source address (repeatable; default any)",
     )
+    g.add_argument("--e2e-resync", type=int, default=2, metavar="N",
+                   help="after start, a timeout or a lost sync, use the demand again only after N "
+                   "in-sequence frames following the first (default 2)")  # fmt: skip
+    g.add_argument("--e2e-max-delta", type=int, default=3, metavar="D",
+                   help="largest alive-counter step still in sequence; steps 2..D count as lost frames, "
+                   "a larger jump loses sync (default 3)")  # fmt: skip
+    g.add_argument(
+        "--e2e-window",
+        type=int,
+        default=10,
+        metavar="W",
+        help="frames over which errors are counted while the demand is valid (default 10)",
+    )
+    g.add_argument("--e2e-max-errors", type=int, default=2, metavar="E",
+                   help="errors (bad CRC, DLC, range, repeated counter) allowed in the window; one more "
+                   "loses sync (default 2)")  # fmt: skip
     add_model_arguments(p)
 
 
@@ -114,7 +130,13 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
         policy=Policy(ns.timeout_policy),
         source=Source(ns.demand),
         allowed_sources=frozenset(ns.demand_source) if ns.demand_source else None,
+        e2e_resync=ns.e2e_resync,
+        e2e_max_delta=ns.e2e_max_delta,
+        e2e_window=ns.e2e_window,
+        e2e_max_errors=ns.e2e_max_errors,
     )
+    if ns.e2e_resync < 1:
+        raise ValueError(f"--e2e-resync {ns.e2e_resync}: must be at least 1 (0 would use a jumped frame)")
     control = ControlConfig(
         enabled=bool(getattr(ns, "allow_control", False)),
         allowed_sources=frozenset(ns.control_source)
@@ -162,7 +184,9 @@ def _do_run(args: argparse.Namespace) -> int:
     print(
         f"demand: {ecu.demand.accepted} accepted, rejected "
         + ", ".join(f"{r.value} {n}" for r, n in ecu.demand.rejected.items())
-        + f"; {ecu.ignored} other frames ignored; {ecu.solver_errors} solver errors; "
+        + f"; {ecu.demand.syncing} while resynchronising, {ecu.demand.machine.lost} lost, "
+        f"{ecu.demand.machine.sync_losses} sync losses; {ecu.ignored} other frames ignored; "
+        f"{ecu.solver_errors} solver errors; "
         f"EMULATOR_CONTROL {ecu.control.accepted} accepted, {ecu.control.refused} refused",
         flush=True,
     )

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from emulator.bus import e2e
+from emulator.bus import e2e, j1939
 
 #: The tick period [ms]: the DBC's shortest cycle time, which the delay line counts in.
 FRAME_MS = 10
@@ -30,7 +30,7 @@ class Target:
     counter_bits: int = 0
 
     def matches(self, msg: can.Message) -> bool:
-        return self.key is None or (msg.is_extended_id and (msg.arbitration_id >> 8) & 0x3FFFF == self.key)
+        return self.key is None or (msg.is_extended_id and j1939.pgn_key(msg.arbitration_id) == self.key)
 
 
 class BusFault:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
+from emulator.bus import j1939
 from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
 from emulator.faults import bus, pneumatic, sensor
 from emulator.faults.params import REQUIRED, FaultError, Param
@@ -220,7 +221,7 @@ def message_target(db, name: str) -> bus.Target:
     if name == ANY_MESSAGE:
         return bus.Target(name, None)
     msg = db.get_message_by_name(name)
-    key = (msg.frame_id >> 8) & 0x3FFFF
+    key = j1939.pgn_key(msg.frame_id)
     names = {s.name: s for s in msg.signals}
     counter = names.get("Counter")
     if counter is None:

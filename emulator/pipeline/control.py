@@ -1,8 +1,15 @@
 """EMULATOR_CONTROL: faults of the catalogue injected and cleared at run time, by frame.
 
 Refused (and counted) unless enabled (``emulator run --allow-control``), from a
-source address not allowed, with a bad length or CRC, or naming an unknown
-kind, target or value. Every frame taken or refused is logged with its reason.
+source address not allowed, with a bad length or CRC, with a counter the E2E
+state machine refuses, or naming an unknown kind, target or value. Every
+frame taken or refused is logged with its reason.
+
+The control message is sent on events, not cyclically. Its state machine
+(:mod:`emulator.bus.e2e_state`, the same as the demand's) therefore uses the
+frame that sets the counter reference at once (N = 0) and has no timeout: a
+frame is taken unless it repeats the last counter. Send each command with
+the next counter (``emulator control --counter``).
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ import can
 import cantools
 
 from emulator.bus import dbc, e2e, j1939
+from emulator.bus.e2e_state import Check, E2EConfig, E2EReceiver
 from emulator.faults.catalogue import BY_CODE, Kind, message_target, seam_of
 from emulator.faults.injector import Fault, FaultSet
 from emulator.faults.params import REQUIRED, FaultError
@@ -24,10 +32,15 @@ VALUE_DEFAULT = -32768  # the Value field's "use the kind's default"
 DEFAULT_SOURCES = frozenset({0x0B, 0xF9})
 
 
+#: Sporadic: the first frame and the frame after a jump are taken at once; a repeat never; no timeout.
+CONTROL_E2E = E2EConfig(resync=0, timeout_frames=None)
+
+
 @dataclass
 class ControlConfig:
     enabled: bool = False
     allowed_sources: frozenset[int] = DEFAULT_SOURCES
+    e2e: E2EConfig = CONTROL_E2E
 
 
 @dataclass
@@ -36,19 +49,23 @@ class ControlReceiver:
     config: ControlConfig = field(default_factory=ControlConfig)
     accepted: int = 0
     refused: int = 0
+    repeated: int = 0  # of the refused: the counter repeated the last one
 
     def __post_init__(self) -> None:
         self._message = dbc.message(self.db, "EMULATOR_CONTROL")
-        self._key = (self._message.frame_id >> 8) & 0x3FFFF
+        self._key = j1939.pgn_key(self._message.frame_id)
+        counter = self._message.get_signal_by_name("Counter")
+        self._counter_start, self._counter_bits = counter.start, counter.length
+        self.machine = E2EReceiver(self.config.e2e)
 
     def handles(self, msg: can.Message) -> bool:
-        return msg.is_extended_id and (msg.arbitration_id >> 8) & 0x3FFFF == self._key
+        return msg.is_extended_id and j1939.pgn_key(msg.arbitration_id) == self._key
 
-    def receive(self, msg: can.Message, faults: FaultSet, t_s: float, log: EventLog) -> bool:
-        """Act on one control frame at simulated time ``t_s``; True if accepted."""
+    def receive(self, msg: can.Message, frame: int, faults: FaultSet, t_s: float, log: EventLog) -> bool:
+        """Act on one control frame received in frame ``frame`` (simulated time ``t_s``); True if taken."""
         sa = j1939.source_address(msg.arbitration_id)
         try:
-            what = self._act(msg, sa, faults, t_s)
+            what = self._act(msg, sa, frame, faults, t_s)
         except FaultError as exc:
             self.refused += 1
             log.append(f"t={t_s:.2f} s: EMULATOR_CONTROL from 0x{sa:02X} refused: {exc}")
@@ -57,17 +74,25 @@ class ControlReceiver:
         log.append(f"t={t_s:.2f} s: EMULATOR_CONTROL from 0x{sa:02X}: {what}")
         return True
 
-    def _act(self, msg: can.Message, sa: int, faults: FaultSet, t_s: float) -> str:
+    def _act(self, msg: can.Message, sa: int, frame: int, faults: FaultSet, t_s: float) -> str:
         if not self.config.enabled:
             raise FaultError("control is off (emulator run --allow-control)")
         if sa not in self.config.allowed_sources:
             allowed = ", ".join(f"0x{a:02X}" for a in sorted(self.config.allowed_sources))
             raise FaultError(f"source address 0x{sa:02X} not allowed ({allowed})")
         data = bytes(msg.data)
-        if len(data) != self._message.length:
+        if msg.is_remote_frame or len(data) != self._message.length:
+            self.machine.error(frame)
             raise FaultError(f"DLC {len(data)}, expected {self._message.length}")
         if not e2e.crc_ok(data):
+            self.machine.error(frame)
             raise FaultError("CRC does not match")
+        counter = (int.from_bytes(data, "little") >> self._counter_start) & ((1 << self._counter_bits) - 1)
+        verdict = self.machine.receive(frame, counter)
+        if not verdict.used:
+            self.repeated += verdict.check is Check.REPEATED
+            why = "repeats the last" if verdict.check is Check.REPEATED else "is out of sequence with the"
+            raise FaultError(f"Counter {counter} {why} counter (E2E: {verdict.check.value})")
         s = self._message.decode(data, decode_choices=False, scaling=False)
         slot = f"ctl{int(s['Slot'])}"
         command = int(s["Command"])

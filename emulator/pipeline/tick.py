@@ -104,6 +104,15 @@ def _status(ecu: Ecu, name: str) -> dict[str, float]:
             "SimTime": ecu.integrator.t,
             "DemandAge": age_ms,
         }
+    if name == "EMULATOR_E2E":
+        m = ecu.demand.machine
+        return {
+            "DemandLost": m.lost,
+            "DemandSyncFrames": ecu.demand.syncing,
+            "DemandSyncLosses": m.sync_losses,
+            "DemandTimeouts": m.timeouts,
+            "ControlRepeated": ecu.control.repeated,
+        }
     r = ecu.demand.rejected
     return {
         "RejectedDlc": _saturate(r[Reason.DLC]),
@@ -136,7 +145,7 @@ def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
         if ecu.demand.handles(msg):
             ecu.demand.receive(msg, n)
         elif ecu.control.handles(msg):
-            ecu.control.receive(msg, ecu.faults, t, ecu.log)
+            ecu.control.receive(msg, n, ecu.faults, t, ecu.log)
         else:
             ecu.ignored += 1
     c = ecu.faults.coefficients(t)

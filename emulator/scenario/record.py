@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
+from emulator.bus import j1939
 from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
 from emulator.model.states import PRESSURES, STROKES
 from emulator.pipeline.tick import Ecu
@@ -94,10 +95,10 @@ class Recording:
 
     def _bus_column(self, message: str, signal: str) -> np.ndarray:
         msg = self.db.get_message_by_name(message)
-        key = (msg.frame_id >> 8) & 0x3FFFF
+        key = j1939.pgn_key(msg.frame_id)
         out = np.full(self.n_rows, np.nan)
         for t, m in self.bus:
-            if m.is_extended_id and (m.arbitration_id >> 8) & 0x3FFFF == key and len(m.data) == msg.length:
+            if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key and len(m.data) == msg.length:
                 row = round(t / self.frame_s)
                 if 0 <= row < self.n_rows:
                     out[row] = msg.decode(bytes(m.data), decode_choices=False)[signal]
@@ -113,9 +114,9 @@ class Recording:
     def frame_times(self, message: str) -> np.ndarray:
         """Times [s] of every frame of ``message`` on the bus."""
         msg = self.db.get_message_by_name(message)
-        key = (msg.frame_id >> 8) & 0x3FFFF
+        key = j1939.pgn_key(msg.frame_id)
         return np.array(
-            [t for t, m in self.bus if m.is_extended_id and (m.arbitration_id >> 8) & 0x3FFFF == key]
+            [t for t, m in self.bus if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key]
         )
 
     def model_table(self) -> tuple[list[str], np.ndarray]:

@@ -17,7 +17,7 @@ from pathlib import Path
 import can
 import numpy as np
 
-from emulator.bus import dbc
+from emulator.bus import dbc, j1939
 from emulator.inputs import profile
 from emulator.scenario.document import ScenarioError
 
@@ -105,7 +105,7 @@ def read_csv(path: Path) -> tuple[tuple[float, float], ...]:
 
 def read_candump(path: Path, db) -> Replay:
     """The BRAKE_DEMAND frames of a candump -L log (any source address), times from the first."""
-    key = (dbc.message(db, "BRAKE_DEMAND").frame_id >> 8) & 0x3FFFF
+    key = j1939.pgn_key(dbc.message(db, "BRAKE_DEMAND").frame_id)
     frames: list[tuple[float, can.Message]] = []
     try:
         with path.open() as f:
@@ -117,7 +117,7 @@ def read_candump(path: Path, db) -> Replay:
                     raise ScenarioError(f"{path}:{line_no}: {line.strip()!r}: expected a candump -L line "
                                         "'(timestamp) interface id#data'")  # fmt: skip
         for m in can.CanutilsLogReader(path):
-            if m.is_extended_id and (m.arbitration_id >> 8) & 0x3FFFF == key:
+            if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key:
                 frames.append((m.timestamp, m))
     except ScenarioError:
         raise
