@@ -40,6 +40,10 @@ def _chambers(db, frames) -> float | None:
     return None
 
 
+def _signal(db, frames, name: str, signal: str) -> float:
+    return next(d[1][signal] for m in frames if (d := decode(db, m)) and d[0] == name)
+
+
 def _status(db, frames) -> dict | None:
     for m in frames:
         d = decode(db, m)
@@ -101,9 +105,7 @@ def test_every_other_frame_lost_holds_the_demand_steady(params, db):
         frame = tester.frame(60.0)
         frames = tick(ecu, [frame] if n % 2 == 0 else [])
         pedal.append(ecu.last_pedal_pct)
-        p22.append(
-            next(decode(db, m)[1]["PressureP22"] for m in frames if decode(db, m)[0] == "CIRCUIT_PRESSURES_2")
-        )
+        p22.append(_signal(db, frames, "CIRCUIT_PRESSURES_2", "PressureP22"))
     assert set(pedal) == {60.0}
     assert np.ptp(p22) <= 0.25  # steady to the sensor's resolution
     assert ecu.demand.rejected[Reason.JUMPED] == 0 and ecu.demand.machine.lost == 299

@@ -26,13 +26,13 @@ def _run(params, db, pedal, *, send=None, config=None):
     ecu = build(params, db, demand=config)
     tester = DemandSender(db)
     first = frames_now(ecu)  # packing is sending: each call advances the alive counters
-    out = [[decode(db, m) for m in first]]
+    out = [[d for m in first if (d := decode(db, m))]]
     raw = [first]
     for n, p in enumerate(pedal):
         rx = [tester.frame(p)] if send is None or send(n) else []
         frames = tick(ecu, rx)
         raw.append(frames)
-        out.append([decode(db, m) for m in frames])
+        out.append([d for m in frames if (d := decode(db, m))])
     return ecu, out, raw
 
 
@@ -70,7 +70,7 @@ def test_cadence_counters_and_crcs(params, db):
     assert np.all(np.diff(counters) % 16 == 1)
     for frames in raw:
         for m in frames:
-            if decode(db, m)[0] in (
+            if (decode(db, m) or ("",))[0] in (
                 "CHAMBER_PRESSURES",
                 "CIRCUIT_PRESSURES_1",
                 "CIRCUIT_PRESSURES_2",

@@ -107,6 +107,7 @@ class Transmitter:
             self._out[name] = _Outgoing(name, j1939.with_source(msg.frame_id, source_address), msg.length,
                                         int(msg.cycle_time), fields, has_e2e)  # fmt: skip
         self.period_ms = min(o.cycle_ms for o in self._out.values())
+        self._pgns = {j1939.pgn(o.frame_id): name for name, o in self._out.items()}
 
     def frame_id(self, name: str) -> int:
         return self._out[name].frame_id
@@ -119,7 +120,7 @@ class Transmitter:
     def pack(self, name: str, values: dict[str, float], *, raw: dict[str, int] | None = None) -> bytearray:
         """Payload of ``name`` from physical ``values`` (and ``raw`` overrides), counter and CRC set."""
         o = self._out[name]
-        word = 0
+        word = (1 << (8 * o.length)) - 1  # J1939: bits no signal covers are sent as ones
         for sig, f in o.fields.items():
             if sig in ("Counter", "CRC") and o.e2e:
                 continue
@@ -129,9 +130,10 @@ class Transmitter:
                 r = f.raw.encode(values[sig])
             else:
                 r = (1 << f.bits) - 1  # J1939: not available
-            word |= r << f.start
+            word = (word & ~(((1 << f.bits) - 1) << f.start)) | (r << f.start)
         if o.e2e:
             c = o.fields["Counter"]
+            word &= ~(((1 << c.bits) - 1) << c.start)
             word |= (o.counter % e2e.COUNTER_MODULUS) << c.start
             o.counter = (o.counter + 1) % e2e.COUNTER_MODULUS
         payload = bytearray(word.to_bytes(o.length, "little"))
@@ -142,18 +144,30 @@ class Transmitter:
                indications: dict[str, Indication] | None = None) -> list[can.Message]:  # fmt: skip
         """Every message due at ``frame``, from the sensor ``readings`` and ``status(name)`` values;
         a sensor in ``indications`` sends that indication instead of its reading."""
-        out = []
-        for name in self.due(frame, frame_ms):
-            raw = None
-            if name in LAYOUT:
-                values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
-                if indications:
-                    fields = self._out[name].fields
-                    raw = {sig: indication_raw(fields[sig], indications[src])
-                           for sig, src in LAYOUT[name].items() if src in indications}  # fmt: skip
-            else:
-                values = status(name)
-            data = self.pack(name, values, raw=raw)
-            out.append(can.Message(arbitration_id=self._out[name].frame_id, is_extended_id=True, data=data,
-                                   is_rx=False))  # fmt: skip
-        return out
+        return [self.message(name, readings, status, indications) for name in self.due(frame, frame_ms)]
+
+    def message(self, name: str, readings: Readings, status: Callable[[str], dict[str, float]],
+                indications: dict[str, Indication] | None = None) -> can.Message:  # fmt: skip
+        """Message ``name`` packed now (its alive counter advances)."""
+        raw = None
+        if name in LAYOUT:
+            values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
+            if indications:
+                fields = self._out[name].fields
+                raw = {sig: indication_raw(fields[sig], indications[src])
+                       for sig, src in LAYOUT[name].items() if src in indications}  # fmt: skip
+        else:
+            values = status(name)
+        data = self.pack(name, values, raw=raw)
+        ident = self._out[name].frame_id
+        return can.Message(arbitration_id=ident, is_extended_id=True, data=data, is_rx=False)
+
+    def by_pgn(self, pgn_value: int) -> str | None:
+        """The message this transmitter sends as PGN ``pgn_value`` (None: not ours)."""
+        return self._pgns.get(pgn_value)
+
+    def readdress(self, sa: int) -> None:
+        """Send from source address ``sa`` from now on (after an address claim moved us)."""
+        self.source_address = sa
+        for o in self._out.values():
+            o.frame_id = j1939.with_source(o.frame_id, sa)

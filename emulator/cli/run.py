@@ -11,6 +11,7 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy, Source
+from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.pipeline import tick as pipeline
@@ -18,6 +19,8 @@ from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
 from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
+#: Exit status when another node won our J1939 address (and we are not arbitrary-address capable).
+EXIT_ADDRESS_LOST = 3
 
 
 def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
@@ -73,6 +76,14 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--e2e-max-errors", type=int, default=2, metavar="E",
                    help="errors (bad CRC, DLC, range, repeated counter) allowed in the window; one more "
                    "loses sync (default 2)")  # fmt: skip
+    j = p.add_argument_group("J1939 node (address claim, requests, DM1)")
+    j.add_argument("--j1939-identity", type=lambda v: int(v, 0), default=DEFAULT_IDENTITY, metavar="N",
+                   help=f"identity number of the NAME, 21 bits (default {DEFAULT_IDENTITY:#x})")  # fmt: skip
+    j.add_argument("--j1939-ecu-instance", type=int, default=0, metavar="N",
+                   help="ECU instance of the NAME, 0-7 (default 0)")
+    j.add_argument("--j1939-arbitrary-address", action="store_true",
+                   help="arbitrary-address capable: on losing the address to a lower NAME, claim a free one "
+                   "of 128-247 (default: send Cannot Claim and stop, exit 3)")  # fmt: skip
     add_model_arguments(p)
 
 
@@ -143,7 +154,10 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
         if getattr(ns, "control_source", None)
         else DEFAULT_SOURCES,
     )
-    return pipeline.build(params, db, source_address=ns.source_address, demand=config, control=control)
+    name = Name(identity_number=ns.j1939_identity, ecu_instance=ns.j1939_ecu_instance,
+                arbitrary_address_capable=ns.j1939_arbitrary_address)  # fmt: skip
+    return pipeline.build(params, db, source_address=ns.source_address, demand=config, control=control,
+                          name=name, claimed=False)  # fmt: skip
 
 
 def _print_log(line: str) -> None:
@@ -180,6 +194,10 @@ def _do_run(args: argparse.Namespace) -> int:
         if logger is not None:
             logger.stop()
         bus.shutdown()
+    if stats.address_lost:
+        print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "
+              "Cannot Claim sent, transmission stopped (--j1939-arbitrary-address claims another)",
+              flush=True)  # fmt: skip
     print(stats.summary(), flush=True)
     print(
         f"demand: {ecu.demand.accepted} accepted, rejected "
@@ -193,4 +211,4 @@ def _do_run(args: argparse.Namespace) -> int:
     if args.log:
         print(f"wrote {args.log}", flush=True)
     sys.stdout.flush()
-    return 0
+    return EXIT_ADDRESS_LOST if stats.address_lost else 0

@@ -19,13 +19,17 @@ import cantools
 
 from emulator.bus import sensors
 from emulator.bus.demand import DemandConfig, DemandReceiver, Policy, Reason
+from emulator.bus.j1939.name import Name
+from emulator.bus.j1939.network import Node, State
 from emulator.bus.transmit import Transmitter
+from emulator.faults import dtc
 from emulator.faults.injector import FaultSet
 from emulator.faults.sensor import Indication
 from emulator.inputs.profile import plunger_m
 from emulator.model.parameters import ParameterSet
 from emulator.pipeline.control import ControlConfig, ControlReceiver
 from emulator.pipeline.events import EventLog
+from emulator.pipeline.j1939_stage import J1939Stage
 from emulator.runner.offline import make_integrator
 from emulator.solver.integrator import Integrator, SolverError, SolverSettings
 
@@ -42,6 +46,7 @@ class Ecu:
     tx: Transmitter
     control: ControlReceiver
     faults: FaultSet
+    j1939: J1939Stage
     yh_full_m: float
     frame_ms: int
     overruns: int = 0
@@ -76,14 +81,22 @@ def build(
     settings: SolverSettings | None = None,
     control: ControlConfig | None = None,
     drained: tuple[str, ...] = (),
+    name: Name | None = None,
+    claimed: bool = True,
 ) -> Ecu:
-    """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet."""
+    """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet.
+
+    ``claimed``: the J1939 address is taken as ours (offline: no other node); the real-time loop
+    builds with False and claims it on the bus before the first frame.
+    """
     tx = Transmitter(db, source_address)
+    node = Node(name or Name(), source_address, state=State.NORMAL if claimed else State.CLAIMING)
     integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings, drained=drained)
     receiver = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     faults = FaultSet(integrator.coefficients.copy())
     ctl = ControlReceiver(db, control or ControlConfig())
-    return Ecu(integrator, receiver, tx, ctl, faults, params.si("input.yh_full"), tx.period_ms)
+    stage = J1939Stage(node, tx.period_ms)
+    return Ecu(integrator, receiver, tx, ctl, faults, stage, params.si("input.yh_full"), tx.period_ms)
 
 
 def _saturate(n: int) -> int:
@@ -132,7 +145,12 @@ def frames_now(ecu: Ecu) -> list[can.Message]:
     readings, shown = ecu.faults.sensors(sensors.read(ecu.integrator.y, ecu.integrator.coefficients), t)
     ecu.readings, ecu.indications = readings, shown
     ecu.active_faults = ecu.faults.count(t)
-    frames = ecu.tx.frames(ecu.frame, ecu.frame_ms, readings, lambda name: _status(ecu, name), shown)
+    dtcs = [dtc.of(f) for f in ecu.faults.active(t)] if ecu.faults.faults else ()
+    status = lambda name: _status(ecu, name)  # noqa: E731
+    network = ecu.j1939.outgoing(ecu.frame, dtcs, ecu.tx, readings, status, shown)
+    if ecu.j1939.node.silent:
+        return network  # the address is lost: a Cannot Claim, and then nothing
+    frames = network + ecu.tx.frames(ecu.frame, ecu.frame_ms, readings, status, shown)
     return ecu.faults.outgoing(frames, ecu.frame, t)
 
 
@@ -146,6 +164,9 @@ def tick(ecu: Ecu, rx: Iterable[can.Message]) -> list[can.Message]:
             ecu.demand.receive(msg, n)
         elif ecu.control.handles(msg):
             ecu.control.receive(msg, n, ecu.faults, t, ecu.log)
+        elif ecu.j1939.handles(msg):
+            for line in ecu.j1939.receive(msg):
+                ecu.log.append(f"t={t:.2f} s: {line}")
         else:
             ecu.ignored += 1
     c = ecu.faults.coefficients(t)

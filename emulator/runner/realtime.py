@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
+from emulator.bus.j1939.network import CLAIM_WAIT_S, State
 from emulator.pipeline.tick import Ecu, frames_now, tick
 from emulator.runner import heap
 
@@ -53,6 +54,8 @@ class LoopStats:
     send_errors: int = 0
     receive_errors: int = 0
     log_dropped: int = 0  # log lines the printer had no room for
+    claim_ms: float | None = None  # J1939 address claim to the first 10 ms frame [ms]
+    address_lost: bool = False  # another node won our address: Cannot Claim sent, the loop stopped
 
     def period_deviation_ms(self) -> np.ndarray:
         """|actual period - nominal period| of consecutive sends [ms]."""
@@ -131,13 +134,15 @@ class RealTimeLoop:
         limit = None if self.duration_s is None else round(self.duration_s * 1000 / ecu.frame_ms)
         ecu.integrator.warm_up()
         heap.settle()
-        pending = frames_now(ecu)
-        if self.on_tick is not None:
-            self.on_tick(ecu)
         printer = _Printer(self.on_log) if self.on_log is not None else None
         if printer is not None:
             ecu.log.sink = printer.put
         try:
+            if ecu.j1939.node.state is State.CLAIMING and not self._claim(stats):
+                return stats
+            pending = frames_now(ecu)
+            if self.on_tick is not None:
+                self.on_tick(ecu)
             self._loop(stats, pending, limit, period_ns)
         finally:
             if printer is not None:
@@ -146,30 +151,75 @@ class RealTimeLoop:
                 stats.log_dropped = printer.dropped
         return stats
 
+    def _send(self, stats: LoopStats, msg: can.Message, wall: float | None = None) -> None:
+        msg.timestamp = time.time() if wall is None else wall
+        try:
+            self.bus.send(msg)
+        except (can.CanError, OSError):
+            stats.send_errors += 1
+            return
+        stats.sent += 1
+        self._sent.append((msg.arbitration_id, bytes(msg.data)))
+        if self.on_frame is not None:
+            self.on_frame(msg)
+
+    def _claim(self, stats: LoopStats) -> bool:
+        """J1939-81 start-up: the Address Claimed frame before anything else, then CLAIM_WAIT_S for a
+        contending claim (a new wait after each move to another address). False: the address is lost."""
+        stage, node = self.ecu.j1939, self.ecu.j1939.node
+        t0 = time.perf_counter_ns()
+        for msg in node.claim():
+            self._send(stats, msg)
+        address = node.address
+        deadline = time.perf_counter_ns() + round(CLAIM_WAIT_S * NS)
+        while not self.stop.is_set() and (left := deadline - time.perf_counter_ns()) > 0:
+            try:
+                msg = self.bus.recv(timeout=left / NS)
+            except Exception:  # as in the loop: a backend's error must not end the start-up
+                stats.receive_errors += 1
+                continue
+            if msg is None or (msg.arbitration_id, bytes(msg.data)) in self._sent:
+                continue
+            stats.received += 1
+            if self.on_frame is not None:
+                self.on_frame(msg)
+            if stage.handles(msg):
+                for line in stage.receive(msg):
+                    self.ecu.log.append(line)
+                for out in stage.take_frames():
+                    self._send(stats, out)
+            if node.silent:
+                stats.address_lost = True
+                return False
+            if node.address != address:  # moved to a free address: wait again
+                address = node.address
+                deadline = time.perf_counter_ns() + round(CLAIM_WAIT_S * NS)
+        node.settle()
+        stats.claim_ms = (time.perf_counter_ns() - t0) / 1e6
+        self.ecu.log.append(f"J1939: address {node.address:#04x} claimed (NAME {node.name.value:#018x}); "
+                            f"the 10 ms loop starts {stats.claim_ms:.0f} ms after the claim")  # fmt: skip
+        return True
+
     def _loop(self, stats: LoopStats, pending: list[can.Message], limit: int | None, period_ns: int) -> None:
-        ecu, bus = self.ecu, self.bus
+        ecu = self.ecu
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
             stats.send_ns.append(time.perf_counter_ns())
             wall = time.time()
             for msg in pending:
-                msg.timestamp = wall
-                try:
-                    bus.send(msg)
-                    stats.sent += 1
-                    self._sent.append((msg.arbitration_id, bytes(msg.data)))
-                except (can.CanError, OSError):
-                    stats.send_errors += 1
-                    continue
-                if self.on_frame is not None:
-                    self.on_frame(msg)
+                self._send(stats, msg, wall)
             rx = self._drain()
             stats.received += len(rx)
             pending = tick(ecu, rx)
             stats.ticks += 1
             if self.on_tick is not None:
                 self.on_tick(ecu)
+            if ecu.j1939.node.silent:  # lost the address: send the Cannot Claim, then stop
+                for msg in pending:
+                    self._send(stats, msg)
+                stats.address_lost = True
+                return
             due += period_ns
             if time.perf_counter_ns() > due:
                 stats.overruns += 1
