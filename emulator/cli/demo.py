@@ -15,6 +15,7 @@ from emulator.bus.tester import DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
 from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
 from emulator.inputs import profile
+from emulator.output.buslog import BusLog
 from emulator.runner.realtime import RealTimeLoop
 
 #: The tester's pedal profile: full application, release, partial application, release.
@@ -70,7 +71,7 @@ def _do_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "demo.log"
-    logger = can.Logger(str(log_path))
+    logger = BusLog(log_path, channel=label)
     lock = threading.Lock()
 
     def log(msg: can.Message) -> None:
@@ -131,7 +132,7 @@ def _do_demo(args: argparse.Namespace) -> int:
         stop.set()
         worker.join(10)
         with lock:
-            logger.stop()
+            logger.close()
         ecu_bus.shutdown()
         tester_bus.shutdown()
     stats = stats_box.get("stats")

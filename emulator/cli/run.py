@@ -7,13 +7,12 @@ import signal
 import sys
 import threading
 
-import can
-
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
+from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
 from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
@@ -112,7 +111,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--log",
         metavar="PATH",
-        help="log the bus traffic with python-can's writers (candump .log, .asc, .blf by suffix)",
+        help="log the bus traffic with python-can's writers, by suffix: candump .log (also with no "
+        "suffix), .asc, .blf, .mf4 (ASAM MDF4), .csv, .trc; written whole when the run ends",
     )
     g = p.add_argument_group("fault injection at run time (EMULATOR_CONTROL, see `emulator faults`)")
     g.add_argument(
@@ -170,6 +170,7 @@ def _do_run(args: argparse.Namespace) -> int:
     ecu = ecu_from_namespace(args)
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
+    logger = BusLog(args.log, channel=str(args.channel)) if args.log else None  # before the bus: no leak
     bus = open_bus(args)
     stop = threading.Event()
 
@@ -177,7 +178,6 @@ def _do_run(args: argparse.Namespace) -> int:
         stop.set()
 
     previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    logger = can.Logger(args.log) if args.log else None
     try:
         ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
         print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0, ecu.frame_ms))} "
@@ -192,7 +192,7 @@ def _do_run(args: argparse.Namespace) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
         if logger is not None:
-            logger.stop()
+            logger.close()
         bus.shutdown()
     if stats.address_lost:
         print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "

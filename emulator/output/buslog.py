@@ -1,0 +1,67 @@
+"""The bus log of a live run: python-can's writers by suffix, written whole or not at all.
+
+``.log`` (candump ``-L``, also for a path with no suffix), ``.asc``, ``.blf``,
+``.mf4`` (ASAM MDF4, needs asammdf: ``pip install 'air-brake-ecu[mf4]'``),
+``.csv`` and ``.trc``. The frames go to a hidden temporary file beside the
+target, which takes the target's name when the log is closed, so a reader
+never finds a half-written log. Missing parent folders are created, as for
+every output file of the emulator (:mod:`emulator.output.files`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from pathlib import Path
+
+import can
+
+#: Suffix -> python-can writer.
+WRITERS: dict[str, type[can.Listener]] = {
+    ".log": can.CanutilsLogWriter,
+    ".asc": can.ASCWriter,
+    ".blf": can.BLFWriter,
+    ".mf4": can.MF4Writer,
+    ".csv": can.CSVWriter,
+    ".trc": can.TRCWriter,
+}
+DEFAULT_SUFFIX = ".log"
+
+
+class BusLogError(ValueError):
+    """A log path that cannot be written; the message names the option and the path."""
+
+
+class BusLog:
+    """A listener that writes every frame it is called with; :meth:`close` puts the file in place."""
+
+    def __init__(self, path: str | Path, *, channel: str, option: str = "--log") -> None:
+        self.path = Path(path)
+        suffix = self.path.suffix.lower() or DEFAULT_SUFFIX
+        writer = WRITERS.get(suffix)
+        if writer is None:
+            raise BusLogError(f"{option} {path}: unknown log format {suffix!r} "
+                              f"(expected {', '.join(WRITERS)}, or no suffix for candump)")  # fmt: skip
+        if writer is can.MF4Writer and importlib.util.find_spec("asammdf") is None:
+            raise BusLogError(f"{option} {path}: MF4 needs asammdf: pip install 'air-brake-ecu[mf4]'")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BusLogError(f"{option} {path}: cannot create the folder {self.path.parent}: "
+                              f"{exc.strerror}") from None  # fmt: skip
+        self._tmp = self.path.with_name(f".{self.path.name}.part{suffix}")
+        kwargs = {"channel": channel} if writer is can.CanutilsLogWriter else {}
+        try:
+            self._writer = writer(self._tmp, **kwargs)
+        except OSError as exc:
+            raise BusLogError(f"{option} {path}: cannot write: {exc.strerror}") from None
+        self.frames = 0
+
+    def __call__(self, msg: can.Message) -> None:
+        self._writer.on_message_received(msg)
+        self.frames += 1
+
+    def close(self) -> None:
+        """Flush and close the writer, then give the file its name."""
+        self._writer.stop()
+        os.replace(self._tmp, self.path)

@@ -1,0 +1,63 @@
+"""The live run's bus log: every writer by suffix, MF4 read back, candump as the default, whole or absent."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import can
+import pytest
+
+from emulator.bus import dbc, e2e, j1939
+from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
+from emulator.output.buslog import BusLog, BusLogError
+
+REPO = Path(__file__).resolve().parents[1]
+DB = dbc.load()
+
+
+def _run(log: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--channel", "logtest",
+           "--duration", "0.5", "--log", str(log), *extra]  # fmt: skip
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=120)
+
+
+def _check(frames: list[can.Message]) -> None:
+    assert j1939.pgn(frames[0].arbitration_id) == PGN_ADDRESS_CLAIMED  # the claim comes first
+    chambers = j1939.pgn(DB.get_message_by_name("CHAMBER_PRESSURES").frame_id)
+    cp = [m for m in frames if j1939.pgn(m.arbitration_id) == chambers]
+    assert len(cp) == 50  # 0.5 s of 10 ms frames
+    assert all(e2e.crc_ok(bytes(m.data)) for m in cp)
+    counters = [DB.decode_message("CHAMBER_PRESSURES", bytes(m.data))["Counter"] for m in cp]
+    assert all((b - a) % 16 == 1 for a, b in zip(counters, counters[1:], strict=False))
+
+
+@pytest.mark.parametrize("suffix", [".mf4", ".log", ".blf", ".asc"])
+def test_each_writer_reads_back(tmp_path, suffix):
+    log = tmp_path / "sub" / f"run{suffix}"
+    r = _run(log)
+    assert r.returncode == 0, r.stdout + r.stderr
+    frames = list(can.LogReader(log))
+    _check(frames)
+    assert not list(log.parent.glob(".*.part*"))  # the temporary file took the name
+
+
+def test_no_suffix_is_candump_with_the_channel_used(tmp_path):
+    log = tmp_path / "mylog"
+    r = _run(log)
+    assert r.returncode == 0, r.stdout + r.stderr
+    first = log.read_text().splitlines()[0]
+    assert first.split()[1] == "logtest"  # candump -L: (time) channel id#data
+    _check(list(can.CanutilsLogReader(log)))
+
+
+def test_bad_log_paths_are_refused_naming_the_option(tmp_path):
+    with pytest.raises(BusLogError, match=r"--log .*x\.pcap: unknown log format '\.pcap'"):
+        BusLog(tmp_path / "x.pcap", channel="vcan0")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(BusLogError, match="--log .*cannot create the folder"):
+        BusLog(tmp_path / "file" / "x.log", channel="vcan0")
+    r = _run(tmp_path / "x.pcap", "--interface", "udp_multicast", "--channel", "239.74.163.2")
+    assert r.returncode == 2 and "unknown log format" in r.stderr
+    assert "not properly shut down" not in r.stderr  # the log is checked before the bus is opened
