@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import subprocess
 import sys
 from pathlib import Path
@@ -30,7 +31,7 @@ def _check(frames: list[can.Message]) -> None:
     assert len(cp) == 50  # 0.5 s of 10 ms frames
     assert all(e2e.crc_ok(bytes(m.data)) for m in cp)
     counters = [DB.decode_message("CHAMBER_PRESSURES", bytes(m.data))["Counter"] for m in cp]
-    assert all((b - a) % 16 == 1 for a, b in zip(counters, counters[1:], strict=False))
+    assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters))
 
 
 @pytest.mark.parametrize("suffix", [".mf4", ".log", ".blf", ".asc"])
@@ -56,7 +57,7 @@ def test_bad_log_paths_are_refused_naming_the_option(tmp_path):
     with pytest.raises(BusLogError, match=r"--log .*x\.pcap: unknown log format '\.pcap'"):
         BusLog(tmp_path / "x.pcap", channel="vcan0")
     (tmp_path / "file").write_text("")
-    with pytest.raises(BusLogError, match="--log .*cannot create the folder"):
+    with pytest.raises(BusLogError, match=r"--log .*cannot create the folder"):
         BusLog(tmp_path / "file" / "x.log", channel="vcan0")
     r = _run(tmp_path / "x.pcap", "--interface", "udp_multicast", "--channel", "239.74.163.2")
     assert r.returncode == 2 and "unknown log format" in r.stderr

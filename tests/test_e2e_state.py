@@ -8,6 +8,7 @@ import random
 import can
 import numpy as np
 import pytest
+from e2e_model import QUERY, model_used
 
 from emulator.bus import dbc, e2e
 from emulator.bus.demand import DemandConfig, DemandState, Reason
@@ -171,48 +172,7 @@ def test_bad_configuration_is_refused(kw):
         E2EConfig(**kw)
 
 
-# ---------------------------------------------------------------------------------------------
-# An independent model, written from the rules as the README states them, as a pure function of the
-# whole history. It never looks at the implementation's state.
-
-
-def model_used(events, cfg: E2EConfig) -> list[bool]:
-    """For each event (frame index, counter or None for a failed frame): is its data used?"""
-    out = []
-    valid = False
-    ref = None
-    run = 0
-    last_used = last_seq = None
-    window: list[bool] = []
-    timeout = cfg.timeout_frames
-    for frame, counter in events:
-        if valid and timeout is not None and frame - last_used > timeout:
-            valid, run = False, 0
-        if not valid and run and timeout is not None and frame - last_seq > timeout:
-            run = 0
-        used = False
-        if counter is None or (ref is not None and (counter - ref) % 16 == 0):
-            if valid:
-                window = [*window, True][-cfg.window :]
-                if window.count(True) > cfg.max_errors:
-                    valid, run = False, 0
-            else:
-                run = 0
-        elif ref is None or (counter - ref) % 16 > cfg.max_delta:
-            valid, ref, run, last_seq = False, counter, 0, frame
-            if run >= cfg.resync:
-                valid, used, last_used, window = True, True, frame, []
-        else:
-            ref, last_seq = counter, frame
-            if valid:
-                window = [*window, False][-cfg.window :]
-                used, last_used = True, frame
-            else:
-                run += 1
-                if run >= cfg.resync:
-                    valid, used, last_used, window = True, True, frame, []
-        out.append(used)
-    return out
+# The independent model (tests/e2e_model.py), checked against the machine on random streams.
 
 
 def _random_stream(rng: random.Random, length: int) -> list[tuple[int, int | None]]:
@@ -248,4 +208,9 @@ def test_the_machine_agrees_with_an_independent_model(cfg):
         m = E2EReceiver(cfg)
         got = [(m.error(f) if c is None else m.receive(f, c)).used for f, c in events]
         assert got == model_used(events, cfg)
+        queries = [(f, c) for f, c in events] + [(events[-1][0] + k, QUERY) for k in range(1, 30)]
+        m2 = E2EReceiver(cfg)
+        got2 = [m2.in_use(f) if c is QUERY else (m2.error(f) if c is None else m2.receive(f, c)).used
+                for f, c in queries]  # fmt: skip
+        assert got2 == model_used(queries, cfg)
         assert any(got) and not all(got)  # the streams exercise both outcomes

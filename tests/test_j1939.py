@@ -55,7 +55,8 @@ def _inject(kind: str, params: dict, slot: int, counter: int) -> can.Message:
 
 def test_name_round_trips_and_orders_like_python_can_j1939():
     ours = Name(identity_number=0x1234, manufacturer_code=77, ecu_instance=2, function_instance=3,
-                vehicle_system=5, vehicle_system_instance=1, industry_group=1, arbitrary_address_capable=True)  # fmt: skip
+                vehicle_system=5, vehicle_system_instance=1, industry_group=1,
+                arbitrary_address_capable=True)  # fmt: skip
     theirs = other.Name(identity_number=0x1234, manufacturer_code=77, ecu_instance=2, function_instance=3,
                         function=ours.function, vehicle_system=5, vehicle_system_instance=1, industry_group=1,
                         arbitrary_address_capable=True)  # fmt: skip
@@ -176,15 +177,17 @@ class _Recorder:
             if msg is not None:
                 self.frames.append((time.monotonic(), msg))
 
-    def from_emulator(self, pgn: int, after: float = 0.0) -> list[tuple[float, can.Message]]:
-        return [(t, m) for t, m in list(self.frames) if t >= after and m.is_extended_id
-                and j1939.pgn(m.arbitration_id) == pgn and j1939.source_address(m.arbitration_id) == EMU]  # fmt: skip
+    def from_emulator(
+        self, pgn: int, after: float = 0.0, source: int = EMU
+    ) -> list[tuple[float, can.Message]]:
+        return [(t, m) for t, m in list(self.frames)
+                if t >= after and m.is_extended_id and j1939.pgn(m.arbitration_id) == pgn
+                and j1939.source_address(m.arbitration_id) == source]  # fmt: skip
 
     def wait_for(self, pgn: int, after: float, timeout: float = 3.0, source: int = EMU) -> list:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            got = [(t, m) for t, m in list(self.frames) if t >= after and m.is_extended_id
-                   and j1939.pgn(m.arbitration_id) == pgn and j1939.source_address(m.arbitration_id) == source]  # fmt: skip
+            got = self.from_emulator(pgn, after, source)
             if got:
                 return got
             time.sleep(0.01)
@@ -228,11 +231,11 @@ def live():
 
 
 def test_python_can_j1939_sees_the_claim_first_and_gets_every_answer(live):
-    proc, rec, tool, ca, dtcs = live
+    _, rec, _, ca, dtcs = live
     chambers = j1939.pgn(DB.get_message_by_name("CHAMBER_PRESSURES").frame_id)
     assert rec.wait_for(chambers, 0.0, timeout=5.0), "no CHAMBER_PRESSURES after the claim"
     (t_claim, claim), *_ = rec.from_emulator(network.PGN_ADDRESS_CLAIMED)
-    first = [(t, m) for t, m in rec.frames if j1939.source_address(m.arbitration_id) == EMU][0]
+    first = next((t, m) for t, m in rec.frames if j1939.source_address(m.arbitration_id) == EMU)
     assert first[1] is claim  # nothing before the claim
     assert other.Name(bytes=list(claim.data)).function == 9  # brakes - system controller
     others = [t for t, m in rec.frames if j1939.source_address(m.arbitration_id) == EMU and m is not claim]
@@ -252,10 +255,11 @@ def test_python_can_j1939_sees_the_claim_first_and_gets_every_answer(live):
 
     inject = _inject("sensor_stuck", {"sensor": "pk1", "value": 300.0}, 0, 0)
     ca.send_pgn(0, PGN_CONTROL >> 8, PGN_CONTROL & 0xFF, 6, list(inject.data))
+    stuck = [{"spn": 1091, "fmi": 2, "oc": 1, "cm": 4}]
     deadline = time.monotonic() + 4
-    while not any(d == [{"spn": 1091, "fmi": 2, "oc": 1, "cm": 4}] for d in dtcs) and time.monotonic() < deadline:
+    while stuck not in dtcs and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert [{"spn": 1091, "fmi": 2, "oc": 1, "cm": 4}] in dtcs, dtcs[-3:]
+    assert stuck in dtcs, dtcs[-3:]
     second = _inject("sensor_dropout", {"sensor": "pk2"}, 1, 1)
     ca.send_pgn(0, PGN_CONTROL >> 8, PGN_CONTROL & 0xFF, 6, list(second.data))
     deadline = time.monotonic() + 4
@@ -267,12 +271,12 @@ def test_python_can_j1939_sees_the_claim_first_and_gets_every_answer(live):
 
 
 def test_python_can_j1939_takes_the_address_with_a_lower_name(live):
-    proc, rec, tool, ca, dtcs = live
+    proc, rec, tool, _, _ = live
     higher = other.ControllerApplication(other.Name(function=200, identity_number=1), EMU)
     tool.add_ca(controller_application=higher)
     t0 = time.monotonic()
     higher.start(claim_delay=0.0)
-    assert rec.wait_for(network.PGN_ADDRESS_CLAIMED, t0, timeout=3.0), "the emulator did not defend its address"
+    assert rec.wait_for(network.PGN_ADDRESS_CLAIMED, t0, timeout=3.0), "the emulator did not defend it"
     time.sleep(0.5)
     assert proc.poll() is None  # a higher NAME does not take it
     lower = other.ControllerApplication(other.Name(function=0, identity_number=1), EMU)

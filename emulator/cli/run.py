@@ -78,8 +78,13 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     j = p.add_argument_group("J1939 node (address claim, requests, DM1)")
     j.add_argument("--j1939-identity", type=lambda v: int(v, 0), default=DEFAULT_IDENTITY, metavar="N",
                    help=f"identity number of the NAME, 21 bits (default {DEFAULT_IDENTITY:#x})")  # fmt: skip
-    j.add_argument("--j1939-ecu-instance", type=int, default=0, metavar="N",
-                   help="ECU instance of the NAME, 0-7 (default 0)")
+    j.add_argument(
+        "--j1939-ecu-instance",
+        type=int,
+        default=0,
+        metavar="N",
+        help="ECU instance of the NAME, 0-7 (default 0)",
+    )
     j.add_argument("--j1939-arbitrary-address", action="store_true",
                    help="arbitrary-address capable: on losing the address to a lower NAME, claim a free one "
                    "of 128-247 (default: send Cannot Claim and stop, exit 3)")  # fmt: skip

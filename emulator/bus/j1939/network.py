@@ -154,8 +154,10 @@ class Node:
         free = [a for a in self.dynamic_range if a not in self.others and a != lost]
         if not free:
             self.address, self.state = None, State.CANNOT_CLAIM
-            self.events.append(f"J1939: address {lost:#04x} lost and no free address in "
-                               f"{self.dynamic_range.start}-{self.dynamic_range.stop - 1}: Cannot Claim sent")
+            self.events.append(
+                f"J1939: address {lost:#04x} lost and no free address in "
+                f"{self.dynamic_range.start}-{self.dynamic_range.stop - 1}: Cannot Claim sent"
+            )
             return self.claim()
         self.address, self.state = free[0], State.CLAIMING
         self.events.append(f"J1939: address {lost:#04x} lost to NAME {theirs:#018x}; claiming {free[0]:#04x}")
