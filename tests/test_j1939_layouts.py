@@ -1,0 +1,73 @@
+"""Every standard J1939 message the emulator sends, decoded with an independent definition (canmatrix's
+BSD-licensed j1939.dbc, bit positions and SPNs, no scaling): each parameter at the standard's
+resolution, every parameter the emulator does not know "not available", every unused bit a one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import canmatrix
+import cantools
+import pytest
+
+from emulator.bus import dbc, j1939
+from emulator.bus.tester import DemandSender
+from emulator.model import parameters
+from emulator.pipeline.tick import build, tick
+
+REFERENCE = Path(canmatrix.__file__).parent / "j1939.dbc"
+#: SAE J1939DA resolutions [kPa/bit] of the SPNs the emulator fills, and the sensor each comes from.
+RESOLUTION_KPA = {116: 4, 117: 4, 118: 4, 46: 8, 1087: 8, 1088: 8, 1091: 5, 1092: 5, 1093: 5, 1094: 5}
+SENSOR = {116: "application", 117: "pz1", 118: "pz2", 46: "pz3", 1087: "pz1", 1088: "pz2",
+          1091: "pk1", 1092: "pk2", 1093: "pk3", 1094: "pk4"}  # fmt: skip
+MAX_VALID = 0xFA  # J1939: raw values above 250 (8 bits) are indicators
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return cantools.database.load_file(str(REFERENCE), strict=False)
+
+
+@pytest.fixture(scope="module")
+def applied():
+    """An ECU holding a 60 % application, at t = 2 s (when B and AIR1 are due), and its frames."""
+    db = dbc.load()
+    ecu, tester = build(parameters.load(), db), DemandSender(db)
+    for _ in range(199):
+        frames = tick(ecu, [tester.frame(60.0)])
+    frames = tick(ecu, [tester.frame(60.0)])
+    return ecu, frames
+
+
+def _spn(signal) -> int:
+    return int(signal.dbc.attributes["SPN"].value)
+
+
+@pytest.mark.parametrize("name", ["EBC3", "B", "AIR1"])
+def test_every_byte_of_a_standard_message(reference, applied, name):
+    ecu, frames = applied
+    ref = reference.get_message_by_name(name)
+    (frame,) = [m for m in frames if j1939.pgn(m.arbitration_id) == j1939.pgn(ref.frame_id)]
+    data = bytes(frame.data)
+    raw = ref.decode(data, decode_choices=False, scaling=False)
+    covered = 0
+    for s in ref.signals:
+        covered |= ((1 << s.length) - 1) << s.start
+        spn = _spn(s)
+        if spn in RESOLUTION_KPA:
+            kpa = ecu.readings[SENSOR[spn]]
+            assert kpa > 20, f"{name} SPN {spn}: pick a state where the sensor reads something"
+            assert raw[s.name] == min(round(kpa / RESOLUTION_KPA[spn]), MAX_VALID), f"{name} SPN {spn}"
+        else:
+            assert raw[s.name] == (1 << s.length) - 1, f"{name} SPN {spn}: expected not available"
+    word = int.from_bytes(data, "little")
+    unused = ((1 << 64) - 1) & ~covered
+    assert word & unused == unused, f"{name}: an unused bit is 0"
+
+
+@pytest.mark.parametrize("name", ["EBC1", "EBC3", "B", "AIR1"])
+def test_layouts_match_the_standard(reference, name):
+    ours = dbc.load().get_message_by_name(name)
+    ref = reference.get_message_by_name(name)
+    assert j1939.pgn(ours.frame_id) == j1939.pgn(ref.frame_id)
+    assert sorted((s.start, s.length) for s in ours.signals) == sorted((s.start, s.length) for s in ref.signals)
