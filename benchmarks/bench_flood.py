@@ -41,6 +41,7 @@ while time.monotonic() - t0 < seconds:
         k += 1
     time.sleep(max(0.0, t0 + k / rate - time.monotonic()))
 print(k)
+bus.shutdown()
 """
 DRIVER = """
 import sys, can
@@ -48,6 +49,7 @@ from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, drive
 bus = can.Bus(interface="udp_multicast", channel="{group}", port=int(sys.argv[1]))
 drive(bus, DemandSender(dbc.load()), float(sys.argv[2]), lambda t: 60.0 if int(t) % 4 < 2 else 0.0)
+bus.shutdown()
 """
 
 

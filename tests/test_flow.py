@@ -1,4 +1,4 @@
-"""Eq. (45) and the throttle coefficient: the properties MODEL.md section 3 claims."""
+"""Eq. (45) and the throttle coefficient: the properties docs/model.md, Flow claims."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The checks of MODEL.md section 10, each expected number computed here from the parameters."""
+"""The checks of docs/model.md, Checks, each expected number computed here from the parameters."""
 
 from __future__ import annotations
 

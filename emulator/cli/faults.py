@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from emulator.faults import dtc
 from emulator.faults.catalogue import describe
 
 
@@ -13,6 +14,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="list the fault kinds, their parameters and codes",
         description="Every fault kind: the seam it acts at, its parameters (scenario files), and its "
         "code for EMULATOR_CONTROL (Kind byte; Target indexes the first choice parameter; Value "
-        "carries the value parameter in units of its scale).",
+        "carries the value parameter in units of its scale), and the DTC it shows in DM1.",
     )
-    p.set_defaults(func=lambda _args: print(describe()) or 0)
+    p.set_defaults(func=lambda _args: print(describe(dtc.describe)) or 0)

@@ -190,8 +190,8 @@ def seam_of(kind: Kind, given: dict[str, Any]) -> Seam:
     return kind.seam
 
 
-def describe() -> str:
-    """The catalogue as text: kind, seam, what it does, its parameters."""
+def describe(dtc_line: Callable[[str, tuple], str] | None = None) -> str:
+    """The catalogue as text: kind, seam, what it does, its parameters (and ``dtc_line(kind)``)."""
     lines = []
     for k in CATALOGUE.values():
         lines.append(f"{k.name} [{k.seam}]: {k.doc}")
@@ -204,6 +204,8 @@ def describe() -> str:
         if k.value is not None:
             control.append(f"Value = {k.value} / {k.scale:g}")
         lines.append("    EMULATOR_CONTROL: " + ", ".join(control))
+        if dtc_line is not None:
+            lines.append("    " + dtc_line(k.name, k.param(k.target).choices if k.target else ()))
     return "\n".join(lines)
 
 

@@ -88,3 +88,13 @@ def of(fault: Fault) -> Dtc:
     """The DTC an active fault shows."""
     param, fmi, lamp = KINDS[fault.kind]
     return Dtc(spn(fault.kind, fault.params.get(param) if param else None), fmi, lamp)
+
+
+def describe(kind: str, choices: tuple = ()) -> str:
+    """One line for ``emulator faults``: the DTC the kind shows in DM1, per choice of its place."""
+    param, fmi, lamp = KINDS[kind]
+    if param and choices:
+        where = f"SPN by {param}: " + ", ".join(f"{c} {spn(kind, c)}" for c in choices)
+    else:
+        where = f"SPN {spn(kind, None)}"
+    return f"DM1: FMI {fmi}, {lamp.name.lower().replace('_', ' ')} lamp, {where}"

@@ -1,7 +1,7 @@
 """The dual-circuit foot brake valve: piston forces and displacements (31)-(44).
 
 The pistons are massless: they sit where the forces balance (quasi-static,
-MODEL.md section 6). All pressures absolute [Pa], displacements [m], forces
+docs/model.md, Foot brake valve). All pressures absolute [Pa], displacements [m], forces
 [N]; ``c`` is the coefficient vector of :mod:`emulator.model.coefficients`.
 """
 
@@ -46,9 +46,9 @@ def displacements(
     push-through (37)-(38) with the c*a3 terms of [A-5]: when piston 1
     reaches piston 2 (y1 >= y2 + a3) they move together, y2 = y1 - a3.
 
-    Correction to MODEL.md [A-5]: an engaged inlet poppet holds the pistons
+    Correction to the restated push-through [A-5] (docs/model.md): an engaged inlet poppet holds the pistons
     at its lap (y1 >= a1, y2 >= a2), as the clips of (36) and (40) do for
-    each section alone. MODEL.md's push-through omits these clips, so its
+    each section alone. The restated push-through omits these clips, so its
     engaged branch can return y2 < a2 (exhaust open) while applying the
     force of a poppet the piston no longer touches.
     """
@@ -86,7 +86,7 @@ def displacements(
         if yc - a3 >= a2:  # inlet 2 engaged (38)
             yc = (num - fs4 + c4 * a3) / (den + c4)
             low = max(low, a2 + a3)  # its lap, as in (40): engaged means y2 >= a2
-        yc = max(yc, low)  # correction to MODEL.md [A-5], see test_brake_valve.py
+        yc = max(yc, low)  # correction to the restated push-through [A-5], see test_brake_valve.py
         if yc >= y2 + a3:  # contact holds
             y1 = min(yc, q1)
             y2 = clip(y1 - a3, 0.0, q2)

@@ -219,7 +219,7 @@ def build(params: ParameterSet) -> np.ndarray:
 
 
 def leak_psi(c: np.ndarray, diameter_m: float) -> float:
-    """psi [m^3/s] of a round orifice of ``diameter_m`` [m] (MODEL.md section 3, mu = 1 as [A-3])."""
+    """psi [m^3/s] of a round orifice of ``diameter_m`` [m] (docs/model.md, Flow, mu = 1 as [A-3])."""
     return c[K.CHOKE] * circle_area(diameter_m) * math.sqrt(c[K.AIR_SCALE])
 
 

@@ -1,4 +1,4 @@
-"""Flow through throttles: eq. (45) and the throttle coefficient psi (MODEL.md section 3)."""
+"""Flow through throttles: eq. (45) and the throttle coefficient psi (docs/model.md, Flow)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def dg(p: float, pj: float, shape: float) -> tuple[float, float]:
 
 
 def psi(f_e: float, kappa: float, r_gas: float, temperature: float, choke: float) -> float:
-    """Throttle coefficient psi = choke * f_e * sqrt(kappa R T) [m^3/s] (MODEL.md section 3).
+    """Throttle coefficient psi = choke * f_e * sqrt(kappa R T) [m^3/s] (docs/model.md, Flow).
 
     ``f_e``: effective cross-section [m^2]; ``kappa`` [-]; ``r_gas`` [J/(kg K)];
     ``temperature`` [K]; ``choke``: 0.654 [-]. With psi, a chamber of volume V

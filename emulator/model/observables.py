@@ -59,5 +59,5 @@ def volumes(y: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 def air_mass_kg(y: np.ndarray, c: np.ndarray, r_gas_t: float) -> float:
-    """Total air mass sum p V / (R T) [kg] over all chambers (MODEL.md section 10)."""
+    """Total air mass sum p V / (R T) [kg] over all chambers (docs/model.md, Checks)."""
     return float(np.dot(y[: len(PRESSURES)], volumes(y, c)) / r_gas_t)

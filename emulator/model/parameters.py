@@ -122,7 +122,7 @@ def _parse_entry(name: str, spec: Spec, entry: object, origin: str, force: bool)
 
 
 def _check_relations(values: Mapping[str, Quantity], origin: str) -> None:
-    """Cross-parameter rules of MODEL.md section 6 (eq. (32): q3 = q1 - a1 > 0)."""
+    """Cross-parameter rules of docs/model.md, Foot brake valve (eq. (32): q3 = q1 - a1 > 0)."""
     for q, a in (("brake_valve.q1", "brake_valve.a1"), ("brake_valve.q2", "brake_valve.a2")):
         if values[q].si <= values[a].si:
             raise ParameterError(

@@ -1,4 +1,4 @@
-"""The right-hand side dy/dt of the 36-state model, eqs. (1)-(30) (MODEL.md section 4).
+"""The right-hand side dy/dt of the 36-state model, eqs. (1)-(30) (docs/model.md, Pressures).
 
 ``y``: state vector (:class:`emulator.model.states.S`); ``yh``: plunger travel
 [m], held constant by the caller over a frame; ``c``: coefficient vector

@@ -35,7 +35,7 @@ def _long_pipe(meaning: str) -> Spec:
 
 
 MM = 1e-3
-#: section -> key -> Spec. The order is the order of MODEL.md section 8.
+#: section -> key -> Spec. The order is the order of docs/model.md, Parameters.
 SCHEMA: dict[str, dict[str, Spec]] = {
     "air": {
         "kappa": Spec("1", 1.0, 2.0, "adiabatic index"),

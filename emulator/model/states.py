@@ -1,4 +1,4 @@
-"""The 36 states of MODEL.md section 2, their order, units and initial values."""
+"""The 36 states of docs/model.md, States, their order, units and initial values."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ RESERVOIR_CIRCUITS: dict[str, tuple[S, ...]] = {
 
 
 def initial_state(p_supply_abs: float, p_atm: float, drained: tuple[str, ...] = ()) -> np.ndarray:
-    """Initial state of MODEL.md section 2.
+    """Initial state of docs/model.md, States.
 
     Reservoirs Z1-Z3 with the chambers they feed at rest (pipes 5 and 6, p11,
     p21, p1) at the supply pressure ``p_supply_abs`` [Pa abs]; everything else

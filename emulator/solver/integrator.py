@@ -22,7 +22,7 @@ JACOBIANS = ("analytic", "finite-differences")
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Tolerances and limits of the integrator (MODEL.md section 9 suggests the tolerances)."""
+    """Tolerances and limits of the integrator (the tolerances suggested for the model: 1 Pa, 1e-8 m, 1e-5 m/s, relative 1e-6)."""
 
     rtol: float = 1e-6
     atol_pressure_pa: float = 1.0

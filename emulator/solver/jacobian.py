@@ -31,7 +31,7 @@ def _chain(*states: S) -> dict[S, set[S]]:
 
 
 def dependencies() -> dict[S, set[S]]:
-    """For each state, the states its derivative depends on (MODEL.md section 4)."""
+    """For each state, the states its derivative depends on (docs/model.md, Pressures)."""
     deps: dict[S, set[S]] = {s: {s} for s in S}
 
     def add(target: S, *sources: S) -> None:
