@@ -291,3 +291,21 @@ def test_python_can_j1939_takes_the_address_with_a_lower_name(live):
     after = [t for t, m in rec.frames if t > t_cannot + 0.05 and j1939.source_address(m.arbitration_id) == EMU
              and j1939.pgn(m.arbitration_id) != network.PGN_ADDRESS_CLAIMED]  # fmt: skip
     assert after == []  # silent on the address it lost
+
+
+def test_the_dbc_decodes_the_claim_and_a_one_dtc_dm1():
+    ecu = _ecu()
+    claim = network.Node(ecu.j1939.node.name, EMU).claim()[0]
+    name = DB.decode_message(claim.arbitration_id, bytes(claim.data))
+    assert name["Function"] == 9 and name["IdentityNumber"] == ecu.j1939.node.name.identity_number
+    assert name["IndustryGroup"] == 0 and name["ArbitraryAddressCapable"] == 0
+    tick(ecu, [_inject("sensor_stuck", {"sensor": "pk3"}, 0, 0)])
+    out = tick(ecu, [network.request(dm.PGN_DM1, TOOL, EMU)])
+    (dm1,) = [m for m in out if j1939.pgn(m.arbitration_id) == dm.PGN_DM1]
+    d = DB.decode_message(dm1.arbitration_id, bytes(dm1.data), decode_choices=False)
+    assert (d["DTC1SPNHigh"] * 65536 + d["DTC1SPNLow"], d["DTC1FMI"], d["DTC1OccurrenceCount"]) == (
+        1093,
+        2,
+        1,
+    )
+    assert d["AmberWarningLampStatus"] == 1 and d["RedStopLampStatus"] == 0

@@ -70,4 +70,6 @@ def test_layouts_match_the_standard(reference, name):
     ours = dbc.load().get_message_by_name(name)
     ref = reference.get_message_by_name(name)
     assert j1939.pgn(ours.frame_id) == j1939.pgn(ref.frame_id)
-    assert sorted((s.start, s.length) for s in ours.signals) == sorted((s.start, s.length) for s in ref.signals)
+    assert sorted((s.start, s.length) for s in ours.signals) == sorted(
+        (s.start, s.length) for s in ref.signals
+    )

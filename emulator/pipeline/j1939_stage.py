@@ -28,6 +28,8 @@ from emulator.faults.sensor import Indication
 class J1939Stage:
     node: Node
     frame_ms: int
+    #: DM1's cycle (the DBC's; J1939-73: once a second).
+    dm1_period_ms: int
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     bam: BamSender = field(init=False)
     answered: int = 0  # requests answered with the PGN requested (or DM1, DM2, DM11's ACK)
@@ -69,7 +71,7 @@ class J1939Stage:
             tx.readdress(node.address)
             self.bam.cancel()
         self.diagnostics.update(dtcs)
-        if frame * self.frame_ms % dm.DM1_PERIOD_MS == 0:
+        if frame * self.frame_ms % self.dm1_period_ms == 0:
             out += self._diagnostic(dm.PGN_DM1, self.diagnostics.dm1(), frame, None)
         out += self.bam.due(frame)
         for r in requests:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import can
 import cantools
 
-from emulator.bus import sensors
+from emulator.bus import dbc, sensors
 from emulator.bus.demand import DemandConfig, DemandReceiver, Policy, Reason
 from emulator.bus.j1939.name import Name
 from emulator.bus.j1939.network import Node, State
@@ -95,7 +95,7 @@ def build(
     receiver = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     faults = FaultSet(integrator.coefficients.copy())
     ctl = ControlReceiver(db, control or ControlConfig())
-    stage = J1939Stage(node, tx.period_ms)
+    stage = J1939Stage(node, tx.period_ms, int(dbc.message(db, "DM1").cycle_time))
     return Ecu(integrator, receiver, tx, ctl, faults, stage, params.si("input.yh_full"), tx.period_ms)
 
 

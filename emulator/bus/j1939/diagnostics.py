@@ -17,8 +17,6 @@ from enum import IntFlag
 PGN_DM1 = 65226  # 0xFECA
 PGN_DM2 = 65227  # 0xFECB
 PGN_DM11 = 65235  # 0xFED3
-#: J1939-73: DM1 is broadcast once a second.
-DM1_PERIOD_MS = 1000
 #: Occurrence counts saturate at 126 (127: not available).
 MAX_OCCURRENCES = 126
 #: Lamp fields of the lamp byte (2 bits each; 01 on): MIL 7-6, red stop 5-4, amber warning 3-2, protect 1-0.
