@@ -48,8 +48,7 @@ OFFLINE_RUNS = 9
 def measure_compiled() -> dict:
     from emulator.model import parameters
     from emulator.runner import heap
-    from emulator.runner.offline import make_integrator
-    from emulator.solver.integrator import SolverSettings
+    from emulator.solver.integrator import SolverSettings, make_integrator
 
     params = parameters.load()
     rows = _rows(params)
@@ -117,7 +116,7 @@ def measure_baseline(budget_s: float) -> dict:
 def measure_startup(cache_dir: str) -> float:
     code = (
         "import time; t=time.perf_counter();"
-        "from emulator.model import parameters; from emulator.runner.offline import make_integrator;"
+        "from emulator.model import parameters; from emulator.solver.integrator import make_integrator;"
         "make_integrator(parameters.load()).warm_up(); print(time.perf_counter()-t)"
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)

@@ -23,9 +23,9 @@ REPO = Path(__file__).resolve().parents[1]
 def main() -> int:
     from emulator.bus import dbc
     from emulator.model import parameters
-    from emulator.runner.offline import make_integrator
     from emulator.scenario.runner import run_offline
     from emulator.scenario.spec import load_scenario
+    from emulator.solver.integrator import make_integrator
 
     make_integrator(parameters.load()).warm_up()
     db = dbc.load()

@@ -46,7 +46,8 @@ def test_push_through_opens_section2_without_pilot(c):
 
 
 def test_push_through_engaged_poppet_holds_its_lap(c):
-    """Correction to the restated push-through [A-5] (docs/model.md): with poppet 2 engaged, y2 may not fall below a2.
+    """Correction to the restated push-through [A-5] (docs/model.md): with poppet 2 engaged, y2 may
+    not fall below a2.
 
     Choose p22 so that the combined pistons reach poppet 2 (num/den - a3 >= a2)
     but the engaged balance (38) alone would put y2 below a2. The restated model's

@@ -10,8 +10,8 @@ from scipy.integrate import solve_ivp
 from emulator.model import coefficients, states
 from emulator.model.rhs import rhs
 from emulator.model.states import S
-from emulator.runner.offline import make_integrator, simulate
-from emulator.solver.integrator import SolverSettings
+from emulator.runner.offline import simulate
+from emulator.solver.integrator import SolverSettings, make_integrator
 from emulator.solver.jacobian import Structure, fd_jacobian
 
 PROFILE = "0:0,0.1:0,0.15:100,0.6:100,0.65:30"

@@ -152,7 +152,7 @@ def _precompile(out: Path) -> None:
     env = dict(os.environ, NUMBA_CPU_NAME="generic", NUMBA_CACHE_DIR=str(out / "numba"))
     code = (
         "from emulator.model import parameters\n"
-        "from emulator.runner.offline import make_integrator\n"
+        "from emulator.solver.integrator import make_integrator\n"
         "make_integrator(parameters.load()).warm_up()\n"
     )
     subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)

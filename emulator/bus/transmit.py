@@ -9,17 +9,16 @@ their own and a CRC-8/SAE-J1850 in byte 7.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
 import cantools
 
 from emulator.bus import dbc, e2e, j1939
+from emulator.bus.indication import Indication
 from emulator.bus.sensors import APPLICATION, Readings
-from emulator.faults.sensor import Indication
 
-#: message -> signal -> sensor name (None: not available). Status messages are filled by the pipeline.
+#: message -> signal -> sensor name (None: not available). Status messages come from the status stage.
 LAYOUT: dict[str, dict[str, str | None]] = {
     "CHAMBER_PRESSURES": {"PressureFL": "pk1", "PressureFR": "pk2", "PressureRL": "pk3", "PressureRR": "pk4"},
     "CIRCUIT_PRESSURES_1": {
@@ -112,9 +111,9 @@ class Transmitter:
     def frame_id(self, name: str) -> int:
         return self._out[name].frame_id
 
-    def due(self, frame: int, frame_ms: int) -> list[str]:
-        """Messages due at frame index ``frame`` (t = frame * frame_ms)."""
-        t_ms = frame * frame_ms
+    def due(self, frame: int) -> list[str]:
+        """Messages due at frame index ``frame`` (t = frame * period)."""
+        t_ms = frame * self.period_ms
         return [name for name, o in self._out.items() if t_ms % o.cycle_ms == 0]
 
     def pack(self, name: str, values: dict[str, float], *, raw: dict[str, int] | None = None) -> bytearray:
@@ -139,28 +138,26 @@ class Transmitter:
         payload = bytearray(word.to_bytes(o.length, "little"))
         return e2e.seal(payload) if o.e2e else payload
 
-    def frames(self, frame: int, frame_ms: int, readings: Readings,
-               status: Callable[[str], dict[str, float]],
-               indications: dict[str, Indication] | None = None) -> list[can.Message]:  # fmt: skip
-        """Every message due at ``frame``, from the sensor ``readings`` and ``status(name)`` values;
-        a sensor in ``indications`` sends that indication instead of its reading."""
-        return [self.message(name, readings, status, indications) for name in self.due(frame, frame_ms)]
+    def frames(self, frame: int, readings: Readings, status: dict[str, float],
+               indications: dict[str, Indication]) -> list[can.Message]:  # fmt: skip
+        """Every message due at ``frame``, from the sensor ``readings`` and the ``status`` values by
+        signal name; a sensor in ``indications`` sends that indication instead of its reading."""
+        return [self.message(name, readings, status, indications) for name in self.due(frame)]
 
-    def message(self, name: str, readings: Readings, status: Callable[[str], dict[str, float]],
-                indications: dict[str, Indication] | None = None) -> can.Message:  # fmt: skip
+    def message(self, name: str, readings: Readings, status: dict[str, float],
+                indications: dict[str, Indication]) -> can.Message:  # fmt: skip
         """Message ``name`` packed now (its alive counter advances)."""
         raw = None
+        o = self._out[name]
         if name in LAYOUT:
             values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
             if indications:
-                fields = self._out[name].fields
-                raw = {sig: indication_raw(fields[sig], indications[src])
+                raw = {sig: indication_raw(o.fields[sig], indications[src])
                        for sig, src in LAYOUT[name].items() if src in indications}  # fmt: skip
         else:
-            values = status(name)
+            values = {sig: status[sig] for sig in o.fields if sig in status}
         data = self.pack(name, values, raw=raw)
-        ident = self._out[name].frame_id
-        return can.Message(arbitration_id=ident, is_extended_id=True, data=data, is_rx=False)
+        return can.Message(arbitration_id=o.frame_id, is_extended_id=True, data=data, is_rx=False)
 
     def by_pgn(self, pgn_value: int) -> str | None:
         """The message this transmitter sends as PGN ``pgn_value`` (None: not ours)."""

@@ -185,7 +185,7 @@ def _do_run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
-        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0, ecu.frame_ms))} "
+        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0))} "
               f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
               f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
               + ("" if prio is None else f", SCHED_FIFO {prio}"), flush=True)  # fmt: skip

@@ -1,10 +1,10 @@
 """The faults of one run, each hooked at its seam for the time it is active.
 
-:class:`FaultSet` is what the pipeline's tick consults: frames received
-(demand seam), the coefficients (parameters seam), the sensor readings
-(sensors seam) and the frames to send (frames seam). A fault is active for
-start_s <= t < end_s in simulated time (end None: until cleared). With no
-fault, every hook returns its input untouched.
+:class:`FaultSet` is what the wrappers of :mod:`emulator.faults.seams`
+consult: frames received (demand seam), the coefficients (parameters seam),
+the sensor readings (sensors seam) and the frames to send (frames seam). A
+fault is active for start_s <= t < end_s in simulated time (end None: until
+cleared). With no active fault, every hook returns its input untouched.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from typing import Any
 import can
 import numpy as np
 
+from emulator.bus.indication import Indication
 from emulator.bus.sensors import APPLICATION, Readings
 from emulator.faults.catalogue import Seam
-from emulator.faults.sensor import Indication
 
 CHAMBER_SENSORS = ("pk1", "pk2", "pk3", "pk4")
 
@@ -66,12 +66,10 @@ class FaultSet:
         return [f for f in self.faults.values() if f.active(t_s) and (seam is None or f.seam is seam)]
 
     def count(self, t_s: float) -> int:
-        return sum(1 for f in self.faults.values() if f.active(t_s)) if self.faults else 0
+        return sum(1 for f in self.faults.values() if f.active(t_s))
 
     def coefficients(self, t_s: float) -> np.ndarray | None:
         """New coefficients if the active pneumatic faults changed since the last call, else None."""
-        if not self.faults:  # the healthy case, every tick: nothing to look at
-            return None
         active = self.active(t_s, Seam.PARAMETERS)
         ids = tuple(f.id for f in active)
         if ids == self._applied:
@@ -84,7 +82,7 @@ class FaultSet:
 
     def sensors(self, readings: Readings, t_s: float) -> tuple[Readings, dict[str, Indication]]:
         """Readings after the active sensor faults, and the sensors sending an indication instead."""
-        active = self.active(t_s, Seam.SENSORS) if self.faults else ()
+        active = self.active(t_s, Seam.SENSORS)
         if not active:
             return readings, {}
         out = dict(readings)
@@ -116,7 +114,7 @@ class FaultSet:
         return frames
 
     def incoming(self, frames: list[can.Message], frame: int, t_s: float) -> list[can.Message]:
-        return self._frames(Seam.DEMAND, frames, frame, t_s) if self.faults else frames
+        return self._frames(Seam.DEMAND, frames, frame, t_s)
 
     def outgoing(self, frames: list[can.Message], frame: int, t_s: float) -> list[can.Message]:
-        return self._frames(Seam.FRAMES, frames, frame, t_s) if self.faults else frames
+        return self._frames(Seam.FRAMES, frames, frame, t_s)

@@ -8,17 +8,10 @@ the J1939 indications of :class:`Indication`, which the transmitter encodes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 
-
-class Indication(Enum):
-    """What a sensor sends instead of a value."""
-
-    NOT_AVAILABLE = "not available"  # J1939: all ones
-    ERROR = "error"  # J1939: 0xFE in the top byte of the field
-    OUT_OF_RANGE = "out of range"  # a raw value above the DBC maximum, below the error range
+from emulator.bus.indication import Indication
 
 
 @dataclass

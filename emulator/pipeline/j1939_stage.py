@@ -9,11 +9,12 @@ or DM2. A node that lost its address sends its Cannot Claim and nothing else.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import can
 
+from emulator.bus.indication import Indication
 from emulator.bus.j1939 import diagnostics as dm
 from emulator.bus.j1939.diagnostics import Diagnostics, Dtc
 from emulator.bus.j1939.ids import GLOBAL, frame_id
@@ -21,7 +22,6 @@ from emulator.bus.j1939.network import PRIORITY_NETWORK, Control, Node, Request,
 from emulator.bus.j1939.transport import BamSender
 from emulator.bus.sensors import Readings
 from emulator.bus.transmit import Transmitter
-from emulator.faults.sensor import Indication
 
 
 @dataclass
@@ -58,7 +58,7 @@ class J1939Stage:
         return out
 
     def outgoing(self, frame: int, dtcs: Iterable[Dtc], tx: Transmitter, readings: Readings,
-                 status: Callable[[str], dict[str, float]],
+                 status: dict[str, float],
                  indications: dict[str, Indication]) -> list[can.Message]:  # fmt: skip
         """This stage's frames for ``frame``: network answers first, then diagnostics."""
         out, self._out = self._out, []

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emulator.model import coefficients, states
+from emulator.model import states
 from emulator.model.parameters import ParameterSet
-from emulator.solver.integrator import Integrator, SolverSettings
+from emulator.solver.integrator import SolverSettings, make_integrator
 
 FRAME_S = 0.01
 
@@ -34,20 +34,6 @@ class Trace:
     @property
     def t(self) -> np.ndarray:
         return np.arange(len(self.y)) * self.frame_s
-
-
-def make_integrator(
-    params: ParameterSet,
-    *,
-    frame_s: float = FRAME_S,
-    settings: SolverSettings | None = None,
-    drained: tuple[str, ...] = (),
-    coeffs: np.ndarray | None = None,
-) -> Integrator:
-    """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty)."""
-    c = coefficients.build(params) if coeffs is None else coeffs
-    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained)
-    return Integrator(c, y0, frame_s, settings)
 
 
 #: Frames per call into compiled code in :func:`simulate` (a second of simulated time at 10 ms).

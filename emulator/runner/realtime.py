@@ -211,7 +211,7 @@ class RealTimeLoop:
                 self._send(stats, msg, wall)
             rx = self._drain()
             stats.received += len(rx)
-            pending = tick(ecu, rx)
+            pending = tick(ecu, rx, stats.overruns)
             stats.ticks += 1
             if self.on_tick is not None:
                 self.on_tick(ecu)
@@ -223,7 +223,6 @@ class RealTimeLoop:
             due += period_ns
             if time.perf_counter_ns() > due:
                 stats.overruns += 1
-                ecu.overruns = stats.overruns
 
     def _drain(self) -> list[can.Message]:
         rx: list[can.Message] = []

@@ -36,10 +36,7 @@ class Result(Outcome):
 def make_ecu(scn: Scenario, db, **kwargs) -> Ecu:
     """The ECU of a scenario: its parameters, initial state, demand settings and faults."""
     config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
-    ecu = build(scn.params, db, demand=config, drained=scn.drained, **kwargs)
-    for f in scn.make_faults(db):
-        ecu.faults.add(f)
-    return ecu
+    return build(scn.params, db, demand=config, drained=scn.drained, faults=scn.make_faults(db), **kwargs)
 
 
 def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:

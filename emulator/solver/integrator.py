@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emulator.model import coefficients, states
+from emulator.model.parameters import ParameterSet
 from emulator.model.states import N_PRESSURES, N_STATES
 from emulator.solver import lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
@@ -22,7 +24,8 @@ JACOBIANS = ("analytic", "finite-differences")
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """Tolerances and limits of the integrator (the tolerances suggested for the model: 1 Pa, 1e-8 m, 1e-5 m/s, relative 1e-6)."""
+    """Tolerances and limits of the integrator (by default the tolerances suggested for the model:
+    1 Pa, 1e-8 m, 1e-5 m/s, relative 1e-6)."""
 
     rtol: float = 1e-6
     atol_pressure_pa: float = 1.0
@@ -141,6 +144,11 @@ class Integrator:
         st_ = self._stats
         return FrameStats(*(int(v) for v in st_))
 
+    def skip_frame(self) -> None:
+        """Move on one frame without integrating (after a :class:`SolverError`: the state stays where
+        it got, simulated time goes on)."""
+        self.frame_index += 1
+
     def advance_many(self, yh_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Integrate one frame per entry of ``yh_m`` [m] in one call into compiled code.
 
@@ -173,3 +181,17 @@ class Integrator:
         probe = Integrator(self.coefficients, self.y, self.frame_s, self.settings)
         probe.advance(0.0)
         probe.advance_many(np.zeros(1))
+
+
+def make_integrator(
+    params: ParameterSet,
+    *,
+    frame_s: float = 0.01,
+    settings: SolverSettings | None = None,
+    drained: tuple[str, ...] = (),
+    coeffs: np.ndarray | None = None,
+) -> Integrator:
+    """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty)."""
+    c = coefficients.build(params) if coeffs is None else coeffs
+    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained)
+    return Integrator(c, y0, frame_s, settings)

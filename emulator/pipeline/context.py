@@ -1,0 +1,42 @@
+"""The frame context: everything one tick carries from the bus to the bus.
+
+A tick makes one :class:`Frame` and hands it to each stage in turn; a stage
+reads what the stages before it wrote and writes its own fields. Nothing
+else passes between stages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import can
+
+from emulator.bus.indication import Indication
+from emulator.bus.j1939.diagnostics import Dtc
+from emulator.bus.sensors import Readings
+
+
+@dataclass(slots=True)
+class Frame:
+    #: Frame index: the input stages work on frame n; the model stage moves it to n + 1, the
+    #: state the output stages describe.
+    n: int
+    #: Simulated time [s] of frame index ``n``.
+    t_s: float
+    #: Frames received since the last tick (the receive stage consumes them).
+    rx: list[can.Message] = field(default_factory=list)
+    #: Frames whose computation missed their deadline so far (the real-time loop counts them).
+    overruns: int = 0
+    #: The demand applied over this frame [%] and the plunger travel it means [m].
+    pedal_pct: float = 0.0
+    plunger_m: float = 0.0
+    #: What the sensors read of the state, after the sensor faults; sensors sending an indication.
+    readings: Readings = field(default_factory=dict)
+    indications: dict[str, Indication] = field(default_factory=dict)
+    #: Active faults, and the DTCs they show in DM1.
+    active_faults: int = 0
+    dtcs: tuple[Dtc, ...] = ()
+    #: Status signals by name (EMULATOR_STATUS, EMULATOR_REJECTS, EMULATOR_E2E).
+    status: dict[str, float] = field(default_factory=dict)
+    #: Frames to send at the start of the next period.
+    out: list[can.Message] = field(default_factory=list)

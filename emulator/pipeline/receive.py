@@ -1,0 +1,46 @@
+"""The receive stage: frames in, routed by identifier; the demand to apply over this frame out.
+
+BRAKE_DEMAND (or EBC1) goes to the demand receiver, EMULATOR_CONTROL to the
+control receiver, address claims and requests to the J1939 node; anything
+else is counted and ignored. Then the demand receiver says what to apply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from emulator.bus.demand import DemandReceiver
+from emulator.faults.injector import FaultSet
+from emulator.inputs.profile import plunger_m
+from emulator.pipeline.context import Frame
+from emulator.pipeline.control import ControlReceiver
+from emulator.pipeline.events import EventLog
+from emulator.pipeline.j1939_stage import J1939Stage
+
+
+@dataclass
+class ReceiveStage:
+    demand: DemandReceiver
+    control: ControlReceiver
+    network: J1939Stage
+    #: Where EMULATOR_CONTROL puts the faults it injects.
+    faults: FaultSet
+    log: EventLog
+    #: Plunger travel of 100 % pedal [m].
+    yh_full_m: float
+    ignored: int = 0
+
+    def run(self, frame: Frame) -> None:
+        n, t = frame.n, frame.t_s
+        for msg in frame.rx:  # the caller bounds how many (the real-time loop's drain)
+            if self.demand.handles(msg):
+                self.demand.receive(msg, n)
+            elif self.control.handles(msg):
+                self.control.receive(msg, n, self.faults, t, self.log)
+            elif self.network.handles(msg):
+                for line in self.network.receive(msg):
+                    self.log.append(f"t={t:.2f} s: {line}")
+            else:
+                self.ignored += 1
+        frame.pedal_pct = self.demand.pedal_pct(n)
+        frame.plunger_m = plunger_m(frame.pedal_pct, self.yh_full_m)

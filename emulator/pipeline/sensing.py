@@ -1,0 +1,18 @@
+"""The sensor stage: what the truck's sensors read of the model's state."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from emulator.bus import sensors
+from emulator.pipeline.context import Frame
+from emulator.solver.integrator import Integrator
+
+
+@dataclass
+class SensorStage:
+    #: Read only: its state and coefficients.
+    integrator: Integrator
+
+    def run(self, frame: Frame) -> None:
+        frame.readings = sensors.read(self.integrator.y, self.integrator.coefficients)

@@ -1,0 +1,63 @@
+"""The status stage: the values of the emulator's own status messages, from the stages' counters.
+
+It reads the receivers' state and the frame context, and writes
+``frame.status`` by signal name; the transmitter encodes them as the DBC says
+(scaling, and clamping to the signal's range: the counts saturate there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cantools
+
+from emulator.bus import dbc
+from emulator.bus.demand import DemandReceiver, Policy, Reason
+from emulator.pipeline.context import Frame
+from emulator.pipeline.control import ControlReceiver
+
+#: EMULATOR_REJECTS' signal of each rejection reason.
+REJECT_SIGNALS: dict[Reason, str] = {
+    Reason.DLC: "RejectedDlc",
+    Reason.CRC: "RejectedCrc",
+    Reason.REPEATED: "RejectedRepeated",
+    Reason.JUMPED: "RejectedJumped",
+    Reason.RANGE: "RejectedRange",
+    Reason.SENDER: "RejectedSender",
+}
+
+
+@dataclass
+class StatusStage:
+    demand: DemandReceiver
+    control: ControlReceiver
+    db: cantools.database.can.Database
+    frame_ms: int
+
+    def __post_init__(self) -> None:
+        age = dbc.message(self.db, "EMULATOR_STATUS").get_signal_by_name("DemandAge")
+        self._age_never = float(age.maximum)  # "never, or longer than the field holds"
+
+    def run(self, frame: Frame) -> None:
+        d, c, m = self.demand, self.control, self.demand.machine
+        n = frame.n
+        age = d.age_frames(n)
+        status = {
+            "DemandState": int(d.state(n)),
+            "TimeoutPolicy": 1 if d.config.policy is Policy.HOLD else 0,
+            "ControlEnabled": 1 if c.config.enabled else 0,
+            "ActiveFaults": frame.active_faults,
+            "Overruns": frame.overruns,
+            "SimTime": frame.t_s,
+            "DemandAge": self._age_never if age is None else min(age * self.frame_ms, self._age_never),
+            "ControlAccepted": c.accepted,
+            "ControlRefused": c.refused,
+            "DemandLost": m.lost,
+            "DemandSyncFrames": d.syncing,
+            "DemandSyncLosses": m.sync_losses,
+            "DemandTimeouts": m.timeouts,
+            "ControlRepeated": c.repeated,
+        }
+        for reason, signal in REJECT_SIGNALS.items():
+            status[signal] = d.rejected[reason]
+        frame.status = status

@@ -1,0 +1,27 @@
+"""The transmit stage: the frames to send at the start of the next period.
+
+The J1939 node's frames first (claims, answers to requests, DM1), then the
+messages of the DBC due at this frame. A node that has lost its address
+sends its Cannot Claim and nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from emulator.bus.transmit import Transmitter
+from emulator.pipeline.context import Frame
+from emulator.pipeline.j1939_stage import J1939Stage
+
+
+@dataclass
+class TransmitStage:
+    tx: Transmitter
+    network: J1939Stage
+
+    def run(self, frame: Frame) -> None:
+        n = frame.n
+        out = self.network.outgoing(n, frame.dtcs, self.tx, frame.readings, frame.status, frame.indications)
+        if not self.network.node.silent:
+            out += self.tx.frames(n, frame.readings, frame.status, frame.indications)
+        frame.out = out
