@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 
+import can
 import numpy as np
 import pytest
 
@@ -38,3 +39,37 @@ def pytest_report_header(config) -> str:
     place = vcan_harness.locate()
     where = {"native": "natively", "vm": f"in a virtme-ng guest on {place.kernel}", "skip": "skipped"}
     return f"vcan tests: {where[place.kind]} ({place.reason})"
+
+
+@pytest.fixture
+def buses():
+    """Opens python-can buses for a test (``buses(interface=..., channel=...)``) and shuts every one
+    down after it, whatever the test did."""
+    opened: list[can.BusABC] = []
+
+    def open_bus(**kwargs) -> can.BusABC:
+        bus = can.Bus(**kwargs)
+        opened.append(bus)
+        return bus
+
+    yield open_bus
+    for bus in opened:
+        bus.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def no_bus_leaks(monkeypatch):
+    """Fails a test that leaves a python-can bus of this process open (as python-can's own tests do)."""
+    created: list[can.BusABC] = []
+    init = can.BusABC.__init__
+
+    def recording_init(self, *args, **kwargs):
+        created.append(self)
+        init(self, *args, **kwargs)
+
+    monkeypatch.setattr(can.BusABC, "__init__", recording_init)
+    yield
+    leaked = [b for b in created if not getattr(b, "_is_shutdown", True)]
+    for bus in leaked:
+        bus.shutdown()
+    assert not leaked, f"the test left {len(leaked)} bus(es) open: {[type(b).__name__ for b in leaked]}"
