@@ -83,6 +83,46 @@ def measure_compiled() -> dict:
             "steps": run_steps}  # fmt: skip
 
 
+#: The CSV benchmark: `emulator simulate --duration 61 --csv` of the cycle repeated.
+CSV_DURATION_S = 61.0
+
+
+def measure_csv() -> dict:
+    """Integration alone and integration with the CSV written, alternated, as `simulate` streams them."""
+    import tempfile
+
+    from emulator.inputs import profile
+    from emulator.model import parameters
+    from emulator.output.csv_trace import CsvTrace
+    from emulator.runner.offline import stream
+
+    params = parameters.load()
+    prof = profile.parse(CYCLE, option="bench", low=0.0, high=100.0, unit="%")
+    prof = prof.scaled(params.si("input.yh_full") / 100.0)
+    n = round(CSV_DURATION_S / FRAME_S)
+    rows = prof.rows(0, n + 1, FRAME_S)  # the inputs ahead, in both runs
+
+    def run(path: str | None) -> float:
+        t0 = time.perf_counter()
+        chunks = stream(params, lambda a, b: rows[a:b], n, frame_s=FRAME_S)
+        if path is None:
+            for _ in chunks:
+                pass
+        else:
+            with CsvTrace(path) as out:
+                for chunk in chunks:
+                    out.write(chunk)
+        return time.perf_counter() - t0
+
+    folder = tempfile.mkdtemp()
+    run(f"{folder}/warm.csv")
+    alone, written = [], []
+    for k in range(OFFLINE_RUNS):
+        alone.append(run(None))
+        written.append(run(f"{folder}/run{k}.csv"))
+    return {"alone_s": alone, "with_csv_s": written}
+
+
 def measure_baseline(budget_s: float) -> dict:
     """scipy BDF restarted every frame on the plain-Python right-hand side (run with numba disabled)."""
     from scipy.integrate import solve_ivp
@@ -197,6 +237,13 @@ def main() -> None:
         f"p99 {b['p99'] / s_same['p99']:.0f}x  max {b['max'] / s_same['max']:.0f}x"
     )
     print(f"    baseline frames over the 10 ms deadline: {(base > FRAME_S * 1e3).sum()} of {len(base)}")
+    csv = measure_csv()
+    alone, written = float(np.median(csv["alone_s"])), float(np.median(csv["with_csv_s"]))
+    print(
+        f"(d) `simulate --duration {CSV_DURATION_S:g} --csv`: integration alone {alone * 1e3:.1f} ms, "
+        f"with the CSV written {written * 1e3:.1f} ms (medians of {OFFLINE_RUNS}, alternated): writing costs "
+        f"{(written - alone) / alone:.2f}x the integration"
+    )
     ok = s["p99"] <= 0.5 and s["max"] <= 2.0 and DURATION_S / wall >= 1000
     print(f"targets (p99 <= 0.5 ms, max <= 2 ms, >= 1000x real time): {'met' if ok else 'NOT met'}")
 

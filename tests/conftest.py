@@ -11,7 +11,7 @@ import pytest
 from emulator.inputs import profile
 from emulator.model import parameters
 from emulator.model.parameters import ParameterSet
-from emulator.runner.offline import FRAME_S, Trace, simulate
+from emulator.runner.offline import Trace, default_frame_s, simulate
 
 
 @pytest.fixture(scope="session")
@@ -22,8 +22,9 @@ def params() -> ParameterSet:
 def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.ndarray:
     """Plunger travel [m] per frame row for a pedal profile 't:percent,...'."""
     prof = profile.parse(breakpoints, option="test", low=0.0, high=100.0, unit="%")
-    n = round(duration_s / FRAME_S)
-    return prof.scaled(profile.plunger_m(1.0, params.si("input.yh_full"))).per_frame(n + 1, FRAME_S)
+    frame_s = default_frame_s()
+    n = round(duration_s / frame_s)
+    return prof.scaled(profile.plunger_m(1.0, params.si("input.yh_full"))).per_frame(n + 1, frame_s)
 
 
 @functools.cache

@@ -15,6 +15,10 @@ from emulator.bus import j1939
 DEFAULT_DBC = Path(__file__).resolve().parents[2] / "dbc" / "brake_emulator.dbc"
 
 
+#: The emulator's node in the DBC (the EBS under test is EBS).
+EMULATOR_NODE = "EMU"
+
+
 class DbcError(ValueError):
     """A DBC that cannot serve the emulator."""
 
@@ -57,6 +61,19 @@ class Raw:
 
     def decode(self, raw: int) -> float:
         return raw * self.scale + self.offset
+
+
+def frame_ms(db: cantools.database.can.Database | None = None) -> int:
+    """The pipeline's frame [ms]: the shortest cycle time of the messages the emulator sends.
+
+    The one place the period comes from: the tick, the offline runners, the demand's timeout
+    in frames, the testers' pacing.
+    """
+    db = db or default()
+    cycles = [int(m.cycle_time) for m in db.messages if m.cycle_time and EMULATOR_NODE in m.senders]
+    if not cycles:
+        raise DbcError(f"the DBC gives no message of node {EMULATOR_NODE} a GenMsgCycleTime")
+    return min(cycles)
 
 
 def message(db: cantools.database.can.Database, name: str) -> Message:

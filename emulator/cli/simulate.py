@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 
 import numpy as np
@@ -14,7 +15,8 @@ from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
 from emulator.model.states import CHAMBERS
 from emulator.output import csv_trace
-from emulator.runner.offline import FRAME_S, simulate
+from emulator.output.plot_format import plot_format
+from emulator.runner.offline import Trace, default_frame_s, stream
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -33,12 +35,20 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     demand.add_argument("--plunger-mm", metavar="T:MM,...", help="plunger travel yh breakpoints 'seconds:mm'")
     p.add_argument("--duration", type=float, required=True, metavar="S", help="simulated time [s]")
     p.add_argument(
-        "--frame-ms", type=float, default=FRAME_S * 1e3, metavar="MS", help="frame length [ms] (default 10)"
+        "--frame-ms",
+        type=float,
+        default=None,
+        metavar="MS",
+        help="frame length [ms] (default: the DBC's, 10)",
     )
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
-    p.add_argument("--plot", metavar="PATH.png", help="write a figure")
+    p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
     add_model_arguments(p)
     p.set_defaults(func=_do_simulate)
+
+
+#: Rows the figure keeps at most: a longer run is plotted from every k-th row.
+PLOT_ROWS = 20_000
 
 
 def _do_simulate(args: argparse.Namespace) -> int:
@@ -52,27 +62,58 @@ def _do_simulate(args: argparse.Namespace) -> int:
         prof = prof.scaled(1e-3)
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    if args.frame_ms is None:
+        args.frame_ms = default_frame_s() * 1e3
     if not (math.isfinite(args.frame_ms) and 0.1 <= args.frame_ms <= 1000):
         raise ValueError(f"--frame-ms {args.frame_ms}: must be between 0.1 and 1000 ms")
+    if args.plot:
+        plot_format(args.plot)  # refused before anything runs
     frame_s = args.frame_ms / 1e3
     n_frames = round(args.duration / frame_s)
     if abs(n_frames * frame_s - args.duration) > 1e-9 * max(1.0, args.duration):
         raise ValueError(f"--duration {args.duration} s is not a whole number of {args.frame_ms} ms frames")
-    yh = prof.per_frame(n_frames + 1, frame_s)
-    with tqdm(total=n_frames, unit="frame", delay=1.0, desc="simulate", leave=False) as bar:
-        trace = simulate(params, yh, frame_s=frame_s, on_frame=lambda _n: bar.update())
-    if args.csv:
-        csv_trace.write(trace, args.csv)
-        print(f"wrote {args.csv} ({n_frames + 1} rows)")
+    every = max(1, -(-(n_frames + 1) // PLOT_ROWS))
+    kept: list[Trace] = []
+    peak = -math.inf
+    chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s)
+    with contextlib.ExitStack() as stack:
+        out = stack.enter_context(csv_trace.CsvTrace(args.csv)) if args.csv else None
+        bar = stack.enter_context(tqdm(total=n_frames, unit="frame", delay=1.0, desc="simulate", leave=False))
+        for chunk in chunks:
+            if out is not None:
+                out.write(chunk)
+            peak = max(peak, float(np.max(chunk.y[:, list(CHAMBERS)] - chunk.coefficients[K.PA])))
+            if args.plot:
+                kept.append(_every(chunk, every))
+            bar.update(min(len(chunk.y), n_frames - chunk.first_row))  # the last chunk is row N alone
+    if out is not None:
+        print(f"wrote {args.csv} ({out.rows} rows)")
     if args.plot:
+        from emulator.output import plot  # matplotlib: imported only when a figure is made
+
         title = (
             f"{params.name}: long pipes {params.si('pipes.pipe5_length'):g} m, supply "
             f"{params.si('supply.p_s') / 1e3:g} kPa, relay exhaust {params.option('relay_valve.exhaust')}"
         )
-        from emulator.output import plot  # matplotlib: imported only when a figure is made
-
-        plot.write(trace, args.plot, title)
+        plot.write(
+            _joined(kept, frame_s * every),
+            args.plot,
+            title + (f" (every {every}th row)" if every > 1 else ""),
+        )
         print(f"wrote {args.plot}")
-    pk = trace.y[:, list(CHAMBERS)] - trace.coefficients[K.PA]
-    print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {np.max(pk) / 1e3:.1f} kPa gauge")
+    print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
     return 0
+
+
+def _every(chunk: Trace, k: int) -> Trace:
+    """The rows of ``chunk`` whose index is a multiple of ``k``."""
+    rows = slice(-chunk.first_row % k, None, k)
+    return Trace(chunk.frame_s, chunk.y[rows].copy(), chunk.yh_m[rows].copy(), chunk.accepted[rows],
+                 chunk.rejected[rows], chunk.coefficients, chunk.params)  # fmt: skip
+
+
+def _joined(chunks: list[Trace], frame_s: float) -> Trace:
+    first = chunks[0]
+    return Trace(frame_s, np.concatenate([c.y for c in chunks]), np.concatenate([c.yh_m for c in chunks]),
+                 np.concatenate([c.accepted for c in chunks]), np.concatenate([c.rejected for c in chunks]),
+                 first.coefficients, first.params)  # fmt: skip

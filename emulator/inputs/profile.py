@@ -46,7 +46,11 @@ class Profile:
 
     def per_frame(self, n_rows: int, frame_s: float) -> np.ndarray:
         """Values at t_n = n * frame_s for n = 0 .. n_rows - 1."""
-        return np.array([self.at(n * frame_s) for n in range(n_rows)])
+        return self.rows(0, n_rows, frame_s)
+
+    def rows(self, start: int, stop: int, frame_s: float) -> np.ndarray:
+        """Values at t_n = n * frame_s for n = start .. stop - 1."""
+        return np.array([self.at(n * frame_s) for n in range(start, stop)])
 
     def scaled(self, factor: float) -> Profile:
         return Profile(self.times, tuple(v * factor for v in self.values))

@@ -7,6 +7,7 @@ Pressures leave the model absolute [Pa]; here they become gauge [kPa]
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import K
@@ -28,6 +29,18 @@ def valve_displacements_mm(y: np.ndarray, yh_m: float, c: np.ndarray) -> dict[st
     y1, y2 = brake_valve.displacements(yh_m, y[S.p11], y[S.p12], y[S.p13], y[S.p21], y[S.p22], c)
     yr = relay_valve.displacement(y[S.p4], y[S.p2], c)
     return {"y1_mm": y1 * 1e3, "y2_mm": y2 * 1e3, "yr_mm": yr * 1e3}
+
+
+@njit(cache=True)
+def valve_displacements_rows(y: np.ndarray, yh_m: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """y1, y2, yr [m] of every row of states ``y`` (rows, 36) with inputs ``yh_m`` [m] (rows,)."""
+    out = np.empty((y.shape[0], 3))
+    for n in range(y.shape[0]):
+        r = y[n]
+        out[n, 0], out[n, 1] = brake_valve.displacements(yh_m[n], r[S.p11], r[S.p12], r[S.p13], r[S.p21],
+                                                         r[S.p22], c)  # fmt: skip
+        out[n, 2] = relay_valve.displacement(r[S.p4], r[S.p2], c)
+    return out
 
 
 def exhaust_flows_g_s(y: np.ndarray, yh_m: float, c: np.ndarray, r_gas_t: float) -> dict[str, float]:

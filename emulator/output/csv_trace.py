@@ -1,15 +1,27 @@
-"""The CSV of a trace: one row per frame boundary, gauge kPa and mm."""
+"""The CSV of a trace: one row per frame boundary, gauge kPa and mm, written as the rows come.
+
+Columns are formatted whole (numpy), not cell by cell: writing a trace costs
+about as much as integrating it. The file appears complete or not at all.
+"""
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
+from types import TracebackType
+from typing import IO
+
+import numpy as np
 
 from emulator.model.coefficients import K
-from emulator.model.observables import valve_displacements_mm
+from emulator.model.observables import valve_displacements_rows
 from emulator.model.states import PRESSURES, STROKES
 from emulator.output.files import atomic_write
 from emulator.runner.offline import Trace
+
+#: Digits after the point of every column but time.
+DECIMALS = 6
+#: Rows end as RFC 4180 (and Python's csv module) say.
+LINE_END = "\r\n"
 
 
 def columns() -> list[str]:
@@ -25,31 +37,46 @@ def columns() -> list[str]:
     ]
 
 
-def rows(trace: Trace) -> list[list[str]]:
+def table(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """The times and the other columns of ``trace``'s rows, in the units of :func:`columns`."""
     c = trace.coefficients
-    pa = c[K.PA]
-    out: list[list[str]] = []
-    for n, y in enumerate(trace.y):
-        yh = float(trace.yh_m[n])
-        d = valve_displacements_mm(y, yh, c)
-        t = round(n * trace.frame_s, 9)
-        out.append(
-            [
-                f"{t:g}",
-                *(f"{(y[s] - pa) / 1e3:.6f}" for s in PRESSURES),
-                *(f"{y[s] * 1e3:.6f}" for s in STROKES),
-                f"{d['y1_mm']:.6f}",
-                f"{d['y2_mm']:.6f}",
-                f"{yh * 1e3:.6f}",
-                f"{d['yr_mm']:.6f}",
-            ]
-        )
-    return out
+    y = trace.y
+    valves = valve_displacements_rows(y, trace.yh_m, c) * 1e3  # y1, y2, yr [mm]
+    values = np.column_stack([
+        (y[:, [int(s) for s in PRESSURES]] - c[K.PA]) / 1e3,
+        y[:, [int(s) for s in STROKES]] * 1e3,
+        valves[:, 0], valves[:, 1], trace.yh_m * 1e3, valves[:, 2],
+    ])  # fmt: skip
+    return np.round(trace.t, 9), values
+
+
+class CsvTrace:
+    """``with CsvTrace(path) as csv: csv.write(chunk)`` for each chunk of a trace, in order."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.rows = 0
+        self._ctx = atomic_write(self.path, newline="")
+        self._f: IO | None = None
+
+    def __enter__(self) -> CsvTrace:
+        self._f = self._ctx.__enter__()
+        self._f.write(",".join(columns()) + LINE_END)
+        return self
+
+    def write(self, trace: Trace) -> None:
+        t, values = table(trace)
+        line = "%g," + ",".join([f"%.{DECIMALS}f"] * values.shape[1])  # one format a row, not a cell
+        rows = np.column_stack([t, values]).tolist()
+        self._f.write("".join(line % tuple(r) + LINE_END for r in rows))
+        self.rows += len(rows)
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:  # fmt: skip
+        self._ctx.__exit__(kind, exc, tb)
 
 
 def write(trace: Trace, path: str | Path) -> None:
-    """Write the trace as CSV; the file appears complete or not at all."""
-    with atomic_write(path, newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns())
-        w.writerows(rows(trace))
+    """Write a whole trace as CSV."""
+    with CsvTrace(path) as out:
+        out.write(trace)

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt
 from emulator.model.coefficients import K
 from emulator.model.states import S
 from emulator.output.files import atomic_write
+from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace
 
 FRONT = ((S.pk1, "S1 front left"), (S.pk2, "S2 front right"))
@@ -67,14 +68,19 @@ def figure(trace: Trace, title: str):
     return fig
 
 
-def write(trace: Trace, path: str | Path, title: str) -> None:
-    """Save the figure of ``trace`` as PNG; the file appears complete or not at all."""
-    fig = figure(trace, title)
+def save(fig, path: str | Path) -> None:
+    """Save ``fig`` in the format of ``path``'s suffix; the file appears complete or not at all."""
+    fmt = plot_format(path)
     try:
         with atomic_write(path, "wb") as f:
-            fig.savefig(f, format="png", dpi=110)
+            fig.savefig(f, format=fmt, dpi=110)
     finally:
         plt.close(fig)
+
+
+def write(trace: Trace, path: str | Path, title: str) -> None:
+    """Save the figure of ``trace``."""
+    save(figure(trace, title), path)
 
 
 def write_bus_trace(
@@ -94,8 +100,4 @@ def write_bus_trace(
     twin.set_ylabel("pedal [%]")
     twin.set_ylim(-5, 105)
     twin.legend(loc="upper right", fontsize=8)
-    try:
-        with atomic_write(path, "wb") as f:
-            fig.savefig(f, format="png", dpi=110)
-    finally:
-        plt.close(fig)
+    save(fig, path)
