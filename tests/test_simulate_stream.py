@@ -35,7 +35,7 @@ def test_memory_does_not_grow_with_the_duration(tmp_path):
     # A whole trace of 1800 s would hold 180001 rows x 36 states x 8 B = 52 MB more than one of 60 s.
     whole_trace_mb = (180_001 - 6_001) * 36 * 8 / 2**20
     assert long - short < 0.2 * whole_trace_mb, (short, long)
-    assert sum(1 for _ in open(tmp_path / "b.csv")) == 180_002  # header and every row
+    assert (tmp_path / "b.csv").read_bytes().count(b"\n") == 180_002  # header and every row
 
 
 def test_streamed_chunks_equal_the_whole_trace(params, tmp_path):
@@ -55,8 +55,8 @@ def test_streamed_chunks_equal_the_whole_trace(params, tmp_path):
                                                (".svg", b"<?xml"), (".pdf", b"%PDF")])  # fmt: skip
 def test_plot_in_the_format_of_its_suffix(tmp_path, suffix, magic):
     out = tmp_path / f"fig{suffix}"
-    r = subprocess.run([sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3",
-                        "--plot", str(out)], capture_output=True, text=True, cwd=REPO, timeout=300)  # fmt: skip
+    cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3", "--plot", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.read_bytes().startswith(magic)
 
