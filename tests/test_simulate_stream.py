@@ -55,7 +55,8 @@ def test_streamed_chunks_equal_the_whole_trace(params, tmp_path):
                                                (".svg", b"<?xml"), (".pdf", b"%PDF")])  # fmt: skip
 def test_plot_in_the_format_of_its_suffix(tmp_path, suffix, magic):
     out = tmp_path / f"fig{suffix}"
-    cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3", "--plot", str(out)]
+    cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3"]
+    cmd += ["--plot", str(out)]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
     assert r.returncode == 0, r.stderr
     assert out.read_bytes().startswith(magic)
