@@ -52,7 +52,7 @@ def measure_compiled() -> dict:
 
     params = parameters.load()
     rows = _rows(params)
-    it = make_integrator(params)
+    it = make_integrator(params, frame_s=FRAME_S)
     it.warm_up()
     heap.settle()
     per_frame = np.empty(len(rows) - 1)
@@ -67,12 +67,12 @@ def measure_compiled() -> dict:
     # Offline as `emulator simulate` runs: all frames in compiled code (advance_many), a fresh
     # integrator each run; the analytic Jacobian (the default) and colored finite differences alternate.
     settings = {name: SolverSettings(jacobian=name) for name in ("analytic", "finite-differences")}
-    make_integrator(params, settings=settings["finite-differences"]).warm_up()
+    make_integrator(params, frame_s=FRAME_S, settings=settings["finite-differences"]).warm_up()
     walls: dict[str, list[float]] = {name: [] for name in settings}
     run_steps: dict[str, int] = {}
     for _ in range(OFFLINE_RUNS):
         for name, st_ in settings.items():
-            batch = make_integrator(params, settings=st_)
+            batch = make_integrator(params, frame_s=FRAME_S, settings=st_)
             heap.settle()
             t_all = time.perf_counter()
             _, batch_steps = batch.advance_many(rows[:-1])
@@ -157,7 +157,7 @@ def measure_startup(cache_dir: str) -> float:
     code = (
         "import time; t=time.perf_counter();"
         "from emulator.model import parameters; from emulator.solver.integrator import make_integrator;"
-        "make_integrator(parameters.load()).warm_up(); print(time.perf_counter()-t)"
+        "make_integrator(parameters.load(), frame_s=0.01).warm_up(); print(time.perf_counter()-t)"
     )
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)

@@ -27,7 +27,7 @@ def main() -> int:
     from emulator.scenario.spec import load_scenario
     from emulator.solver.integrator import make_integrator
 
-    make_integrator(parameters.load()).warm_up()
+    make_integrator(parameters.load(), frame_s=0.01).warm_up()
     db = dbc.load()
     paths = sorted((REPO / "scenarios").glob("*.yaml"))
     sim = wall = 0.0

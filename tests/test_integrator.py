@@ -10,10 +10,11 @@ from scipy.integrate import solve_ivp
 from emulator.model import coefficients, states
 from emulator.model.rhs import rhs
 from emulator.model.states import S
-from emulator.runner.offline import simulate
+from emulator.runner.offline import default_frame_s, simulate
 from emulator.solver.integrator import SolverSettings, make_integrator
 from emulator.solver.jacobian import Structure, fd_jacobian
 
+FRAME_S = default_frame_s()
 PROFILE = "0:0,0.1:0,0.15:100,0.6:100,0.65:30"
 
 
@@ -26,7 +27,7 @@ def test_same_input_gives_bit_identical_output(params):
 
 
 def test_state_and_step_size_carry_across_frames(params):
-    it = make_integrator(params)
+    it = make_integrator(params, frame_s=FRAME_S)
     first = it.advance(0.0)
     later = [it.advance(0.0) for _ in range(20)]
     assert first.accepted >= 1 and later[-1].accepted == 1  # no cold restart: one step per quiet frame
@@ -37,7 +38,7 @@ def test_input_is_held_over_each_frame(params):
     """Two frames with input u then 0 equal one frame of u then one of 0, not a ramp."""
     rows = np.array([0.02, 0.0, 0.0])
     trace = simulate(params, rows)
-    it = make_integrator(params)
+    it = make_integrator(params, frame_s=FRAME_S)
     it.advance(0.02)
     assert np.array_equal(it.y, trace.y[1])
     it.advance(0.0)
@@ -113,7 +114,7 @@ def test_default_tolerances_track_a_tight_run_through_rod_lift_off(params):
 def test_many_frames_in_one_call_take_the_same_steps(params):
     """advance_many (offline runs) and frame-by-frame advance (the live tick) are bit-identical."""
     rows = pedal_rows(params, "0:0,0.1:0,0.15:100,1:100,1.05:0", 2.0)
-    a, b = make_integrator(params), make_integrator(params)
+    a, b = make_integrator(params, frame_s=FRAME_S), make_integrator(params, frame_s=FRAME_S)
     states = []
     for yh in rows[:-1]:
         a.advance(float(yh))
@@ -135,7 +136,7 @@ def test_analytic_and_finite_difference_jacobians_give_the_same_pressures(params
 
 def test_an_unknown_jacobian_is_refused(params):
     with pytest.raises(ValueError, match="jacobian must be one of analytic, finite-differences, got 'exact'"):
-        make_integrator(params, settings=SolverSettings(jacobian="exact"))
+        make_integrator(params, frame_s=FRAME_S, settings=SolverSettings(jacobian="exact"))
 
 
 def test_a_held_application_rests_on_the_relay_lap_without_bleeding_its_supply(params):

@@ -153,7 +153,7 @@ def _precompile(out: Path) -> None:
     code = (
         "from emulator.model import parameters\n"
         "from emulator.solver.integrator import make_integrator\n"
-        "make_integrator(parameters.load()).warm_up()\n"
+        "make_integrator(parameters.load(), frame_s=0.01).warm_up()\n"
     )
     subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)
 

@@ -100,7 +100,8 @@ class DemandReceiver:
 
     db: cantools.database.can.Database
     config: DemandConfig = field(default_factory=DemandConfig)
-    frame_ms: int = 10
+    #: The pipeline's frame [ms] (the DBC's), in which the timeout is counted.
+    frame_ms: int = field(default=0)
     #: Frames rejected, by reason (the state machine's SYNC frames are not rejections: see ``syncing``).
     rejected: dict[Reason, int] = field(default_factory=lambda: dict.fromkeys(REJECTIONS, 0))
     accepted: int = 0
@@ -108,6 +109,7 @@ class DemandReceiver:
     syncing: int = 0
 
     def __post_init__(self) -> None:
+        self.frame_ms = self.frame_ms or dbc.frame_ms(self.db)
         name = "BRAKE_DEMAND" if self.config.source is Source.BRAKE_DEMAND else "EBC1"
         self._message = dbc.message(self.db, name)
         signal = "PedalPosition" if self.config.source is Source.BRAKE_DEMAND else "BrakePedalPosition"

@@ -22,6 +22,8 @@ PRESSURE_SENSORS: dict[str, S] = {
 STROKE_SENSORS: dict[str, S] = {"x1": S.x1, "x2": S.x2, "x3": S.x3, "x4": S.x4}
 #: Derived reading: the highest chamber pressure (J1939 B, brake application pressure).
 APPLICATION = "application"
+#: Every sensor of the sensor stage, in the order the recording, the signals and the faults use.
+NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
 
 Readings = dict[str, float]
 

@@ -52,7 +52,7 @@ def drive(
     pedal: Callable[[float], float],
     on_receive: Callable[[float, can.Message], None] | None = None,
     extra: Callable[[float], list[can.Message]] | None = None,
-    period_s: float = 0.01,
+    period_s: float | None = None,
 ) -> None:
     """Play a demand for ``seconds``: a BRAKE_DEMAND of ``pedal(t)`` % every period on absolute deadlines.
 
@@ -60,6 +60,7 @@ def drive(
     every frame received meanwhile goes to ``on_receive(t, msg)`` (t since the start [s]);
     without it the tester only sends.
     """
+    period_s = dbc.frame_ms(sender.db) / 1e3 if period_s is None else period_s
     t0 = time.monotonic()
     k = 0
     while (t := time.monotonic() - t0) < seconds:

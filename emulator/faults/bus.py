@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from emulator.bus import e2e, j1939
+from emulator.bus import dbc, e2e, j1939
 
-#: The tick period [ms]: the DBC's shortest cycle time, which the delay line counts in.
-FRAME_MS = 10
+#: The tick period [ms], which the delay line counts in: the DBC's frame.
+FRAME_MS = dbc.frame_ms()
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
-from emulator.bus import j1939
-from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
+from emulator.bus import j1939, sensors
 from emulator.faults import bus, pneumatic, sensor
 from emulator.faults.params import REQUIRED, FaultError, Param
 
@@ -27,7 +26,7 @@ class Seam(StrEnum):
     FRAMES = "frames"  # frames to send
 
 
-SENSOR_NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
+SENSOR_NAMES = sensors.NAMES
 ANY_MESSAGE = "all"
 DEMAND_MESSAGE = "BRAKE_DEMAND"
 
@@ -212,7 +211,7 @@ def describe(dtc_line: Callable[[str, tuple], str] | None = None) -> str:
 #: Messages a bus fault can name, in the order EMULATOR_CONTROL's Target indexes them (after "all").
 MESSAGES: tuple[str, ...] = (
     DEMAND_MESSAGE, "CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES",
-    "EBC3", "B", "AIR1", "EMULATOR_STATUS", "EMULATOR_REJECTS",
+    "EBC3", "B", "AIR1", "EMULATOR_STATUS", "EMULATOR_REJECTS", "EMULATOR_E2E",
 )  # fmt: skip
 CATALOGUE: dict[str, Kind] = kinds(MESSAGES)
 BY_CODE: dict[int, Kind] = {k.code: k for k in CATALOGUE.values()}

@@ -9,8 +9,9 @@ FMIs from J1939-73's table, per kind (:data:`KINDS`).
 
 from __future__ import annotations
 
+from emulator.bus import sensors
 from emulator.bus.j1939.diagnostics import Dtc, Lamp
-from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
+from emulator.bus.sensors import APPLICATION
 from emulator.faults import pneumatic
 from emulator.faults.injector import Fault
 
@@ -25,7 +26,7 @@ STANDARD_SPN: dict[str, int] = {
 }  # fmt: skip
 SPN_J1939_NETWORK_1 = 639
 #: Proprietary SPN blocks, by what they name.
-_SENSORS = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
+_SENSORS = sensors.NAMES
 _BLOCK = {"sensor": 0, "pressure": 64, "pipe": 128, "relay": 192, "valve_section": 200, "spring": 210}
 
 # FMIs (J1939-73): 0 above normal (most severe), 1 below normal (most severe), 2 erratic or incorrect,

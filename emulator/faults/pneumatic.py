@@ -26,7 +26,8 @@ from emulator.model.coefficients import (
 from emulator.model.states import PRESSURES, S
 
 #: Long pipes and their last internal chamber (the far end); short pipes and the chamber they end in.
-LONG_PIPES: dict[int, S] = {5: S.pl13, 6: S.pl23, 8: S.pl43, 9: S.pl33}
+#: A long pipe's last internal chamber, where a rupture near its far end vents.
+LONG_PIPE_OUTLETS: dict[int, S] = {5: S.pl13, 6: S.pl23, 8: S.pl43, 9: S.pl33}
 SHORT_PIPES: dict[int, S] = {10: S.pk1, 14: S.pk2, 18: S.p1, 20: S.pk3, 21: S.pk4}
 PIPE_PSI: dict[int, K] = {
     5: K.PSI5, 6: K.PSI6, 8: K.PSI8, 9: K.PSI9,
@@ -68,7 +69,7 @@ class CircuitRupture:
     diameter_mm: float
 
     def apply(self, c: np.ndarray) -> None:
-        state = LONG_PIPES.get(self.pipe) or SHORT_PIPES[self.pipe]
+        state = LONG_PIPE_OUTLETS.get(self.pipe) or SHORT_PIPES[self.pipe]
         c[LEAK0 + int(state)] += leak_psi(c, self.diameter_mm * 1e-3)
 
 

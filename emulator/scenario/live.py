@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import can
 
+from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, drive
 from emulator.runner.realtime import RealTimeLoop
 from emulator.scenario.runner import Result, make_ecu, new_recording
@@ -32,9 +33,10 @@ def _tester(scn: Scenario, bus: can.BusABC, db, stop: threading.Event) -> None:
             time.sleep(max(0.0, t0 + t - time.monotonic()))
             bus.send(can.Message(arbitration_id=m.arbitration_id, is_extended_id=True, data=bytes(m.data)))
         return
-    n = round(scn.duration_s / 0.01) + 1
+    frame_s = dbc.frame_ms(db) / 1e3
+    n = round(scn.duration_s / frame_s) + 1
     pedal = d.pedal_per_frame(n)
-    drive(bus, DemandSender(db), scn.duration_s, lambda t: float(pedal[min(n - 1, int(t / 0.01 + 1e-9))]))
+    drive(bus, DemandSender(db), scn.duration_s, lambda t: float(pedal[min(n - 1, int(t / frame_s + 1e-9))]))
 
 
 def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.BusABC] | None, db,

@@ -13,13 +13,12 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from emulator.bus import j1939
-from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
+from emulator.bus import j1939, sensors
 from emulator.model.states import PRESSURES, STROKES
 from emulator.pipeline.tick import Ecu
 from emulator.scenario import signals
 
-SENSOR_ORDER: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
+SENSOR_ORDER = sensors.NAMES
 
 
 @dataclass(frozen=True)

@@ -6,13 +6,13 @@
   sensor reads, after sensor faults; NaN while it sends an indication);
 - bus: ``bus.<MESSAGE>.<Signal>`` (the last value on the bus, after bus
   faults; NaN before the first frame), and ``status.<Signal>`` for the
-  signals of EMULATOR_STATUS and EMULATOR_REJECTS.
+  signals of EMULATOR_STATUS, EMULATOR_REJECTS and EMULATOR_E2E.
 """
 
 from __future__ import annotations
 
-from emulator.bus import dbc
-from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS, STROKE_SENSORS
+from emulator.bus import dbc, sensors
+from emulator.bus.transmit import STATUS_MESSAGES
 from emulator.faults.catalogue import MESSAGES
 from emulator.model.states import PRESSURES, STROKES
 
@@ -22,8 +22,7 @@ MODEL: tuple[str, ...] = (
     "pedal_pct",
     "active_faults",
 )
-SENSORS: tuple[str, ...] = tuple(f"sensor.{n}" for n in (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION))
-STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS")
+SENSORS: tuple[str, ...] = tuple(f"sensor.{n}" for n in sensors.NAMES)
 
 BUS: dict[str, tuple[str, ...]] = {
     m: tuple(s.name for s in dbc.message(dbc.default(), m).signals) for m in MESSAGES

@@ -40,7 +40,7 @@ TOP_KEYS = (
 )
 DEMAND_FORMS = ("breakpoints", "segments", "csv", "candump")
 EXPECTATION_KINDS = ("within", "never_exceeds", "reaches", "frame_rate", "status")
-LONG_PIPES = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
+LONG_PIPE_LENGTHS = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
 
 
 @dataclass(frozen=True)
@@ -419,7 +419,7 @@ def parse(doc: Document, base: ParameterSet | None = None) -> Scenario:
     params = base or parameters.load()
     expanded: dict[str, Any] = {}
     for key, val in overrides.items():  # long_pipe_m: the four long pipes at once, as --long-pipe-m
-        for target in LONG_PIPES if key == "long_pipe_m" else (key,):
+        for target in LONG_PIPE_LENGTHS if key == "long_pipe_m" else (key,):
             expanded[target] = (key, val)
     for target, (key, val) in expanded.items():
         try:

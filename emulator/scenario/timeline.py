@@ -21,7 +21,8 @@ from emulator.bus import dbc, j1939
 from emulator.inputs import profile
 from emulator.scenario.document import ScenarioError
 
-FRAME_S = 0.01
+#: The DBC's frame [s] (the one place it is read: dbc.frame_ms).
+FRAME_S = dbc.frame_ms() / 1e3
 
 
 @dataclass(frozen=True)

@@ -92,7 +92,7 @@ class Integrator:
         self,
         coefficients: np.ndarray,
         y0: np.ndarray,
-        frame_s: float = 0.01,
+        frame_s: float,
         settings: SolverSettings | None = None,
     ) -> None:
         if frame_s <= 0.0:
@@ -186,7 +186,7 @@ class Integrator:
 def make_integrator(
     params: ParameterSet,
     *,
-    frame_s: float = 0.01,
+    frame_s: float,
     settings: SolverSettings | None = None,
     drained: tuple[str, ...] = (),
     coeffs: np.ndarray | None = None,
