@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+from collections.abc import Callable
 
 import can
 import can.cli
@@ -62,15 +63,23 @@ def open_bus(ns: argparse.Namespace, **kwargs: object) -> can.BusABC:
         raise BusError(f"cannot open {ns.interface} bus {ns.channel}: {exc}{hint}") from None
 
 
-def source_address(text: str) -> int:
-    """argparse type of a J1939 source address, 0x00-0xFD, in any base Python reads (0x80, 128)."""
-    try:
-        value = int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an address (e.g. 0x80 or 128)") from None
-    if not 0 <= value <= 0xFD:
-        raise argparse.ArgumentTypeError(f"{text}: a J1939 source address is 0x00-0xFD")
-    return value
+def whole_number(low: int, high: int, what: str, example: str) -> Callable[[str], int]:
+    """An argparse type: a whole number ``low``..``high`` in any base Python reads (0x80, 128)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 0)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what} (e.g. {example})") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text}: {what} is {low}-{high} (0x{low:02X}-0x{high:02X})")
+        return value
+
+    return parse
+
+
+#: argparse type of a J1939 source address (0xFE and 0xFF are the null and global addresses).
+source_address = whole_number(0, 0xFD, "a J1939 source address", "0x80 or 128")
 
 
 def describe(ns: argparse.Namespace) -> str:

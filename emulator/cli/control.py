@@ -6,8 +6,8 @@ import argparse
 
 import yaml
 
-from emulator.bus import dbc
-from emulator.cli.bus_args import source_address
+from emulator.bus import dbc, e2e
+from emulator.cli.bus_args import source_address, whole_number
 from emulator.faults.catalogue import CATALOGUE
 from emulator.faults.params import FaultError
 from emulator.pipeline import control
@@ -29,20 +29,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
                    help="active for S seconds (default 0: until cleared)")  # fmt: skip
     p.add_argument("--source-address", type=source_address, default=0x0B, metavar="SA",
                    help="source address of the frame (default 0x0B)")  # fmt: skip
-    p.add_argument("--counter", type=_counter, default=0, metavar="N",
+    counter = whole_number(0, e2e.COUNTER_MODULUS - 1, "an alive counter", "3")
+    p.add_argument("--counter", type=counter, default=0, metavar="N",
                    help="alive counter 0-15 (default 0); the emulator refuses a frame that repeats "
                    "the counter of the control frame before it: give each command the next")  # fmt: skip
     p.set_defaults(func=_do_control)
-
-
-def _counter(text: str) -> int:
-    try:
-        value = int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number 0-15") from None
-    if not 0 <= value <= 15:
-        raise argparse.ArgumentTypeError(f"{value}: expected 0-15 (a 4-bit counter)")
-    return value
 
 
 def _do_control(args: argparse.Namespace) -> int:
