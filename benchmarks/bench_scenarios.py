@@ -23,8 +23,8 @@ REPO = Path(__file__).resolve().parents[1]
 def main() -> int:
     from emulator.bus import dbc
     from emulator.model import parameters
+    from emulator.scenario.loader import load_scenario
     from emulator.scenario.runner import run_offline
-    from emulator.scenario.spec import load_scenario
     from emulator.solver.integrator import make_integrator
 
     make_integrator(parameters.load(), frame_s=0.01).warm_up()

@@ -16,8 +16,8 @@ from emulator.bus import dbc, e2e
 from emulator.bus.demand import DemandState
 from emulator.faults.catalogue import CATALOGUE, MESSAGES
 from emulator.scenario.document import parse as parse_document
+from emulator.scenario.loader import parse as parse_scenario
 from emulator.scenario.runner import run_offline
-from emulator.scenario.spec import parse as parse_scenario
 
 DB = dbc.load()
 BASE = {

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from emulator.scenario.document import ScenarioError
-from emulator.scenario.spec import load_scenario
+from emulator.scenario.loader import load_scenario
 
 GOOD = """\
 name: probe
@@ -35,6 +35,13 @@ def _error(tmp_path: Path, text: str) -> str:
     with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     return str(info.value).replace(str(path), "s.yaml")
+
+
+def test_within_takes_equals_as_documented(tmp_path):
+    text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
+                        "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}")  # fmt: skip
+    scn = load_scenario(_write(tmp_path, text))
+    assert scn.expectations[0].args == {"signals": ["active_faults"], "equals": 0.0, "during": (0.0, 0.5)}
 
 
 def test_the_good_file_loads(tmp_path):
@@ -102,6 +109,13 @@ CASES = [
     ("expect-signal", GOOD.replace("signal: pk1_kpa", "signal: pk9_kpa"),
      "s.yaml:9: expect[0].signal: 'pk9_kpa': expected a signal (<state>_kpa,"),
     ("expect-bound", GOOD.replace(", min: 0}", "}"), "s.yaml:9: expect[0]: expected min, max or equals"),
+    ("expect-empty-interval", GOOD.replace(", min: 0}", ", min: 400, max: 300}"),
+     "s.yaml:9: expect[0].max: 300: below min 400 (no value could pass)"),
+    ("expect-equals-and-bound", GOOD.replace(", min: 0}", ", min: 1, equals: 0}"),
+     "s.yaml:9: expect[0].equals: give equals alone, or min and max"),
+    ("rate-empty-interval", GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
+                                         "{id: e, kind: frame_rate, message: B, min_hz: 2, max_hz: 1}"),
+     "s.yaml:9: expect[0].max_hz: 1: below min_hz 2"),
     ("reaches-level", GOOD.replace("kind: within, signal: pk1_kpa, min: 0",
                                    "kind: reaches, signal: pk1_kpa, after: 0.5, within: 1"),
      "s.yaml:9: expect[0]: expected value or fraction_of_final (one of them)"),

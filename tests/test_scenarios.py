@@ -14,8 +14,8 @@ import pytest
 
 from emulator.bus import dbc
 from emulator.scenario import report
+from emulator.scenario.loader import load_scenario
 from emulator.scenario.runner import run_offline
-from emulator.scenario.spec import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 BUNDLED = sorted((REPO / "scenarios").glob("*.yaml"))

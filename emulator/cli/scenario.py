@@ -11,8 +11,8 @@ from tqdm import tqdm
 from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, open_bus
 from emulator.scenario import report
+from emulator.scenario.loader import load_scenario
 from emulator.scenario.runner import Result, run_offline
-from emulator.scenario.spec import load_scenario
 from emulator.scenario.timeline import FRAME_S
 
 

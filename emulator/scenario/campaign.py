@@ -19,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from emulator.scenario.document import Document, ScenarioError, load
-from emulator.scenario.spec import NAME, Scenario, _Reader, _show, parse
+from emulator.scenario.loader import parse
+from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
+from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome
 
 TOP_KEYS = ("name", "description", "scenarios", "matrix", "force")
@@ -96,15 +98,15 @@ def _fault_label(fault: dict[str, Any] | None) -> str:
 def load_campaign(path: str | Path) -> Campaign:
     """The campaign of ``path`` with every case validated (each case's scenario parses)."""
     doc = load(path)
-    r = _Reader(doc)
+    r = Reader(doc)
     top = r.mapping(doc.data, (), TOP_KEYS)
     for key in ("name", "scenarios"):
         r.required(top, key, ())
-    name = r.text(top["name"], ("name",), NAME, "a name of letters, digits, _ . -")
+    name = r.text(top["name"], ("name",), NAME, f"a name of {NAME_TEXT}")
     description = top.get("description", "")
     force = top.get("force", False)
     if not isinstance(force, bool):
-        raise r.fail(("force",), f"{_show(force)}: expected true or false")
+        raise r.fail(("force",), f"{show(force)}: expected true or false")
     files: list[Path] = []
     for i, item in enumerate(r.items(top["scenarios"], ("scenarios",), "scenario files or globs")):
         pattern = r.text(item, ("scenarios", i), what="a scenario file or glob")
@@ -130,7 +132,7 @@ def load_campaign(path: str | Path) -> Campaign:
             elif isinstance(f, dict):
                 faults.append(f)
             else:
-                raise r.fail(("matrix", "faults", i), f"{_show(f)}: expected a fault mapping or none")
+                raise r.fail(("matrix", "faults", i), f"{show(f)}: expected a fault mapping or none")
     cases: list[Case] = []
     for file in files:
         base = load(file).data

@@ -1,0 +1,164 @@
+"""A scenario's ``expect:``: one parser per kind of expectation, all driven by :data:`KINDS`.
+
+Each parser reads the keys of its kind and returns the arguments its verdict
+(:mod:`emulator.scenario.verdicts`) takes; the keys every kind shares (``id``,
+``kind``, ``at``, ``during``) are read here once.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from emulator.scenario import signals
+from emulator.scenario.document import Path_
+from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
+from emulator.scenario.spec import Expectation, FaultSpec
+
+EVENT = re.compile(r"^(demand_start|release_start|(fault|fault_end):[A-Za-z0-9][A-Za-z0-9_.-]*)$")
+EVENTS_TEXT = "a time [s] or demand_start, release_start, fault:<id>, fault_end:<id>"
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a parser may need beyond its own item."""
+
+    duration: float
+    fault_ids: frozenset[str]
+
+
+Parser = Callable[[Reader, dict[str, Any], Path_, Context], dict[str, Any]]
+
+
+def _signals(r: Reader, m: dict[str, Any], p: Path_) -> list[str]:
+    """``signal`` or ``signals``: names every one of which the run records."""
+    if "signal" in m and "signals" in m:
+        raise r.fail(p, "give signal or signals, not both")
+    if "signal" in m:
+        names, paths = [m["signal"]], [(*p, "signal")]
+    elif "signals" in m:
+        names = r.items(m["signals"], (*p, "signals"), "signal names")
+        paths = [(*p, "signals", j) for j in range(len(names))]
+    else:
+        raise r.fail(p, "missing key 'signal' (or 'signals')")
+    for name, q in zip(names, paths, strict=True):
+        if not isinstance(name, str) or not signals.known(name):
+            raise r.fail(q, f"{show(name)}: expected a signal ({signals.HELP})")
+    return names
+
+
+def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...]) -> dict[str, float]:
+    """``min``/``max`` (a non-empty interval) or ``equals``: at least one, ``equals`` alone."""
+    out = {key: r.number(m[key], (*p, key)) for key in allowed if key in m}
+    if not out:
+        listed = ", ".join(allowed[:-1]) + " or " + allowed[-1] if len(allowed) > 1 else allowed[0]
+        raise r.fail(p, f"expected {listed}")
+    if "equals" in out and len(out) > 1:
+        raise r.fail((*p, "equals"), "give equals alone, or min and max")
+    if "min" in out and "max" in out and out["min"] > out["max"]:
+        raise r.fail((*p, "max"), f"{out['max']:g}: below min {out['min']:g} (no value could pass)")
+    return out
+
+
+def _within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {"signals": _signals(r, m, p), **_bounds(r, m, p, allowed=("min", "max", "equals"))}
+
+
+def _never_exceeds(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {"signals": _signals(r, m, p), **_bounds(r, m, p, allowed=("max",))}
+
+
+def _status(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    name = r.choice(m["signal"], (*p, "signal"), signals.STATUS_SIGNALS)
+    return {"signals": [f"status.{name}"], **_bounds(r, m, p, allowed=("min", "max", "equals"))}
+
+
+def _reaches(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    args: dict[str, Any] = {"signals": _signals(r, m, p)}
+    if ("value" in m) == ("fraction_of_final" in m):
+        raise r.fail(p, "expected value or fraction_of_final (one of them)")
+    if "value" in m:
+        args["value"] = r.number(m["value"], (*p, "value"))
+    else:
+        args["fraction_of_final"] = r.number(m["fraction_of_final"], (*p, "fraction_of_final"), low=0, high=1,
+                                             strict_low=True)  # fmt: skip
+    args["direction"] = r.choice(m.get("direction", "rising"), (*p, "direction"), ("rising", "falling"))
+    args["within"] = r.number(m["within"], (*p, "within"), low=0, unit="s", strict_low=True)
+    after = m["after"]
+    if not isinstance(after, str):
+        args["after"] = r.number(after, (*p, "after"), low=0, high=ctx.duration, unit="s")
+        return args
+    if not EVENT.match(after):
+        raise r.fail((*p, "after"), f"{show(after)}: expected {EVENTS_TEXT}")
+    ref = after.split(":", 1)[1] if ":" in after else None
+    if ref is not None and ref not in ctx.fault_ids:
+        raise r.fail((*p, "after"), f"{after!r}: no fault has the id {ref!r}")
+    args["after"] = after
+    return args
+
+
+def _frame_rate(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    args: dict[str, Any] = {"message": r.choice(m["message"], (*p, "message"), signals.MESSAGES)}
+    for key in ("min_hz", "max_hz"):
+        if key in m:
+            args[key] = r.number(m[key], (*p, key), low=0, unit="Hz")
+    if not args.keys() & {"min_hz", "max_hz"}:
+        raise r.fail(p, "expected min_hz or max_hz")
+    if args.get("min_hz", 0.0) > args.get("max_hz", float("inf")):
+        raise r.fail((*p, "max_hz"), f"{args['max_hz']:g}: below min_hz {args['min_hz']:g}")
+    return args
+
+
+@dataclass(frozen=True)
+class Kind:
+    keys: tuple[str, ...]  # beyond id, kind, at, during
+    required: tuple[str, ...]
+    parse: Parser
+    #: When its verdict is judged: ``at`` a time, ``during`` a window (or over the whole run).
+    timing: tuple[str, ...] = ("at", "during")
+
+
+#: Every kind of expectation: its keys, the required ones, and its parser.
+KINDS: dict[str, Kind] = {
+    "within": Kind(("signal", "signals", "min", "max", "equals"), (), _within),
+    "never_exceeds": Kind(("signal", "signals", "max"), ("max",), _never_exceeds, ("during",)),
+    "reaches": Kind(
+        ("signal", "signals", "value", "fraction_of_final", "direction", "after", "within"),
+        ("after", "within"),
+        _reaches,
+        (),
+    ),
+    "frame_rate": Kind(("message", "min_hz", "max_hz"), ("message",), _frame_rate, ("during",)),
+    "status": Kind(("signal", "equals", "min", "max"), ("signal",), _status),
+}
+
+
+def expectations(r: Reader, value: Any, duration: float, faults: list[FaultSpec]) -> list[Expectation]:
+    out: list[Expectation] = []
+    seen: set[str] = set()
+    ctx = Context(duration, frozenset(f.id for f in faults))
+    for i, item in enumerate(r.items(value, ("expect",), "expectations")):
+        p: Path_ = ("expect", i)
+        if not isinstance(item, dict) or "kind" not in item:
+            raise r.fail(p, f"{show(item)}: expected a mapping with a kind ({', '.join(KINDS)})")
+        kind = KINDS[r.choice(item["kind"], (*p, "kind"), tuple(KINDS))]
+        m = r.mapping(item, p, ("id", "kind", *kind.keys, *kind.timing))
+        eid = r.text(r.required(m, "id", p), (*p, "id"), NAME, f"an id of {NAME_TEXT}")
+        if eid in seen:
+            raise r.fail((*p, "id"), f"{eid!r}: given to two expectations")
+        seen.add(eid)
+        for key in kind.required:
+            r.required(m, key, p)
+        args = kind.parse(r, m, p, ctx)
+        if "at" in m and "during" in m:
+            raise r.fail(p, "give at or during, not both")
+        if "at" in m:
+            args["at"] = r.number(m["at"], (*p, "at"), low=0, high=duration, unit="s")
+        if "during" in m:
+            args["during"] = r.window(m["during"], (*p, "during"), duration)
+        out.append(Expectation(eid, item["kind"], args, r.doc.line(p)))
+    if not out:
+        raise r.fail(("expect",), "expected at least one expectation: a scenario without one has no verdict")
+    return out

@@ -1,0 +1,91 @@
+"""Reading a scenario file: the YAML document (file:line errors) into a validated :class:`Scenario`.
+
+Validation takes the DBC the run will use (messages a fault may name, the
+frames of a candump replay), and the parameter set it starts from.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import cantools
+
+from emulator.bus import dbc
+from emulator.model import parameters
+from emulator.model.parameters import ParameterError, ParameterSet
+from emulator.model.states import RESERVOIR_CIRCUITS
+from emulator.scenario import timeline
+from emulator.scenario.demand_spec import demand
+from emulator.scenario.document import Document, load
+from emulator.scenario.expectations import expectations
+from emulator.scenario.fault_spec import faults
+from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
+from emulator.scenario.spec import Scenario
+
+TOP_KEYS = (
+    "name",
+    "description",
+    "duration_s",
+    "parameters",
+    "force",
+    "initial",
+    "demand",
+    "faults",
+    "expect",
+)
+REQUIRED_KEYS = ("name", "description", "duration_s", "demand", "expect")
+#: ``parameters: {long_pipe_m: ...}`` sets these four at once, as ``--long-pipe-m`` does.
+LONG_PIPE_LENGTHS = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
+#: The longest run a scenario may ask for [s].
+MAX_DURATION_S = 3600
+
+
+def parse(doc: Document, base: ParameterSet | None = None,
+          db: cantools.database.can.Database | None = None) -> Scenario:  # fmt: skip
+    """The scenario of ``doc``, starting from parameter set ``base`` (default: the bundled one) and
+    checked against ``db`` (default: the repository's DBC)."""
+    db = db or dbc.default()
+    r = Reader(doc)
+    top = r.mapping(doc.data, (), TOP_KEYS)
+    for key in REQUIRED_KEYS:
+        r.required(top, key, ())
+    name = r.text(top["name"], ("name",), NAME, f"a name of {NAME_TEXT}")
+    description = r.text(top["description"], ("description",), what="a description")
+    duration = r.number(top["duration_s"], ("duration_s",), low=0, high=MAX_DURATION_S, unit="s",
+                        strict_low=True)  # fmt: skip
+    frames = duration / timeline.FRAME_S
+    if abs(frames - round(frames)) > 1e-6:
+        frame_ms = timeline.FRAME_S * 1e3
+        raise r.fail(("duration_s",), f"{duration:g}: expected a whole number of {frame_ms:g} ms frames")
+    force = top.get("force", False)
+    if not isinstance(force, bool):
+        raise r.fail(("force",), f"{show(force)}: expected true or false")
+    overrides = r.any_mapping(top.get("parameters", {}), ("parameters",), "parameter names to values")
+    params = base or parameters.load()
+    expanded: dict[str, Any] = {}
+    for key, val in overrides.items():  # long_pipe_m: the four long pipes at once, as --long-pipe-m
+        for target in LONG_PIPE_LENGTHS if key == "long_pipe_m" else (key,):
+            expanded[target] = (key, val)
+    for target, (key, val) in expanded.items():
+        try:
+            params = parameters.apply_overrides(params, {target: val}, force=force, source=str(doc.file))
+        except ParameterError as exc:
+            raise r.fail(("parameters", key), str(exc)) from None
+    drained: tuple[str, ...] = ()
+    if "initial" in top:
+        init = r.mapping(top["initial"], ("initial",), ("drained",))
+        names = r.items(init.get("drained", []), ("initial", "drained"), "reservoirs")
+        for j, nm in enumerate(names):
+            r.choice(nm, ("initial", "drained", j), tuple(RESERVOIR_CIRCUITS))
+        drained = tuple(names)
+    demand_spec = demand(r, top["demand"], db)
+    fault_specs = faults(r, top.get("faults", []), duration, db)
+    expected = expectations(r, top["expect"], duration, fault_specs)
+    return Scenario(name, description, duration, doc.file, params, dict(overrides), drained, demand_spec,
+                    fault_specs, expected, doc)  # fmt: skip
+
+
+def load_scenario(path: str | Path, base: ParameterSet | None = None,
+                  db: cantools.database.can.Database | None = None) -> Scenario:  # fmt: skip
+    return parse(load(path), base, db)
