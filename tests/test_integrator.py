@@ -121,7 +121,7 @@ def test_many_frames_in_one_call_take_the_same_steps(params):
         states.append(a.y.copy())
     y_many, _steps = b.advance_many(rows[:-1])
     assert np.array_equal(np.array(states), y_many)
-    assert np.array_equal(a.ctl, b.ctl) and a.frame_index == b.frame_index == len(rows) - 1
+    assert a.controller == b.controller and a.frame_index == b.frame_index == len(rows) - 1
 
 
 def test_analytic_and_finite_difference_jacobians_give_the_same_pressures(params):

@@ -16,7 +16,7 @@ import numpy as np
 from emulator.model import coefficients, states
 from emulator.model.parameters import ParameterSet
 from emulator.model.states import N_PRESSURES, N_STATES
-from emulator.solver import lu_codegen, lu_unrolled, packed, rodas
+from emulator.solver import frame_state, lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
 
 JACOBIANS = ("analytic", "finite-differences")
@@ -103,28 +103,33 @@ class Integrator:
             raise ValueError(f"jacobian must be one of {choices}, got {self.settings.jacobian!r}")
         self.coefficients = np.ascontiguousarray(coefficients, dtype=np.float64)
         self.frame_s = float(frame_s)
-        self.y = np.array(y0, dtype=np.float64)
-        if self.y.shape != (N_STATES,):
-            raise ValueError(f"state must have {N_STATES} entries, got shape {self.y.shape}")
+        y0 = np.asarray(y0, dtype=np.float64)
+        if y0.shape != (N_STATES,):
+            raise ValueError(f"state must have {N_STATES} entries, got shape {y0.shape}")
         s = self.settings
-        self._atol = s.atol()
-        self._typical = self._atol * s.typical_over_atol
         st = Structure()
         self._structure = st
         self._jac_idx = packed.pack((st.group_ptr, st.group_cols, st.col_ptr, st.row_idx))
         self._lu_idx = st.lu.packed(unrolled_flag(st.lu))
-        self._tol = np.zeros(rodas.N_TOL)
-        self._tol[rodas.TOL_RTOL] = s.rtol
-        self._tol[rodas.TOL_FD_STEP] = s.fd_rel_step
-        self._tol[rodas.TOL_H_FLOOR] = s.h_floor_s
-        self._tol[rodas.TOL_H_MIN] = s.h_min_s
-        self._tol[rodas.TOL_H_EVENT] = s.event_step_s
-        self._tol[rodas.TOL_FD_JACOBIAN] = float(s.jacobian == "finite-differences")
-        self._jac, self._e_lu, self._piv, self._wv = rodas.allocate_work(N_STATES)
-        self._stats = np.zeros(rodas.N_STATS)
-        self.ctl = np.zeros(rodas.N_CTL)
-        self.ctl[rodas.CTL_H] = s.h_initial_s
+        self._state = frame_state.new(N_STATES)
+        r = self._state[0]
+        r["rtol"], r["fd_step"], r["h_floor"] = s.rtol, s.fd_rel_step, s.h_floor_s
+        r["h_min"], r["h_event"] = s.h_min_s, s.event_step_s
+        r["fd_jacobian"] = int(s.jacobian == "finite-differences")
+        r["max_steps"], r["n_pressures"] = s.max_steps_per_frame, N_PRESSURES
+        r["h"] = s.h_initial_s
+        r["atol"] = s.atol()
+        r["typical"] = r["atol"] * s.typical_over_atol
+        r["y"] = y0
+        #: The model's state: a view of the record's, advanced in place.
+        self.y = self._state["y"][0]
         self.frame_index = 0
+
+    @property
+    def controller(self) -> tuple[float, float, float, float]:
+        """The step-size controller: proposed step, last accepted step, its error, accepted steps."""
+        r = self._state[0]
+        return float(r["h"]), float(r["h_acc"]), float(r["err_acc"]), float(r["n_acc"])
 
     @property
     def t(self) -> float:
@@ -133,16 +138,13 @@ class Integrator:
 
     def advance(self, yh_m: float) -> FrameStats:
         """Integrate one frame with plunger travel ``yh_m`` [m] held; returns its cost."""
-        status = rodas.advance(
-            self.y, float(yh_m), self.frame_s, self.coefficients, self.ctl, self._stats, self._tol,
-            self._atol, self._typical, self.settings.max_steps_per_frame, N_PRESSURES,
-            self._jac_idx, self._lu_idx, self._jac, self._e_lu, self._piv, self._wv,
-        )  # fmt: skip
+        status = rodas.advance(self._state, float(yh_m), self.frame_s, self.coefficients, self._jac_idx,
+                               self._lu_idx)  # fmt: skip
         if status != rodas.OK:
             raise self._failure(status, float(yh_m))
         self.frame_index += 1
-        st_ = self._stats
-        return FrameStats(*(int(v) for v in st_))
+        r = self._state[0]
+        return FrameStats(*(int(r[name]) for name in frame_state.STATS))
 
     def skip_frame(self) -> None:
         """Move on one frame without integrating (after a :class:`SolverError`: the state stays where
@@ -159,11 +161,8 @@ class Integrator:
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
         y_out = np.empty((len(yh), len(self.y)))
         steps = np.zeros((len(yh), 3), dtype=np.int64)
-        status = rodas.advance_frames(
-            self.y, yh, self.frame_s, self.coefficients, self.ctl, self._stats, self._tol, self._atol,
-            self._typical, self.settings.max_steps_per_frame, N_PRESSURES, self._jac_idx, self._lu_idx,
-            self._jac, self._e_lu, self._piv, self._wv, y_out, steps,
-        )  # fmt: skip
+        status = rodas.advance_frames(self._state, yh, self.frame_s, self.coefficients, self._jac_idx,
+                                      self._lu_idx, y_out, steps)  # fmt: skip
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])
             self.frame_index += failed

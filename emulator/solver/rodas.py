@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from emulator.model.coefficients import KC, KC_STRIDE, K
@@ -26,6 +25,22 @@ from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
 from emulator.solver import lu_unrolled, sparse_lu
+from emulator.solver.frame_state import (
+    W_DELTA,
+    W_DY,
+    W_F0,
+    W_FW,
+    W_K1,
+    W_K2,
+    W_K3,
+    W_K4,
+    W_K5,
+    W_K6,
+    W_PERM,
+    W_YNEW,
+    W_YT,
+    W_YW,
+)  # fmt: skip
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
 from emulator.solver.packed import part
@@ -66,31 +81,6 @@ ROD_X0 = int(S.x1)
 OK = 0
 STEP_TOO_SMALL = 1
 TOO_MANY_STEPS = 2
-
-# Slots of the tolerance vector ``tol``
-TOL_RTOL, TOL_FD_STEP, TOL_H_FLOOR, TOL_H_MIN, TOL_H_EVENT, TOL_FD_JACOBIAN = range(6)
-N_TOL = 6
-
-# Slots of the persistent controller state ``ctl``
-CTL_H = 0  # step size proposed for the next step [s]
-CTL_H_ACC = 1  # last accepted step [s]
-CTL_ERR_ACC = 2  # its error norm
-CTL_N_ACC = 3  # accepted steps so far
-N_CTL = 4
-
-# Slots of the per-frame statistics ``stats``
-ST_ACCEPTED = 0
-ST_REJECTED = 1
-ST_RHS = 2
-ST_JAC = 3
-ST_FORCED = 4  # steps accepted at the floor step size despite an error norm > 1
-ST_DENSE = 5  # Newton matrices that needed the dense pivoted LU instead of the sparse one
-ST_EVENTS = 6  # steps refused because they crossed a rod region boundary with a long step
-N_STATS = 7
-
-# Rows of the work matrix ``wv`` (n_work x n)
-W_F0, W_K1, W_K2, W_K3, W_K4, W_K5, W_K6, W_YT, W_DY, W_YW, W_FW, W_DELTA, W_YNEW, W_PERM = range(14)
-N_WORK = 14
 
 
 @njit(cache=True)
@@ -171,8 +161,10 @@ def _stage(e_lu, piv, li, mode, dy, acc, inv_h, kout, tmp) -> None:
 
 
 @njit(cache=True)
-def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
-    """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm."""
+def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
+    """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm.
+
+    ``r``: the frame record (its dense-LU count)."""
     n = y.shape[0]
     f0, k1, k2, k3, k4, k5, k6 = (
         wv[W_F0],
@@ -188,7 +180,7 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
     if mode == SINGULAR:
         return math.inf
     if mode == DENSE:
-        stats[ST_DENSE] += 1
+        r.dense_lu += 1
     inv_h = 1.0 / h
 
     for i in range(n):
@@ -237,36 +229,42 @@ def _attempt(y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol, stats) -> float:
 
 
 @njit(cache=True)
-def advance(
-    y, yh, duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures, ji, li, jac, e_lu, piv, wv,
-) -> int:  # fmt: skip
-    """Advance ``y`` in place by ``duration`` [s] with the input ``yh`` held.
+def advance(state, yh, duration, c, ji, li) -> int:
+    """Advance the record's ``y`` in place by ``duration`` [s] with the input ``yh`` held.
 
-    ``tol``: (rtol, finite-difference relative step, h_floor, h_min, h_event, 1 for the
-    colored finite-difference Jacobian instead of the analytic one); ``ji``,
+    ``state``: the frame record of :mod:`.frame_state` (one element): the tolerances
+    (rtol, the finite-difference relative step, h_floor, h_min, h_event, fd_jacobian
+    for the colored finite-difference Jacobian instead of the analytic one), the
+    step-size controller it keeps between frames, and this frame's statistics
+    (accepted and rejected steps, right-hand side and Jacobian evaluations). ``ji``,
     ``li``: packed index lists of the Jacobian and of the sparse LU (JI_*, LI_*).
-    ``ctl`` keeps the step-size controller between frames; ``stats`` gets
-    this frame's accepted/rejected steps and rhs/Jacobian evaluations. A step
-    is refused (and retried smaller) if its error norm exceeds 1 or if it
+    A step is refused (and retried smaller) if its error norm exceeds 1 or if it
     would make one of the first ``n_pressures`` states (absolute pressures)
     non-positive, or if it moved a rod into another region of eq. (30) in a
     step longer than ``h_event``. A finite step no longer than ``h_floor`` is accepted even
-    with an error norm above 1 (counted in stats[ST_FORCED]): a discontinuous
+    with an error norm above 1 (counted as ``forced``): a discontinuous
     right-hand side, such as the paper's switching relay exhaust chattering
     in sliding mode, would otherwise shrink the step without end. Returns
     OK, or STEP_TOO_SMALL / TOO_MANY_STEPS with ``y`` at the last accepted point.
     """
+    r = state[0]
+    y, atol, typical, jac, e_lu, piv, wv = r.y, r.atol, r.typical, r.jac, r.e_lu, r.piv, r.wv
     f0, ynew = wv[W_F0], wv[W_YNEW]
-    rtol, rel_step, h_floor, h_min = tol[TOL_RTOL], tol[TOL_FD_STEP], tol[TOL_H_FLOOR], tol[TOL_H_MIN]
-    h_event = tol[TOL_H_EVENT]
-    fd_jac = tol[TOL_FD_JACOBIAN] != 0.0
+    rtol, rel_step, h_floor, h_min, h_event = r.rtol, r.fd_step, r.h_floor, r.h_min, r.h_event
+    fd_jac = r.fd_jacobian != 0
+    max_steps, n_pressures = r.max_steps, r.n_pressures
     regions = rod_regions(y, c)
     group_ptr, group_cols = part(ji, JI_GROUP_PTR), part(ji, JI_GROUP_COLS)
     col_ptr, row_idx = part(ji, JI_COL_PTR), part(ji, JI_ROW_IDX)
-    for k in range(N_STATS):
-        stats[k] = 0.0
+    r.accepted = 0
+    r.rejected = 0
+    r.rhs_evals = 0
+    r.jac_evals = 0
+    r.forced = 0
+    r.dense_lu = 0
+    r.events = 0
     t = 0.0
-    h = min(ctl[CTL_H], duration)
+    h = min(r.h, duration)
     need_jac = True
     rejected_last = False
     steps = 0
@@ -281,19 +279,19 @@ def advance(
             return STEP_TOO_SMALL
         if need_jac:
             rhs(y, yh, c, f0)
-            stats[ST_RHS] += 1
+            r.rhs_evals += 1
             if fd_jac:
                 fd_jacobian(
                     y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical,
                     rel_step, jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
                 )  # fmt: skip
-                stats[ST_RHS] += group_ptr.shape[0] - 1
+                r.rhs_evals += group_ptr.shape[0] - 1
             else:
                 jacobian(y, yh, c, typical, rel_step, jac)
-            stats[ST_JAC] += 1
+            r.jac_evals += 1
             need_jac = False
-        err = _attempt(y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol, stats)
-        stats[ST_RHS] += 5
+        err = _attempt(r, y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol)
+        r.rhs_evals += 5
         for i in range(n_pressures):
             if ynew[i] <= 0.0:
                 err = math.inf
@@ -302,19 +300,19 @@ def advance(
         if err <= 1.0 and h_step > h_event and rod_regions(ynew, c) != regions:
             err = 2.0  # crossed a rod region boundary in a long step: retry shorter
             h_new = max(h_event, h_step * FAC_MIN_EVENT)
-            stats[ST_EVENTS] += 1
+            r.events += 1
         forced = err > 1.0 and err < math.inf and h_step <= h_floor
         if forced:
-            stats[ST_FORCED] += 1
+            r.forced += 1
             h_new = h_floor
         if err <= 1.0 or forced:
-            if ctl[CTL_N_ACC] >= 1.0:  # Gustafsson's predictive controller
-                fac_g = (ctl[CTL_H_ACC] / h_step) * (err * err / ctl[CTL_ERR_ACC]) ** ORDER_EXP / SAFE
+            if r.n_acc >= 1.0:  # Gustafsson's predictive controller
+                fac_g = (r.h_acc / h_step) * (err * err / r.err_acc) ** ORDER_EXP / SAFE
                 fac_g = min(FAC_MAX, max(FAC_MIN, fac_g))
                 h_new = h_step / max(fac, fac_g)
-            ctl[CTL_H_ACC] = h_step
-            ctl[CTL_ERR_ACC] = max(ERR_ACC_FLOOR, err)
-            ctl[CTL_N_ACC] += 1.0
+            r.h_acc = h_step
+            r.err_acc = max(ERR_ACC_FLOOR, err)
+            r.n_acc += 1.0
             for i in range(y.shape[0]):
                 y[i] = ynew[i]
             regions = rod_regions(y, c)
@@ -326,39 +324,32 @@ def advance(
             h = min(h_new, duration)
             rejected_last = False
             need_jac = True
-            stats[ST_ACCEPTED] += 1
+            r.accepted += 1
         else:
             h = h_new
             rejected_last = True
-            stats[ST_REJECTED] += 1
-    ctl[CTL_H] = h
+            r.rejected += 1
+    r.h = h
     return OK
 
 
 @njit(cache=True)
-def advance_frames(
-    y, yh_frames, duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures, ji, li, jac, e_lu, piv,
-    wv, y_out, steps_out,
-) -> int:  # fmt: skip
+def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out) -> int:
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.
 
     Frame k's end state goes to ``y_out[k]``, its accepted and rejected steps to
     ``steps_out[k]``. Returns OK, or the status of the frame that failed; the
-    frames before it are complete (``ctl[CTL_N_ACC]`` and the outputs say how far).
+    frames before it are complete (the record's ``n_acc`` and the outputs say how far).
     """
+    r = state[0]
+    y = r.y
     for k in range(yh_frames.shape[0]):
-        status = advance(y, yh_frames[k], duration, c, ctl, stats, tol, atol, typical, max_steps, n_pressures,
-                         ji, li, jac, e_lu, piv, wv)  # fmt: skip
-        steps_out[k, 0] = stats[ST_ACCEPTED]
-        steps_out[k, 1] = stats[ST_REJECTED]
+        status = advance(state, yh_frames[k], duration, c, ji, li)
+        steps_out[k, 0] = r.accepted
+        steps_out[k, 1] = r.rejected
         if status != OK:
             steps_out[k, 2] = 1
             return status
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
     return OK
-
-
-def allocate_work(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Work arrays of :func:`advance` for ``n`` states: (jac, e_lu, piv, wv)."""
-    return np.zeros((n, n)), np.zeros((n, n)), np.zeros(n, dtype=np.int64), np.zeros((N_WORK, n))
