@@ -125,7 +125,8 @@ def main() -> None:
         f"python-can send_periodic:     {len(static)} frames, period deviation p50 {s[0]:.3f} ms, "
         f"p99 {s[1]:.3f} ms, max {s[2]:.3f} ms; missed {max(0, expected_static - len(static))}"
     )
-    print("emulator's own account: " + (emu_out[-3] if len(emu_out) >= 3 else " ".join(emu_out)))
+    account = next((line for line in emu_out if " ticks; " in line), " ".join(emu_out))
+    print("emulator's own account: " + account)
     ok = e[1] <= 1.0 and e[2] <= 2.0 and missed_chamber == 0
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 

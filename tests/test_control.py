@@ -109,6 +109,31 @@ def test_refused_frames_are_counted_and_logged(enabled, frame, reason):
     assert rejects[-1]["ControlRefused"] == 1
 
 
+def test_encode_refuses_what_the_ecu_would_refuse():
+    """`emulator control` and the ECU check a command with the same table: no frame the ECU refuses."""
+    with pytest.raises(FaultError, match="leak needs diameter_mm"):
+        control.encode(DB, control.INJECT, 0, CATALOGUE["leak"], {"at": "pk1"})
+    with pytest.raises(FaultError, match=r"diameter_mm: 200: expected a number from 0\.01 to 30 mm"):
+        control.encode(DB, control.INJECT, 0, CATALOGUE["leak"], {"at": "pk1", "diameter_mm": 200})
+    msg = control.encode(DB, control.INJECT, 0, CATALOGUE["leak"], {"at": "pk1", "diameter_mm": 2})
+    ecu = build_ecu(enabled=True)
+    _ticks(ecu, 1, [msg])
+    assert ecu.control.accepted == 1 and ecu.active_faults == 1
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["inject"], "error: inject needs a fault kind: emulator control inject KIND"),
+    (["inject", "leak", "at=pk1"], "error: leak needs diameter_mm"),
+    (["inject", "leak", "at=pk1", "diameter_mm=200"], "error: diameter_mm: 200: expected a number"),
+])  # fmt: skip
+def test_the_control_command_says_what_is_wrong(capsys, args, message):
+    from emulator.cli.main import main
+
+    assert main(["control", *args]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith(message) and captured.out == ""
+
+
 def test_encode_refuses_what_the_frame_cannot_carry():
     with pytest.raises(FaultError, match="EMULATOR_CONTROL carries message for drop"):
         control.encode(DB, control.INJECT, 0, CATALOGUE["drop"], {"message": "B", "mode": "every"})

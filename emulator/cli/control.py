@@ -41,6 +41,9 @@ def _do_control(args: argparse.Namespace) -> int:
     kind = None
     params: dict = {}
     if command == control.INJECT:
+        if args.kind is None:
+            raise ValueError("inject needs a fault kind: emulator control inject KIND NAME=VALUE ... "
+                             f"(one of {', '.join(CATALOGUE)})")  # fmt: skip
         if args.kind not in CATALOGUE:
             raise ValueError(f"fault kind {args.kind!r}: expected one of {', '.join(CATALOGUE)}")
         kind = CATALOGUE[args.kind]

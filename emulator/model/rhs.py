@@ -49,6 +49,20 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
     return q_d1, q_o1, q_d2, q_o2, q_di, q_oi
 
 
+@njit(cache=True, inline="always")
+def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, psi: float, volume: float,
+              sh: float) -> float:  # fmt: skip
+    """A long pipe's three chambers ``l1``, ``l2``, ``l3`` fed by ``q_in`` [Pa m^3/s]: their dp/dt into
+    ``out``, eqs. (3)-(8), (14)-(16), (20)-(22); returns the flow out to ``downstream``."""
+    q_a = psi * g(y[l1], y[l2], sh)
+    q_b = psi * g(y[l2], y[l3], sh)
+    q_out = psi * g(y[l3], y[downstream], sh)
+    out[l1] = (q_in - q_a) / volume
+    out[l2] = (q_a - q_b) / volume
+    out[l3] = (q_b - q_out) / volume
+    return q_out
+
+
 @njit(cache=True)
 def rhs(y, yh: float, c, out) -> None:
     """Write dy/dt into ``out``: eqs. (1)-(28) for the pressures, (29)-(30) for the rods."""
@@ -63,39 +77,13 @@ def rhs(y, yh: float, c, out) -> None:
     out[S.pz2] = -q_z2 / c[K.VZ2]
     out[S.pz3] = -q_z3 / c[K.VZ3]
 
-    # Pipe 5 (3)-(5): z1 -> l11 -> l12 -> l13 -> 11
-    q_a = c[K.PSI5] * g(y[S.pl11], y[S.pl12], sh)
-    q_b = c[K.PSI5] * g(y[S.pl12], y[S.pl13], sh)
-    q_5 = c[K.PSI5] * g(y[S.pl13], y[S.p11], sh)
-    out[S.pl11] = (q_z1 - q_a) / c[K.VL5]
-    out[S.pl12] = (q_a - q_b) / c[K.VL5]
-    out[S.pl13] = (q_b - q_5) / c[K.VL5]
-
-    # Pipe 6 (6)-(8): z2 -> l21 -> l22 -> l23 -> 21
-    q_a = c[K.PSI6] * g(y[S.pl21], y[S.pl22], sh)
-    q_b = c[K.PSI6] * g(y[S.pl22], y[S.pl23], sh)
-    q_6 = c[K.PSI6] * g(y[S.pl23], y[S.p21], sh)
-    out[S.pl21] = (q_z2 - q_a) / c[K.VL6]
-    out[S.pl22] = (q_a - q_b) / c[K.VL6]
-    out[S.pl23] = (q_b - q_6) / c[K.VL6]
-
-    # Pipe 8 (20)-(22): 12 -> l41 -> l42 -> l43 -> 4
+    # The long pipes, each three chambers between four equal throttles
+    q_5 = long_pipe(y, out, q_z1, S.pl11, S.pl12, S.pl13, S.p11, c[K.PSI5], c[K.VL5], sh)  # (3)-(5)
+    q_6 = long_pipe(y, out, q_z2, S.pl21, S.pl22, S.pl23, S.p21, c[K.PSI6], c[K.VL6], sh)  # (6)-(8)
     q_8in = c[K.PSI8] * g(y[S.p12], y[S.pl41], sh)
-    q_a = c[K.PSI8] * g(y[S.pl41], y[S.pl42], sh)
-    q_b = c[K.PSI8] * g(y[S.pl42], y[S.pl43], sh)
-    q_8 = c[K.PSI8] * g(y[S.pl43], y[S.p4], sh)
-    out[S.pl41] = (q_8in - q_a) / c[K.VL8]
-    out[S.pl42] = (q_a - q_b) / c[K.VL8]
-    out[S.pl43] = (q_b - q_8) / c[K.VL8]
-
-    # Pipe 9 (14)-(16): 22 -> l31 -> l32 -> l33 -> w
+    q_8 = long_pipe(y, out, q_8in, S.pl41, S.pl42, S.pl43, S.p4, c[K.PSI8], c[K.VL8], sh)  # (20)-(22)
     q_9in = c[K.PSI9] * g(y[S.p22], y[S.pl31], sh)
-    q_a = c[K.PSI9] * g(y[S.pl31], y[S.pl32], sh)
-    q_b = c[K.PSI9] * g(y[S.pl32], y[S.pl33], sh)
-    q_9 = c[K.PSI9] * g(y[S.pl33], y[S.pw], sh)
-    out[S.pl31] = (q_9in - q_a) / c[K.VL9]
-    out[S.pl32] = (q_a - q_b) / c[K.VL9]
-    out[S.pl33] = (q_b - q_9) / c[K.VL9]
+    q_9 = long_pipe(y, out, q_9in, S.pl31, S.pl32, S.pl33, S.pw, c[K.PSI9], c[K.VL9], sh)  # (14)-(16)
 
     # Brake valve (9)-(13)
     q_13 = c[K.PSI13] * g(y[S.p12], y[S.p13], sh)

@@ -15,6 +15,7 @@ the next counter (``emulator control --counter``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import can
 import cantools
@@ -104,11 +105,7 @@ class ControlReceiver:
             return f"cleared {slot}"
         if command != INJECT:
             raise FaultError(f"Command {command}: expected 0 (clear), 1 (inject) or 2 (clear all)")
-        kind = BY_CODE.get(int(s["Kind"]))
-        if kind is None:
-            raise FaultError(f"Kind {int(s['Kind'])}: not a fault code (emulator faults lists them)")
-        given = self._params(kind, int(s["Target"]), int(s["Value"]))
-        obj = kind.build(given, lambda name: message_target(self.db, name))
+        kind, given, obj = injected_fault(self.db, int(s["Kind"]), int(s["Target"]), int(s["Value"]))
         duration = int(s["Duration"]) * 0.1
         fault = Fault(
             slot, kind.name, seam_of(kind, given), obj, t_s, t_s + duration if duration else None, given
@@ -118,28 +115,34 @@ class ControlReceiver:
         until = f" for {duration:.1f} s" if duration else " until cleared"
         return f"injected {kind.name} {given} in {slot}{until}"
 
-    @staticmethod
-    def _params(kind: Kind, target: int, value: int) -> dict:
-        given: dict = {}
-        if kind.target is not None:
-            choices = kind.param(kind.target).choices
-            if not 0 <= target < len(choices):
-                listed = ", ".join(f"{i}={c}" for i, c in enumerate(choices))
-                raise FaultError(f"Target {target}: {kind.name} takes 0-{len(choices) - 1} ({listed})")
-            given[kind.target] = choices[target]
-        if kind.value is not None and value != VALUE_DEFAULT:
-            p = kind.param(kind.value)
-            number = value * kind.scale
-            given[kind.value] = round(number) if p.kind == "int" else number
-        for p in kind.params:
-            if p.default is REQUIRED and p.name not in given:
-                raise FaultError(f"{kind.name} needs {p.name}, which this frame does not give")
-        return given
+
+def injected_fault(db: cantools.database.can.Database, code: int, target: int,
+                   value: int) -> tuple[Kind, dict, Any]:  # fmt: skip
+    """The fault an inject command of EMULATOR_CONTROL describes: its kind, its parameters and the fault
+    object, checked as the ECU checks them (FaultError names what is wrong)."""
+    kind = BY_CODE.get(code)
+    if kind is None:
+        raise FaultError(f"Kind {code}: not a fault code (emulator faults lists them)")
+    given: dict = {}
+    if kind.target is not None:
+        choices = kind.param(kind.target).choices
+        if not 0 <= target < len(choices):
+            listed = ", ".join(f"{i}={c}" for i, c in enumerate(choices))
+            raise FaultError(f"Target {target}: {kind.name} takes 0-{len(choices) - 1} ({listed})")
+        given[kind.target] = choices[target]
+    if kind.value is not None and value != VALUE_DEFAULT:
+        p = kind.param(kind.value)
+        number = value * kind.scale
+        given[kind.value] = round(number) if p.kind == "int" else number
+    for p in kind.params:
+        if p.default is REQUIRED and p.name not in given:
+            raise FaultError(f"{kind.name} needs {p.name}, which this frame does not give")
+    return kind, given, kind.build(given, lambda name: message_target(db, name))
 
 
 def encode(
     db: cantools.database.can.Database,
-    command: int,
+    command_code: int,
     slot: int = 0,
     kind: Kind | None = None,
     params: dict | None = None,
@@ -154,9 +157,9 @@ def encode(
     """
     params = dict(params or {})
     target = value = 0
-    if command == INJECT:
+    if command_code == INJECT:
         if kind is None:
-            raise FaultError("inject needs a fault kind")
+            raise FaultError("inject needs a fault kind (emulator faults lists them)")
         value = VALUE_DEFAULT
         if kind.target is not None:
             p = kind.param(kind.target)
@@ -167,20 +170,25 @@ def encode(
                 raise FaultError(f"{kind.target}: {choice!r}: expected {p.expected()}")
             target = p.choices.index(choice)
         if kind.value is not None and kind.value in params:
-            number = kind.param(kind.value).check(params.pop(kind.value))
+            try:
+                number = kind.param(kind.value).check(params.pop(kind.value))
+            except FaultError as exc:
+                raise FaultError(f"{kind.value}: {exc}") from None
             value = round(number / kind.scale)
             if not -32767 <= value <= 32767:
                 raise FaultError(f"{kind.value}: {number}: beyond what the Value field carries")
         if params:
             carried = " and ".join(x for x in (kind.target, kind.value) if x) or "nothing"
             raise FaultError(f"{', '.join(params)}: EMULATOR_CONTROL carries {carried} for {kind.name}")
+        injected_fault(db, kind.code, target, value)  # checked as the ECU checks it: no frame it refuses
     if not 0 <= slot <= 15:
         raise FaultError(f"slot {slot}: expected 0-15")
     if not 0.0 <= duration_s <= 25.5:
         raise FaultError(f"duration {duration_s} s: expected 0 (until cleared) to 25.5 s")
     msg = dbc.message(db, "EMULATOR_CONTROL")
     raw = {
-        "Command": command, "Slot": slot, "Kind": kind.code if kind else 0, "Target": target, "Value": value,
+        "Command": command_code, "Slot": slot, "Kind": kind.code if kind else 0, "Target": target,
+        "Value": value,
         "Duration": round(duration_s * 10), "Counter": counter % e2e.COUNTER_MODULUS, "CRC": 0,
     }  # fmt: skip
     data = e2e.seal(bytearray(msg.encode(raw, scaling=False, strict=False)))
