@@ -151,6 +151,32 @@ def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
     assert "CHAMBER_PRESSURES(" in decoded and "PressureFL:" in decoded
 
 
+@pytest.mark.parametrize("after_s", [0.3, 0.8, 1.5])
+def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s):
+    """Stopped while it imports, compiles or claims its address: exit 0, a summary, a complete log."""
+    log = tmp_path / "start.log"
+    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--channel", "startup",
+           "--log", str(log)]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, (out, err)
+    assert " ticks" in out and f"wrote {log}" in out
+    assert log.exists() and not list(tmp_path.glob(".*.part*"))
+    frames = list(can.LogReader(str(log)))  # complete: every line reads back
+    assert all(m.arbitration_id for m in frames)
+
+
+def test_other_commands_still_end_on_sigterm():
+    cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", "0:0", "--duration", "100000"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGTERM
+
+
 def test_missing_vcan_says_how_to_create_it():
     channel = "vcannope9"
     proc = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "socketcan", "--channel",

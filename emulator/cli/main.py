@@ -8,9 +8,11 @@ import sys
 from collections.abc import Sequence
 
 from emulator import __version__
-from emulator.cli import campaign, control, demand, demo, faults, run, scenario, simulate
+from emulator.cli import campaign, control, demand, demo, early_stop, faults, run, scenario, simulate
 
 SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control)
+#: Commands that end cleanly on SIGTERM themselves (exit 0, summary, complete log).
+STOPPABLE = ("run",)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command not in STOPPABLE:
+        early_stop.release()
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

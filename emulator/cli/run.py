@@ -10,6 +10,7 @@ import threading
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
+from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.output.buslog import BusLog
@@ -183,8 +184,11 @@ def _do_run(args: argparse.Namespace) -> int:
         stop.set()
 
     previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    if early_stop.received():  # SIGTERM while starting up: end as from the loop
+        stop.set()
     try:
-        ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
+        if not stop.is_set():
+            ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
         print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0))} "
               f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
               f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")

@@ -132,6 +132,8 @@ class RealTimeLoop:
         stats = self.stats = LoopStats(period_ns)
         self._sent.clear()
         limit = None if self.duration_s is None else round(self.duration_s * 1000 / ecu.frame_ms)
+        if self.stop.is_set():  # stopped before it started
+            return stats
         ecu.integrator.warm_up()
         heap.settle()
         printer = _Printer(self.on_log) if self.on_log is not None else None
