@@ -1,7 +1,9 @@
 """The CSV of a trace: one row per frame boundary, gauge kPa and mm, written as the rows come.
 
-Columns are formatted whole (numpy), not cell by cell: writing a trace costs
-about as much as integrating it. The file appears complete or not at all.
+The columns are computed whole (numpy) and formatted a chunk of rows at a
+time in compiled code (:mod:`emulator.output.fixed_point`, the same text as
+``%.6f``): writing a trace costs less than integrating it. The file appears
+complete or not at all.
 """
 
 from __future__ import annotations
@@ -15,11 +17,12 @@ import numpy as np
 from emulator.model.coefficients import K
 from emulator.model.observables import valve_displacements_rows
 from emulator.model.states import PRESSURES, STROKES
+from emulator.output import fixed_point
 from emulator.output.files import atomic_write
 from emulator.runner.offline import Trace
 
 #: Digits after the point of every column but time.
-DECIMALS = 6
+DECIMALS = fixed_point.DECIMALS
 #: Rows end as RFC 4180 (and Python's csv module) say.
 LINE_END = "\r\n"
 
@@ -66,10 +69,9 @@ class CsvTrace:
 
     def write(self, trace: Trace) -> None:
         t, values = table(trace)
-        line = "%g," + ",".join([f"%.{DECIMALS}f"] * values.shape[1])  # one format a row, not a cell
-        rows = np.column_stack([t, values]).tolist()
-        self._f.write("".join(line % tuple(r) + LINE_END for r in rows))
-        self.rows += len(rows)
+        times = [f"{x:g}" for x in t.tolist()]
+        self._f.write(fixed_point.text(times, values, ",", LINE_END))
+        self.rows += len(times)
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:  # fmt: skip
