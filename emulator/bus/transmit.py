@@ -15,7 +15,7 @@ import can
 import cantools
 
 from emulator.bus import dbc, e2e, j1939
-from emulator.bus.indication import Indication
+from emulator.bus.indication import Indication, raw_of
 from emulator.bus.sensors import APPLICATION, Readings
 
 #: message -> signal -> sensor name (None: not available). Status messages come from the status stage.
@@ -78,15 +78,8 @@ class _Outgoing:
 
 
 def indication_raw(f: _Field, indication: Indication) -> int:
-    """The raw field for a J1939 indication: all ones (not available), 0xFE in the top byte
-    (error), or the first raw value above the DBC maximum (out of range)."""
-    ones = (1 << f.bits) - 1
-    if indication is Indication.NOT_AVAILABLE:
-        return ones
-    error = (0xFE << (f.bits - 8)) if f.bits >= 8 else ones - 1
-    if indication is Indication.ERROR:
-        return error
-    return min(f.raw.high + 1, error - 1)
+    """The raw field of ``f`` for a J1939 indication (:func:`emulator.bus.indication.raw_of`)."""
+    return raw_of(indication, f.bits, f.raw.high)
 
 
 class Transmitter:

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from emulator.bus.indication import Indication
 from emulator.scenario import signals
 from emulator.scenario.document import Path_
 from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
@@ -62,8 +63,27 @@ def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...])
     return out
 
 
+#: ``indicator:`` names: the J1939 indication a bus signal is to show instead of a value.
+INDICATORS = {"not_available": Indication.NOT_AVAILABLE, "error": Indication.ERROR,
+              "out_of_range": Indication.OUT_OF_RANGE}  # fmt: skip
+
+
+def _indicator(r: Reader, m: dict[str, Any], p: Path_, names: list[str]) -> dict[str, Any]:
+    """``indicator:`` instead of bounds: every row shows that indication (bus and status signals)."""
+    if m.keys() & {"min", "max", "equals"}:
+        raise r.fail((*p, "indicator"), "give indicator alone, without min, max or equals")
+    for name in names:
+        if not name.startswith(("bus.", "status.")):
+            raise r.fail((*p, "signal"), f"{name!r}: indicators are sent on the bus: expected a bus. signal")
+    key = r.choice(m["indicator"], (*p, "indicator"), tuple(INDICATORS))
+    return {"signals": names, "indicator": INDICATORS[key].value}
+
+
 def _within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
-    return {"signals": _signals(r, m, p), **_bounds(r, m, p, allowed=("min", "max", "equals"))}
+    names = _signals(r, m, p)
+    if "indicator" in m:
+        return _indicator(r, m, p, names)
+    return {"signals": names, **_bounds(r, m, p, allowed=("min", "max", "equals"))}
 
 
 def _never_exceeds(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
@@ -122,7 +142,7 @@ class Kind:
 
 #: Every kind of expectation: its keys, the required ones, and its parser.
 KINDS: dict[str, Kind] = {
-    "within": Kind(("signal", "signals", "min", "max", "equals"), (), _within),
+    "within": Kind(("signal", "signals", "min", "max", "equals", "indicator"), (), _within),
     "never_exceeds": Kind(("signal", "signals", "max"), ("max",), _never_exceeds, ("during",)),
     "reaches": Kind(
         ("signal", "signals", "value", "fraction_of_final", "direction", "after", "within"),

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from emulator.bus import j1939, sensors
+from emulator.bus import dbc, indication, j1939, sensors
+from emulator.bus.indication import Indication
 from emulator.model.states import PRESSURES, STROKES
 from emulator.pipeline.tick import Ecu
 from emulator.scenario import signals
@@ -41,6 +42,7 @@ class Recording:
     faults: list[FaultWindow] = field(default_factory=list)
     p_atm: float = 0.0
     _columns: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    _indications: dict[str, list] = field(default_factory=dict, repr=False)
 
     def row(self, ecu: Ecu) -> None:
         """Record the ECU's state at its current frame boundary."""
@@ -92,22 +94,37 @@ class Recording:
         message, signal = signals.bus_of(name)
         return self._bus_column(message, signal)
 
+    def indications(self, name: str) -> list[Indication | None]:
+        """Per row, the J1939 indication a ``bus.``/``status.`` signal showed instead of a value (None: a
+        value, or no frame yet); its :meth:`column` is NaN on those rows."""
+        self.column(name)
+        return self._indications.get(name, [None] * self.n_rows)
+
     def _bus_column(self, message: str, signal: str) -> np.ndarray:
         msg = self.db.get_message_by_name(message)
+        sig = msg.get_signal_by_name(signal)
+        raw_of = dbc.Raw.of(sig)
         key = j1939.pgn_key(msg.frame_id)
         out = np.full(self.n_rows, np.nan)
+        shown: list[Indication | None] = [None] * self.n_rows
+        seen = np.zeros(self.n_rows, dtype=bool)
         for t, m in self.bus:
             if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key and len(m.data) == msg.length:
                 row = round(t / self.frame_s)
                 if 0 <= row < self.n_rows:
-                    out[row] = msg.decode(bytes(m.data), decode_choices=False)[signal]
-        # hold each value until the next frame
-        last = np.nan
+                    raw = int(msg.decode(bytes(m.data), decode_choices=False, scaling=False)[signal])
+                    seen[row] = True
+                    shown[row] = indication.of_raw(raw, sig.length, raw_of.high)
+                    out[row] = math.nan if shown[row] is not None else raw_of.decode(raw)
+        # hold each value (or indication) until the next frame
+        last, last_shown = np.nan, None
         for i in range(self.n_rows):
-            if np.isnan(out[i]):
-                out[i] = last
+            if seen[i]:
+                last, last_shown = out[i], shown[i]
             else:
-                last = out[i]
+                out[i], shown[i] = last, last_shown
+        self._indications[f"bus.{message}.{signal}"] = shown
+        self._indications[f"status.{signal}"] = shown
         return out
 
     def frame_times(self, message: str) -> np.ndarray:

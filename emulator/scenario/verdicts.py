@@ -2,7 +2,9 @@
 
 Times are resolved to frame rows (10 ms); "reaches" interpolates between the
 two rows around the crossing. A signal without a value (NaN: a sensor sending
-an indication, a message not yet seen) fails any bound.
+a J1939 indication, not available, error or out of range, or a message not
+yet seen) fails any bound; ``indicator:`` asks for the indication itself.
+A failed verdict says when the values first left their bounds.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from emulator.bus.indication import Indication
 from emulator.scenario.record import Recording
 from emulator.scenario.spec import Expectation, Scenario
 
@@ -82,39 +85,84 @@ def event_time(rec: Recording, scn: Scenario, after: float | str) -> float | Non
     return window.start_s if kind == "fault" else window.end_s
 
 
-def _fmt(x: float) -> str:
-    return "no value" if math.isnan(x) else f"{x:.4g}"
+def _fmt(x: float, lo: float = -math.inf, hi: float = math.inf) -> str:
+    """``x`` with 6 significant digits, or all of them where 6 would hide which side of a bound it is."""
+    if math.isnan(x):
+        return "no value"
+    short = f"{x:.6g}"
+    inside = lo - EPS <= x <= hi + EPS
+    return short if (lo - EPS <= float(short) <= hi + EPS) == inside else repr(x)
+
+
+def _indicated(rec: Recording, name: str, rows: slice) -> list[Indication | None]:
+    """The J1939 indications a bus or status signal showed on ``rows`` (None where it had a value)."""
+    if name.startswith(("bus.", "status.")):
+        return rec.indications(name)[rows]
+    return [None] * len(range(*rows.indices(rec.n_rows)))
+
+
+def _first_outside(rec: Recording, rows: slice, v: np.ndarray, lo: float, hi: float) -> str:
+    """Where the values first leave [lo, hi] (or have none): '; first at t s'."""
+    bad = np.flatnonzero(~((v >= lo - EPS) & (v <= hi + EPS)))
+    if not bad.size:
+        return ""
+    return f"; first outside at {(rows.indices(rec.n_rows)[0] + int(bad[0])) * rec.frame_s:g} s"
 
 
 def _within(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     rows = _rows(rec, e.args)
+    if "indicator" in e.args:
+        return _shows(rec, e, rows)
     lo, hi = e.args.get("min", -math.inf), e.args.get("max", math.inf)
     if "equals" in e.args:
         lo = hi = e.args["equals"]
-    parts, ok = [], True
+    parts, ok, first = [], True, ""
     for name in e.args["signals"]:
         v = rec.column(name)[rows]
-        vmin, vmax = (float(np.min(v)), float(np.max(v))) if v.size else (math.nan, math.nan)
-        good = v.size > 0 and not np.any(np.isnan(v)) and vmin >= lo - EPS and vmax <= hi + EPS
+        shown = {i.value for i in _indicated(rec, name, rows) if i is not None}
+        finite = v[~np.isnan(v)]
+        vmin, vmax = (float(np.min(finite)), float(np.max(finite))) if finite.size else (math.nan, math.nan)
+        good = v.size > 0 and finite.size == v.size and vmin >= lo - EPS and vmax <= hi + EPS
         ok &= good
-        parts.append(f"{name} {_fmt(vmin)}" + ("" if vmin == vmax else f"..{_fmt(vmax)}"))
+        text = f"{name} {_fmt(vmin, lo, hi)}" + ("" if vmin == vmax else f"..{_fmt(vmax, lo, hi)}")
+        if shown:  # never a pass: the sensor said it has no value
+            text += f" and J1939 {' and '.join(sorted(shown))}"
+        parts.append(text)
+        if not good and not first:
+            first = _first_outside(rec, rows, v, lo, hi)
     if "equals" in e.args:
         bound = f"= {e.args['equals']:g}"
     else:
         bound = f"[{'' if lo == -math.inf else f'{lo:g}'}, {'' if hi == math.inf else f'{hi:g}'}]"
-    return ok, ", ".join(parts) + _where(e.args), bound + _where(e.args)
+    return ok, ", ".join(parts) + _where(e.args) + first, bound + _where(e.args)
+
+
+def _shows(rec: Recording, e: Expectation, rows: slice) -> tuple[bool, str, str]:
+    """``indicator:``: the signal sends that J1939 indication on every row (and no value)."""
+    want = e.args["indicator"]
+    parts, ok = [], True
+    for name in e.args["signals"]:
+        shown = _indicated(rec, name, rows)
+        good = bool(shown) and all(i is not None and i.value == want for i in shown)
+        ok &= good
+        kinds = sorted({"a value" if i is None else i.value for i in shown})
+        parts.append(f"{name} {' and '.join(kinds) or 'nothing'}")
+    return ok, ", ".join(parts) + _where(e.args), f"J1939 {want}{_where(e.args)}"
 
 
 def _never_exceeds(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     rows = _rows(rec, e.args)
-    worst, ok, who = -math.inf, True, ""
+    worst, ok, who, first = -math.inf, True, "", ""
     for name in e.args["signals"]:
         v = rec.column(name)[rows]
         m = float(np.max(v)) if v.size else math.nan
         ok &= not math.isnan(m) and m <= e.args["max"] + EPS
         if math.isnan(m) or m > worst:
             worst, who = m, name
-    return ok, f"max {_fmt(worst)} ({who}){_where(e.args)}", f"<= {e.args['max']:g}{_where(e.args)}"
+            first = _first_outside(rec, rows, v, -math.inf, e.args["max"])
+    hi = e.args["max"]
+    measured = f"max {_fmt(worst, -math.inf, hi)} ({who}){_where(e.args)}{first}"
+    return ok, measured, f"<= {hi:g}{_where(e.args)}"
 
 
 def _crossing(t: np.ndarray, v: np.ndarray, start: int, level: float, rising: bool) -> float | None:

@@ -1,0 +1,84 @@
+"""Verdicts that cannot mislead: a J1939 indicator is never a pass unless asked for, measured values
+keep the digits that decide, and a failure says when it began."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from emulator.scenario.loader import load_scenario
+from emulator.scenario.runner import run_offline
+
+HEAD = """\
+name: verdicts
+description: probe
+duration_s: 3.0
+demand:
+  breakpoints: "0:0,0.5:0,0.6:60,3:60"
+"""
+
+
+def _result(tmp_path, faults: str, expect: str):
+    path = tmp_path / "v.yaml"
+    path.write_text(HEAD + textwrap.dedent(faults) + textwrap.dedent(expect))
+    return run_offline(load_scenario(path))
+
+
+def _run(tmp_path, faults: str, expect: str):
+    return {v.id: v for v in _result(tmp_path, faults, expect).verdicts}
+
+
+def test_an_error_indicator_never_passes_a_bound(tmp_path):
+    v = _run(tmp_path, """\
+        faults:
+          - {id: err, kind: sensor_error, sensor: pk4, start: 2.0}
+        """, """\
+        expect:
+          - {id: bound, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, min: 250, during: [2.5, 3.0]}
+          - {id: asked, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, indicator: error,
+             during: [2.5, 3.0]}
+          - {id: before, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, min: 250, during: [1.5, 1.9]}
+        """)  # fmt: skip
+    assert not v["bound"].passed and "J1939 error" in v["bound"].measured
+    assert v["asked"].passed and v["before"].passed
+
+
+def test_measured_values_keep_the_digits_that_decide(tmp_path):
+    v = _run(tmp_path, """\
+        faults:
+          - {id: stuck, kind: sensor_stuck, sensor: pk1, value: 300.000001, start: 1.0}
+        """, """\
+        expect:
+          - {id: hair, kind: within, signal: sensor.pk1, max: 300, during: [2.0, 3.0]}
+        """)  # fmt: skip
+    assert not v["hair"].passed
+    assert "300.000001" in v["hair"].measured  # 6 significant digits would say 300, inside the bound
+
+
+def test_a_failure_gives_the_time_of_the_first_violation(tmp_path):
+    result = _result(tmp_path, "", """\
+        expect:
+          - {id: low, kind: within, signal: pk1_kpa, max: 100, during: [0.0, 3.0]}
+          - {id: never, kind: never_exceeds, signal: pk3_kpa, max: 100}
+        """)  # fmt: skip
+    rec = result.recording
+    for verdict, signal in zip(result.verdicts, ("pk1_kpa", "pk3_kpa"), strict=True):
+        assert not verdict.passed
+        first = int((rec.column(signal) > 100 + 1e-9).argmax())  # the first row above the bound
+        assert f"first outside at {first * rec.frame_s:g} s" in verdict.measured
+
+
+@pytest.mark.parametrize(("expect", "message"), [
+    ("{id: e, kind: within, signal: pk1_kpa, indicator: error}", "indicators are sent on the bus"),
+    ("{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: error, min: 1}",
+     "give indicator alone"),
+    ("{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: broken}", "expected one of"),
+])  # fmt: skip
+def test_indicator_mistakes_are_refused(tmp_path, expect, message):
+    from emulator.scenario.document import ScenarioError
+
+    path = tmp_path / "v.yaml"
+    path.write_text(HEAD + f"expect:\n  - {expect}\n")
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)
