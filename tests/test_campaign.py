@@ -90,3 +90,12 @@ def test_campaign_cli_table_junit_and_exit_status(tmp_path):
     assert "FAIL     chamber-leak[long_pipe_m=5,fault=leak-rl]/s4-holds" in result.stdout
     root = ET.parse(tmp_path / "c.xml").getroot()
     assert root.get("name") == "small" and len(root.findall("./testsuite")) == 8
+
+
+def test_a_bad_fault_of_the_campaign_names_the_campaign_file_and_line(tmp_path):
+    camp = tmp_path / "camp.yaml"
+    camp.write_text(f"name: bad\nscenarios: [{REPO / 'scenarios' / 'chamber_leak.yaml'}]\nmatrix:\n"
+                    "  faults:\n    - none\n    - {kind: leak, at: pk7, diameter_mm: 2}\n")  # fmt: skip
+    with pytest.raises(ScenarioError) as info:
+        load_campaign(camp)
+    assert f"{camp}:6: matrix.faults[1].at: 'pk7': expected one of" in str(info.value)

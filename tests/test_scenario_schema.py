@@ -37,6 +37,15 @@ def _error(tmp_path: Path, text: str) -> str:
     return str(info.value).replace(str(path), "s.yaml")
 
 
+def test_a_parameter_outside_the_validity_range_names_the_file_once_and_the_key_that_forces_it(tmp_path):
+    text = GOOD.replace("duration_s: 2.0\n", "duration_s: 2.0\nparameters:\n  long_pipe_m: 12\n")
+    message = _error(tmp_path, text)
+    assert message.count("s.yaml") == 1 and message.startswith("s.yaml:5: parameters.long_pipe_m: ")
+    assert "force: true" in message and "--force" not in message and "force=True" not in message
+    text = text.replace("parameters:", "force: true\nparameters:")
+    assert load_scenario(_write(tmp_path, text)).params.si("pipes.pipe5_length") == 12.0
+
+
 def test_within_takes_equals_as_documented(tmp_path):
     text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
                         "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}")  # fmt: skip

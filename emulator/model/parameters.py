@@ -70,8 +70,15 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
-def _check_bounds(name: str, spec: Spec, si: float, unit: str, origin: str, force: bool) -> bool:
-    """Raise ParameterError if ``si`` is out of bounds; return True if a soft bound was forced."""
+#: How to use a value outside the validity range, by default (the command line's option).
+FORCE_HINT = "--force"
+
+
+def _check_bounds(name: str, spec: Spec, si: float, unit: str, origin: str, force: bool,
+                  force_hint: str = FORCE_HINT) -> bool:  # fmt: skip
+    """Raise ParameterError if ``si`` is out of bounds; return True if a soft bound was forced.
+
+    ``force_hint``: what the caller's user writes to accept a value outside the validity range."""
     where = _where(origin, name)
     if not math.isfinite(si):
         raise ParameterError(f"{where} = {si} is not a finite number")
@@ -92,7 +99,7 @@ def _check_bounds(name: str, spec: Spec, si: float, unit: str, origin: str, forc
             raise ParameterError(
                 f"{where} = {show} {unit} is outside the model's validity range "
                 f"{bound(soft_lo or 0.0)} to {bound(soft_hi or math.inf)} (paper: long pipes "
-                f"5-10 m); pass force=True / --force to use it anyway"
+                f"5-10 m); {force_hint} uses it anyway"
             )
         return True
     return False
@@ -238,6 +245,7 @@ def apply_overrides(
     *,
     force: bool = False,
     source: str = "override",
+    force_hint: str = FORCE_HINT,
 ) -> ParameterSet:
     """Apply ``{name: value}``; names are ``section.key`` or a unique key.
 
@@ -256,7 +264,7 @@ def apply_overrides(
         spec = SCHEMA[section][key]
         number, unit = _parse_override(name, value, values[name], spec.dimension)
         si = to_si(number, unit, spec.dimension)
-        if _check_bounds(name, spec, si, unit, source, force):
+        if _check_bounds(name, spec, si, unit, source, force, force_hint):
             forced.add(name)
         else:
             forced.discard(name)

@@ -37,6 +37,8 @@ class Case:
     overrides: tuple[tuple[str, Any], ...] = ()
     fault: dict[str, Any] | None = None
     force: bool = False
+    #: Where the campaign gave the fault (its file and line), for errors about it.
+    fault_origin: tuple[Path, int, tuple] | None = None
 
     def scenario(self) -> Scenario:
         doc = load(self.file)
@@ -48,10 +50,13 @@ class Case:
             data["parameters"] = {**(data.get("parameters") or {}), **dict(self.overrides)}
         if self.force:
             data["force"] = True
+        origins = {}
         if self.fault is not None:
             data["faults"] = [*(data.get("faults") or []), dict(self.fault)]
+            if self.fault_origin is not None:
+                origins[("faults", len(data["faults"]) - 1)] = self.fault_origin
         try:
-            return parse(Document(doc.file, data, doc.lines))
+            return parse(Document(doc.file, data, doc.lines, origins))
         except ScenarioError as exc:
             raise ScenarioError(f"campaign case {self.name}: {exc}") from None
 
@@ -123,14 +128,15 @@ def load_campaign(path: str | Path) -> Campaign:
         if not values:
             raise r.fail(("matrix", "parameters", key), "expected at least one value")
         axes.append((key, values))
-    faults: list[dict[str, Any] | None] = [None]
+    faults: list[tuple[dict[str, Any] | None, tuple[Path, int, tuple] | None]] = [(None, None)]
     if "faults" in matrix:
         faults = []
         for i, f in enumerate(r.items(matrix["faults"], ("matrix", "faults"), "faults (or none)")):
             if f == "none" or f is None:
-                faults.append(None)
+                faults.append((None, None))
             elif isinstance(f, dict):
-                faults.append(f)
+                at = ("matrix", "faults", i)
+                faults.append((f, (doc.file, doc.line(at), at)))
             else:
                 raise r.fail(("matrix", "faults", i), f"{show(f)}: expected a fault mapping or none")
     cases: list[Case] = []
@@ -139,12 +145,12 @@ def load_campaign(path: str | Path) -> Campaign:
         base_name = base.get("name", file.stem) if isinstance(base, dict) else file.stem
         for combo in itertools.product(*(values for _, values in axes)):
             overrides = tuple(zip((k for k, _ in axes), combo, strict=True))
-            for fault in faults:
+            for fault, origin in faults:
                 labels = [f"{k.rsplit('.', 1)[-1]}={_value_text(v)}" for k, v in overrides]
                 if "faults" in matrix:
                     labels.append(f"fault={_fault_label(fault)}")
                 case_name = f"{base_name}[{','.join(labels)}]" if labels else str(base_name)
-                cases.append(Case(case_name, file, overrides, fault, force))
+                cases.append(Case(case_name, file, overrides, fault, force, origin))
     seen: set[str] = set()
     for case in cases:
         if case.name in seen:

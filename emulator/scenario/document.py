@@ -34,6 +34,9 @@ class Document:
     file: Path
     data: object
     lines: dict[Path_, int] = field(default_factory=dict)
+    #: Parts of the data that came from another file (a campaign's fault added to a scenario):
+    #: key path -> (that file, its line, the key path there). Errors under such a path name those.
+    origins: dict[Path_, tuple[Path, int, Path_]] = field(default_factory=dict)
 
     def line(self, path: Path_) -> int:
         """The line of ``path``, or of its nearest ancestor that has one."""
@@ -41,8 +44,17 @@ class Document:
             path = path[:-1]
         return self.lines.get(path, 1)
 
+    def where(self, path: Path_) -> tuple[Path, int, Path_]:
+        """The file, line and key path that ``path`` came from."""
+        for k in range(len(path), 0, -1):
+            if path[:k] in self.origins:
+                file, line, there = self.origins[path[:k]]
+                return file, line, (*there, *path[k:])
+        return self.file, self.line(path), path
+
     def error(self, path: Path_, message: str) -> ScenarioError:
-        return ScenarioError(f"{self.file}:{self.line(path)}: {path_text(path)}: {message}")
+        file, line, shown = self.where(path)
+        return ScenarioError(f"{file}:{line}: {path_text(shown)}: {message}")
 
     def relative(self, name: str) -> Path:
         """A file named in the scenario, relative to the scenario's folder."""

@@ -37,6 +37,8 @@ TOP_KEYS = (
 REQUIRED_KEYS = ("name", "description", "duration_s", "demand", "expect")
 #: ``parameters: {long_pipe_m: ...}`` sets these four at once, as ``--long-pipe-m`` does.
 LONG_PIPE_LENGTHS = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
+#: How a scenario accepts a parameter outside the model's validity range.
+FORCE_HINT = "the scenario's top-level key force: true"
 #: The longest run a scenario may ask for [s].
 MAX_DURATION_S = 3600
 
@@ -69,9 +71,11 @@ def parse(doc: Document, base: ParameterSet | None = None,
             expanded[target] = (key, val)
     for target, (key, val) in expanded.items():
         try:
-            params = parameters.apply_overrides(params, {target: val}, force=force, source=str(doc.file))
+            params = parameters.apply_overrides(
+                params, {target: val}, force=force, source=f"parameters.{key}", force_hint=FORCE_HINT
+            )
         except ParameterError as exc:
-            raise r.fail(("parameters", key), str(exc)) from None
+            raise r.fail(("parameters", key), str(exc).removeprefix(f"parameters.{key}: ")) from None
     drained: tuple[str, ...] = ()
     if "initial" in top:
         init = r.mapping(top["initial"], ("initial",), ("drained",))
