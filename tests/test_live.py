@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import random
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -177,13 +178,27 @@ def test_other_commands_still_end_on_sigterm():
     assert proc.returncode == -signal.SIGTERM
 
 
-def test_missing_vcan_says_how_to_create_it():
+def _kernel_has_can() -> bool:
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+    except OSError:
+        return False
+    return True
+
+
+def test_missing_vcan_says_how_to_create_it_or_what_to_use_instead():
+    """With CAN in the kernel: how to create the interface; without (as here): that none can be made."""
     channel = "vcannope9"
     proc = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "socketcan", "--channel",
                            channel, "--duration", "1"], capture_output=True, text=True, cwd=REPO,
                           env={**os.environ, "CAN_INTERFACE": "", "CAN_CHANNEL": ""})  # fmt: skip
     assert proc.returncode == 2
-    assert f"ip link add dev {channel} type vcan; ip link set up {channel}" in proc.stderr
+    create = f"ip link add dev {channel} type vcan; ip link set up {channel}"
+    if _kernel_has_can():
+        assert create in proc.stderr
+    else:
+        assert "this kernel has no CAN support, so no vcan interface can be made here" in proc.stderr
+        assert create not in proc.stderr
     assert "--interface udp_multicast --channel 239.74.163.2" in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
 

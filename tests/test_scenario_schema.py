@@ -46,6 +46,11 @@ def test_a_parameter_outside_the_validity_range_names_the_file_once_and_the_key_
     assert load_scenario(_write(tmp_path, text)).params.si("pipes.pipe5_length") == 12.0
 
 
+def test_the_description_is_optional_as_in_a_campaign(tmp_path):
+    scn = load_scenario(_write(tmp_path, GOOD.replace("description: a probe\n", "")))
+    assert scn.description == ""
+
+
 def test_within_takes_equals_as_documented(tmp_path):
     text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
                         "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}")  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +37,17 @@ def load(path: str | Path | None = None) -> cantools.database.can.Database:
         db = cantools.database.load_file(str(path), strict=True)
     except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
         raise DbcError(f"{path}: cannot load the DBC: {exc}") from None
+    _PATHS[db] = path
     return db
+
+
+#: Where each loaded database came from (cantools' Database has no field for it), for errors.
+_PATHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def path_of(db: cantools.database.can.Database) -> str:
+    """The file ``db`` was loaded from, for messages ("the DBC" if it was not loaded here)."""
+    return str(_PATHS.get(db, "the DBC"))
 
 
 @dataclass(frozen=True)
@@ -80,7 +91,7 @@ def message(db: cantools.database.can.Database, name: str) -> Message:
     try:
         return db.get_message_by_name(name)
     except KeyError:
-        raise DbcError(f"the DBC has no message {name}") from None
+        raise DbcError(f"{path_of(db)}: the DBC has no message {name}") from None
 
 
 def pgn_of(msg: Message) -> int:

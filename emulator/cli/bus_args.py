@@ -53,13 +53,17 @@ def open_bus(ns: argparse.Namespace, **kwargs: object) -> can.BusABC:
         )
         hint = ""
         if ns.interface == "socketcan":
-            code = getattr(exc, "errno", None)
-            if code == errno.EAFNOSUPPORT:
-                hint = " (this kernel has no CAN support)"
-            hint += (
-                f"; create {ns.channel} with `ip link add dev {ns.channel} type vcan; "
-                f"ip link set up {ns.channel}`, or use --interface udp_multicast --channel {UDP_GROUP}"
-            )
+            if getattr(exc, "errno", None) == errno.EAFNOSUPPORT:  # no AF_CAN: no vcan can be made either
+                hint = (
+                    "; this kernel has no CAN support, so no vcan interface can be made here: use "
+                    f"--interface udp_multicast --channel {UDP_GROUP} (across processes) or "
+                    "--interface virtual"
+                )
+            else:
+                hint = (
+                    f"; create {ns.channel} with `ip link add dev {ns.channel} type vcan; "
+                    f"ip link set up {ns.channel}`, or use --interface udp_multicast --channel {UDP_GROUP}"
+                )
         raise BusError(f"cannot open {ns.interface} bus {ns.channel}: {exc}{hint}") from None
 
 

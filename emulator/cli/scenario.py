@@ -43,7 +43,17 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_do_scenario)
 
 
+#: The bus options (python-can's), which only a --live run uses.
+BUS_OPTIONS = {"interface": "-i/--interface", "channel": "-c/--channel", "bitrate": "-b/--bitrate",
+               "bus_kwargs": "--bus-kwargs", "fd": "--fd", "data_bitrate": "--data-bitrate",
+               "timing": "--timing"}  # fmt: skip
+
+
 def _do_scenario(args: argparse.Namespace) -> int:
+    given = [flag for attr, flag in BUS_OPTIONS.items() if getattr(args, attr, None) not in (None, False)]
+    if given and not args.live:
+        raise ValueError(f"{', '.join(given)}: bus options are for --live runs; offline, a scenario runs in "
+                         "simulated time on no bus (add --live, or leave them out)")  # fmt: skip
     scenarios = [load_scenario(path) for path in args.paths]  # all validated before any runs
     names = [s.name for s in scenarios]
     dupes = sorted({n for n in names if names.count(n) > 1})

@@ -125,7 +125,8 @@ def kinds(messages: tuple[str, ...]) -> dict[str, Kind]:
              (Param("chamber", "choice", REQUIRED, choices=(1, 2, 3, 4)),),
              pneumatic.BrokenSpring, 7, target="chamber"),
         Kind("sensor_stuck", Seam.SENSORS, "reads a constant (the reading at its start, or value)",
-             (_sensor_param(), Param("value", "float", None, low=-1e4, high=1e4)),
+             (_sensor_param(), Param("value", "float", None, low=-1e4, high=1e4,
+                                     doc="the reading at the fault's start")),
              sensor.Stuck, 20, target="sensor", value="value", scale=0.1),
         Kind("sensor_offset", Seam.SENSORS, "adds a constant",
              (_sensor_param(), Param("offset", "float", REQUIRED, low=-1e4, high=1e4)),
@@ -195,7 +196,12 @@ def describe(dtc_line: Callable[[str, tuple], str] | None = None) -> str:
     for k in CATALOGUE.values():
         lines.append(f"{k.name} [{k.seam}]: {k.doc}")
         for p in k.params:
-            default = "" if p.default is REQUIRED else f", default {p.default}"
+            if p.default is REQUIRED:
+                default = ""
+            elif p.default is None:
+                default = f", default: {p.doc}" if p.doc else ", optional"
+            else:
+                default = f", default {p.default}"
             lines.append(f"    {p.name}: {p.expected()}{default}")
         control = [f"Kind {k.code}"]
         if k.target is not None:

@@ -37,12 +37,18 @@ class Param:
             return "true or false"
         what = "a number" if self.kind == "float" else "an integer"
         if self.low is not None and self.high is not None:
-            what += f" from {self.low:g} to {self.high:g}"
+            what += f" from {self._show(self.low)} to {self._show(self.high)}"
         elif self.low is not None:
-            what += f" >= {self.low:g}"
+            what += f" >= {self._show(self.low)}"
         elif self.high is not None:
-            what += f" <= {self.high:g}"
+            what += f" <= {self._show(self.high)}"
         return what + (f" {self.unit}" if self.unit else "")
+
+    def _show(self, x: float) -> str:
+        """A bound as a user types it: integers whole (0x1FFFFFFF for identifiers), numbers as %g."""
+        if self.kind == "int":
+            return f"{int(x):#x}" if x >= 1 << 16 else str(int(x))
+        return f"{x:g}"
 
     def check(self, value: Any) -> Any:
         """``value`` as this parameter's type; :class:`FaultError` if it is not one."""

@@ -34,7 +34,8 @@ TOP_KEYS = (
     "faults",
     "expect",
 )
-REQUIRED_KEYS = ("name", "description", "duration_s", "demand", "expect")
+#: As in a campaign file, the description is optional.
+REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
 #: ``parameters: {long_pipe_m: ...}`` sets these four at once, as ``--long-pipe-m`` does.
 LONG_PIPE_LENGTHS = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
 #: How a scenario accepts a parameter outside the model's validity range.
@@ -53,7 +54,9 @@ def parse(doc: Document, base: ParameterSet | None = None,
     for key in REQUIRED_KEYS:
         r.required(top, key, ())
     name = r.text(top["name"], ("name",), NAME, f"a name of {NAME_TEXT}")
-    description = r.text(top["description"], ("description",), what="a description")
+    description = ""
+    if "description" in top:
+        description = r.text(top["description"], ("description",), what="a description")
     duration = r.number(top["duration_s"], ("duration_s",), low=0, high=MAX_DURATION_S, unit="s",
                         strict_low=True)  # fmt: skip
     frames = duration / timeline.FRAME_S

@@ -8,6 +8,7 @@ The ``.log`` is in candump -L format with simulated time as the timestamp, so
 from __future__ import annotations
 
 import csv
+import textwrap
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -134,8 +135,12 @@ def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     widths = [min(max(len(row[i]) for row in rows), cap) for i, cap in enumerate((7, 90, 60, 44))]
     lines = []
     for k, row in enumerate(rows):
-        cells = [c if len(c) <= w else c[: w - 1] + "…" for c, w in zip(row, widths, strict=True)]
-        lines.append("  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip())
+        # a long cell goes on in its own column on the lines below: nothing is cut off
+        cells = [textwrap.wrap(c, w, break_on_hyphens=False) or [""]
+                 for c, w in zip(row, widths, strict=True)]  # fmt: skip
+        for j in range(max(len(c) for c in cells)):
+            parts = [(c[j] if j < len(c) else "").ljust(w) for c, w in zip(cells, widths, strict=True)]
+            lines.append("  ".join(parts).rstrip())
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
     n = sum(len(r.verdicts) for r in results)
