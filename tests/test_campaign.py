@@ -99,3 +99,20 @@ def test_a_bad_fault_of_the_campaign_names_the_campaign_file_and_line(tmp_path):
     with pytest.raises(ScenarioError) as info:
         load_campaign(camp)
     assert f"{camp}:6: matrix.faults[1].at: 'pk7': expected one of" in str(info.value)
+
+
+def test_the_documented_campaign_is_the_bundled_one_and_says_it_fails_by_design():
+    import yaml
+
+    doc = (REPO / "docs" / "scenarios.md").read_text()
+    section = doc.split("The bundled `campaigns/pipes_and_leak.yaml`, as it is:")[1]
+    block = section.split("```yaml")[1].split("```")[0]
+    shown = yaml.safe_load(block)
+    bundled = yaml.safe_load((REPO / "campaigns" / "pipes_and_leak.yaml").read_text())
+    assert {k: shown[k] for k in ("name", "scenarios", "matrix")} == {
+        k: bundled[k] for k in ("name", "scenarios", "matrix")
+    }
+    c = load_campaign(REPO / "campaigns" / "pipes_and_leak.yaml")
+    results = run_local(c.cases, workers=2)
+    failed = sum(not v.passed for r in results for v in r.verdicts)
+    assert failed == 4 and "four fail" in doc and "It exits 1, by design" in doc
