@@ -25,7 +25,8 @@ import numpy as np
 
 GROUP = "239.74.163.2"
 REPO = Path(__file__).resolve().parents[1]
-SUMMARY = re.compile(r"(\d+) ticks; period deviation p50 ([\d.]+) ms, p99 ([\d.]+) ms, max ([\d.]+) ms; "
+SUMMARY = re.compile(r"(\d+) ticks; period deviation p50 ([\d.]+) ms, p99 ([\d.]+) ms, "
+                     r"p99.9 [\d.]+ ms, max ([\d.]+) ms; "
                      r"(\d+) overruns; (\d+) frames sent, (\d+) received")  # fmt: skip
 FLOOD = """
 import can, random, sys, time

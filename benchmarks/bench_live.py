@@ -19,6 +19,7 @@ import json
 import random
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -85,21 +86,45 @@ def _figures(t: list[float]) -> tuple[float, float, float]:
     return float(np.median(dev)), float(np.percentile(dev, 99)), float(dev.max())
 
 
+#: Seconds between two samples of the emulator's resident memory.
+RSS_EVERY_S = 10.0
+
+
+def _sample_rss(proc: subprocess.Popen, out: list[tuple[float, float]]) -> None:
+    """(seconds since the start, VmRSS [MB]) of ``proc`` every RSS_EVERY_S until it ends."""
+    t0 = time.monotonic()
+    status = Path(f"/proc/{proc.pid}/status")
+    while proc.poll() is None:
+        time.sleep(RSS_EVERY_S)
+        try:
+            line = next(x for x in status.read_text().splitlines() if x.startswith("VmRSS:"))
+        except (OSError, StopIteration):
+            return
+        out.append((time.monotonic() - t0, int(line.split()[1]) / 1024))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--soak", type=float, metavar="S",
+                    help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.role:
         {"receiver": receiver, "driver": driver, "periodic": periodic}[args.role](args.port, args.seconds)
         return
+    if args.soak:
+        args.seconds = args.soak
     port = random.randint(40000, 59999)
     me = [sys.executable, __file__, "--port", str(port)]
     emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
                             "--channel", GROUP, "--bus-kwargs", f"port={port}"],
                            stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
     print(emu.stdout.readline().strip())  # compiled and on the bus
+    rss: list[tuple[float, float]] = []
+    sampler = threading.Thread(target=_sample_rss, args=(emu, rss), daemon=True)
+    sampler.start()
     margin = 1.0
     rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin)],
                           stdout=subprocess.PIPE, text=True)  # fmt: skip
@@ -127,6 +152,11 @@ def main() -> None:
     )
     account = next((line for line in emu_out if " ticks; " in line), " ".join(emu_out))
     print("emulator's own account: " + account)
+    if len(rss) >= 2:
+        (t0, r0), (t1, r1) = rss[0], rss[-1]
+        slope = (r1 - r0) / max(t1 - t0, 1e-9) * 3600
+        print(f"emulator RSS: {r0:.1f} MB after {t0:.0f} s, {r1:.1f} MB after {t1:.0f} s "
+              f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
     ok = e[1] <= 1.0 and e[2] <= 2.0 and missed_chamber == 0
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 

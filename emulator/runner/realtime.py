@@ -22,11 +22,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import can
-import numpy as np
 
 from emulator.bus.j1939.network import CLAIM_WAIT_S, State
 from emulator.pipeline.tick import Ecu, frames_now, tick
 from emulator.runner import heap
+from emulator.runner.histogram import DeviationHistogram
 
 NS = 1_000_000_000
 #: Sleep until this long before a deadline, then spin. On this machine time.sleep(9 ms) overshot by
@@ -42,10 +42,11 @@ ECHO_MEMORY = 64
 
 @dataclass
 class LoopStats:
-    """What the loop measured: send times [ns] and counters."""
+    """What the loop measured, in fixed memory: the send periods' deviations, and counters."""
 
     period_ns: int
-    send_ns: list[int] = field(default_factory=list)
+    deviations: DeviationHistogram = field(default_factory=DeviationHistogram)
+    last_send_ns: int | None = None
     ticks: int = 0
     overruns: int = 0
     sent: int = 0
@@ -57,18 +58,20 @@ class LoopStats:
     claim_ms: float | None = None  # J1939 address claim to the first 10 ms frame [ms]
     address_lost: bool = False  # another node won our address: Cannot Claim sent, the loop stopped
 
-    def period_deviation_ms(self) -> np.ndarray:
-        """|actual period - nominal period| of consecutive sends [ms]."""
-        t = np.asarray(self.send_ns, dtype=np.int64)
-        return np.abs(np.diff(t) - self.period_ns) / 1e6
+    def sent_at(self, t_ns: int) -> None:
+        """The frames of a period went out at ``t_ns`` (a monotonic clock)."""
+        if self.last_send_ns is not None:
+            self.deviations.record(t_ns - self.last_send_ns - self.period_ns)
+        self.last_send_ns = t_ns
 
     def summary(self) -> str:
-        dev = self.period_deviation_ms()
-        if len(dev) == 0:
+        dev = self.deviations
+        if dev.count == 0:
             return f"{self.ticks} ticks, no periods measured"
         return (
-            f"{self.ticks} ticks; period deviation p50 {np.median(dev):.3f} ms, p99 "
-            f"{np.percentile(dev, 99):.3f} ms, max {dev.max():.3f} ms; {self.overruns} overruns; "
+            f"{self.ticks} ticks; period deviation p50 {dev.percentile_ms(50):.3f} ms, p99 "
+            f"{dev.percentile_ms(99):.3f} ms, p99.9 {dev.percentile_ms(99.9):.3f} ms, max "
+            f"{dev.percentile_ms(100):.3f} ms; {self.overruns} overruns; "
             f"{self.sent} frames sent, {self.received} received, {self.send_errors} send errors, "
             f"{self.receive_errors} receive errors"
             + (f"; {self.log_dropped} log lines dropped (stdout too slow)" if self.log_dropped else "")
@@ -207,7 +210,7 @@ class RealTimeLoop:
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
-            stats.send_ns.append(time.perf_counter_ns())
+            stats.sent_at(time.perf_counter_ns())
             wall = time.time()
             for msg in pending:
                 self._send(stats, msg, wall)
