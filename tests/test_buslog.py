@@ -62,3 +62,12 @@ def test_bad_log_paths_are_refused_naming_the_option(tmp_path):
     r = _run(tmp_path / "x.pcap", "--interface", "udp_multicast", "--channel", "239.74.163.2")
     assert r.returncode == 2 and "unknown log format" in r.stderr
     assert "not properly shut down" not in r.stderr  # the log is checked before the bus is opened
+
+
+def test_a_bad_channel_says_one_thing():
+    r = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel",
+                        "not-a-group", "--duration", "0.1"], capture_output=True, text=True, cwd=REPO,
+                       timeout=120)  # fmt: skip
+    assert r.returncode == 2
+    assert r.stderr.startswith("error: cannot open udp_multicast bus not-a-group")
+    assert "not properly shut down" not in r.stderr and r.stderr.count("\n") == 1

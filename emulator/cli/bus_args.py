@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import errno
+import gc
+import logging
 from collections.abc import Callable
 
 import can
@@ -40,31 +42,48 @@ def _resolve(ns: argparse.Namespace) -> None:
     )
 
 
+class _HalfOpen(logging.Filter):
+    """Drops python-can's "was not properly shut down" of a bus whose constructor failed."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "not properly shut down" not in record.getMessage()
+
+
 def open_bus(ns: argparse.Namespace, **kwargs: object) -> can.BusABC:
     """The bus the options describe; a missing vcan0 gives one line saying what to do."""
     _resolve(ns)
+    # A bus whose constructor fails dies half-built, with its traceback; it never opened, so its
+    # "not properly shut down" is noise beside the one line that says what went wrong.
+    quiet = _HalfOpen()
+    log = logging.getLogger("can.bus")
+    log.addFilter(quiet)
     try:
-        return can.cli.create_bus_from_namespace(ns, **kwargs)
-    except (argparse.ArgumentError, OSError, can.CanError, ValueError, ImportError) as wrapped:
-        exc = (
-            wrapped.__cause__
-            if isinstance(wrapped, argparse.ArgumentError) and wrapped.__cause__
-            else wrapped
-        )
-        hint = ""
-        if ns.interface == "socketcan":
-            if getattr(exc, "errno", None) == errno.EAFNOSUPPORT:  # no AF_CAN: no vcan can be made either
-                hint = (
-                    "; this kernel has no CAN support, so no vcan interface can be made here: use "
-                    f"--interface udp_multicast --channel {UDP_GROUP} (across processes) or "
-                    "--interface virtual"
-                )
-            else:
-                hint = (
-                    f"; create {ns.channel} with `ip link add dev {ns.channel} type vcan; "
-                    f"ip link set up {ns.channel}`, or use --interface udp_multicast --channel {UDP_GROUP}"
-                )
-        raise BusError(f"cannot open {ns.interface} bus {ns.channel}: {exc}{hint}") from None
+        try:
+            return can.cli.create_bus_from_namespace(ns, **kwargs)
+        except (argparse.ArgumentError, OSError, can.CanError, ValueError, ImportError) as wrapped:
+            error = BusError(_explain(ns, wrapped))
+        gc.collect()
+    finally:
+        log.removeFilter(quiet)
+    raise error
+
+
+def _explain(ns: argparse.Namespace, wrapped: BaseException) -> str:
+    exc = wrapped.__cause__ if isinstance(wrapped, argparse.ArgumentError) and wrapped.__cause__ else wrapped
+    hint = ""
+    if ns.interface == "socketcan":
+        if getattr(exc, "errno", None) == errno.EAFNOSUPPORT:  # no AF_CAN: no vcan can be made either
+            hint = (
+                "; this kernel has no CAN support, so no vcan interface can be made here: use "
+                f"--interface udp_multicast --channel {UDP_GROUP} (across processes) or "
+                "--interface virtual"
+            )
+        else:
+            hint = (
+                f"; create {ns.channel} with `ip link add dev {ns.channel} type vcan; "
+                f"ip link set up {ns.channel}`, or use --interface udp_multicast --channel {UDP_GROUP}"
+            )
+    return f"cannot open {ns.interface} bus {ns.channel}: {exc}{hint}"
 
 
 def whole_number(low: int, high: int, what: str, example: str) -> Callable[[str], int]:
