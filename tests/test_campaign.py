@@ -1,10 +1,12 @@
 """Campaigns: the matrix expands into cases, validated up front; local processes and a Dask
-LocalCluster give the same verdicts."""
+cluster of its own processes give the same verdicts."""
 
 from __future__ import annotations
 
+import random
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -72,12 +74,55 @@ def test_local_run_judges_every_case(local_results):
     assert not {v.id: v for v in leak.verdicts}["s4-holds"].passed
 
 
-def test_dask_local_cluster_gives_the_same_verdicts(local_results):
+def _wait_for_port(port: int, proc: subprocess.Popen, seconds: float = 60.0) -> None:
+    import socket
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, "the Dask scheduler ended"
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"no Dask scheduler on port {port}")
+
+
+def test_a_real_dask_cluster_gives_the_same_verdicts(local_results, tmp_path):
+    """A scheduler and a worker as processes of their own, started in another folder, as a cluster is:
+    the cases reach them self-contained (no scenario file is read there)."""
     c, local = local_results
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None)
-    with cluster, distributed.Client(cluster) as client:
-        on_dask = run_dask(c.cases, client)
+    port = random.randint(40000, 59999)
+    dask = Path(sys.executable).with_name("dask")
+    far = tmp_path / "elsewhere"
+    far.mkdir()
+    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                  "--no-dashboard"], cwd=far, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)  # fmt: skip
+    worker = None
+    try:
+        _wait_for_port(port, scheduler)
+        worker = subprocess.Popen([str(dask), "worker", f"tcp://127.0.0.1:{port}", "--nworkers", "2",
+                                   "--nthreads", "1", "--no-dashboard"], cwd=far, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)  # fmt: skip
+        with distributed.Client(f"tcp://127.0.0.1:{port}", timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            on_dask = run_dask(c.cases, client)
+    finally:
+        for proc in (worker, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=60)
     assert verdict_table(on_dask) == verdict_table(local)
+
+
+def test_a_worker_with_other_sources_is_refused(local_results):
+    from dataclasses import replace
+
+    from emulator.scenario.campaign import jobs, run_case
+
+    job = replace(jobs(local_results[0].cases[:1])[0], sources="0.0.9+000000000000")
+    with pytest.raises(RuntimeError, match=r"runs emulator 0\.1\.0\+\w+, the client 0\.0\.9"):
+        run_case(job)
 
 
 def test_campaign_cli_table_junit_and_exit_status(tmp_path):

@@ -11,6 +11,7 @@ verdicts. A case's name says what it varies:
 from __future__ import annotations
 
 import copy
+import hashlib
 import itertools
 import os
 from collections.abc import Callable, Iterable
@@ -160,14 +161,48 @@ def load_campaign(path: str | Path) -> Campaign:
     return Campaign(name, str(description), doc.file, cases)
 
 
-def run_case(case: Case) -> CaseResult:
+@dataclass(frozen=True)
+class Job:
+    """A case as a worker gets it: self-contained, parsed on the client (the scenario with its demand
+    data and parameter set as data: no file is read on the worker), and the client's sources."""
+
+    name: str
+    file: Path
+    scenario: Scenario
+    sources: str
+
+
+def jobs(cases: Iterable[Case]) -> list[Job]:
+    key = sources_key()
+    return [Job(case.name, case.file, case.scenario(), key) for case in cases]
+
+
+def sources_key() -> str:
+    """The emulator's version and a digest of every source file of the package it runs."""
+    import emulator
+
+    root = Path(emulator.__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return f"{emulator.__version__}+{digest.hexdigest()[:12]}"
+
+
+def run_case(job: Job) -> CaseResult:
     """Run one case offline (in a worker process or on a Dask worker)."""
     from emulator.scenario.runner import run_offline
 
-    scn = case.scenario()
-    result = run_offline(scn)
-    verdicts = [replace(v, scenario=case.name) for v in result.verdicts]
-    return CaseResult(CaseInfo(case.name, case.file, scn.duration_s), verdicts, result.wall_s, result.log)
+    here = sources_key()
+    if here != job.sources:
+        import socket
+
+        raise RuntimeError(f"worker {socket.gethostname()} runs emulator {here}, the client {job.sources}: "
+                           "install the same version on every worker")  # fmt: skip
+    result = run_offline(job.scenario)
+    verdicts = [replace(v, scenario=job.name) for v in result.verdicts]
+    info = CaseInfo(job.name, job.file, job.scenario.duration_s)
+    return CaseResult(info, verdicts, result.wall_s, result.log)
 
 
 def run_local(cases: list[Case], workers: int | None = None,
@@ -180,7 +215,7 @@ def run_local(cases: list[Case], workers: int | None = None,
     results: list[CaseResult | None] = [None] * len(cases)
     context = multiprocessing.get_context("spawn")  # no fork of a process that has threads and LLVM
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(run_case, case): i for i, case in enumerate(cases)}
+        futures = {pool.submit(run_case, job): i for i, job in enumerate(jobs(cases))}
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             if progress is not None:
@@ -198,7 +233,7 @@ def run_dask(cases: list[Case], address: Any,
     own = not hasattr(address, "submit")
     client = Client(address) if own else address
     try:
-        futures = client.map(run_case, cases, pure=False)
+        futures = client.map(run_case, jobs(cases), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[CaseResult | None] = [None] * len(cases)
         for future in as_completed(futures):
