@@ -51,6 +51,21 @@ def test_the_description_is_optional_as_in_a_campaign(tmp_path):
     assert scn.description == ""
 
 
+def test_pressures_in_psi(tmp_path):
+    from emulator.model.units import PSI_PA
+
+    text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
+                        "{id: e, kind: within, signal: pk1_kpa, min: '60 psi', max: '7 bar'}")  # fmt: skip
+    text = text.replace("duration_s: 2.0\n", "duration_s: 2.0\nparameters:\n  supply.p_s: 100 psi\n")
+    scn = load_scenario(_write(tmp_path, text))
+    assert scn.expectations[0].args["min"] == pytest.approx(60 * PSI_PA / 1e3)  # 413.685 kPa
+    assert scn.expectations[0].args["max"] == pytest.approx(700.0)
+    assert scn.params.si("supply.p_s") == pytest.approx(100 * PSI_PA)
+    assert pytest.approx(6894.757293168) == PSI_PA  # the definition: 0.45359237 kg g0 per (0.0254 m)^2
+    bad = GOOD.replace("signal: pk1_kpa, min: 0}", "signal: x1_mm, min: '60 psi'}")
+    assert "expected a number" in _error(tmp_path, bad)
+
+
 def test_within_takes_equals_as_documented(tmp_path):
     text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
                         "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}")  # fmt: skip

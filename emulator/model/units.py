@@ -7,6 +7,10 @@ dimension. Values are converted to SI on load. There are no offset units
 
 from __future__ import annotations
 
+#: One pound-force per square inch [Pa]: 0.45359237 kg x 9.80665 m/s^2 / (0.0254 m)^2 (FMVSS 121 is
+#: written in psi).
+PSI_PA = 0.45359237 * 9.80665 / 0.0254**2
+
 # dimension -> {unit spelling: factor to SI}
 UNITS: dict[str, dict[str, float]] = {
     "1": {"1": 1.0, "-": 1.0},
@@ -19,7 +23,7 @@ UNITS: dict[str, dict[str, float]] = {
         "cm^3": 1e-6,
         "mm^3": 1e-9,
     },
-    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5},
+    "pressure": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "bar": 1e5, "psi": PSI_PA},
     "force": {"N": 1.0, "kN": 1e3},
     "stiffness": {"N/m": 1.0, "N/mm": 1e3},
     "damping": {"N s/m": 1.0, "N*s/m": 1.0},

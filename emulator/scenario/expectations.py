@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from emulator.bus.indication import Indication
+from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS
+from emulator.model.units import UNITS, UnitError, to_si
 from emulator.scenario import signals
 from emulator.scenario.document import Path_
 from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
@@ -50,9 +52,33 @@ def _signals(r: Reader, m: dict[str, Any], p: Path_) -> list[str]:
     return names
 
 
-def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...]) -> dict[str, float]:
+def _is_pressure(name: str) -> bool:
+    """A pressure signal: a ``<state>_kpa``, a pressure sensor, or a bus signal in kPa."""
+    if name.endswith("_kpa") and not name.startswith(("bus.", "status.")):
+        return True
+    if name.startswith("sensor."):
+        return name.removeprefix("sensor.") in PRESSURE_SENSORS or name == f"sensor.{APPLICATION}"
+    return name.startswith("bus.") and signals.unit(name) == "kPa"
+
+
+def _bound(r: Reader, value: Any, path: Path_, names: list[str]) -> float:
+    """A bound: a number in the signals' unit, or for pressure signals a string with a pressure unit
+    (``"60 psi"``, ``"4.1 bar"``), converted to kPa."""
+    if isinstance(value, str) and names and all(_is_pressure(n) for n in names):
+        number, _, unit = value.strip().partition(" ")
+        try:
+            return to_si(float(number), unit.strip(), "pressure") / 1e3
+        except (ValueError, UnitError):
+            pass
+        raise r.fail(path, f"{show(value)}: expected a number [kPa] or a pressure with its unit "
+                           f"({', '.join(UNITS['pressure'])}), e.g. '60 psi'")  # fmt: skip
+    return r.number(value, path)
+
+
+def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...],
+            names: list[str] = ()) -> dict[str, float]:  # fmt: skip
     """``min``/``max`` (a non-empty interval) or ``equals``: at least one, ``equals`` alone."""
-    out = {key: r.number(m[key], (*p, key)) for key in allowed if key in m}
+    out = {key: _bound(r, m[key], (*p, key), list(names)) for key in allowed if key in m}
     if not out:
         listed = ", ".join(allowed[:-1]) + " or " + allowed[-1] if len(allowed) > 1 else allowed[0]
         raise r.fail(p, f"expected {listed}")
@@ -83,11 +109,12 @@ def _within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, A
     names = _signals(r, m, p)
     if "indicator" in m:
         return _indicator(r, m, p, names)
-    return {"signals": names, **_bounds(r, m, p, allowed=("min", "max", "equals"))}
+    return {"signals": names, **_bounds(r, m, p, allowed=("min", "max", "equals"), names=names)}
 
 
 def _never_exceeds(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
-    return {"signals": _signals(r, m, p), **_bounds(r, m, p, allowed=("max",))}
+    names = _signals(r, m, p)
+    return {"signals": names, **_bounds(r, m, p, allowed=("max",), names=names)}
 
 
 def _status(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
@@ -100,7 +127,7 @@ def _reaches(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, 
     if ("value" in m) == ("fraction_of_final" in m):
         raise r.fail(p, "expected value or fraction_of_final (one of them)")
     if "value" in m:
-        args["value"] = r.number(m["value"], (*p, "value"))
+        args["value"] = _bound(r, m["value"], (*p, "value"), args["signals"])
     else:
         args["fraction_of_final"] = r.number(m["fraction_of_final"], (*p, "fraction_of_final"), low=0, high=1,
                                              strict_low=True)  # fmt: skip

@@ -45,6 +45,12 @@ def known(name: str) -> bool:
     return False
 
 
+def unit(name: str) -> str:
+    """The DBC unit of a ``bus.`` or ``status.`` signal."""
+    msg, sig = bus_of(name)
+    return dbc.message(dbc.default(), msg).get_signal_by_name(sig).unit or ""
+
+
 def bus_of(name: str) -> tuple[str, str]:
     """(message, signal) of a ``bus.`` or ``status.`` signal."""
     if name.startswith("status."):
