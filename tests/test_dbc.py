@@ -85,7 +85,7 @@ def test_resolution_and_e2e_fields(db):
 def test_every_message_round_trips(db):
     for m in db.messages:
         values = {s.name: (s.minimum + s.maximum) / 2 if s.maximum is not None else 0 for s in m.signals}
-        decoded = m.decode(m.encode(values))
+        decoded = m.decode(m.encode(values), decode_choices=False)  # numbers, also where VAL_ names them
         for s in m.signals:
             assert decoded[s.name] == pytest.approx(values[s.name], abs=s.scale), (m.name, s.name)
 
@@ -108,3 +108,19 @@ def test_source_address_is_configurable(db):
     assert j1939.pgn(tx.frame_id("CHAMBER_PRESSURES")) == 0xFF20
     with pytest.raises(ValueError, match="0x00-0xFD"):
         Transmitter(db, 0xFE)
+
+
+def test_value_tables_name_the_states_and_the_catalogue(db):
+    from emulator.bus.demand import DemandState
+    from emulator.faults.catalogue import CATALOGUE
+    from emulator.pipeline import control
+
+    status = db.get_message_by_name("EMULATOR_STATUS").get_signal_by_name("DemandState")
+    assert {int(k): str(v) for k, v in status.choices.items()} == {
+        int(s): s.name.lower().replace("resync", "resynchronising") for s in DemandState
+    }
+    ctl = db.get_message_by_name("EMULATOR_CONTROL")
+    kinds = {int(k): str(v) for k, v in ctl.get_signal_by_name("Kind").choices.items()}
+    assert kinds == {k.code: k.name for k in CATALOGUE.values()}
+    commands = {str(v): int(k) for k, v in ctl.get_signal_by_name("Command").choices.items()}
+    assert commands == {"clear": control.CLEAR, "inject": control.INJECT, "clear_all": control.CLEAR_ALL}

@@ -51,3 +51,16 @@ def test_the_summary_table_cuts_nothing_off():
 def test_bus_options_without_live_are_refused(args):
     r = _emulator(*args)
     assert r.returncode == 2 and "--live" in r.stderr and "bus options" in r.stderr
+
+
+@pytest.mark.parametrize("command", ["scenario", "campaign"])
+def test_a_refused_file_still_gets_its_junit_report(tmp_path, command):
+    import xml.etree.ElementTree as ET
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nduration_s: -1\n")
+    report_path = tmp_path / "r.xml"
+    r = _emulator(command, str(bad), "--junit", str(report_path))
+    assert r.returncode == 2
+    error = ET.parse(report_path).getroot().find(".//testcase/error")
+    assert error is not None and error.get("message") == r.stderr.strip().removeprefix("error: ")

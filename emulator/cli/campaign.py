@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from emulator.scenario import report
 from emulator.scenario.campaign import load_campaign, run_dask, run_local
+from emulator.scenario.document import ScenarioError
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -32,7 +33,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 def _do_campaign(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers}: expected at least 1")
-    campaign = load_campaign(args.path)  # every case validated before any runs
+    try:
+        campaign = load_campaign(args.path)  # every case validated before any runs
+    except ScenarioError as exc:
+        if args.junit:  # CI reads the report: say there why nothing ran
+            report.junit_error(str(exc), Path(args.junit), suite="campaign")
+        raise
     where = f"Dask at {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
     print(f"campaign {campaign.name}: {len(campaign.cases)} case(s) on {where}", flush=True)
     t0 = time.perf_counter()

@@ -11,6 +11,7 @@ from tqdm import tqdm
 from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, open_bus
 from emulator.scenario import report
+from emulator.scenario.document import ScenarioError
 from emulator.scenario.loader import load_scenario
 from emulator.scenario.runner import Result, run_offline
 from emulator.scenario.timeline import FRAME_S
@@ -54,7 +55,12 @@ def _do_scenario(args: argparse.Namespace) -> int:
     if given and not args.live:
         raise ValueError(f"{', '.join(given)}: bus options are for --live runs; offline, a scenario runs in "
                          "simulated time on no bus (add --live, or leave them out)")  # fmt: skip
-    scenarios = [load_scenario(path) for path in args.paths]  # all validated before any runs
+    try:
+        scenarios = [load_scenario(path) for path in args.paths]  # all validated before any runs
+    except ScenarioError as exc:
+        if args.junit:  # CI reads the report: say there why nothing ran
+            report.junit_error(str(exc), Path(args.junit))
+        raise
     names = [s.name for s in scenarios]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:

@@ -126,6 +126,18 @@ def junit(results: Sequence[Outcome], path: Path, suite: str = "emulator-scenari
         ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=True)
 
 
+def junit_error(message: str, path: Path, suite: str = "emulator-scenarios") -> None:
+    """A JUnit file for a run that could not start (a file refused): one testcase in error, the message
+    as its text, so that CI shows why."""
+    root = ET.Element("testsuites", name=suite, tests="1", failures="0", errors="1")
+    s = ET.SubElement(root, "testsuite", name="validation", tests="1", failures="0", errors="1")
+    case = ET.SubElement(s, "testcase", classname="validation", name="validation")
+    ET.SubElement(case, "error", message=message, type="validation").text = message
+    ET.indent(root)
+    with atomic_write(path, "wb") as f:
+        ET.ElementTree(root).write(f, encoding="utf-8", xml_declaration=True)
+
+
 def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     """The terminal summary: one line per verdict, then the totals (``unit``: scenario or case)."""
     rows = [("verdict", "scenario/expectation", "measured", "bound")]
