@@ -106,6 +106,8 @@ def _sample_rss(proc: subprocess.Popen, out: list[tuple[float, float]]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--yield-us", type=int, metavar="US",
+                    help="the emulator's --yield-us (default: its own default)")  # fmt: skip
     ap.add_argument("--soak", type=float, metavar="S",
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
@@ -118,8 +120,9 @@ def main() -> None:
         args.seconds = args.soak
     port = random.randint(40000, 59999)
     me = [sys.executable, __file__, "--port", str(port)]
+    extra = [] if args.yield_us is None else ["--yield-us", str(args.yield_us)]
     emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
-                            "--channel", GROUP, "--bus-kwargs", f"port={port}"],
+                            "--channel", GROUP, "--bus-kwargs", f"port={port}", *extra],
                            stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
     print(emu.stdout.readline().strip())  # compiled and on the bus
     rss: list[tuple[float, float]] = []
@@ -158,6 +161,7 @@ def main() -> None:
         print(f"emulator RSS: {r0:.1f} MB after {t0:.0f} s, {r1:.1f} MB after {t1:.0f} s "
               f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
     ok = e[1] <= 1.0 and e[2] <= 2.0 and missed_chamber == 0
+    print(f"emulator p99 / send_periodic p99 at the receiver: {e[1] / s[1]:.2f}")
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 
 

@@ -131,3 +131,9 @@ def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
     resync = rx.config.e2e_resync  # the reference frame and N in sequence, then every frame used
     assert verdicts == [Reason.SYNC] * resync + [None] * (32 - resync)
     assert rx.pedal_pct(32) == pytest.approx(37.5)
+
+
+@pytest.mark.parametrize("value", ["-1", "5001"])
+def test_yield_is_bounded(value, capsys):
+    assert main(["run", "--interface", "virtual", "--duration", "0.1", "--yield-us", value]) == 2
+    assert "--yield-us" in capsys.readouterr().err

@@ -16,7 +16,7 @@ from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
-from emulator.runner.realtime import RealTimeLoop, pin_cpu, realtime_priority
+from emulator.runner.realtime import YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
 #: Exit status when another node won our J1939 address (and we are not arbitrary-address capable).
@@ -109,6 +109,14 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="pin the loop to CPU N; auto (default): the last CPU if there are two or more; none",
     )
     p.add_argument(
+        "--yield-us",
+        type=int,
+        default=YIELD_NS // 1000,
+        metavar="US",
+        help=f"after sending, sleep this long before computing the next frame, so that receivers wake to a "
+        f"free CPU (default {YIELD_NS // 1000}; 0: compute at once)",
+    )
+    p.add_argument(
         "--rt-priority",
         default="auto",
         metavar="N",
@@ -173,6 +181,8 @@ def _print_log(line: str) -> None:
 def _do_run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    if not 0 <= args.yield_us <= 5000:
+        raise ValueError(f"--yield-us {args.yield_us}: expected 0 to 5000 (half a 10 ms frame)")
     ecu = ecu_from_namespace(args)
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
@@ -195,7 +205,8 @@ def _do_run(args: argparse.Namespace) -> int:
               + ("" if prio is None else f", SCHED_FIFO {prio}"), flush=True)  # fmt: skip
         control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
-        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log)
+        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
+                            yield_ns=args.yield_us * 1000)  # fmt: skip
         stats = loop.run()
     finally:
         for s, handler in previous.items():

@@ -33,6 +33,10 @@ NS = 1_000_000_000
 #: p50 0.17 ms, p99 0.6-0.8 ms, max 3-4 ms (a VM): the margin must cover the p99 (it costs ~20 % of
 #: one core at a 10 ms period).
 SPIN_NS = 2_000_000
+#: After sending, the loop sleeps this long before it drains and computes: the CPU is free when the
+#: receivers wake for the frames just sent, as python-can's send_periodic leaves it (see docs/bus.md).
+#: The inputs that arrive meanwhile are still taken in this tick.
+YIELD_NS = 300_000
 #: Received frames drained per tick at most (the rest wait for the next tick): a flood of frames
 #: cannot cost more than a few milliseconds of a 10 ms frame. A busy real bus carries ~80 per frame.
 MAX_DRAIN = 400
@@ -126,6 +130,7 @@ class RealTimeLoop:
     #: Each line of the ECU's log, called from a printer thread (never from the loop).
     on_log: Callable[[str], None] | None = None
     spin_ns: int = SPIN_NS
+    yield_ns: int = YIELD_NS
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
 
@@ -214,6 +219,8 @@ class RealTimeLoop:
             wall = time.time()
             for msg in pending:
                 self._send(stats, msg, wall)
+            if self.yield_ns > 0:
+                time.sleep(self.yield_ns / NS)
             rx = self._drain()
             stats.received += len(rx)
             pending = tick(ecu, rx, stats.overruns)
