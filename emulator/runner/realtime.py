@@ -35,7 +35,7 @@ NS = 1_000_000_000
 SPIN_NS = 2_000_000
 #: After sending, the loop sleeps this long before it drains and computes: the CPU is free when the
 #: receivers wake for the frames just sent, as python-can's send_periodic leaves it (see docs/bus.md).
-#: The inputs that arrive meanwhile are still taken in this tick.
+#: The inputs that arrive meanwhile are still taken in this tick. A loop catching up does not yield.
 YIELD_NS = 300_000
 #: Received frames drained per tick at most (the rest wait for the next tick): a flood of frames
 #: cannot cost more than a few milliseconds of a 10 ms frame. A busy real bus carries ~80 per frame.
@@ -219,7 +219,7 @@ class RealTimeLoop:
             wall = time.time()
             for msg in pending:
                 self._send(stats, msg, wall)
-            if self.yield_ns > 0:
+            if self.yield_ns > 0 and time.perf_counter_ns() - due < self.yield_ns:  # not when catching up
                 time.sleep(self.yield_ns / NS)
             rx = self._drain()
             stats.received += len(rx)
