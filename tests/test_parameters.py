@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import tomllib
 from importlib import resources
 
@@ -156,3 +157,27 @@ def test_override_of_unknown_name_is_refused(params):
 def test_cli_assignment_without_equals_is_refused():
     with pytest.raises(ParameterError, match="expected NAME=VALUE"):
         parameters.parse_assignments(["brake_valve.c1"])
+
+
+def test_a_partial_file_overrides_the_bundled_set(tmp_path):
+    from emulator.model.units import PSI_PA
+
+    base = parameters.load()
+    part = tmp_path / "fmvss.toml"
+    part.write_text('[supply]\np_s = { value = 100, unit = "psi", source = "FMVSS 121" }\n'
+                    '[pipes]\npipe5_length = "7.5 m"\n')  # fmt: skip
+    p = parameters.load(part)
+    assert p.si("supply.p_s") == pytest.approx(100 * PSI_PA)
+    assert p.si("pipes.pipe5_length") == pytest.approx(7.5)
+    changed = {n for n in base.values if p.si(n) != base.si(n)}
+    assert changed == {"supply.p_s", "pipes.pipe5_length"}  # everything else as bundled
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[supply]\np_z = 1\n")
+    where = re.escape(str(bad))
+    with pytest.raises(parameters.ParameterError, match=rf"^{where}: unknown parameter 'supply.p_z'"):
+        parameters.load(bad)
+    outside = tmp_path / "far.toml"
+    outside.write_text("[pipes]\npipe5_length = 12\n")
+    with pytest.raises(parameters.ParameterError, match="validity range"):
+        parameters.load(outside)
+    assert parameters.load(outside, force=True).si("pipes.pipe5_length") == 12.0

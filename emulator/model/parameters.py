@@ -198,7 +198,50 @@ def load(path: str | Path | None = None, *, force: bool = False) -> ParameterSet
         document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{origin}: not valid TOML: {exc}") from None
+    if path is not None and _is_partial(document):
+        return _partial(document, origin, force)
     return parse(document, origin, force=force)
+
+
+def _is_partial(document: Mapping[str, object]) -> bool:
+    """A file that names a base set (``extends``) or gives only some sections or keys."""
+    if "extends" in document:
+        return True
+    tables = {sec: document.get(sec) for sec in SCHEMA}
+    return any(not isinstance(t, dict) or set(SCHEMA[sec]) - set(t) for sec, t in tables.items())
+
+
+def _partial(document: Mapping[str, object], origin: str, force: bool) -> ParameterSet:
+    """A partial file: its entries override a base set (``extends``, default the bundled one), as
+    ``--param`` does. An entry is a table {value, unit[, source]}, a number in the base's unit, or a
+    string with its unit ("100 psi")."""
+    base_name = document.get("extends", DEFAULT_SET)
+    if not isinstance(base_name, str) or not base_name.strip():
+        raise ParameterError(f"{origin}: extends must name a parameter set: {DEFAULT_SET} or a file")
+    base = load(None if base_name == DEFAULT_SET else Path(origin).parent / base_name, force=force)
+    overrides: dict[str, object] = {}
+    for section, table in document.items():
+        if section in (*_META_KEYS, "extends"):
+            continue
+        if section not in SCHEMA:
+            raise ParameterError(f"{origin}: unknown section [{section}]; expected {', '.join(SCHEMA)}")
+        if not isinstance(table, dict):
+            raise ParameterError(f"{origin}: [{section}] must be a table of parameters")
+        for key, entry in table.items():
+            name = f"{section}.{key}"
+            if isinstance(entry, dict):
+                extra = sorted(set(entry) - {"value", "unit", "source"})
+                if "value" not in entry or extra:
+                    raise ParameterError(f"{_where(origin, name)} must be a table {{ value, unit, source }}")
+                entry = f"{entry['value']} {entry['unit']}" if "unit" in entry else entry["value"]
+            overrides[name] = entry
+    try:
+        params = apply_overrides(base, overrides, force=force, source=origin)
+    except ParameterError as exc:
+        text = str(exc)
+        raise ParameterError(text if text.startswith(origin) else f"{origin}: {text}") from None
+    name = document.get("name", f"{base.name}+{Path(origin).stem}")
+    return replace(params, name=str(name), origin=f"{origin} over {base.origin}")
 
 
 def resolve_name(params: ParameterSet, name: str) -> str:
