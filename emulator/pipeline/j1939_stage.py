@@ -52,6 +52,11 @@ class J1939Stage:
         events, self.node.events = self.node.events, []
         return events
 
+    @property
+    def has_requests(self) -> bool:
+        """Requests wait for the transmit stage (one may ask for a status message)."""
+        return bool(self._requests)
+
     def take_frames(self) -> list[can.Message]:
         """The network frames waiting (claims), for the real-time loop's start-up, before any tick."""
         out, self._out = self._out, []

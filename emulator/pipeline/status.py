@@ -1,7 +1,8 @@
 """The status stage: the values of the emulator's own status messages, from the stages' counters.
 
 It reads the receivers' state and the frame context, and writes
-``frame.status`` by signal name; the transmitter encodes them as the DBC says
+``frame.status`` by signal name, in the frames that send a status message
+or answer a request; the transmitter encodes them as the DBC says
 (scaling, and clamping to the signal's range: the counts saturate there).
 """
 
@@ -13,8 +14,10 @@ import cantools
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandReceiver, Policy, Reason
+from emulator.bus.transmit import STATUS_MESSAGES, Transmitter
 from emulator.pipeline.context import Frame
 from emulator.pipeline.control import ControlReceiver
+from emulator.pipeline.j1939_stage import J1939Stage
 
 #: EMULATOR_REJECTS' signal of each rejection reason.
 REJECT_SIGNALS: dict[Reason, str] = {
@@ -33,12 +36,17 @@ class StatusStage:
     control: ControlReceiver
     db: cantools.database.can.Database
     frame_ms: int
+    #: Read only: which messages are due, and whether a request may ask for one.
+    tx: Transmitter
+    network: J1939Stage
 
     def __post_init__(self) -> None:
         age = dbc.message(self.db, "EMULATOR_STATUS").get_signal_by_name("DemandAge")
         self._age_never = float(age.maximum)  # "never, or longer than the field holds"
 
     def run(self, frame: Frame) -> None:
+        if not self.network.has_requests and not any(n in STATUS_MESSAGES for n in self.tx.due(frame.n)):
+            return  # nothing will send them this frame (9 frames of 10)
         d, c, m = self.demand, self.control, self.demand.machine
         n = frame.n
         age = d.age_frames(n)

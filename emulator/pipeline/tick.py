@@ -152,7 +152,7 @@ def build(
     receive = ReceiveStage(demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"))
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)
-    status = StatusStage(demand_rx, control_rx, db, tx.period_ms)
+    status = StatusStage(demand_rx, control_rx, db, tx.period_ms, tx, network)
     transmit = TransmitStage(tx, network)
     inputs: list[Stage] = [receive, model]
     outputs: list[Stage] = [sensors, status, transmit]
