@@ -6,7 +6,7 @@ In one run, on one udp_multicast group and port of its own:
     integrator meets its transients),
   - python-can's thread-based ``send_periodic`` of a static 10 ms frame, for comparison,
   - a receiver that only receives and timestamps.
-Prints period deviation |period - 10 ms| p50/p99/max and missed frames for both senders.
+Prints period deviation |period - 10 ms| p50/p99/p99.9/max and missed frames for both senders.
 Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --seconds 600).
 
     python benchmarks/bench_live.py [--seconds 60]
@@ -81,9 +81,11 @@ def periodic(port: int, seconds: float) -> None:
     bus.shutdown()
 
 
-def _figures(t: list[float]) -> tuple[float, float, float]:
+def _figures(t: list[float]) -> tuple[float, float, float, float]:
+    """Period deviation |period - 10 ms| [ms]: p50, p99, p99.9 and max."""
     dev = np.abs(np.diff(np.asarray(t)) - 0.01) * 1e3
-    return float(np.median(dev)), float(np.percentile(dev, 99)), float(dev.max())
+    return (float(np.median(dev)), float(np.percentile(dev, 99)), float(np.percentile(dev, 99.9)),
+            float(dev.max()))  # fmt: skip
 
 
 #: Seconds between two samples of the emulator's resident memory.
@@ -147,11 +149,12 @@ def main() -> None:
     print(f"live run of {args.seconds:g} s on udp_multicast, receiver in its own process")
     print(
         f"emulator CHAMBER_PRESSURES:   {len(chamber)} frames, period deviation p50 {e[0]:.3f} ms, "
-        f"p99 {e[1]:.3f} ms, max {e[2]:.3f} ms; missed {missed_chamber}"
+        f"p99 {e[1]:.3f} ms, p99.9 {e[2]:.3f} ms, max {e[3]:.3f} ms; missed {missed_chamber}"
     )
     print(
         f"python-can send_periodic:     {len(static)} frames, period deviation p50 {s[0]:.3f} ms, "
-        f"p99 {s[1]:.3f} ms, max {s[2]:.3f} ms; missed {max(0, expected_static - len(static))}"
+        f"p99 {s[1]:.3f} ms, p99.9 {s[2]:.3f} ms, max {s[3]:.3f} ms; "
+        f"missed {max(0, expected_static - len(static))}"
     )
     account = next((line for line in emu_out if " ticks; " in line), " ".join(emu_out))
     print("emulator's own account: " + account)
@@ -160,7 +163,7 @@ def main() -> None:
         slope = (r1 - r0) / max(t1 - t0, 1e-9) * 3600
         print(f"emulator RSS: {r0:.1f} MB after {t0:.0f} s, {r1:.1f} MB after {t1:.0f} s "
               f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
-    ok = e[1] <= 1.0 and e[2] <= 2.0 and missed_chamber == 0
+    ok = e[1] <= 1.0 and e[3] <= 2.0 and missed_chamber == 0
     print(f"emulator p99 / send_periodic p99 at the receiver: {e[1] / s[1]:.2f}")
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 

@@ -1,6 +1,6 @@
 """The emulator on real SocketCAN (vcan0), driven and watched with can-utils.
 
-One session (``vcan_session.sh``) runs where :mod:`vcan_harness` finds vcan0:
+One session (``vcan_session.py``) runs where :mod:`vcan_harness` finds vcan0:
 on this machine, or in a virtme-ng guest booted on a Debian kernel. It starts
 ``emulator run --interface socketcan --channel vcan0``, sends BRAKE_DEMAND
 frames one ``cansend`` each (full pedal, release, full pedal then silence),
@@ -37,7 +37,7 @@ EMULATOR_SA = 0x80
 TEN_MS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
 CHAMBERS = ("PressureFL", "PressureFR", "PressureRL", "PressureRR")
 #: Released: every chamber below this [kPa gauge] (a rest chamber reads 0).
-RELEASED_KPA = 10.0
+RELEASED_KPA = harness.RELEASED_KPA
 #: Loosest accepted mean rate of a 10 ms message, as a fraction of 100 Hz: a
 #: software-emulated guest runs the loop late and catches up, natively it keeps time.
 RATE_FLOOR = {"vm": 0.5, "native": 0.95}

@@ -3,7 +3,7 @@
 :func:`locate` decides: natively when vcan0 exists or can be made; else in a
 guest booted by virtme-ng with qemu (software emulation, KVM hung on these
 machines) on a Debian kernel that has the vcan module; else nowhere, with
-one line saying why. :func:`run_session` then runs ``vcan_session.sh`` there
+one line saying why. :func:`run_session` then runs ``vcan_session.py`` there
 and returns the folder of captures for the tests to read.
 
 ``EMULATOR_VCAN=native|vm|skip`` forces the choice.
@@ -12,6 +12,7 @@ and returns the folder of captures for the tests to read.
 from __future__ import annotations
 
 import glob
+import json
 import os
 import shlex
 import shutil
@@ -28,18 +29,25 @@ from emulator.faults.catalogue import CATALOGUE
 from emulator.pipeline import control
 
 REPO = Path(__file__).resolve().parents[1]
-SESSION = REPO / "tests" / "vcan_session.sh"
+SESSION = REPO / "tests" / "vcan_session.py"
 CAN_UTILS = ("candump", "cansend", "canplayer")
 
 #: Demand timeout of the emulator in the session [ms]: cansend starts a process per
-#: frame, up to 300 ms apart in a software-emulated guest running the emulator.
-TIMEOUT_MS = {"native": 100, "vm": 1500}
+#: frame, 0.3 s apart in a software-emulated guest running the emulator, over 1.5 s when the host is
+#: busy: a gap longer than the timeout would release the brakes in the middle of a phase.
+TIMEOUT_MS = {"native": 100, "vm": 5000}
 #: Pause between two cansend frames [s].
 PACE_S = 0.02
 #: Frames of each phase: full pedal, released, full pedal then silence.
 PHASE_FRAMES = 40
 #: Frames piped from candump into cantools decode.
 DECODE_FRAMES = 400
+#: Emulator frames (10 ms of simulated time each) after each phase before the session's next step.
+SETTLE_FRAMES = 100
+#: The longest one step of the session may wait [s]: a software-emulated guest on a busy host is slow.
+STEP_LIMIT_S = {"native": 120, "vm": 900}
+#: Released: every chamber below this [kPa gauge] (a rest chamber reads 0).
+RELEASED_KPA = 10.0
 #: The fault one EMULATOR_CONTROL frame injects at the end of run A (a reservoir sensor, so that the
 #: chamber checks are untouched): the Z3 sensor stuck at this value [kPa].
 CONTROL_FAULT = {"sensor": "pz3", "value": 123.4}
@@ -116,7 +124,7 @@ def demand_frames(sender: DemandSender, pedal_pct: float, count: int) -> list[st
 
 
 def prepare(out: Path, place: Place) -> None:
-    """The session's inputs in ``out``: config.sh and the three frame lists."""
+    """The session's inputs in ``out``: config.json, the three demand frame lists and the control frame."""
     db = dbc.load()
     sender = DemandSender(db)
     phases = {
@@ -129,23 +137,26 @@ def prepare(out: Path, place: Place) -> None:
     fault = control.encode(db, control.INJECT, 0, CATALOGUE["sensor_stuck"], CONTROL_FAULT)
     (out / "control.txt").write_text(f"{fault.arbitration_id:08X}#{bytes(fault.data).hex().upper()}\n")
     demand_id = j1939.with_source(dbc.message(db, "BRAKE_DEMAND").frame_id, TESTER_SOURCE_ADDRESS)
-    config = {
-        "PYTHON": sys.executable,
-        "DBC": str(dbc.DEFAULT_DBC),
-        "PACE_S": str(PACE_S),
-        "TIMEOUT_MS": str(TIMEOUT_MS[place.kind]),
-        "SILENCE_S": str(3 * TIMEOUT_MS[place.kind] / 1000 + 1),
-        "MPLCONFIGDIR": str(out / "matplotlib"),  # cantools decode imports matplotlib
-        "START_LIMIT_S": "900" if place.kind == "vm" else "120",
-        "DECODE_FRAMES": str(DECODE_FRAMES),
-        "DEMAND_FILTER": f"{demand_id:08X}:1FFFFFFF",
-    }
+    env = {"MPLCONFIGDIR": str(out / "matplotlib")}  # cantools decode imports matplotlib
     if place.kind == "vm":
         # The guest's CPU is not the host's: compile for a generic one, here, where it is fast.
-        config["NUMBA_CPU_NAME"] = "generic"
-        config["NUMBA_CACHE_DIR"] = str(out / "numba")
-    lines = [f"export {k}={shlex.quote(v)}" for k, v in config.items()]
-    (out / "config.sh").write_text("\n".join(lines) + "\n")
+        env |= {"NUMBA_CPU_NAME": "generic", "NUMBA_CACHE_DIR": str(out / "numba")}
+    config = {
+        "python": sys.executable,
+        "dbc": str(dbc.DEFAULT_DBC),
+        "env": env,
+        "pace_s": PACE_S,
+        "timeout_ms": TIMEOUT_MS[place.kind],
+        "phase_frames": PHASE_FRAMES,
+        "settle_frames": SETTLE_FRAMES,
+        "step_limit_s": STEP_LIMIT_S[place.kind],
+        "decode_frames": DECODE_FRAMES,
+        "released_kpa": RELEASED_KPA,
+        "fault_value": CONTROL_FAULT["value"],
+        "demand_id": f"{demand_id:08X}",
+        "control_id": f"{fault.arbitration_id:08X}",
+    }
+    (out / "config.json").write_text(json.dumps(config, indent=1) + "\n")
 
 
 def _precompile(out: Path) -> None:
@@ -162,11 +173,11 @@ def run_session(out: Path, place: Place) -> subprocess.CompletedProcess:
     """Run the session where ``place`` says; its files land in ``out``."""
     prepare(out, place)
     if place.kind == "native":
-        cmd = ["sh", str(SESSION), str(out)]
+        cmd = [sys.executable, str(SESSION), str(out)]
         timeout = 600
     else:
         _precompile(out)
-        guest = f"sh {shlex.quote(str(SESSION))} {shlex.quote(str(out))}"
+        guest = shlex.join([sys.executable, str(SESSION), str(out)])
         cmd = [
             _vng(), "--run", place.kernel, "--disable-kvm", "--cpus", "2", "--memory", "2G",
             "--rwdir", str(out), "--exec", guest,

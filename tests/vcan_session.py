@@ -1,0 +1,325 @@
+"""The SocketCAN session of tests/test_vcan.py, driven by events, not by sleeps.
+
+Runs on a host with vcan0, or as the init job of a virtme-ng guest:
+
+    python tests/vcan_session.py OUT      (OUT/config.json and the frame lists written by the harness)
+
+It drives ``emulator run`` on vcan0 with can-utils and records everything in OUT;
+pytest makes the assertions from those files. Every step waits until the capture
+shows what the step before it caused (counted in the emulator's own 10 ms frames,
+so in simulated time), with generous limits, so that a busy machine only makes the
+session slower, never different:
+
+Run A: the emulator starts; demand frames go out one ``cansend`` each (full pedal,
+release, full pedal then silence), each phase sent once the capture has the
+last; SETTLE_FRAMES frames of the emulator's follow the release; the silence
+lasts until EMULATOR_STATUS reports the timeout and the chambers are released;
+one EMULATOR_CONTROL frame injects a sensor fault, and the run ends once the
+emulator reports it. ``candump -L -d`` records it all (``-d`` writes a
+DROPCOUNT line for any frame the capture lost: the session refuses those),
+and ``candump -L | python -m cantools decode`` decodes it live.
+Run B: a fresh emulator; the BRAKE_DEMAND frames of run A replayed with
+``canplayer -I``; the run ends once the timeout's release shows.
+
+Captures are written to the machine's own /tmp (not a guest's shared folder, which
+is slow to write) and copied to OUT at the end, whatever happens.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import can
+
+from emulator.bus import dbc
+from emulator.bus.demand import DemandState
+from emulator.bus.tester import decode
+
+OUT = Path(sys.argv[1])
+CONFIG = json.loads((OUT / "config.json").read_text())
+os.environ.update(CONFIG["env"])
+PYTHON = CONFIG["python"]
+DB = dbc.load()
+#: Frames of the emulator's (10 ms each) that follow each phase before the next step.
+SETTLE_FRAMES = CONFIG["settle_frames"]
+#: The longest any one step may wait [s]: generous, a software-emulated guest on a busy host is slow.
+STEP_LIMIT_S = CONFIG["step_limit_s"]
+#: How often a wait reads the capture again [s].
+POLL_S = 0.2
+#: candump drops frames when it falls behind (the socket buffer fills): give it room.
+RCVBUF = "8388608"
+CHAMBERS = ("PressureFL", "PressureFR", "PressureRL", "PressureRR")
+DEMAND_ID = int(CONFIG["demand_id"], 16)
+CONTROL_ID = int(CONFIG["control_id"], 16)
+
+
+def note(text: str) -> None:
+    with open(OUT / "session.txt", "a") as f:
+        f.write(f"{time.time():.3f} {text}\n")
+
+
+class Failed(Exception):
+    pass
+
+
+class Capture:
+    """A ``candump -L -d`` file read as it grows: frames decoded by the DBC, DROPCOUNT lines kept apart."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.offset = 0
+        self.rest = ""
+        self.frames: list[tuple[int, str | None, dict]] = []  # (id, message name, signals)
+        self.drops: list[str] = []
+
+    def read(self) -> None:
+        if not self.path.exists():
+            return
+        with open(self.path) as f:
+            f.seek(self.offset)
+            chunk = f.read()
+            self.offset = f.tell()
+        lines = (self.rest + chunk).split("\n")
+        self.rest = lines.pop()  # a line candump has not finished writing
+        for line in lines:
+            if line.startswith("DROPCOUNT"):
+                self.drops.append(line)
+                continue
+            parts = line.split()
+            if len(parts) < 3 or "#" not in parts[2]:
+                continue
+            ident, _, data = parts[2].partition("#")
+            msg = can.Message(arbitration_id=int(ident, 16), data=bytes.fromhex(data), is_extended_id=True)
+            named = decode(DB, msg)
+            self.frames.append((msg.arbitration_id, *(named or (None, {}))))
+
+    def named(self, name: str) -> list[dict]:
+        return [s for _, n, s in self.frames if n == name]
+
+    def index_of(self, ident: int, nth: int) -> int | None:
+        """Position of the nth (1-based) frame with this identifier, or None."""
+        seen = 0
+        for i, (fid, _, _) in enumerate(self.frames):
+            if fid == ident:
+                seen += 1
+                if seen == nth:
+                    return i
+        return None
+
+    def count_after(self, position: int, name: str) -> int:
+        return sum(1 for _, n, _ in self.frames[position + 1 :] if n == name)
+
+
+def wait(what: str, capture: Capture, done, proc: subprocess.Popen | None = None) -> None:
+    """Poll ``capture`` until ``done(capture)``; fail after STEP_LIMIT_S or if ``proc`` exits."""
+    start = time.monotonic()
+    while True:
+        capture.read()
+        if capture.drops:
+            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        if done(capture):
+            note(f"{what} after {time.monotonic() - start:.1f} s")
+            return
+        if proc is not None and proc.poll() is not None:
+            raise Failed(f"the emulator exited (rc {proc.returncode}) while waiting for {what}")
+        if time.monotonic() - start > STEP_LIMIT_S:
+            raise Failed(f"no {what} within {STEP_LIMIT_S} s")
+        time.sleep(POLL_S)
+
+
+def settled_after(nth_demand: int, frames: int = SETTLE_FRAMES):
+    """The nth demand frame captured, and ``frames`` emulator frames after it."""
+
+    def done(c: Capture) -> bool:
+        i = c.index_of(DEMAND_ID, nth_demand)
+        return i is not None and c.count_after(i, "CHAMBER_PRESSURES") >= frames
+
+    return done
+
+
+def timed_out_and_released(nth_demand: int, released_kpa: float):
+    """After the nth demand frame: a TIMED_OUT status, then chambers released for SETTLE_FRAMES frames."""
+
+    def done(c: Capture) -> bool:
+        i = c.index_of(DEMAND_ID, nth_demand)
+        if i is None:
+            return False
+        later = c.frames[i + 1 :]
+        t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS"
+                  and s["DemandState"] == int(DemandState.TIMED_OUT)), None)  # fmt: skip
+        if t is None:
+            return False
+        chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
+        tail = chambers[-SETTLE_FRAMES:]
+        return len(tail) == SETTLE_FRAMES and all(s[c] < released_kpa for s in tail for c in CHAMBERS)
+
+    return done
+
+
+def fault_reported(value: float):
+    """The control frame captured; after it, the sensor at ``value`` and the emulator counting it."""
+
+    def done(c: Capture) -> bool:
+        i = c.index_of(CONTROL_ID, 1)
+        if i is None:
+            return False
+        later = c.frames[i + 1 :]
+        z3 = [s["PressureZ3"] for _, n, s in later if n == "CIRCUIT_PRESSURES_1"]
+        status = [s for _, n, s in later if n == "EMULATOR_STATUS"]
+        rejects = [s for _, n, s in later if n == "EMULATOR_REJECTS"]
+        return bool(z3 and abs(z3[-1] - value) <= 0.125 and status and status[-1]["ActiveFaults"] == 1
+                    and rejects and rejects[-1]["ControlAccepted"] == 1)  # fmt: skip
+
+    return done
+
+
+def emulator_sending(c: Capture) -> bool:
+    return len(c.named("CHAMBER_PRESSURES")) > 0
+
+
+class Session:
+    def __init__(self, work: Path) -> None:
+        self.work = work
+        self.procs: list[subprocess.Popen] = []
+        self.files = contextlib.ExitStack()
+
+    def file(self, path: Path):
+        return self.files.enter_context(open(path, "w"))
+
+    def candump(self, name: str, *args: str) -> subprocess.Popen:
+        out = self.file(self.work / name)
+        proc = subprocess.Popen(["candump", "-L", "-d", "-r", RCVBUF, *args, "vcan0"], stdout=out)
+        self.procs.append(proc)
+        return proc
+
+    def start_emulator(self, run: str, capture: Capture) -> subprocess.Popen:
+        log = self.file(OUT / f"{run}_emulator.txt")
+        cmd = [PYTHON, "-m", "emulator", "run", "--interface", "socketcan", "--channel", "vcan0",
+               "--allow-control", "--timeout-ms", str(CONFIG["timeout_ms"]),
+               "--timeout-policy", "release"]  # fmt: skip
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+        self.procs.append(proc)
+        wait(f"run {run}: the emulator's first frame", capture, emulator_sending, proc)
+        return proc
+
+    def send(self, name: str) -> None:
+        frames = (OUT / name).read_text().split()
+        note(f"sending {name}: {len(frames)} frames")
+        for frame in frames:
+            subprocess.run(["cansend", "vcan0", frame], check=True)
+            time.sleep(CONFIG["pace_s"])
+        note(f"sent {name}")
+
+    @staticmethod
+    def stop(proc: subprocess.Popen, what: str) -> None:
+        proc.send_signal(2)
+        rc = proc.wait(timeout=STEP_LIMIT_S)
+        if rc != 0:
+            raise Failed(f"{what} exited with status {rc} on SIGINT")
+
+    @staticmethod
+    def end_capture(proc: subprocess.Popen) -> None:
+        proc.terminate()
+        proc.wait(timeout=STEP_LIMIT_S)
+
+    def run_a(self) -> None:
+        capture = Capture(self.work / "a_all.log")
+        dump = self.candump("a_all.log")
+        decoded = self.file(self.work / "a_decoded.txt")
+        piped = subprocess.Popen(["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), "vcan0"],
+                                 stdout=subprocess.PIPE)  # fmt: skip
+        decoder = subprocess.Popen([PYTHON, "-m", "cantools", "decode", "--single-line", CONFIG["dbc"]],
+                                   stdin=piped.stdout, stdout=decoded)  # fmt: skip
+        piped.stdout.close()
+        self.procs += [piped, decoder]
+        time.sleep(0.5)  # candump's sockets bound (the emulator's start takes seconds more)
+        emu = self.start_emulator("a", capture)
+        n = CONFIG["phase_frames"]
+        self.send("apply.txt")
+        # Straight on to the release (a pause longer than the demand timeout would release the
+        # chambers before it): only once the capture has every apply frame.
+        wait("run A: apply captured", capture, settled_after(n, 0), emu)
+        self.send("release.txt")
+        wait("run A: release settled", capture, settled_after(2 * n), emu)
+        self.send("apply_then_silence.txt")
+        released = timed_out_and_released(3 * n, CONFIG["released_kpa"])
+        wait("run A: timeout and release", capture, released, emu)
+        self.send("control.txt")
+        wait("run A: the injected fault reported", capture, fault_reported(CONFIG["fault_value"]), emu)
+        self.stop(emu, "the emulator of run A")
+        note("run A stopped")
+        rc = decoder.wait(timeout=STEP_LIMIT_S)
+        if rc != 0:
+            raise Failed(f"candump | cantools decode exited with status {rc}")
+        self.end_capture(dump)
+        capture.read()
+        if capture.drops:
+            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        # The demand frames of run A, for canplayer: the capture's lines with the demand identifier.
+        demand = [line for line in (self.work / "a_all.log").read_text().splitlines()
+                  if f" {DEMAND_ID:08X}#" in line]  # fmt: skip
+        (self.work / "a_demand.log").write_text("\n".join(demand) + "\n")
+        note(f"run A: {len(capture.frames)} frames captured, {len(demand)} of them demands")
+
+    def run_b(self) -> None:
+        capture = Capture(self.work / "b_all.log")
+        dump = self.candump("b_all.log")
+        time.sleep(0.5)
+        emu = self.start_emulator("b", capture)
+        note("replaying")
+        subprocess.run(["canplayer", "-I", str(self.work / "a_demand.log")], check=True)
+        note("replayed")
+        n = 3 * CONFIG["phase_frames"]
+        wait("run B: timeout and release", capture, timed_out_and_released(n, CONFIG["released_kpa"]), emu)
+        self.stop(emu, "the emulator of run B")
+        self.end_capture(dump)
+        capture.read()
+        if capture.drops:
+            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        note(f"run B: {len(capture.frames)} frames captured")
+
+    def close(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        self.files.close()
+        for path in self.work.iterdir():
+            shutil.copy(path, OUT / path.name)
+
+
+def vcan0_up() -> None:
+    if subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode != 0:
+        subprocess.run(["modprobe", "vcan"], check=True)
+        subprocess.run(["ip", "link", "add", "dev", "vcan0", "type", "vcan"], check=True)
+    subprocess.run(["ip", "link", "set", "up", "vcan0"], check=True)
+    note(f"vcan0 up: {os.uname().release}")
+
+
+def main() -> int:
+    session = Session(Path(tempfile.mkdtemp(prefix="vcan_session_")))
+    try:
+        vcan0_up()
+        session.run_a()
+        session.run_b()
+    except (Failed, subprocess.SubprocessError, OSError) as exc:
+        note(f"FAILED: {exc}")
+        print(f"vcan session failed: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        session.close()
+    note("done")
+    (OUT / "status").write_text("ok\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
