@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from emulator.model import coefficients, states
 from emulator.model.rhs import rhs
-from emulator.model.states import S
+from emulator.model.states import N_STATES, S
 from emulator.runner.offline import default_frame_s, simulate
 from emulator.solver.integrator import SolverSettings, make_integrator
 from emulator.solver.jacobian import Structure, fd_jacobian
@@ -81,7 +81,7 @@ def test_chamber_pressures_agree_with_scipy_radau(params):
         )
         return j
 
-    atol = np.r_[np.full(28, 1e-2), np.full(4, 1e-10), np.full(4, 1e-7)]
+    atol = np.r_[np.full(28, 1e-2), np.full(4, 1e-10), np.full(4, 1e-7), np.full(N_STATES - 36, 1e-6)]
     chambers = [S.pk1, S.pk2, S.pk3, S.pk4]
     worst = 0.0
     for n in range(len(rows) - 1):

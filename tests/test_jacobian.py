@@ -7,17 +7,27 @@ import numpy as np
 from emulator.model import coefficients, states
 from emulator.model.rhs import rhs
 from emulator.model.states import N_PRESSURES, N_STATES
+from emulator.pipeline.integrate import set_valve_inputs
 from emulator.solver.integrator import SolverSettings
 from emulator.solver.jacobian import Structure, fd_jacobian
 
 
 def _random_states(c, rng, n):
+    """Random states, and random modulator inputs written into ``c`` (bits, setpoints)."""
     pa = c[coefficients.K.PA]
     for _ in range(n):
         y = np.empty(N_STATES)
         y[:N_PRESSURES] = rng.uniform(pa, pa + 8e5, N_PRESSURES)
-        y[N_PRESSURES : N_PRESSURES + 4] = rng.uniform(-1e-5, 0.0201, 4)
-        y[N_PRESSURES + 4 :] = rng.uniform(-0.5, 0.5, 4)
+        y[list(states.STROKES)] = rng.uniform(-1e-5, 0.0201, 4)
+        y[list(states.VELOCITIES)] = rng.uniform(-0.5, 0.5, 4)
+        y[list(states.WHEELS)] = rng.uniform(0.0, 60.0, 4)
+        y[states.S.vx] = rng.uniform(0.0, 30.0)
+        y[states.S.dist] = rng.uniform(0.0, 100.0)
+        y[states.S.af] = rng.uniform(-2.0, 8.0)
+        y[list(states.VALVES)] = rng.uniform(0.0, 1.0, 12)
+        mode = rng.integers(0, 2, 4)
+        set_valve_inputs(c, tuple(rng.integers(0, 8, 4)),
+                         tuple(float(rng.uniform(0, 800)) if m else None for m in mode))  # fmt: skip
         yield y, rng.uniform(0.0, 0.02)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from emulator.model.states import N_STATES
 from emulator.solver import lu_codegen, lu_unrolled, rodas, sparse_lu
 from emulator.solver.jacobian import Structure, pattern
 
@@ -25,8 +26,9 @@ def _solve(jac: np.ndarray, fac: float, sym: sparse_lu.Symbolic, b: np.ndarray) 
 
 def test_model_pattern_has_little_fill():
     sym = sparse_lu.symbolic(pattern())
-    assert sym.fill.sum() <= 140 and sym.multiply_adds < 200
-    assert sorted(sym.perm) == list(range(36))
+    # a dense LU: n^2 entries and n^3 / 3 multiply-adds
+    assert sym.fill.sum() <= 0.1 * N_STATES**2 and sym.multiply_adds < 0.01 * N_STATES**3 / 3
+    assert sorted(sym.perm) == list(range(N_STATES))
 
 
 def test_solves_newton_matrices_on_the_model_pattern():
@@ -36,10 +38,10 @@ def test_solves_newton_matrices_on_the_model_pattern():
     for fac in (4e2, 4e4, 4e6):
         jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
         np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
-        b = rng.standard_normal(36)
+        b = rng.standard_normal(N_STATES)
         mode, x = _solve(jac, fac, sym, b)
         assert mode == 1
-        assert x == pytest.approx(np.linalg.solve(fac * np.eye(36) - jac, b), rel=1e-9, abs=1e-12)
+        assert x == pytest.approx(np.linalg.solve(fac * np.eye(N_STATES) - jac, b), rel=1e-9, abs=1e-12)
 
 
 def test_a_cancelled_pivot_falls_back_to_the_dense_pivoted_lu():
@@ -68,7 +70,7 @@ def test_the_unrolled_lu_equals_the_index_loops_bit_for_bit():
     rng = np.random.default_rng(11)
     li_loops = _li(sym)
     li_unrolled = _li(sym, unrolled=1)
-    n = 36
+    n = N_STATES
     for fac in (4e2, 4e4, 4e6):
         jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
         np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
@@ -89,16 +91,16 @@ def test_the_unrolled_lu_refuses_a_cancelled_pivot_too():
     """A 2x2 block [[1, 1], [1, 1.001]] on the pattern: the second pivot cancels to 0.001 of itself,
     the unrolled code refuses, and the dense pivoted LU takes over."""
     sym = Structure().lu
-    k, j = next((k, j) for k in range(36) for j in range(k + 1, 36) if sym.fill[k, j] and sym.fill[j, k])
+    k, j = next((k, j) for k in range(N_STATES) for j in range(k + 1, N_STATES) if sym.fill[k, j] and sym.fill[j, k])
     a, b = int(sym.perm[k]), int(sym.perm[j])
-    jac = np.zeros((36, 36))
+    jac = np.zeros((N_STATES, N_STATES))
     jac[a, b] = jac[b, a] = -1.0
     jac[b, b] = -0.001
     li = _li(sym, unrolled=1)
-    e, piv, diag0, tmp = np.zeros((36, 36)), np.zeros(36, dtype=np.int64), np.zeros(36), np.zeros(36)
+    e, piv, diag0, tmp = np.zeros((N_STATES, N_STATES)), np.zeros(N_STATES, dtype=np.int64), np.zeros(N_STATES), np.zeros(N_STATES)
     mode = rodas._factor(jac, 1.0, li, e, piv, diag0)
     assert mode == rodas.DENSE
-    rhs = np.arange(36.0)
+    rhs = np.arange(float(N_STATES))
     x = rhs.copy()
     rodas._solve(e, piv, li, mode, x, tmp)
-    assert x == pytest.approx(np.linalg.solve(np.eye(36) - jac, rhs), rel=1e-9)
+    assert x == pytest.approx(np.linalg.solve(np.eye(N_STATES) - jac, rhs), rel=1e-9)

@@ -1,4 +1,5 @@
-"""The sensor stage: what the truck's pressure and stroke sensors read from the model state.
+"""The sensor stage: what the truck's pressure, stroke, wheel-speed and acceleration sensors read
+from the model state.
 
 A named seam of the pipeline: readings leave here as physical values (gauge
 kPa, mm) keyed by sensor name; the transmitter quantizes and clamps them as
@@ -9,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from emulator.model.coefficients import K
-from emulator.model.states import S
+from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.states import N_STATES, S
+from emulator.model.wheels import vehicle_rates
 
 #: Pressure sensors: name -> state.
 PRESSURE_SENSORS: dict[str, S] = {
@@ -22,8 +24,17 @@ PRESSURE_SENSORS: dict[str, S] = {
 STROKE_SENSORS: dict[str, S] = {"x1": S.x1, "x2": S.x2, "x3": S.x3, "x4": S.x4}
 #: Derived reading: the highest chamber pressure (J1939 B, brake application pressure).
 APPLICATION = "application"
+#: Wheel-speed sensors: name -> wheel state; they read w r [km/h] (docs/model.md, Sensors).
+WHEEL_SENSORS: dict[str, S] = {"wfl": S.w1, "wfr": S.w2, "wrl": S.w3, "wrr": S.w4}
+#: The longitudinal accelerometer [m/s^2]: dv/dt + g sin(theta) (gravity along a grade included).
+ACCELERATION = "ax"
 #: Every sensor of the sensor stage, in the order the recording, the signals and the faults use.
-NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION)
+NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION, *WHEEL_SENSORS, ACCELERATION)
+#: km/h per m/s.
+KMH_PER_MPS = 3.6
+RADIUS = vehicle_slot(KV.R)
+SIN_GRADE = vehicle_slot(KV.SIN_GRADE)
+GRAVITY = vehicle_slot(KV.G)
 
 Readings = dict[str, float]
 
@@ -34,4 +45,20 @@ def read(y: np.ndarray, c: np.ndarray) -> Readings:
     readings = {name: (y[s] - pa) / 1e3 for name, s in PRESSURE_SENSORS.items()}
     readings.update({name: y[s] * 1e3 for name, s in STROKE_SENSORS.items()})
     readings[APPLICATION] = max(readings["pk1"], readings["pk2"], readings["pk3"], readings["pk4"])
+    readings.update(zip(WHEEL_SENSORS, wheel_speeds_kmh(y, c), strict=True))
+    readings[ACCELERATION] = acceleration_mps2(y, c)
     return readings
+
+
+def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
+    """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth)."""
+    r = c[RADIUS] * KMH_PER_MPS
+    return (max(0.0, y[S.w1] * r), max(0.0, y[S.w2] * r), max(0.0, y[S.w3] * r), max(0.0, y[S.w4] * r))
+
+
+def acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:
+    """The longitudinal accelerometer [m/s^2]: -a + g sin(theta), a = -dv/dt the deceleration at
+    state ``y`` (docs/model.md, Sensors)."""
+    rates = np.zeros(N_STATES)
+    vehicle_rates(y, c, rates)
+    return float(rates[S.vx]) + c[GRAVITY] * c[SIN_GRADE]

@@ -23,6 +23,8 @@ from emulator.model.flow import (
 )
 from emulator.model.parameters import ParameterSet
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
+from emulator.vehicle import parameters as vehicle_parameters
+from emulator.vehicle.parameters import Road
 
 
 class K(IntEnum):
@@ -117,7 +119,48 @@ KC_STRIDE = len(KC)
 LEAK0 = int(K.CHAMBER0) + 4 * KC_STRIDE
 #: ... and c[VOLUME0 + i] the fixed volume of state i [m^3] (0 for the brake chambers: variable).
 VOLUME0 = LEAK0 + N_PRESSURES
-N_COEFFICIENTS = VOLUME0 + N_PRESSURES
+
+
+class KV(IntEnum):
+    """Slots of the vehicle's block (docs/model.md, Vehicle), from VEHICLE0; per-wheel slots are
+    the first of four (fl, fr, rl, rr): ``KV.J0 + j``."""
+
+    M = 0  # vehicle mass [kg]
+    G = 1  # gravity [m/s^2]
+    L = 2  # wheelbase [m]
+    LF = 3  # centre of gravity behind the front axle [m]
+    H = 4  # centre of gravity height [m]
+    FR = 5  # rolling resistance coefficient [1]
+    DRAG = 6  # 1/2 rho c_d A [kg/m]
+    SIN_GRADE = 7  # sin of the road's grade (uphill positive) [1]
+    TAU_P = 9  # pitch lag [s]
+    R = 10  # rolling radius [m]
+    EPS_W = 11  # width of the regularised sign [rad/s]
+    V_EPS = 12  # [m/s]
+    KMU = 13  # tyre factor on the surfaces [1]
+    P_THR = 14  # push-out pressure, gauge [Pa]
+    PSI_I = 15  # psi of the inlet and exhaust solenoids, fully open [m^3/s]
+    PSI_E = 16
+    TAU_V = 17  # solenoid lag [s]; 0: openings follow their commands at once
+    DELTA = 18  # proportional band of the pressure-demand mode [Pa]
+    J0 = 19  # wheel inertia [kg m^2], four
+    KT0 = 23  # brake torque per pressure [N m/Pa], four
+    C1_0 = 27  # the surface under each wheel: Burckhardt c1, c2, c3, four each
+    C2_0 = 31
+    C3_0 = 35
+    # Inputs, held over a frame (set by the model stage)
+    CMD0 = 39  # the wheel's command bits (1 B, 2 I, 4 E) as a number 0-7, four
+    MODE0 = 43  # 1.0: the wheel follows its pressure setpoint; 0.0: its command bits, four
+    PSET0 = 47  # pressure setpoint, gauge [Pa], four
+    # Faults: a valve's opening held (-1: free), at STUCK0 + 3 j + (0 B, 1 I, 2 E)
+    STUCK0 = 51
+
+
+#: First slot of the vehicle's block.
+VEHICLE0 = VOLUME0 + N_PRESSURES
+N_COEFFICIENTS = VEHICLE0 + int(KV.STUCK0) + 12
+#: A valve's opening that no fault holds.
+VALVE_FREE = -1.0
 
 RELAY_FREE = 0.0
 RELAY_STUCK_CLOSED = 1.0  # inlet and exhaust shut
@@ -134,8 +177,49 @@ def membrane_area(d1: float, d2: float) -> float:
     return math.pi * (d1 * d1 + d1 * d2 + d2 * d2) / 12.0
 
 
-def build(params: ParameterSet) -> np.ndarray:
-    """The coefficient vector of ``params`` (SI)."""
+def vehicle_slot(slot: KV, j: int = 0) -> int:
+    """Index of vehicle slot ``slot`` (+ ``j`` for the per-wheel ones) in the coefficient vector."""
+    return VEHICLE0 + int(slot) + j
+
+
+def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: float = 0.0) -> None:
+    """Write the vehicle set, the road under each wheel and the grade [%] into ``c``, in place."""
+    v = vehicle.si
+    theta = math.atan(grade_pct / 100.0)
+    for slot, value in (
+        (KV.M, v("vehicle.m")), (KV.G, v("vehicle.g")), (KV.L, v("vehicle.L")), (KV.LF, v("vehicle.l_f")),
+        (KV.H, v("vehicle.h")), (KV.FR, v("vehicle.f_r")),
+        (KV.DRAG, 0.5 * v("vehicle.rho") * v("vehicle.c_dA")),
+        (KV.SIN_GRADE, math.sin(theta)), (KV.TAU_P, v("vehicle.tau_pitch")),
+        (KV.R, v("wheels.r")), (KV.EPS_W, v("wheels.eps_omega")), (KV.V_EPS, v("wheels.v_eps")),
+        (KV.KMU, v("tyre.k_mu")), (KV.P_THR, v("brakes.p_thr")),
+        (KV.PSI_I, leak_psi(c, v("modulator.d_inlet"))), (KV.PSI_E, leak_psi(c, v("modulator.d_exhaust"))),
+        (KV.TAU_V, v("modulator.tau_v")), (KV.DELTA, v("modulator.delta")),
+    ):  # fmt: skip
+        c[vehicle_slot(slot)] = value
+    for j in range(4):
+        axle = "front" if j < 2 else "rear"
+        c[vehicle_slot(KV.J0, j)] = v(f"wheels.J_{axle}")
+        c[vehicle_slot(KV.KT0, j)] = v(f"brakes.k_T_{axle}")
+    set_road(c, road)
+
+
+def set_road(c: np.ndarray, road: Road) -> None:
+    """Write the surfaces under the wheels into ``c``, in place."""
+    for j, surface in enumerate(road.per_wheel()):
+        c[vehicle_slot(KV.C1_0, j)] = surface.c1
+        c[vehicle_slot(KV.C2_0, j)] = surface.c2
+        c[vehicle_slot(KV.C3_0, j)] = surface.c3
+
+
+def build(
+    params: ParameterSet,
+    vehicle: ParameterSet | None = None,
+    road: Road | None = None,
+    grade_pct: float = 0.0,
+) -> np.ndarray:
+    """The coefficient vector of ``params`` (SI), with the vehicle set ``vehicle`` on ``road``
+    (by default the bundled loaded truck on a dry road, level), every solenoid de-energised."""
     v = params.si
     c = np.zeros(N_COEFFICIENTS)
 
@@ -215,6 +299,8 @@ def build(params: ParameterSet) -> np.ndarray:
             c[VOLUME0 + int(state)] = c[slot]
     missing = [s.name for s in S if int(s) < N_PRESSURES and s not in CHAMBERS and c[VOLUME0 + int(s)] == 0.0]
     assert not missing, f"no volume for {missing}"
+    set_vehicle(c, vehicle or vehicle_parameters.load_vehicle(), road or vehicle_parameters.road(), grade_pct)
+    c[vehicle_slot(KV.STUCK0) : vehicle_slot(KV.STUCK0) + 12] = VALVE_FREE
     return c
 
 

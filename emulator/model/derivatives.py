@@ -1,4 +1,4 @@
-"""The analytic Jacobian d(rhs)/dy of the 36-state model, eqs. (1)-(46) differentiated.
+"""The analytic Jacobian d(rhs)/dy of the 55-state model, eqs. (1)-(46), (M1)-(M4), (V1)-(V8) differentiated.
 
 Every flow of :func:`emulator.model.rhs.rhs` is q = psi f g(p_a, p_b) with
 the open fraction f = 1 for throttles; its partials are psi f dg/dp_a and
@@ -33,13 +33,17 @@ from emulator.model import brake_valve, relay_valve
 from emulator.model.coefficients import (
     KC,
     KC_STRIDE,
+    KV,
     LEAK0,
+    VEHICLE0,
     VOLUME0,
     K,
 )
 from emulator.model.flow import dg, g
-from emulator.model.rhs import CHAMBER_INDEX
+from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_jacobian
+from emulator.model.rhs import CHAMBER_INDEX, INLET_SUPPLY
 from emulator.model.states import N_PRESSURES, S
+from emulator.model.wheels import vehicle_jacobian
 
 #: The brake-valve pressures of the gradients' 5-tuples, in their order (a global array: a constant to numba).
 VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)
@@ -165,14 +169,32 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     jac[S.p22, S.p22] -= i9_v * inv22
     jac[S.p22, S.pl31] = -i9_l * inv22
 
-    # Tee (17) with pipes 10, 14 to S1, S2
+    # Openings of the modulators' valves (M1)-(M3) per wheel: (value, d/ds, d/dp_k) of B, I, E
+    ob = (
+        opening(y, c, 0, VALVE_B, y[S.pk1] - pa),
+        opening(y, c, 1, VALVE_B, y[S.pk2] - pa),
+        opening(y, c, 2, VALVE_B, y[S.pk3] - pa),
+        opening(y, c, 3, VALVE_B, y[S.pk4] - pa),
+    )
+    oi = (
+        opening(y, c, 0, VALVE_I, y[S.pk1] - pa),
+        opening(y, c, 1, VALVE_I, y[S.pk2] - pa),
+        opening(y, c, 2, VALVE_I, y[S.pk3] - pa),
+        opening(y, c, 3, VALVE_I, y[S.pk4] - pa),
+    )
+    oe = (opening(y, c, 0, VALVE_E, y[S.pk1] - pa), opening(y, c, 1, VALVE_E, y[S.pk2] - pa),
+          opening(y, c, 2, VALVE_E, y[S.pk3] - pa), opening(y, c, 3, VALVE_E, y[S.pk4] - pa))  # fmt: skip
+
+    # Tee (17) with pipes 10, 14 and the backup valves B to S1, S2
     k1_w, k1_k = _throttle(y, S.pw, S.pk1, c[K.PSI10], sh)
     k2_w, k2_k = _throttle(y, S.pw, S.pk2, c[K.PSI14], sh)
     inv_w = 1.0 / c[K.VW]
     jac[S.pw, S.pl33] = o9_l * inv_w
-    jac[S.pw, S.pw] = (o9_w - k1_w - k2_w) * inv_w
-    jac[S.pw, S.pk1] = -k1_k * inv_w
-    jac[S.pw, S.pk2] = -k2_k * inv_w
+    jac[S.pw, S.pw] = (o9_w - ob[0][0] * k1_w - ob[1][0] * k2_w) * inv_w
+    jac[S.pw, S.pk1] = -ob[0][0] * k1_k * inv_w
+    jac[S.pw, S.pk2] = -ob[1][0] * k2_k * inv_w
+    jac[S.pw, S.sb1] = -ob[0][1] * c[K.PSI10] * g(y[S.pw], y[S.pk1], sh) * inv_w
+    jac[S.pw, S.sb2] = -ob[1][1] * c[K.PSI14] * g(y[S.pw], y[S.pk2], sh) * inv_w
 
     # Relay valve (23)-(25), (46) with pipes 20, 21 to S3, S4
     p1, p2, p4 = y[S.p1], y[S.p2], y[S.p4]
@@ -199,15 +221,24 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     jac[S.p1, S.p2] = -qdi_2 * inv_r1
     jac[S.p1, S.p4] = -qdi_4 * inv_r1
     jac[S.p2, S.p1] = qdi_1 * inv_r2
-    jac[S.p2, S.p2] = (qdi_2 - qoi_2 - k3_2 - k4_2) * inv_r2
+    jac[S.p2, S.p2] = (qdi_2 - qoi_2 - ob[2][0] * k3_2 - ob[3][0] * k4_2) * inv_r2
     jac[S.p2, S.p4] = (qdi_4 - qoi_4) * inv_r2
-    jac[S.p2, S.pk3] = -k3_k * inv_r2
-    jac[S.p2, S.pk4] = -k4_k * inv_r2
+    jac[S.p2, S.pk3] = -ob[2][0] * k3_k * inv_r2
+    jac[S.p2, S.pk4] = -ob[3][0] * k4_k * inv_r2
+    jac[S.p2, S.sb3] = -ob[2][1] * c[K.PSI20] * g(y[S.p2], y[S.pk3], sh) * inv_r2
+    jac[S.p2, S.sb4] = -ob[3][1] * c[K.PSI21] * g(y[S.p2], y[S.pk4], sh) * inv_r2
 
-    # Chambers and rods (18), (19), (27)-(30): inflow from the tee or the relay output
+    # Chambers and rods (18), (19), (27)-(30): inflow from the tee or the relay output through B,
+    # from the reservoir through I, out through E (M4)
     inflow_up = (k1_w, k2_w, k3_2, k4_2)
     inflow_k = (k1_k, k2_k, k3_k, k4_k)
     psis = (c[K.PSI10], c[K.PSI14], c[K.PSI20], c[K.PSI21])
+    psi_i, psi_e = c[VEHICLE0 + KV.PSI_I], c[VEHICLE0 + KV.PSI_E]
+    inv_z = (1.0 / c[K.VZ2], 1.0 / c[K.VZ2], 1.0 / c[K.VZ3], 1.0 / c[K.VZ3])
+    jac[S.pz2, S.pk1] = 0.0
+    jac[S.pz2, S.pk2] = 0.0
+    jac[S.pz3, S.pk3] = 0.0
+    jac[S.pz3, S.pk4] = 0.0
     for j in range(4):
         k = CHAMBER_INDEX[j]
         xi, vi = S.x1 + j, S.v1 + j
@@ -220,9 +251,25 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
         if c[LEAK0 + k] != 0.0:
             leak = c[LEAK0 + k] * g(pk, pa, sh)
             leak_k = c[LEAK0 + k] * dg(pk, pa, sh)[0]
-        net = psis[j] * g(y[CHAMBER_SUPPLY[j]], pk, sh) - leak - pk * fe * v
-        jac[k, CHAMBER_SUPPLY[j]] = inflow_up[j] / vol
-        jac[k, k] = (inflow_k[j] - leak_k - fe * v) / vol
+        z = INLET_SUPPLY[j]
+        q_pipe = psis[j] * g(y[CHAMBER_SUPPLY[j]], pk, sh)
+        q_i0, q_e0 = psi_i * g(y[z], pk, sh), psi_e * g(pk, pa, sh)
+        di_z, di_k = dg(y[z], pk, sh)
+        de_k, _ = dg(pk, pa, sh)
+        # the inlet's and exhaust's flows and their partials by p_k (the opening's share included)
+        q_i, q_e = oi[j][0] * q_i0, oe[j][0] * q_e0
+        qi_k = oi[j][0] * psi_i * di_k + oi[j][2] * q_i0
+        qe_k = oe[j][0] * psi_e * de_k + oe[j][2] * q_e0
+        net = ob[j][0] * q_pipe + q_i - q_e - leak - pk * fe * v
+        jac[k, CHAMBER_SUPPLY[j]] = ob[j][0] * inflow_up[j] / vol
+        jac[k, k] = (ob[j][0] * inflow_k[j] + qi_k - qe_k - leak_k - fe * v) / vol
+        jac[k, z] = oi[j][0] * psi_i * di_z / vol
+        jac[k, S.sb1 + j] = ob[j][1] * q_pipe / vol
+        jac[k, S.si1 + j] = oi[j][1] * q_i0 / vol
+        jac[k, S.se1 + j] = -oe[j][1] * q_e0 / vol
+        jac[z, z] -= oi[j][0] * psi_i * di_z * inv_z[j]
+        jac[z, k] = -qi_k * inv_z[j]
+        jac[z, S.si1 + j] = -oi[j][1] * q_i0 * inv_z[j]
         jac[k, xi] = -net * fe / (vol * vol)
         jac[k, vi] = -pk * fe / vol
         jac[xi, xi] = 0.0
@@ -237,3 +284,6 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     for i in range(N_PRESSURES):
         if c[LEAK0 + i] != 0.0 and c[VOLUME0 + i] != 0.0:
             jac[i, i] -= c[LEAK0 + i] * dg(y[i], pa, sh)[0] / c[VOLUME0 + i]
+
+    valve_jacobian(y, c, jac)
+    vehicle_jacobian(y, c, jac)

@@ -138,21 +138,29 @@ def _check_relations(values: Mapping[str, Quantity], origin: str) -> None:
             )
 
 
-def parse(document: Mapping[str, object], origin: str, *, force: bool = False) -> ParameterSet:
-    """Validate a parsed TOML document; ``origin`` names it in messages."""
-    unknown = sorted(set(document) - set(SCHEMA) - set(_META_KEYS))
+def parse(
+    document: Mapping[str, object],
+    origin: str,
+    *,
+    force: bool = False,
+    schema: Mapping[str, Mapping[str, Spec]] = SCHEMA,
+    options_schema: Mapping[str, Mapping[str, tuple[str, ...]]] = OPTIONS,
+) -> ParameterSet:
+    """Validate a parsed TOML document; ``origin`` names it in messages. ``schema`` and
+    ``options_schema`` say what it must hold (by default: the brake's parameter set)."""
+    unknown = sorted(set(document) - set(schema) - set(_META_KEYS))
     if unknown:
         raise ParameterError(
-            f"{origin}: unknown section(s) {', '.join(unknown)}; expected {', '.join(SCHEMA)}"
+            f"{origin}: unknown section(s) {', '.join(unknown)}; expected {', '.join(schema)}"
         )
     values: dict[str, Quantity] = {}
     options: dict[str, str] = {}
     forced: list[str] = []
-    for section, specs in SCHEMA.items():
+    for section, specs in schema.items():
         table = document.get(section)
         if not isinstance(table, dict):
             raise ParameterError(f"{origin}: missing section [{section}]")
-        allowed_options = OPTIONS.get(section, {})
+        allowed_options = options_schema.get(section, {})
         unknown = sorted(set(table) - set(specs) - set(allowed_options))
         if unknown:
             raise ParameterError(f"{origin}: unknown key(s) {', '.join(f'{section}.{k}' for k in unknown)}")
@@ -169,7 +177,8 @@ def parse(document: Mapping[str, object], origin: str, *, force: bool = False) -
             if key not in table:
                 raise ParameterError(f"{origin}: missing key {name}")
             options[name] = _check_option(name, table[key], allowed, origin)
-    _check_relations(values, origin)
+    if schema is SCHEMA:
+        _check_relations(values, origin)
     set_name = document.get("name", Path(origin).stem)
     return ParameterSet(str(set_name), values, options, origin, tuple(forced))
 

@@ -1,4 +1,9 @@
-"""The 36 states of docs/model.md, States, their order, units and initial values."""
+"""The 55 states of docs/model.md, States, their order, units and initial values.
+
+The seed's 36 (pressures, rod strokes and speeds) first, then the vehicle's 19:
+four wheel speeds, the vehicle's speed, distance and lagged deceleration, and
+the openings of the twelve solenoid valves (B, I, E at each wheel).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,8 @@ import numpy as np
 
 
 class S(IntEnum):
-    """State indices. Pressures are absolute [Pa], x [m], v [m/s]."""
+    """State indices. Pressures are absolute [Pa], x [m], v [m/s]; wheel speeds w [rad/s], vehicle
+    speed vx [m/s], distance dist [m], lagged deceleration af [m/s^2], valve openings s [1]."""
 
     pz1 = 0
     pz2 = 1
@@ -46,14 +52,42 @@ class S(IntEnum):
     v2 = 33
     v3 = 34
     v4 = 35
+    w1 = 36  # wheel speeds: front left, front right, rear left, rear right (at S1..S4)
+    w2 = 37
+    w3 = 38
+    w4 = 39
+    vx = 40  # vehicle speed
+    dist = 41  # distance travelled
+    af = 42  # deceleration, lagged (load transfer)
+    sb1 = 43  # backup valve B openings (de-energised: open, 1)
+    sb2 = 44
+    sb3 = 45
+    sb4 = 46
+    si1 = 47  # inlet valve I openings (de-energised: closed, 0)
+    si2 = 48
+    si3 = 49
+    si4 = 50
+    se1 = 51  # exhaust valve E openings (de-energised: closed, 0)
+    se2 = 52
+    se3 = 53
+    se4 = 54
 
 
 N_STATES = len(S)
+#: The seed model's states (docs/model.md, States): pressures, rod strokes and speeds.
+N_BRAKE_STATES = 36
 N_PRESSURES = 28
 PRESSURES: tuple[S, ...] = tuple(S)[:N_PRESSURES]
 STROKES: tuple[S, ...] = (S.x1, S.x2, S.x3, S.x4)
 VELOCITIES: tuple[S, ...] = (S.v1, S.v2, S.v3, S.v4)
 CHAMBERS: tuple[S, ...] = (S.pk1, S.pk2, S.pk3, S.pk4)
+WHEELS: tuple[S, ...] = (S.w1, S.w2, S.w3, S.w4)
+BACKUP: tuple[S, ...] = (S.sb1, S.sb2, S.sb3, S.sb4)
+INLET: tuple[S, ...] = (S.si1, S.si2, S.si3, S.si4)
+EXHAUST: tuple[S, ...] = (S.se1, S.se2, S.se3, S.se4)
+VALVES: tuple[S, ...] = BACKUP + INLET + EXHAUST
+#: The wheel names, in the order of the chambers and wheel states.
+WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 
 #: The circuits a reservoir feeds at rest: what is at supply pressure initially.
 RESERVOIR_CIRCUITS: dict[str, tuple[S, ...]] = {
@@ -63,13 +97,23 @@ RESERVOIR_CIRCUITS: dict[str, tuple[S, ...]] = {
 }
 
 
-def initial_state(p_supply_abs: float, p_atm: float, drained: tuple[str, ...] = ()) -> np.ndarray:
+def initial_state(
+    p_supply_abs: float,
+    p_atm: float,
+    drained: tuple[str, ...] = (),
+    *,
+    v0_mps: float = 0.0,
+    wheel_radius_m: float = 1.0,
+) -> np.ndarray:
     """Initial state of docs/model.md, States.
 
     Reservoirs Z1-Z3 with the chambers they feed at rest (pipes 5 and 6, p11,
     p21, p1) at the supply pressure ``p_supply_abs`` [Pa abs]; everything else
     at ``p_atm`` [Pa]; x = v = 0. A reservoir named in ``drained`` ("Z1",
     "Z2", "Z3") starts empty (at ``p_atm``), with the chambers it feeds.
+    The vehicle at ``v0_mps`` [m/s] with every wheel rolling (w = v0 / r, r =
+    ``wheel_radius_m``), distance and deceleration 0; every solenoid
+    de-energised: B open (1), I and E closed (0).
     """
     unknown = sorted(set(drained) - set(RESERVOIR_CIRCUITS))
     if unknown:
@@ -79,4 +123,7 @@ def initial_state(p_supply_abs: float, p_atm: float, drained: tuple[str, ...] = 
     for name, members in RESERVOIR_CIRCUITS.items():
         if name not in drained:
             y[list(members)] = p_supply_abs
+    y[S.vx] = v0_mps
+    y[list(WHEELS)] = v0_mps / wheel_radius_m
+    y[list(BACKUP)] = 1.0
     return y

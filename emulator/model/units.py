@@ -30,6 +30,14 @@ UNITS: dict[str, dict[str, float]] = {
     "mass": {"kg": 1.0, "g": 1e-3},
     "temperature": {"K": 1.0},
     "gas_constant": {"J/(kg K)": 1.0, "J/(kg*K)": 1.0},
+    "time": {"s": 1.0, "ms": 1e-3},
+    "area": {"m^2": 1.0, "cm^2": 1e-4},
+    "density": {"kg/m^3": 1.0},
+    "acceleration": {"m/s^2": 1.0},
+    "velocity": {"m/s": 1.0, "km/h": 1.0 / 3.6},
+    "angular_velocity": {"rad/s": 1.0},
+    "inertia": {"kg m^2": 1.0, "kg*m^2": 1.0},
+    "torque_per_pressure": {"N m/kPa": 1e-3, "N*m/kPa": 1e-3, "N m/Pa": 1.0, "N m/bar": 1e-5},
 }
 
 

@@ -30,6 +30,10 @@ class Frame:
     #: The demand applied over this frame [%] and the plunger travel it means [m].
     pedal_pct: float = 0.0
     plunger_m: float = 0.0
+    #: The modulators' inputs over this frame, per wheel (fl, fr, rl, rr): the command bits
+    #: (1 B, 2 I, 4 E) and the pressure setpoints [kPa gauge] (None: the command bits apply).
+    valves: tuple[int, int, int, int] = (0, 0, 0, 0)
+    setpoints_kpa: tuple[float | None, float | None, float | None, float | None] = (None, None, None, None)
     #: What the sensors read of the state, after the sensor faults; sensors sending an indication.
     readings: Readings = field(default_factory=dict)
     indications: dict[str, Indication] = field(default_factory=dict)

@@ -2,7 +2,8 @@
 
 BRAKE_DEMAND (or EBC1) goes to the demand receiver, EMULATOR_CONTROL to the
 control receiver, address claims and requests to the J1939 node; anything
-else is counted and ignored. Then the demand receiver says what to apply.
+else is counted and ignored. Then the demand receiver says what to apply, and
+the valve source (when there is one) what each wheel's modulator does.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from emulator.pipeline.context import Frame
 from emulator.pipeline.control import ControlReceiver
 from emulator.pipeline.events import EventLog
 from emulator.pipeline.j1939_stage import J1939Stage
+from emulator.pipeline.valve_inputs import ValveSource
 
 
 @dataclass
@@ -29,6 +31,8 @@ class ReceiveStage:
     #: Plunger travel of 100 % pedal [m].
     yh_full_m: float
     ignored: int = 0
+    #: Where the modulators' commands come from (None: every solenoid de-energised).
+    valves: ValveSource | None = None
 
     def run(self, frame: Frame) -> None:
         n, t = frame.n, frame.t_s
@@ -44,3 +48,5 @@ class ReceiveStage:
                 self.ignored += 1
         frame.pedal_pct = self.demand.pedal_pct(n)
         frame.plunger_m = plunger_m(frame.pedal_pct, self.yh_full_m)
+        if self.valves is not None:
+            frame.valves, frame.setpoints_kpa = self.valves.at(n)

@@ -40,7 +40,9 @@ from emulator.pipeline.sensing import SensorStage
 from emulator.pipeline.stage import Stage
 from emulator.pipeline.status import StatusStage
 from emulator.pipeline.transmit import TransmitStage
+from emulator.pipeline.valve_inputs import ValveSource
 from emulator.solver.integrator import Integrator, SolverSettings, make_integrator
+from emulator.vehicle.setup import VehicleSetup
 
 
 @dataclass
@@ -132,16 +134,22 @@ def build(
     name: Name | None = None,
     claimed: bool = True,
     faults: Iterable[Fault] = (),
+    vehicle: VehicleSetup | None = None,
+    valves: ValveSource | None = None,
 ) -> Ecu:
     """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet.
 
     ``claimed``: the J1939 address is taken as ours (offline: no other node); the real-time loop
     builds with False and claims it on the bus before the first frame. ``faults``: the run's
     faults; with them, or with EMULATOR_CONTROL enabled, the stages are wrapped at their seams.
+    ``vehicle``: the vehicle, road, grade and initial speed (default: the loaded truck standing on
+    a dry road); ``valves``: where the modulators' commands come from (default: none, de-energised).
     """
     tx = Transmitter(db, source_address)
     log = EventLog()
-    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings, drained=drained)
+    setup = vehicle or VehicleSetup()
+    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings, drained=drained,
+                                 coeffs=setup.coefficients(params), v0_mps=setup.v0_mps)  # fmt: skip
     fault_set = FaultSet(integrator.coefficients.copy())
     for f in faults:
         fault_set.add(f)
@@ -149,7 +157,8 @@ def build(
     network = J1939Stage(node, tx.period_ms, int(dbc.message(db, "DM1").cycle_time))
     demand_rx = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     control_rx = ControlReceiver(db, control or ControlConfig())
-    receive = ReceiveStage(demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"))
+    receive = ReceiveStage(demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"),
+                           valves=valves)  # fmt: skip
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)
     status = StatusStage(demand_rx, control_rx, db, tx.period_ms, tx, network)

@@ -15,7 +15,14 @@ import numpy as np
 from emulator.bus import dbc
 from emulator.model import states
 from emulator.model.parameters import ParameterSet
-from emulator.solver.integrator import SolverSettings, make_integrator
+from emulator.solver.integrator import (
+    INPUTS_AT,
+    N_INPUTS,
+    SolverSettings,
+    make_integrator,
+    valve_input_row,
+    write_inputs,
+)
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
@@ -39,6 +46,8 @@ class Trace:
     coefficients: np.ndarray
     params: ParameterSet
     first_row: int = 0
+    #: The modulators' inputs held from each row on (:func:`valve_input_row`), for a run with them.
+    valve_inputs: np.ndarray | None = None
 
     @property
     def t(self) -> np.ndarray:
@@ -60,26 +69,81 @@ def stream(
     drained: tuple[str, ...] = (),
     coeffs: np.ndarray | None = None,
     chunk_frames: int = CHUNK_FRAMES,
+    v0_mps: float = 0.0,
+    valve_rows: Callable[[int, int], np.ndarray] | None = None,
+    controller: Controller | None = None,
+    until: Callable[[np.ndarray], bool] | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
-    of ``chunk_frames`` rows."""
+    of ``chunk_frames`` rows.
+
+    The vehicle (in ``coeffs``, by default the bundled one standing) starts at ``v0_mps`` [m/s].
+    The modulators' inputs come from ``valve_rows(a, b)`` (rows of :func:`valve_input_row`), or
+    from ``controller``, which sees each frame's end state as the sensors read it and returns the
+    next frame's inputs (the bus's one frame of latency); with neither, they are de-energised.
+    ``until(y)``: the run ends early, at the first row whose state makes it true.
+    """
     frame_s = default_frame_s() if frame_s is None else frame_s
-    integrator = make_integrator(params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs)
+    integrator = make_integrator(params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs,
+                                 v0_mps=v0_mps)  # fmt: skip
     c = integrator.coefficients
+    inputs: tuple = ((0, 0, 0, 0), (None, None, None, None))
     start = 0
+    with_inputs = valve_rows is not None or controller is not None
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
         y = np.empty((stop - start, states.N_STATES))
         y[0] = integrator.y
-        y_end, steps = integrator.advance_many(yh)
+        if controller is None:
+            rows = None if valve_rows is None else np.asarray(valve_rows(start, stop), dtype=np.float64)
+            y_end, steps = integrator.advance_many(yh, rows)
+        else:
+            rows = np.empty((stop - start, N_INPUTS))
+            y_end = np.empty_like(y)
+            steps = np.zeros((stop - start, 2), dtype=np.int64)
+            held = c[INPUTS_AT : INPUTS_AT + N_INPUTS]  # a view: writing it sets the model's inputs
+            for k in range(stop - start):
+                if start + k == 0:
+                    inputs = controller(integrator.y, c)
+                write_inputs(held, *inputs)
+                rows[k] = held
+                st = integrator.advance(float(yh[k]))
+                steps[k] = st.accepted, st.rejected
+                y_end[k] = integrator.y
+                inputs = controller(integrator.y, c)
         y[1:] = y_end[:-1]
-        yield Trace(frame_s, y, yh, steps[:, 0].copy(), steps[:, 1].copy(), c, params, start)
-        start = stop
-    last = np.asarray(yh_rows(n_frames, n_frames + 1), dtype=np.float64)
+        ended = _first(until, y_end) if until is not None else None
+        keep = len(y) if ended is None else ended + 1
+        kept_rows = None if rows is None else rows[:keep]
+        yield Trace(frame_s, y[:keep], yh[:keep], steps[:keep, 0].copy(), steps[:keep, 1].copy(), c, params,
+                    start, kept_rows if with_inputs else None)  # fmt: skip
+        start += keep
+        if ended is not None:  # the run ends at the row of the state that made ``until`` true
+            y_last = y_end[ended].copy()
+            break
+    else:
+        y_last = integrator.y.copy()
+    last = np.asarray(yh_rows(start, start + 1), dtype=np.float64)
     zeros = np.zeros(1, dtype=np.int64)
-    yield Trace(frame_s, integrator.y[None, :].copy(), last, zeros, zeros.copy(), c, params, n_frames)
+    tail = None
+    if with_inputs:
+        tail = np.asarray(valve_rows(start, start + 1)) if controller is None else valve_input_row(*inputs)
+        tail = tail.reshape(1, -1)
+    yield Trace(frame_s, y_last[None, :], last, zeros, zeros.copy(), c, params, start, tail)
+
+
+#: A closed-loop client in process: (state at the end of a frame, coefficients) -> the next frame's
+#: command bits and setpoints [kPa, None: the bits rule], per wheel.
+Controller = Callable[[np.ndarray, np.ndarray], tuple[tuple[int, ...], tuple[float | None, ...]]]
+
+
+def _first(until: Callable[[np.ndarray], bool], y_end: np.ndarray) -> int | None:
+    for k in range(len(y_end)):
+        if until(y_end[k]):
+            return k
+    return None
 
 
 def simulate(
@@ -90,13 +154,17 @@ def simulate(
     settings: SolverSettings | None = None,
     drained: tuple[str, ...] = (),
     coeffs: np.ndarray | None = None,
+    **vehicle: object,
 ) -> Trace:
-    """Run ``len(yh_per_row) - 1`` frames; ``yh_per_row[n]`` [m] is held over frame n."""
+    """Run ``len(yh_per_row) - 1`` frames; ``yh_per_row[n]`` [m] is held over frame n. ``vehicle``:
+    the vehicle's options of :func:`stream` (v0_mps, valve_rows, controller, until)."""
     yh = np.asarray(yh_per_row, dtype=np.float64)
     frame_s = default_frame_s() if frame_s is None else frame_s
     chunks = list(stream(params, lambda a, b: yh[a:b], len(yh) - 1, frame_s=frame_s, settings=settings,
-                         drained=drained, coeffs=coeffs))  # fmt: skip
+                         drained=drained, coeffs=coeffs, **vehicle))  # type: ignore[arg-type]  # fmt: skip
     first = chunks[0]
-    return Trace(frame_s, np.concatenate([k.y for k in chunks]), yh,
+    inputs = None if first.valve_inputs is None else np.concatenate([k.valve_inputs for k in chunks])
+    rows = sum(len(k.y) for k in chunks)
+    return Trace(frame_s, np.concatenate([k.y for k in chunks]), yh[:rows],
                  np.concatenate([k.accepted for k in chunks]), np.concatenate([k.rejected for k in chunks]),
-                 first.coefficients, params)  # fmt: skip
+                 first.coefficients, params, 0, inputs)  # fmt: skip

@@ -23,7 +23,7 @@ def dtype(n: int) -> np.dtype:
     return np.dtype([
         # tolerances and limits (SolverSettings)
         ("rtol", "f8"), ("fd_step", "f8"), ("h_floor", "f8"), ("h_min", "f8"), ("h_event", "f8"),
-        ("fd_jacobian", "i8"), ("max_steps", "i8"), ("n_pressures", "i8"),
+        ("fd_jacobian", "i8"), ("max_steps", "i8"), ("n_pressures", "i8"), ("n_norm", "i8"),
         # the step-size controller, kept from frame to frame
         ("h", "f8"),  # step proposed for the next step [s]
         ("h_acc", "f8"),  # last accepted step [s]

@@ -15,22 +15,58 @@ import numpy as np
 
 from emulator.model import coefficients, states
 from emulator.model.parameters import ParameterSet
-from emulator.model.states import N_PRESSURES, N_STATES
+from emulator.model.states import (
+    N_BRAKE_STATES,
+    N_PRESSURES,
+    N_STATES,
+    STROKES,
+    VALVES,
+    VELOCITIES,
+    WHEELS,
+    S,
+)
 from emulator.solver import frame_state, lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
 
 JACOBIANS = ("analytic", "finite-differences")
+#: The modulators' inputs in the coefficient vector: CMD (4), MODE (4), PSET (4), contiguous.
+INPUTS_AT = coefficients.vehicle_slot(coefficients.KV.CMD0)
+N_INPUTS = 12
+NO_INPUTS = np.zeros((0, N_INPUTS))
+
+
+def valve_input_row(bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> np.ndarray:
+    """One frame's modulator inputs as :meth:`Integrator.advance_many` takes them: per wheel the
+    command bits, the mode (1: the setpoint rules) and the setpoint [Pa gauge]."""
+    row = np.zeros(N_INPUTS)
+    write_inputs(row, bits, setpoints_kpa)
+    return row
+
+
+def write_inputs(row: np.ndarray, bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
+    """Fill ``row`` (N_INPUTS entries: a row of inputs, or the coefficients' slice of them) in place."""
+    b0, b1, b2, b3 = bits
+    row[0], row[1], row[2], row[3] = b0, b1, b2, b3
+    for j in range(4):
+        sp = setpoints_kpa[j]
+        row[4 + j], row[8 + j] = (0.0, 0.0) if sp is None else (1.0, sp * 1e3)
 
 
 @dataclass(frozen=True)
 class SolverSettings:
     """Tolerances and limits of the integrator (by default the tolerances suggested for the model:
-    1 Pa, 1e-8 m, 1e-5 m/s, relative 1e-6)."""
+    1 Pa, 1e-8 m, 1e-5 m/s, relative 1e-6; for the vehicle's states, below the resolution of
+    what is sent or judged: 1e-4 rad/s, 1e-5 m/s, 1 mm, 1e-4 m/s^2 and 1e-4 of an opening)."""
 
     rtol: float = 1e-6
     atol_pressure_pa: float = 1.0
     atol_stroke_m: float = 1e-8
     atol_velocity_m_s: float = 1e-5
+    atol_wheel_rad_s: float = 1e-4
+    atol_speed_m_s: float = 1e-5
+    atol_distance_m: float = 1e-3
+    atol_decel_m_s2: float = 1e-4
+    atol_opening: float = 1e-4
     #: "analytic" (emulator.model.derivatives) or "finite-differences" (colored, emulator.solver.jacobian).
     jacobian: str = "analytic"
     #: Finite-difference step relative to max(|y|, typical); sqrt of machine epsilon.
@@ -51,8 +87,13 @@ class SolverSettings:
     def atol(self) -> np.ndarray:
         a = np.empty(N_STATES)
         a[:N_PRESSURES] = self.atol_pressure_pa
-        a[N_PRESSURES : N_PRESSURES + 4] = self.atol_stroke_m
-        a[N_PRESSURES + 4 :] = self.atol_velocity_m_s
+        a[list(STROKES)] = self.atol_stroke_m
+        a[list(VELOCITIES)] = self.atol_velocity_m_s
+        a[list(WHEELS)] = self.atol_wheel_rad_s
+        a[S.vx] = self.atol_speed_m_s
+        a[S.dist] = self.atol_distance_m
+        a[S.af] = self.atol_decel_m_s2
+        a[list(VALVES)] = self.atol_opening
         return a
 
 
@@ -116,7 +157,7 @@ class Integrator:
         r["rtol"], r["fd_step"], r["h_floor"] = s.rtol, s.fd_rel_step, s.h_floor_s
         r["h_min"], r["h_event"] = s.h_min_s, s.event_step_s
         r["fd_jacobian"] = int(s.jacobian == "finite-differences")
-        r["max_steps"], r["n_pressures"] = s.max_steps_per_frame, N_PRESSURES
+        r["max_steps"], r["n_pressures"], r["n_norm"] = s.max_steps_per_frame, N_PRESSURES, N_BRAKE_STATES
         r["h"] = s.h_initial_s
         r["atol"] = s.atol()
         r["typical"] = r["atol"] * s.typical_over_atol
@@ -151,18 +192,25 @@ class Integrator:
         it got, simulated time goes on)."""
         self.frame_index += 1
 
-    def advance_many(self, yh_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def advance_many(
+        self, yh_m: np.ndarray, valve_inputs: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate one frame per entry of ``yh_m`` [m] in one call into compiled code.
 
         The same steps as calling :meth:`advance` for each (bit-identical); for
-        offline runs, where the inputs are known ahead. Returns the end state of
-        every frame and its (accepted, rejected) steps.
+        offline runs, where the inputs are known ahead. ``valve_inputs``: a row
+        per frame of the modulators' inputs (:func:`valve_input_row`), or None to
+        keep the coefficients' own. Returns the end state of every frame and its
+        (accepted, rejected) steps.
         """
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
+        rows = NO_INPUTS if valve_inputs is None else np.ascontiguousarray(valve_inputs, dtype=np.float64)
+        if len(rows) not in (0, len(yh)):
+            raise ValueError(f"{len(rows)} rows of valve inputs for {len(yh)} frames")
         y_out = np.empty((len(yh), len(self.y)))
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         status = rodas.advance_frames(self._state, yh, self.frame_s, self.coefficients, self._jac_idx,
-                                      self._lu_idx, y_out, steps)  # fmt: skip
+                                      self._lu_idx, y_out, steps, rows, INPUTS_AT)  # fmt: skip
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])
             self.frame_index += failed
@@ -180,6 +228,7 @@ class Integrator:
         probe = Integrator(self.coefficients, self.y, self.frame_s, self.settings)
         probe.advance(0.0)
         probe.advance_many(np.zeros(1))
+        probe.advance_many(np.zeros(1), np.zeros((1, N_INPUTS)))
 
 
 def make_integrator(
@@ -189,8 +238,12 @@ def make_integrator(
     settings: SolverSettings | None = None,
     drained: tuple[str, ...] = (),
     coeffs: np.ndarray | None = None,
+    v0_mps: float = 0.0,
 ) -> Integrator:
-    """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty)."""
+    """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty), the
+    vehicle of ``coeffs`` (by default the bundled one, standing) at ``v0_mps`` [m/s]."""
     c = coefficients.build(params) if coeffs is None else coeffs
-    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained)
+    radius = c[coefficients.vehicle_slot(coefficients.KV.R)]
+    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained,
+                              v0_mps=v0_mps, wheel_radius_m=radius)  # fmt: skip
     return Integrator(c, y0, frame_s, settings)

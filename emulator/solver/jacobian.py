@@ -13,7 +13,7 @@ from numba import njit
 
 from emulator.model.derivatives import difference_step
 from emulator.model.rhs import rhs
-from emulator.model.states import CHAMBERS, N_STATES, STROKES, VELOCITIES, S
+from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, N_STATES, STROKES, VELOCITIES, WHEELS, S
 from emulator.solver import sparse_lu
 
 #: The five chambers whose pressures set the brake-valve pistons (41)-(44).
@@ -59,6 +59,22 @@ def dependencies() -> dict[S, set[S]]:
         add(k, x, v)  # (18): volume and volume rate
         add(x, v)  # (29)
         add(v, k, x)  # (30)
+    reservoirs = (S.pz2, S.pz2, S.pz3, S.pz3)  # what each modulator's inlet draws from
+    upstream = (S.pw, S.pw, S.p2, S.p2)  # where each backup valve's pipe comes from
+    for k, w, b, i, e, z, up in zip(
+        CHAMBERS, WHEELS, BACKUP, INLET, EXHAUST, reservoirs, upstream, strict=True
+    ):
+        add(k, b, i, e, z)  # (M4): the modulator's flows
+        add(z, k, i)  # the inlet draws on its reservoir
+        add(up, b)  # the backup valve scales the pipe's flow
+        for valve in (b, i, e):
+            add(valve, k)  # (M2), (M3): the lag, and the pressure-demand mode's band
+        add(w, k, S.vx, S.af)  # (V1): brake torque, slip, load
+        add(S.vx, w)  # (V6): the tyre forces
+        add(S.af, w)
+    add(S.vx, S.af)
+    add(S.dist, S.vx)
+    add(S.af, S.vx)
     return deps
 
 

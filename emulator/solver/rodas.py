@@ -83,6 +83,13 @@ STEP_TOO_SMALL = 1
 TOO_MANY_STEPS = 2
 
 
+#: A rod this close below 0 [m] counts as free for the crossings (far below the strokes' 1e-8 m
+#: tolerance): a rod that rests on the back cover's edge, in a chamber vented to exactly atmospheric
+#: (a modulator's exhaust open), creeps to x = 0 through ever smaller values, and each sign change
+#: would count as a crossing resolved with short steps, until the frame gave up.
+REGION_BAND_M = 1e-12
+
+
 @njit(cache=True)
 def rod_regions(y, c) -> int:
     """The region of each rod (below 0, free, on the cover beyond s) as one number, eq. (30).
@@ -94,7 +101,7 @@ def rod_regions(y, c) -> int:
     code = 0
     for j in range(4):
         x = y[ROD_X0 + j]
-        region = 0 if x < 0.0 else (2 if x > c[K.CHAMBER0 + j * KC_STRIDE + KC.S] else 1)
+        region = 0 if x < -REGION_BAND_M else (2 if x > c[K.CHAMBER0 + j * KC_STRIDE + KC.S] else 1)
         code = code * 3 + region
     return code
 
@@ -222,7 +229,9 @@ def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
         ynew[i] = yt[i] + k6[i]
         sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
         err += (k6[i] / sk) ** 2
-    err = math.sqrt(err / n)
+    # RMS over the seed model's state count, not n: states at rest (a standing vehicle, idle
+    # valves) add exact zeros, so they leave the norm, and the steps, as they were without them.
+    err = math.sqrt(err / r.n_norm)
     if not math.isfinite(err):
         return math.inf
     return err
@@ -334,16 +343,22 @@ def advance(state, yh, duration, c, ji, li) -> int:
 
 
 @njit(cache=True)
-def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out) -> int:
+def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at) -> int:
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.
 
     Frame k's end state goes to ``y_out[k]``, its accepted and rejected steps to
     ``steps_out[k]``. Returns OK, or the status of the frame that failed; the
     frames before it are complete (the record's ``n_acc`` and the outputs say how far).
+    ``inputs``: when it has a row per frame, row k is written into ``c[inputs_at:]`` before
+    frame k (the modulators' commands, modes and setpoints); with no rows, ``c`` stays.
     """
     r = state[0]
     y = r.y
+    per_frame = inputs.shape[0] > 0
     for k in range(yh_frames.shape[0]):
+        if per_frame:
+            for i in range(inputs.shape[1]):
+                c[inputs_at + i] = inputs[k, i]
         status = advance(state, yh_frames[k], duration, c, ji, li)
         steps_out[k, 0] = r.accepted
         steps_out[k, 1] = r.rejected

@@ -1,0 +1,158 @@
+"""Wheels, tyres and the longitudinal vehicle (docs/model.md, Vehicle): pure compiled functions.
+
+Units: speeds [m/s], wheel speeds [rad/s], forces [N], torques [N m], pressures
+[Pa]. Equation numbers (V1)-(V9) are those of docs/model.md, Vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from emulator.model.coefficients import KV, VEHICLE0, K
+from emulator.model.modulator import CHAMBER_OF_WHEEL
+from emulator.model.states import S
+
+
+@njit(cache=True, inline="always")
+def brake_torque(p_gauge: float, k_t: float, p_thr: float) -> tuple[float, float]:
+    """T_b = k_T max(0, p - p_thr) [N m] of a chamber at gauge pressure ``p_gauge`` [Pa], eq. (V2);
+    and dT_b/dp [N m/Pa] (the one-sided derivative at the push-out pressure: 0)."""
+    if p_gauge > p_thr:
+        return k_t * (p_gauge - p_thr), k_t
+    return 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def regularised_sign(w: float, eps: float) -> tuple[float, float]:
+    """sgn_eps(w) = w / sqrt(w^2 + eps^2) and its derivative [s/rad], eq. (V3) [V-6]."""
+    root = math.sqrt(w * w + eps * eps)
+    return w / root, eps * eps / (root * root * root)
+
+
+@njit(cache=True, inline="always")
+def slip(v: float, w: float, r: float, v_eps: float) -> tuple[float, float, float]:
+    """Slip lambda = (v - w r) / max(v, v_eps), eq. (V4); and d lambda/dv [s/m], d lambda/dw [s/rad]."""
+    if v > v_eps:
+        return (v - w * r) / v, w * r / (v * v), -r / v
+    return (v - w * r) / v_eps, 1.0 / v_eps, -r / v_eps
+
+
+@njit(cache=True, inline="always")
+def burckhardt(lam: float, c1: float, c2: float, c3: float, k_mu: float) -> tuple[float, float]:
+    """Friction mu(lambda) = k_mu [c1 (1 - exp(-c2 lambda)) - c3 lambda] for lambda >= 0, odd in
+    lambda (a driven wheel pushes), eq. (V5) [V-7]; and d mu/d lambda (even)."""
+    a = abs(lam)
+    e = math.exp(-c2 * a)
+    mu = k_mu * (c1 * (1.0 - e) - c3 * a)
+    dmu = k_mu * (c1 * c2 * e - c3)
+    return (mu if lam >= 0.0 else -mu), dmu
+
+
+@njit(cache=True, inline="always")
+def axle_loads(m: float, g: float, l_f: float, length: float, h: float, a_f: float) -> tuple[float, float]:
+    """Normal load of one front and one rear wheel [N] with the load transfer of the (lagged)
+    deceleration ``a_f`` [m/s^2], eq. (V7): half of each axle's."""
+    lr = length - l_f
+    transfer = m * a_f * h / length
+    return 0.5 * (m * g * lr / length + transfer), 0.5 * (m * g * l_f / length - transfer)
+
+
+@njit(cache=True)
+def vehicle_rates(y, c, out) -> None:
+    """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8)."""
+    b = VEHICLE0
+    m, g, r = c[b + KV.M], c[b + KV.G], c[b + KV.R]
+    pa = c[K.PA]
+    v, a_f = y[S.vx], y[S.af]
+    fz_front, fz_rear = axle_loads(m, g, c[b + KV.LF], c[b + KV.L], c[b + KV.H], a_f)
+    forces = 0.0
+    for j in range(4):
+        w = y[S.w1 + j]
+        tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - pa, c[b + KV.KT0 + j], c[b + KV.P_THR])
+        lam, _, _ = slip(v, w, r, c[b + KV.V_EPS])
+        mu, _ = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+        fx = mu * (fz_front if j < 2 else fz_rear)
+        sg, _ = regularised_sign(w, c[b + KV.EPS_W])
+        out[S.w1 + j] = (fx * r - tb * sg) / c[b + KV.J0 + j]
+        forces += fx
+    dv = -(forces + resistance(v, c)) / m
+    if v <= 0.0 and dv < 0.0:  # it stops; it does not reverse
+        dv = 0.0
+    out[S.vx] = dv
+    out[S.dist] = v
+    out[S.af] = (-dv - a_f) / c[b + KV.TAU_P]
+
+
+@njit(cache=True, inline="always")
+def resistance(v: float, c) -> float:
+    """Rolling, aerodynamic and grade resistance [N], eq. (V6):
+    f_r m g + 1/2 rho c_d A v|v| + m g sin(theta)."""
+    b = VEHICLE0
+    mg = c[b + KV.M] * c[b + KV.G]
+    return c[b + KV.FR] * mg + c[b + KV.DRAG] * v * abs(v) + mg * c[b + KV.SIN_GRADE]
+
+
+@njit(cache=True)
+def vehicle_jacobian(y, c, jac) -> None:
+    """Rows of the wheels, the vehicle's speed, distance and lagged deceleration in d(rhs)/dy."""
+    b = VEHICLE0
+    m, g, r = c[b + KV.M], c[b + KV.G], c[b + KV.R]
+    pa = c[K.PA]
+    v, a_f = y[S.vx], y[S.af]
+    fz_front, fz_rear = axle_loads(m, g, c[b + KV.LF], c[b + KV.L], c[b + KV.H], a_f)
+    dfz = 0.5 * m * c[b + KV.H] / c[b + KV.L]  # d F_z / d a_f of a front wheel (a rear one: -)
+    forces = 0.0
+    df_dv = 0.0
+    df_daf = 0.0
+    for j in range(4):
+        wi = S.w1 + j
+        w = y[wi]
+        k = CHAMBER_OF_WHEEL[j]
+        tb, dtb = brake_torque(y[k] - pa, c[b + KV.KT0 + j], c[b + KV.P_THR])
+        lam, dl_dv, dl_dw = slip(v, w, r, c[b + KV.V_EPS])
+        mu, dmu = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+        fz, dfz_j = (fz_front, dfz) if j < 2 else (fz_rear, -dfz)
+        sg, dsg = regularised_sign(w, c[b + KV.EPS_W])
+        inv_j = 1.0 / c[b + KV.J0 + j]
+        jac[wi, k] = -dtb * sg * inv_j
+        jac[wi, wi] = (r * fz * dmu * dl_dw - tb * dsg) * inv_j
+        jac[wi, S.vx] = r * fz * dmu * dl_dv * inv_j
+        jac[wi, S.af] = r * mu * dfz_j * inv_j
+        forces += mu * fz
+        jac[S.vx, wi] = fz * dmu * dl_dw  # d F_x / d w, scaled below
+        df_dv += fz * dmu * dl_dv
+        df_daf += mu * dfz_j
+    dv = -(forces + resistance(v, c)) / m
+    held = v <= 0.0 and dv < 0.0
+    inv_m = 0.0 if held else 1.0 / m
+    inv_tau = 1.0 / c[b + KV.TAU_P]
+    for j in range(4):
+        df_dw = jac[S.vx, S.w1 + j]
+        jac[S.vx, S.w1 + j] = -df_dw * inv_m
+        jac[S.af, S.w1 + j] = df_dw * inv_m * inv_tau
+    dv_dv = -(df_dv + 2.0 * c[b + KV.DRAG] * abs(v)) * inv_m
+    dv_daf = -df_daf * inv_m
+    jac[S.vx, S.vx] = dv_dv
+    jac[S.vx, S.af] = dv_daf
+    jac[S.dist, S.vx] = 1.0
+    jac[S.dist, S.dist] = 0.0
+    jac[S.af, S.vx] = -dv_dv * inv_tau
+    jac[S.af, S.af] = (-dv_daf - 1.0) * inv_tau
+
+
+@njit(cache=True)
+def truth_rows(y, c):
+    """Per row of states ``y`` (rows x states), per wheel: slip lambda, friction mu and brake torque
+    T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr)."""
+    b = VEHICLE0
+    out = np.empty((y.shape[0], 12))
+    for n in range(y.shape[0]):
+        for j in range(4):
+            lam, _, _ = slip(y[n, S.vx], y[n, S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
+            mu, _ = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+            tb, _ = brake_torque(y[n, CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+            out[n, j], out[n, 4 + j], out[n, 8 + j] = lam, mu, tb
+    return out

@@ -1,0 +1,55 @@
+"""What a vehicle set and a road surface must contain: every parameter's dimension and bounds.
+
+The values live in data files (``sets/*.toml``, ``surfaces.toml``), validated
+by the same loader as the brake's parameter set (:func:`emulator.model.parameters.parse`).
+Bounds are in SI.
+"""
+
+from __future__ import annotations
+
+from emulator.model.schema import INF, Spec
+
+MM = 1e-3
+
+#: section -> key -> Spec, in the order of docs/model.md, Vehicle.
+VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
+    "vehicle": {
+        "m": Spec("mass", 500.0, 100e3, "vehicle mass"),
+        "L": Spec("length", 1.0, 10.0, "wheelbase"),
+        "l_f": Spec("length", 0.0, 10.0, "centre of gravity behind the front axle (< L)"),
+        "h": Spec("length", 0.0, 5.0, "centre of gravity height"),
+        "f_r": Spec("1", 0.0, 0.1, "rolling resistance coefficient", low_inclusive=True),
+        "c_dA": Spec("area", 0.0, 20.0, "drag area c_d A", low_inclusive=True),
+        "rho": Spec("density", 0.0, 2.0, "air density", low_inclusive=True),
+        "g": Spec("acceleration", 9.0, 10.5, "gravity"),
+        "tau_pitch": Spec("time", 0.0, 2.0, "lag of the load transfer"),
+    },
+    "wheels": {
+        "r": Spec("length", 0.1, 1.5, "rolling radius"),
+        "J_front": Spec("inertia", 0.0, 1000.0, "inertia of one front wheel end"),
+        "J_rear": Spec("inertia", 0.0, 1000.0, "inertia of one rear wheel end"),
+        "eps_omega": Spec("angular_velocity", 0.0, 10.0, "width of the brake's regularised sign"),
+        "v_eps": Spec("velocity", 0.0, 10.0, "speed below which the slip is taken relative to v_eps"),
+    },
+    "tyre": {
+        "k_mu": Spec("1", 0.0, 2.0, "factor of the tyre's friction on the Burckhardt surfaces"),
+    },
+    "brakes": {
+        "p_thr": Spec("pressure", 0.0, 300e3, "push-out pressure (gauge)", low_inclusive=True),
+        "k_T_front": Spec("torque_per_pressure", 0.0, 1.0, "brake torque per chamber pressure, front"),
+        "k_T_rear": Spec("torque_per_pressure", 0.0, 1.0, "brake torque per chamber pressure, rear"),
+    },
+    "modulator": {
+        "d_inlet": Spec("length", 0.0, 20 * MM, "bore of the inlet solenoid I", low_inclusive=True),
+        "d_exhaust": Spec("length", 0.0, 20 * MM, "bore of the exhaust solenoid E", low_inclusive=True),
+        "tau_v": Spec("time", 0.0, 1.0, "response of a solenoid's opening (0: at once)", low_inclusive=True),
+        "delta": Spec("pressure", 0.0, 200e3, "proportional band of the pressure-demand mode"),
+    },
+}
+
+#: One road surface: its Burckhardt coefficients (a section of surfaces.toml).
+SURFACE_SCHEMA: dict[str, Spec] = {
+    "c1": Spec("1", 0.0, 3.0, "Burckhardt c1: the friction's rise"),
+    "c2": Spec("1", 0.0, INF, "Burckhardt c2: the shape of the rise"),
+    "c3": Spec("1", 0.0, 3.0, "Burckhardt c3: the fall beyond the peak", low_inclusive=True),
+}

@@ -1,0 +1,327 @@
+"""The vehicle around the brake (docs/model.md, Modulator and Vehicle): its checks, with the
+expected numbers computed here from their formulas and sources.
+
+Regulatory limits: ECE R13 Annex 4 (type-0, N3: s <= 0.15 v + v^2/130, MFDD >= 5.0 m/s^2),
+FMVSS 121 S5.3.1 (a loaded single-unit truck stops from 60 mph within 310 ft).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import pedal_rows, run_pedal
+from test_derivatives import _compare
+
+from emulator.model import coefficients, parameters
+from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, WHEELS, S
+from emulator.pipeline.integrate import set_valve_inputs
+from emulator.runner.offline import simulate
+from emulator.solver.integrator import SolverSettings, valve_input_row
+from emulator.testers.abs import DUMP, HOLD, ReferenceAbs, controller
+from emulator.vehicle import parameters as vp
+from emulator.vehicle import stops
+from emulator.vehicle.setup import VehicleSetup
+
+KMH = 1 / 3.6
+MPH = 0.44704  # m/s, exact
+FOOT = 0.3048  # m, exact
+BIT_B, BIT_I, BIT_E = 1, 2, 4  # the command bits of docs/model.md, Modulator
+PA = 101325.0
+BRAKE = parameters.load()
+FULL = BRAKE.si("input.yh_full")
+
+
+def _run(
+    setup: VehicleSetup, pedal: str, duration: float, *, abs_: bool = False, valves=None, until_stop=True
+):
+    """A run of ``duration`` s with a pedal profile; valves: a function (frame) -> (bits, setpoints)."""
+    yh = pedal_rows(BRAKE, pedal, duration)
+    kw: dict = {"coeffs": setup.coefficients(BRAKE), "v0_mps": setup.v0_mps}
+    if abs_:
+        kw["controller"] = controller(ReferenceAbs(0.01))
+    if valves is not None:
+        kw["valve_rows"] = lambda a, b: np.array([valve_input_row(*valves(n)) for n in range(a, b)])
+    if until_stop and setup.v0_kmh > 0:
+        kw["until"] = lambda y: y[S.vx] <= 0.0
+    return simulate(BRAKE, yh, **kw)
+
+
+def _stop(trace) -> stops.Stop:
+    return stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs)
+
+
+def _gauge_kpa(trace, state) -> np.ndarray:
+    return (trace.y[:, state] - PA) / 1e3
+
+
+APPLY = "0:0,0.1:0,0.1:100"  # full pedal from 0.1 s, held
+
+
+# -- Rule 1 ---------------------------------------------------------------------------------------
+
+
+def test_rule_1_standing_and_de_energised_is_the_seed_model_bit_for_bit():
+    """The seed's 36 states and the step counts equal those of the model before the vehicle was
+    added (tests/data/seed_model_runs.npz, written by the commit before it), bit for bit: the new
+    states add exact zeros to the error norm."""
+    runs = np.load("tests/data/seed_model_runs.npz")
+    for name in ("full", "hold45", "ramps"):
+        trace = run_pedal(str(runs[f"{name}_pedal"]), float(runs[f"{name}_duration"]))
+        assert np.array_equal(trace.y[:, :36], runs[f"{name}_y"]), name
+        assert np.array_equal(trace.accepted, runs[f"{name}_accepted"]), name
+        assert np.all(trace.y[:, S.vx] == 0.0) and np.all(trace.y[:, list(WHEELS)] == 0.0)
+
+
+# -- the plant's checks ---------------------------------------------------------------------------
+
+
+def test_coasting_decelerates_by_the_rolling_and_aerodynamic_resistance():
+    setup = VehicleSetup(v0_kmh=80.0)
+    trace = _run(setup, "0:0", 2.0, until_stop=False)
+    v = trace.y[:, S.vx]
+    veh = setup.vehicle.si
+    m, g, r = veh("vehicle.m"), veh("vehicle.g"), veh("wheels.r")
+    inertia = 2 * veh("wheels.J_front") + 2 * veh("wheels.J_rear")
+    v_mid = 0.5 * (v[0] + v[-1])
+    # the wheels slow with the vehicle: their inertia adds J / r^2 to the mass
+    expected = (veh("vehicle.f_r") * m * g + 0.5 * veh("vehicle.rho") * veh("vehicle.c_dA") * v_mid**2) / (
+        m + inertia / r**2
+    )
+    measured = (v[0] - v[-1]) / (trace.t[-1] - trace.t[0])
+    assert measured == pytest.approx(expected, rel=0.01)
+
+
+def test_ece_r13_type_0_n3_loaded_dry_from_80_kmh():
+    trace = _run(VehicleSetup(v0_kmh=80.0), APPLY, 15.0)
+    stop = _stop(trace)
+    v = 80.0
+    assert stop.distance_m <= 0.15 * v + v**2 / 130  # 61.2 m
+    assert stop.mfdd_mps2 >= 5.0
+    moving = trace.y[:, S.vx] > 1.0 * KMH
+    assert stops.slips(trace.y, trace.coefficients)[moving].max() < stops.LOCK_SLIP
+
+
+def test_fmvss_121_loaded_single_unit_truck_from_60_mph():
+    trace = _run(VehicleSetup(v0_kmh=60 * MPH / KMH), APPLY, 20.0)
+    assert _stop(trace).distance_m <= 310 * FOOT  # 94.5 m
+
+
+@pytest.fixture(scope="module")
+def wet_unloaded():
+    setup = VehicleSetup(vp.load_vehicle("truck-4x2-unloaded"), vp.road("wet"), v0_kmh=80.0)
+    return _run(setup, APPLY, 20.0), _run(setup, APPLY, 20.0, abs_=True)
+
+
+def test_wet_unloaded_without_abs_the_rear_wheels_lock_within_a_second(wet_unloaded):
+    locked, _ = wet_unloaded
+    lam = stops.slips(locked.y, locked.coefficients)
+    start = _stop(locked).braking_from_s
+    for j in (2, 3):  # rl, rr
+        first = locked.t[np.flatnonzero(lam[:, j] > stops.LOCK_SLIP)[0]]
+        assert first - start <= 1.0
+
+
+def test_wet_unloaded_with_the_reference_abs_no_wheel_locks_and_it_stops_no_longer(wet_unloaded):
+    locked, with_abs = wet_unloaded
+    assert max(stops.locked_spans(with_abs.t, with_abs.y, with_abs.coefficients, 15.0)) <= 0.1
+    assert (with_abs.valve_inputs[:, :4] == DUMP).any(), "the ABS cycled"
+    assert _stop(with_abs).distance_m <= _stop(locked).distance_m
+
+
+def test_on_ice_with_abs_the_stop_takes_v0_over_the_peak_friction():
+    setup = VehicleSetup(road=vp.road("ice"), v0_kmh=40.0)
+    trace = _run(setup, APPLY, 60.0, abs_=True)
+    stop = _stop(trace)
+    ice, veh = setup.road.left, setup.vehicle.si
+    lam = np.linspace(0.0, 1.0, 100001)
+    mu_peak = (ice.c1 * (1 - np.exp(-ice.c2 * lam)) - ice.c3 * lam).max() * veh("tyre.k_mu")
+    expected = setup.v0_mps / (mu_peak * veh("vehicle.g"))
+    assert stop.stopped_at_s - stop.braking_from_s == pytest.approx(expected, rel=0.2)
+    assert max(stops.locked_spans(trace.t, trace.y, trace.coefficients, 15.0)) <= 0.1
+
+
+def _standing(pedal: str, duration: float, valves) -> object:
+    return _run(VehicleSetup(), pedal, duration, valves=valves, until_stop=False)
+
+
+def test_hold_keeps_the_chamber_pressure_while_the_pedal_rises():
+    hold_from = 100  # frame
+
+    def valves(n):
+        return (HOLD if n >= hold_from else 0, 0, 0, 0), (None,) * 4
+
+    trace = _standing("0:50,1:50,1.5:100", 2.5, valves)
+    fl, fr = _gauge_kpa(trace, S.pk1), _gauge_kpa(trace, S.pk2)
+    settle = 5  # frames: B closes with its lag (8 ms), the chamber takes what passed meanwhile
+    assert fl[hold_from] > 200.0
+    assert np.ptp(fl[hold_from + settle :]) < 1.0  # kPa
+    assert fr[-1] - fr[hold_from] > 100.0  # the pedal did rise: the other front chamber followed
+
+
+def test_dump_empties_a_600_kpa_chamber_below_50_kpa_within_a_quarter_second():
+    dump_from = 100
+    trace = _standing("0:0", 1.5, lambda n: ((DUMP, 0, 0, 0), (None,) * 4) if n >= dump_from
+                      else ((0, 0, 0, 0), (600.0, None, None, None)))  # fmt: skip
+    p = _gauge_kpa(trace, S.pk1)
+    assert p[dump_from] == pytest.approx(600.0, abs=15.0)
+    below = np.flatnonzero(p[dump_from:] < 50.0)[0]
+    assert below * 0.01 <= 0.25
+
+
+def test_electronic_apply_without_pedal_reaches_80_percent_of_the_reservoir_in_0_4_s():
+    trace = _standing("0:0", 1.0, lambda n: ((BIT_B | BIT_I,) * 4, (None,) * 4))
+    at = 40  # frames: 0.4 s
+    for j, k in enumerate(CHAMBERS):
+        reservoir = S.pz2 if j < 2 else S.pz3
+        assert _gauge_kpa(trace, k)[at] >= 0.8 * _gauge_kpa(trace, reservoir)[at], k.name
+
+
+def test_a_pressure_demand_step_of_300_kpa_settles_within_15_kpa_in_0_3_s():
+    step = 10
+    trace = _standing("0:0", 1.5, lambda n: ((0,) * 4, (300.0 if n >= step else None,) * 4))
+    for k in CHAMBERS:
+        p = _gauge_kpa(trace, k)[step + 30 :]
+        assert np.abs(p - 300.0).max() <= 15.0, k.name
+
+
+def test_the_inlet_takes_from_its_reservoir_what_the_chambers_gain():
+    """Air mass is conserved (isothermal: m = p V / R T): during an electronic apply the front
+    circuit (Z2, pipe 6, p21, S1, S2; B closed, E closed) holds its mass. With the solenoids'
+    lag, air would also leave through B while it closes, back to the brake valve's open exhaust:
+    the check runs with tau_v = 0."""
+    coeffs = VehicleSetup().coefficients(BRAKE)
+    coeffs[vehicle_slot(KV.TAU_V)] = 0.0
+    yh = pedal_rows(BRAKE, "0:0", 0.6)
+
+    def rows(a, b):
+        return np.array([valve_input_row((BIT_B | BIT_I, BIT_B | BIT_I, 0, 0), (None,) * 4)] * (b - a))
+
+    trace = simulate(BRAKE, yh, coeffs=coeffs, valve_rows=rows)
+    c = trace.coefficients
+    fixed = {S.pz2: c[K.VZ2], S.pl21: c[K.VL6], S.pl22: c[K.VL6], S.pl23: c[K.VL6], S.p21: c[K.V21]}
+    y = trace.y
+
+    def mass_times_rt(row):
+        total = sum(y[row, s] * v for s, v in fixed.items())
+        for j, k in enumerate(CHAMBERS[:2]):
+            fe = c[coefficients.chamber_slot(j, coefficients.KC.FE)]
+            total += y[row, k] * (c[coefficients.chamber_slot(j, coefficients.KC.V0)] + fe * y[row, S.x1 + j])
+        return total
+
+    moved = (y[0, S.pz2] - y[-1, S.pz2]) * c[K.VZ2]
+    assert moved > 0
+    assert abs(mass_times_rt(-1) - mass_times_rt(0)) <= 1e-3 * moved
+
+
+def test_the_work_of_the_brakes_balances_the_kinetic_energy():
+    """Kinetic energy lost (vehicle and wheels) = brake work + the resistances' work + the tyres'
+    slip work, within 1 % (computed here from the trace, by the trapezoid rule)."""
+    setup = VehicleSetup(v0_kmh=80.0)
+    trace = _run(setup, APPLY, 15.0)
+    y, t = trace.y, trace.t
+    veh = setup.vehicle.si
+    m, g, r = veh("vehicle.m"), veh("vehicle.g"), veh("wheels.r")
+    j_w = np.array([veh("wheels.J_front")] * 2 + [veh("wheels.J_rear")] * 2)
+    k_t = np.array([veh("brakes.k_T_front")] * 2 + [veh("brakes.k_T_rear")] * 2)
+    v, w, a_f = y[:, S.vx], y[:, list(WHEELS)], y[:, S.af]
+    p = y[:, list(CHAMBERS)] - PA
+    tb = k_t * np.maximum(0.0, p - veh("brakes.p_thr"))
+    eps = veh("wheels.eps_omega")
+    brake_power = (tb * w / np.sqrt(w**2 + eps**2) * w).sum(axis=1)
+    lam = (v[:, None] - w * r) / np.maximum(v, veh("wheels.v_eps"))[:, None]
+    dry = setup.road.left
+    mu = (
+        veh("tyre.k_mu")
+        * (dry.c1 * (1 - np.exp(-dry.c2 * np.abs(lam))) - dry.c3 * np.abs(lam))
+        * np.sign(lam)
+    )
+    length, lf, h = veh("vehicle.L"), veh("vehicle.l_f"), veh("vehicle.h")
+    fz_front = 0.5 * (m * g * (length - lf) / length + m * a_f * h / length)
+    fz_rear = 0.5 * (m * g * lf / length - m * a_f * h / length)
+    fx = mu * np.column_stack([fz_front, fz_front, fz_rear, fz_rear])
+    slip_power = (fx * (v[:, None] - w * r)).sum(axis=1)
+    resist_power = (veh("vehicle.f_r") * m * g + 0.5 * veh("vehicle.rho") * veh("vehicle.c_dA") * v**2) * v
+    kinetic = 0.5 * m * v**2 + 0.5 * (j_w * w**2).sum(axis=1)
+    lost = kinetic[0] - kinetic[-1]
+    work = np.trapezoid(brake_power + slip_power + resist_power, t)
+    assert work == pytest.approx(lost, rel=0.01)
+    assert np.trapezoid(brake_power, t) > 0.9 * lost
+
+
+def test_wheels_never_turn_backwards_and_a_locked_wheel_stays_locked(wet_unloaded):
+    locked, with_abs = wet_unloaded
+    for trace in (locked, with_abs):
+        assert trace.y[:, list(WHEELS)].min() >= -SolverSettings().atol_wheel_rad_s  # within the tolerance
+    lam = stops.slips(locked.y, locked.coefficients)
+    c = locked.coefficients
+    r = c[vehicle_slot(KV.R)]
+    fast = locked.y[:, S.vx] > 5.0 * KMH
+    j = 2  # rl: once locked, while the brake's torque exceeds the tyre's, it stays locked
+    first = np.flatnonzero(lam[:, j] > stops.LOCK_SLIP)[0]
+    tb = c[vehicle_slot(KV.KT0, j)] * np.maximum(0.0, locked.y[:, S.pk3] - PA - c[vehicle_slot(KV.P_THR)])
+    # the most the tyre can pull: the peak of the wet Burckhardt curve, on the rear wheel's static
+    # load (braking moves load off it)
+    wet = vp.surface("wet")
+    grid = np.linspace(0.0, 1.0, 10001)
+    mu_max = c[vehicle_slot(KV.KMU)] * (wet.c1 * (1 - np.exp(-wet.c2 * grid)) - wet.c3 * grid).max()
+    static = (
+        c[vehicle_slot(KV.M)] * c[vehicle_slot(KV.G)] * c[vehicle_slot(KV.LF)] / c[vehicle_slot(KV.L)] / 2
+    )
+    held = (tb > mu_max * static * r) & fast
+    assert held[first:].sum() > 100
+    assert (lam[first:][held[first:], j] > stops.LOCK_SLIP).all()
+
+
+def test_solenoid_openings_follow_their_commands_with_the_lag():
+    trace = _standing("0:0", 0.2, lambda n: ((BIT_B | BIT_I | BIT_E,) * 4, (None,) * 4))
+    tau = trace.coefficients[vehicle_slot(KV.TAU_V)]
+    t = trace.t
+    for states, target in ((BACKUP, 0.0), (INLET, 1.0), (EXHAUST, 1.0)):
+        start = 1.0 if target == 0.0 else 0.0
+        expected = target + (start - target) * np.exp(-t / tau)
+        assert np.abs(trace.y[:, list(states)] - expected[:, None]).max() < 1e-3
+
+
+# -- the analytic Jacobian on the vehicle's branches ----------------------------------------------
+
+
+def _branch_state(**values):
+    y = run_pedal("0:0,0.1:0,0.2:100", 0.6).y[-1].copy()
+    for name, value in values.items():
+        y[S[name]] = value
+    return y
+
+
+@pytest.mark.parametrize(
+    ("branch", "state", "bits", "setpoints"),
+    [
+        ("rolling", dict(vx=20.0, w1=39.0, w2=39.0, w3=38.0, w4=38.5, af=3.0), (0,) * 4, (None,) * 4),
+        ("locked", dict(vx=20.0, w1=0.01, w2=0.02, w3=0.0, w4=0.05, af=5.0), (0,) * 4, (None,) * 4),
+        (
+            "stick-slip below v_eps",
+            dict(vx=0.3, w1=0.5, w2=0.55, w3=0.4, w4=0.6, af=1.0),
+            (0,) * 4,
+            (None,) * 4,
+        ),
+        ("standstill", dict(vx=0.0, w1=0.0, w2=0.0, w3=0.0, w4=0.0, af=0.0), (0,) * 4, (None,) * 4),
+        (
+            "valve lag",
+            dict(vx=15.0, w1=29.0, w2=28.0, w3=29.0, w4=25.0, sb1=0.4, si1=0.3, se2=0.7, sb3=0.2),
+            (BIT_B | BIT_I, BIT_B | BIT_E, HOLD, DUMP),
+            (None,) * 4,
+        ),
+        (
+            "pressure demand",
+            dict(vx=10.0, w1=19.0, w2=19.0, w3=19.0, w4=19.0, sb1=0.1, si1=0.5, se1=0.2),
+            (0,) * 4,
+            (640.0, 660.0, None, 100.0),
+        ),
+    ],
+)
+def test_the_analytic_jacobian_matches_central_differences_on_each_branch(branch, state, bits, setpoints):
+    c = coefficients.build(BRAKE)
+    set_valve_inputs(c, bits, setpoints)
+    y = _branch_state(**state)
+    checked, skipped = _compare(y, FULL, c)
+    assert checked > 0 and skipped <= 0.02 * checked
