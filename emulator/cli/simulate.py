@@ -10,13 +10,20 @@ import numpy as np
 from tqdm import tqdm
 
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
-from emulator.inputs import profile
+from emulator.inputs import profile, valve_timeline
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
-from emulator.model.states import CHAMBERS
+from emulator.model.states import CHAMBERS, S
 from emulator.output import csv_trace
 from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace, default_frame_s, stream
+from emulator.testers.abs import ReferenceAbs
+from emulator.testers.abs import controller as abs_controller
+from emulator.vehicle import parameters as vparams
+from emulator.vehicle import stops
+from emulator.vehicle.setup import VehicleSetup
+
+SURFACES = ("dry", "wet", "cobblestone-dry", "cobblestone-wet", "snow", "ice")
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -41,6 +48,22 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="MS",
         help="frame length [ms] (default: the DBC's, 10)",
     )
+    veh = p.add_argument_group("vehicle", "the vehicle around the brake (any of these adds it to the CSV)")
+    veh.add_argument("--vehicle", metavar="SET", help="a vehicle set: truck-4x2-loaded (default), "
+                     "truck-4x2-unloaded, or a .toml file")  # fmt: skip
+    veh.add_argument("--road", metavar="SURFACE", help=f"the road under both sides: {', '.join(SURFACES)} "
+                     "(default dry)")  # fmt: skip
+    veh.add_argument("--road-left", metavar="SURFACE", help="the road under the left wheels (split-mu)")
+    veh.add_argument("--road-right", metavar="SURFACE", help="the road under the right wheels (split-mu)")
+    veh.add_argument("--v0-kmh", type=float, metavar="V", help="initial speed [km/h] (default 0: standing)")
+    veh.add_argument("--grade-pct", type=float, metavar="G", help="road grade [%%], uphill positive")
+    veh.add_argument("--abs", choices=("reference",), help="close the loop with the reference ABS (a client "
+                     "reading the wheel-speed sensors)")  # fmt: skip
+    veh.add_argument("--valves", metavar="FILE", help="per-wheel command bits: a CSV t_s,fl,fr,rl,rr (0-7: "
+                     "1 B, 2 I, 4 E), each row held until the next")  # fmt: skip
+    veh.add_argument("--pressure-demand", metavar="WHEELS=T:KPA,...", action="append", default=[],
+                     help="a pressure setpoint profile for wheels fl, fr, rl, rr, front, rear or all "
+                     "(joined with +); repeatable")  # fmt: skip
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
     p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
     add_model_arguments(p)
@@ -49,6 +72,20 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
+VEHICLE_OPTIONS = ("vehicle", "road", "road_left", "road_right", "v0_kmh", "grade_pct", "abs", "valves")
+
+
+def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
+    """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
+    if not (any(getattr(args, k) is not None for k in VEHICLE_OPTIONS) or args.pressure_demand):
+        return None
+    if args.road is not None and (args.road_left or args.road_right):
+        raise ValueError("--road names both sides: give it, or --road-left and --road-right, not both")
+    left = args.road_left or args.road or vparams.DEFAULT_SURFACE
+    right = args.road_right or args.road or vparams.DEFAULT_SURFACE
+    vehicle = vparams.load_vehicle(args.vehicle or vparams.DEFAULT_VEHICLE)
+    road = vparams.road(left, right)
+    return VehicleSetup(vehicle, road, grade_pct=args.grade_pct or 0.0, v0_kmh=args.v0_kmh or 0.0)
 
 
 def _do_simulate(args: argparse.Namespace) -> int:
@@ -75,9 +112,24 @@ def _do_simulate(args: argparse.Namespace) -> int:
     every = max(1, -(-(n_frames + 1) // PLOT_ROWS))
     kept: list[Trace] = []
     peak = -math.inf
-    chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s)
+    setup = _vehicle(args)
+    extra: dict = {}
+    if setup is not None:
+        extra = {"coeffs": setup.coefficients(params), "v0_mps": setup.v0_mps}
+        if args.abs:
+            if args.valves or args.pressure_demand:
+                raise ValueError("--abs reference commands the valves itself: leave out --valves and "
+                                 "--pressure-demand")  # fmt: skip
+            extra["controller"] = abs_controller(ReferenceAbs(frame_s))
+        elif args.valves or args.pressure_demand:
+            line = valve_timeline.timeline(args.valves, args.pressure_demand)
+            extra["valve_rows"] = lambda a, b: line.rows(a, b, frame_s)
+    chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
+    stop_rows: list[Trace] = []
     with contextlib.ExitStack() as stack:
-        out = stack.enter_context(csv_trace.CsvTrace(args.csv)) if args.csv else None
+        out = (
+            stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None)) if args.csv else None
+        )
         bar = stack.enter_context(tqdm(total=n_frames, unit="frame", delay=1.0, desc="simulate", leave=False))
         for chunk in chunks:
             if out is not None:
@@ -85,6 +137,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
             peak = max(peak, float(np.max(chunk.y[:, list(CHAMBERS)] - chunk.coefficients[K.PA])))
             if args.plot:
                 kept.append(_every(chunk, every))
+            if setup is not None:
+                stop_rows.append(_stop_columns(chunk))
             bar.update(min(len(chunk.y), n_frames - chunk.first_row))  # the last chunk is row N alone
     if out is not None:
         print(f"wrote {args.csv} ({out.rows} rows)")
@@ -102,7 +156,30 @@ def _do_simulate(args: argparse.Namespace) -> int:
         )
         print(f"wrote {args.plot}")
     print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
+    if setup is not None:
+        print(_stop_line(stops.measure(*(np.concatenate(x) for x in zip(*stop_rows, strict=True)))))
     return 0
+
+
+def _stop_columns(chunk: Trace) -> tuple[np.ndarray, ...]:
+    """What :func:`stops.measure` needs of a chunk, kept small: t, the vehicle's states, yh, inputs."""
+    inputs = chunk.valve_inputs if chunk.valve_inputs is not None else np.zeros((len(chunk.y), 12))
+    y = np.zeros_like(chunk.y)
+    y[:, [S.vx, S.dist]] = chunk.y[:, [S.vx, S.dist]]
+    return chunk.t, y, chunk.yh_m, inputs
+
+
+def _stop_line(stop: stops.Stop) -> str:
+    if stop.v0_kmh <= 0:
+        return "vehicle standing (no --v0-kmh): no stop to measure"
+    if stop.braking_from_s is None:
+        return f"coasting from {stop.v0_kmh:g} km/h: no brake applied"
+    if stop.stopped_at_s is None:
+        return f"from {stop.v0_kmh:g} km/h, braking at {stop.braking_from_s:g} s: not stopped within the run"
+    mfdd = "n/a" if stop.mfdd_mps2 is None else f"{stop.mfdd_mps2:.2f} m/s^2"
+    took = stop.stopped_at_s - stop.braking_from_s
+    return (f"stopped from {stop.v0_kmh:g} km/h in {stop.distance_m:.2f} m ({took:.2f} s from the first "
+            f"brake demand at {stop.braking_from_s:g} s); MFDD (ECE R13, 0.8 to 0.1 v0) {mfdd}")  # fmt: skip
 
 
 def _every(chunk: Trace, k: int) -> Trace:

@@ -146,10 +146,14 @@ def vehicle_jacobian(y, c, jac) -> None:
 @njit(cache=True)
 def truth_rows(y, c):
     """Per row of states ``y`` (rows x states), per wheel: slip lambda, friction mu and brake torque
-    T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr)."""
+    T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr); column
+    12 the vehicle's acceleration dv/dt [m/s^2], eq. (V6)."""
     b = VEHICLE0
-    out = np.empty((y.shape[0], 12))
+    out = np.empty((y.shape[0], 13))
+    rates = np.zeros(y.shape[1])
     for n in range(y.shape[0]):
+        vehicle_rates(y[n], c, rates)
+        out[n, 12] = rates[S.vx]
         for j in range(4):
             lam, _, _ = slip(y[n, S.vx], y[n, S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
             mu, _ = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])

@@ -14,22 +14,26 @@ from typing import IO
 
 import numpy as np
 
-from emulator.model.coefficients import K
+from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.observables import valve_displacements_rows
-from emulator.model.states import PRESSURES, STROKES
+from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, WHEELS, S
+from emulator.model.wheels import truth_rows
 from emulator.output import fixed_point
 from emulator.output.files import atomic_write
 from emulator.runner.offline import Trace
 
 #: Digits after the point of every column but time.
 DECIMALS = fixed_point.DECIMALS
+KMH_PER_MPS = 3.6
 #: Rows end as RFC 4180 (and Python's csv module) say.
 LINE_END = "\r\n"
 
 
-def columns() -> list[str]:
-    """``t_s``, every pressure state ``<state>_kpa`` (gauge), ``x1_mm``..``x4_mm``, valve pistons, input."""
-    return [
+def columns(vehicle: bool = False) -> list[str]:
+    """``t_s``, every pressure state ``<state>_kpa`` (gauge), ``x1_mm``..``x4_mm``, valve pistons, input;
+    with the ``vehicle``: its speed, distance and acceleration, then per wheel (fl, fr, rl, rr) its
+    speed, slip, friction, brake torque and the modulator's command bits (1 B, 2 I, 4 E)."""
+    out = [
         "t_s",
         *(f"{s.name}_kpa" for s in PRESSURES),
         *(f"{s.name}_mm" for s in STROKES),
@@ -38,39 +42,67 @@ def columns() -> list[str]:
         "yh_mm",
         "yr_mm",
     ]
+    if vehicle:
+        out += ["v_kmh", "x_m", "ax_mps2"]
+        for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm", "valves_{}"):
+            out += [quantity.format(w) for w in WHEEL_NAMES]
+    return out
 
 
-def table(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+def table(trace: Trace, vehicle: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The times and the other columns of ``trace``'s rows, in the units of :func:`columns`."""
     c = trace.coefficients
     y = trace.y
     valves = valve_displacements_rows(y, trace.yh_m, c) * 1e3  # y1, y2, yr [mm]
-    values = np.column_stack([
+    parts = [
         (y[:, [int(s) for s in PRESSURES]] - c[K.PA]) / 1e3,
         y[:, [int(s) for s in STROKES]] * 1e3,
         valves[:, 0], valves[:, 1], trace.yh_m * 1e3, valves[:, 2],
-    ])  # fmt: skip
-    return np.round(trace.t, 9), values
+    ]  # fmt: skip
+    if vehicle:
+        truth = truth_rows(np.ascontiguousarray(y), c)
+        bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
+        parts += [
+            np.maximum(y[:, S.vx], 0.0) * KMH_PER_MPS,
+            y[:, S.dist],
+            truth[:, 12],
+            y[:, list(WHEELS)] * c[vehicle_slot(KV.R)] * KMH_PER_MPS,
+            truth[:, 0:4],
+            truth[:, 4:8],
+            truth[:, 8:12] / 1e3,
+            bits,
+        ]  # fmt: skip  (the bits last: written as integers)
+    return np.round(trace.t, 9), np.column_stack(parts)
 
 
 class CsvTrace:
     """``with CsvTrace(path) as csv: csv.write(chunk)`` for each chunk of a trace, in order."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, vehicle: bool = False) -> None:
         self.path = Path(path)
+        self.vehicle = vehicle
         self.rows = 0
         self._ctx = atomic_write(self.path, newline="")
         self._f: IO | None = None
 
     def __enter__(self) -> CsvTrace:
         self._f = self._ctx.__enter__()
-        self._f.write(",".join(columns()) + LINE_END)
+        self._f.write(",".join(columns(self.vehicle)) + LINE_END)
         return self
 
     def write(self, trace: Trace) -> None:
-        t, values = table(trace)
+        t, values = table(trace, self.vehicle)
         times = [f"{x:g}" for x in t.tolist()]
-        self._f.write(fixed_point.text(times, values, ",", LINE_END))
+        if self.vehicle:  # the command bits as integers, after the fixed-point columns
+            text = fixed_point.text(times, values[:, :-4], ",", LINE_END)
+            bits = values[:, -4:].astype(int).tolist()
+            lines = text.split(LINE_END)[:-1]
+            text = "".join(
+                f"{line},{b[0]},{b[1]},{b[2]},{b[3]}{LINE_END}" for line, b in zip(lines, bits, strict=True)
+            )
+            self._f.write(text)
+        else:
+            self._f.write(fixed_point.text(times, values, ",", LINE_END))
         self.rows += len(times)
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,

@@ -1,0 +1,113 @@
+"""``emulator simulate`` with the vehicle: its options, its CSV columns and its stop figures."""
+
+from __future__ import annotations
+
+import csv
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from emulator.output import csv_trace
+from emulator.vehicle import stops
+
+REPO = Path(__file__).resolve().parents[1]
+FULL = "0:0,0.1:0,0.1:100"
+
+
+def _simulate(*args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "emulator", "simulate", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=600)
+
+
+def _read(path: Path) -> dict[str, np.ndarray]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+
+
+def test_a_stop_prints_the_distance_and_mfdd_the_csv_shows(tmp_path):
+    out = tmp_path / "r13.csv"
+    r = _simulate("--pedal", FULL, "--duration", "8", "--v0-kmh", "80", "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    header = out.read_text().splitlines()[0].split(",")
+    assert header == csv_trace.columns(vehicle=True)
+    data = _read(out)
+    v, x, t = data["v_kmh"] / 3.6, data["x_m"], data["t_s"]
+    stopped = np.flatnonzero(v <= 0)[0]
+    distance = x[stopped] - np.interp(0.1, t, x)
+    line = next(s for s in r.stdout.splitlines() if s.startswith("stopped"))
+    printed = float(re.search(r"in ([\d.]+) m", line)[1])
+    assert printed == pytest.approx(distance, abs=0.01)
+    mfdd = stops.mfdd(v, x, v[0])
+    assert float(re.search(r"MFDD .* ([\d.]+) m/s\^2", line)[1]) == pytest.approx(mfdd, abs=0.01)
+    assert set(data["valves_fl"]) == {0.0}
+    assert re.search(r",0,0,0,0\r?$", out.read_text().splitlines()[-1])  # the bits as integers
+
+
+def test_without_vehicle_options_the_csv_is_the_brakes_alone(tmp_path):
+    out = tmp_path / "brake.csv"
+    assert _simulate("--pedal", FULL, "--duration", "0.5", "--csv", str(out)).returncode == 0
+    assert out.read_text().splitlines()[0].split(",") == csv_trace.columns()
+
+
+def test_a_pressure_demand_moves_only_its_wheel(tmp_path):
+    out = tmp_path / "pd.csv"
+    r = _simulate("--pedal", "0:0", "--duration", "1", "--pressure-demand", "fl=0.1:300", "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    data = _read(out)
+    late = data["t_s"] >= 0.5
+    assert np.abs(data["pk1_kpa"][late] - 300).max() <= 15
+    # the other front chamber shares the tee with fl's pipe: while fl's B closes (its 8 ms lag) a little
+    # of the inlet's air goes back that way, and leaves by the brake valve's exhaust
+    assert data["pk2_kpa"].max() < 10 and data["pk2_kpa"][late].max() < 1
+    assert data["pk3_kpa"].max() < 1
+
+
+def test_a_valves_file_dumps_under_a_held_pedal(tmp_path):
+    valves = tmp_path / "v.csv"
+    valves.write_text("t_s,fl,fr,rl,rr\n0,0,0,0,0\n1,5,0,0,0\n")
+    out = tmp_path / "dump.csv"
+    r = _simulate("--pedal", "0:100", "--duration", "1.5", "--valves", str(valves), "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    data = _read(out)
+    assert data["pk1_kpa"][data["t_s"] == 1.0][0] > 600 and data["pk1_kpa"][-1] < 5
+    assert data["pk2_kpa"][-1] > 600
+    assert set(data["valves_fl"][data["t_s"] >= 1.0]) == {5.0}
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("t,fl,fr,rl,rr\n0,0,0,0,0\n", ":1: expected the header t_s,fl,fr,rl,rr"),
+        ("t_s,fl,fr,rl,rr\n0,0,0,0,9\n", ":2: rr '9': expected command bits 0-7"),
+        ("t_s,fl,fr,rl,rr\n0,0,0,0,0\n0,1,0,0,0\n", ":3: t_s 0: expected increasing times"),
+        ("t_s,fl,fr,rl,rr\n0,0,0\n", ":2: expected 5 values, got 3"),
+    ],
+)
+def test_a_bad_valves_file_is_refused_naming_the_line(tmp_path, content, message):
+    valves = tmp_path / "bad.csv"
+    valves.write_text(content)
+    r = _simulate("--pedal", "0:0", "--duration", "0.1", "--valves", str(valves))
+    assert r.returncode == 2 and f"{valves}{message}" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--road", "wet", "--road-left", "ice"], "--road names both sides"),
+        (["--road", "mud"], "unknown road surface 'mud'"),
+        (["--vehicle", "bus"], "unknown vehicle 'bus'"),
+        (["--v0-kmh", "400"], "initial speed 400 km/h"),
+        (["--pressure-demand", "fx=0:100"], "unknown wheel 'fx'"),
+        (["--abs", "reference", "--pressure-demand", "fl=0:100"], "--abs reference commands the valves"),
+    ],
+)
+def test_bad_vehicle_options_are_refused_in_one_line(args, message):
+    r = _simulate("--pedal", "0:0", "--duration", "0.1", *args)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
