@@ -1,0 +1,165 @@
+"""Vehicle benchmark: stops with the wheels and the vehicle on, against a naive scipy baseline, in one run.
+
+Prints, for the ECE R13 stop (loaded, dry, 80 km/h, full pedal) and the wet stop of the unloaded
+truck with the reference ABS cycling (and, for the step counts, the ice stop with ABS):
+  - simulated seconds per wall second (median of 7 runs; the R13 stop in one call into compiled
+    code as `emulator simulate` runs it, the ABS stop frame by frame with the controller between);
+  - solver steps of each stop (accepted + rejected);
+  - per-frame compute time of the ABS stop (model and controller) p50, p99, max;
+  - a naive baseline on the R13 stop: scipy's solve_ivp (Radau, the compiled right-hand side and
+    Jacobian) restarted every frame, and the ratio;
+  - the start-up with a warm compile cache (a fresh process, to the first frame).
+Targets (issue 13): >= 1000x real time on the R13 stop, >= 500x on the wet ABS stop; per frame
+with ABS cycling p99 <= 0.5 ms, max <= 2 ms; warm start-up < 1 s.
+
+    python benchmarks/bench_vehicle.py [--baseline-seconds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+FRAME_S = 0.01
+RUNS = 7
+
+
+def _setups():
+    from emulator.vehicle import parameters as vp
+    from emulator.vehicle.setup import VehicleSetup
+
+    return {
+        "r13": VehicleSetup(v0_kmh=80.0),
+        "wet_abs": VehicleSetup(vp.load_vehicle("truck-4x2-unloaded"), vp.road("wet"), v0_kmh=80.0),
+        "ice_abs": VehicleSetup(road=vp.road("ice"), v0_kmh=40.0),
+    }
+
+
+def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None):
+    from emulator.model.states import S
+    from emulator.runner.offline import simulate
+    from emulator.testers.abs import ReferenceAbs, controller
+
+    n = 6000
+    yh = np.full(n + 1, params.si("input.yh_full"))
+    yh[:10] = 0.0
+    kw: dict = {
+        "coeffs": setup.coefficients(params),
+        "v0_mps": setup.v0_mps,
+        "until": lambda y: y[S.vx] <= 0.0,
+    }
+    if abs_:
+        ctl = controller(ReferenceAbs(FRAME_S))
+        if frame_times is not None:
+            last = [time.perf_counter()]
+
+            def timed(y, c):
+                out = ctl(y, c)
+                now = time.perf_counter()
+                frame_times.append(now - last[0])
+                last[0] = now
+                return out
+
+            kw["controller"] = timed
+        else:
+            kw["controller"] = ctl
+    start = time.perf_counter()
+    trace = simulate(params, yh, **kw)
+    wall = time.perf_counter() - start
+    return trace, wall
+
+
+def baseline(params, setup, budget_s: float) -> tuple[float, int]:
+    """Simulated seconds per wall second of solve_ivp Radau restarted each frame (and frames done)."""
+    from scipy.integrate import solve_ivp
+
+    from emulator.model.derivatives import jacobian
+    from emulator.model.rhs import rhs
+    from emulator.model.states import N_STATES
+    from emulator.solver.integrator import SolverSettings, make_integrator
+
+    s = SolverSettings()
+    c = setup.coefficients(params)
+    y = make_integrator(params, frame_s=FRAME_S, coeffs=c, v0_mps=setup.v0_mps).y.copy()
+    typical = s.atol() * s.typical_over_atol
+    yh_full = params.si("input.yh_full")
+
+    def f(_t, yy, u):
+        out = np.zeros(N_STATES)
+        rhs(yy, u, c, out)
+        return out
+
+    def jac(_t, yy, u):
+        out = np.zeros((N_STATES, N_STATES))
+        jacobian(yy, u, c, typical, s.fd_rel_step, out)
+        return out
+
+    start = time.perf_counter()
+    frames = 0
+    while time.perf_counter() - start < budget_s and frames < 500:
+        u = 0.0 if frames < 10 else yh_full
+        sol = solve_ivp(f, (0.0, FRAME_S), y, method="Radau", jac=jac, args=(u,), rtol=s.rtol, atol=s.atol())
+        y = sol.y[:, -1]
+        frames += 1
+    return frames * FRAME_S / (time.perf_counter() - start), frames
+
+
+def startup_s() -> float:
+    code = ("import time; t = time.perf_counter(); from emulator.model import parameters; "
+            "from emulator.solver.integrator import make_integrator; "
+            "make_integrator(parameters.load(), frame_s=0.01).advance(0.0); print(time.perf_counter() - t)")  # fmt: skip
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # the cache warm
+    return float(
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline-seconds", type=float, default=20.0, help="wall-time budget of the baseline")
+    args = ap.parse_args()
+    from emulator.model import parameters
+
+    params = parameters.load()
+    setups = _setups()
+    for name in setups:  # compile / load everything first
+        _stop(params, setups[name], name != "r13")
+    figures = {}
+    for name, setup in setups.items():
+        walls, trace = [], None
+        for _ in range(RUNS if name != "ice_abs" else 1):
+            trace, wall = _stop(params, setup, name != "r13")
+            walls.append(wall)
+        sim = trace.t[-1]
+        figures[name] = (
+            sim,
+            float(np.median(walls)),
+            int(trace.accepted.sum() + trace.rejected.sum()),
+            len(trace.t),
+        )
+    times: list[float] = []
+    _stop(params, setups["wet_abs"], True, times)
+    per_frame_ms = np.array(times[1:]) * 1e3
+    base_rate, base_frames = baseline(params, setups["r13"], args.baseline_seconds)
+    print("vehicle benchmark (median of 7 runs each, this machine, side by side in one run)")
+    for name, label in (("r13", "ECE R13 stop, loaded, dry, 80 km/h, no ABS"),
+                        ("wet_abs", "wet stop, unloaded, 80 km/h, reference ABS cycling"),
+                        ("ice_abs", "ice stop, loaded, 40 km/h, reference ABS (one run)")):  # fmt: skip
+        sim, wall, steps, rows = figures[name]
+        print(f"  {label}: {sim:.2f} s simulated in {wall * 1e3:.1f} ms = {sim / wall:.0f}x real time; "
+              f"{steps} solver steps over {rows - 1} frames ({steps / (rows - 1):.1f} a frame)")  # fmt: skip
+    print(f"  per frame with ABS cycling (model + controller): p50 {np.median(per_frame_ms):.3f} ms, "
+          f"p99 {np.percentile(per_frame_ms, 99):.3f} ms, max {per_frame_ms.max():.3f} ms")  # fmt: skip
+    r13_rate = figures["r13"][0] / figures["r13"][1]
+    print(f"  naive baseline (solve_ivp Radau per frame, compiled rhs and Jacobian), R13 stop, "
+          f"{base_frames} frames: {base_rate:.1f}x real time; the integrator is "
+          f"{r13_rate / base_rate:.0f}x faster")  # fmt: skip
+    print(f"  start-up with a warm cache (fresh process, to the first frame): {startup_s():.2f} s")
+
+
+if __name__ == "__main__":
+    main()
