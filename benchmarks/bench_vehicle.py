@@ -109,13 +109,14 @@ def baseline(params, setup, budget_s: float) -> tuple[float, int]:
 
 
 def startup_s() -> float:
-    code = ("import time; t = time.perf_counter(); from emulator.model import parameters; "
-            "from emulator.solver.integrator import make_integrator; "
-            "make_integrator(parameters.load(), frame_s=0.01).advance(0.0); print(time.perf_counter() - t)")  # fmt: skip
+    code = "; ".join([
+        "import time", "t = time.perf_counter()", "from emulator.model import parameters",
+        "from emulator.solver.integrator import make_integrator",
+        "make_integrator(parameters.load(), frame_s=0.01).advance(0.0)", "print(time.perf_counter() - t)",
+    ])  # fmt: skip
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # the cache warm
-    return float(
-        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
-    )
+    done = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    return float(done.stdout)
 
 
 def main() -> None:
