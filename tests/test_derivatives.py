@@ -20,9 +20,10 @@ DURATION = 3.0
 REL_STEP = 1e-6
 #: The solver's finite-difference steps (typical magnitudes, relative step), for the relay's secants.
 STEPS = (SolverSettings().atol() * SolverSettings().typical_over_atol, SolverSettings().fd_rel_step)
+#: The valves' step is wide: the flows are linear in the openings, so a wide step is exact.
 TYPICAL = np.r_[np.full(N_PRESSURES, 1e5), np.full(4, 1e-2), np.full(4, 1e-1),  # the seed's states
                 np.full(4, 1.0), 1.0, 10.0, 1.0,  # wheels [rad/s], v, x, a_f
-                np.full(12, 1e3)]  # valves: the flows are linear in the openings, a wide step is exact  # fmt: skip
+                np.full(12, 1e3)]  # valves  # fmt: skip
 
 FAULTS = {
     "healthy": None,

@@ -212,8 +212,19 @@ def test_corrupt_crc_of_the_demand_is_rejected_and_counted():
     assert rec.column("status.RejectedCrc")[round(2.0 / 0.01)] == 100
 
 
+def test_a_wheel_sensor_dropout_reads_zero_while_the_wheel_turns():
+    rec = _run({"kind": "wheel_sensor_dropout", "sensor": "wrl"}, vehicle={"v0_kmh": 40},
+               demand={"breakpoints": "0:0"})  # fmt: skip
+    coasting = rec.column("sensor.wfl")
+    assert np.all(coasting > 39.0)  # the truck coasts at 40 km/h
+    assert np.all(rec.column("sensor.wrl")[ROWS] == 0.0)
+    assert rec.column("sensor.wrl")[ROWS.start - 2] == pytest.approx(coasting[ROWS.start - 2], abs=0.01)
+    assert rec.column("sensor.wrl")[ROWS.stop + 1] == pytest.approx(coasting[ROWS.stop + 1], abs=0.01)
+
+
 def test_every_kind_in_the_catalogue_has_a_test_here():
     tested = {
+        "wheel_sensor_dropout",
         "sensor_stuck", "sensor_offset", "sensor_gain", "sensor_drift", "sensor_noise", "sensor_dropout",
         "sensor_error", "sensor_out_of_range", "drop", "delay", "duplicate", "freeze_counter",
         "corrupt_crc", "silent", "babble", "wrong_dlc", "demand_loss",

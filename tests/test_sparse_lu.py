@@ -91,13 +91,20 @@ def test_the_unrolled_lu_refuses_a_cancelled_pivot_too():
     """A 2x2 block [[1, 1], [1, 1.001]] on the pattern: the second pivot cancels to 0.001 of itself,
     the unrolled code refuses, and the dense pivoted LU takes over."""
     sym = Structure().lu
-    k, j = next((k, j) for k in range(N_STATES) for j in range(k + 1, N_STATES) if sym.fill[k, j] and sym.fill[j, k])
+    k, j = next(
+        (k, j) for k in range(N_STATES) for j in range(k + 1, N_STATES) if sym.fill[k, j] and sym.fill[j, k]
+    )
     a, b = int(sym.perm[k]), int(sym.perm[j])
     jac = np.zeros((N_STATES, N_STATES))
     jac[a, b] = jac[b, a] = -1.0
     jac[b, b] = -0.001
     li = _li(sym, unrolled=1)
-    e, piv, diag0, tmp = np.zeros((N_STATES, N_STATES)), np.zeros(N_STATES, dtype=np.int64), np.zeros(N_STATES), np.zeros(N_STATES)
+    e, piv, diag0, tmp = (
+        np.zeros((N_STATES, N_STATES)),
+        np.zeros(N_STATES, dtype=np.int64),
+        np.zeros(N_STATES),
+        np.zeros(N_STATES),
+    )
     mode = rodas._factor(jac, 1.0, li, e, piv, diag0)
     assert mode == rodas.DENSE
     rhs = np.arange(float(N_STATES))

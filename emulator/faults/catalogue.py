@@ -89,6 +89,9 @@ def _messages(choices: tuple[str, ...]) -> Param:
     return Param("message", "choice", REQUIRED, choices=choices, doc="a message of the DBC")
 
 
+WHEEL_SENSOR_NAMES = tuple(sensors.WHEEL_SENSORS)
+
+
 def _sensor_param() -> Param:
     return Param("sensor", "choice", REQUIRED, choices=SENSOR_NAMES, doc="a sensor of the sensor stage")
 
@@ -147,6 +150,9 @@ def kinds(messages: tuple[str, ...]) -> dict[str, Kind]:
              sensor.OutOfRange, 26, target="sensor"),
         Kind("sensor_error", Seam.SENSORS, "sends the J1939 'error' indicator", (_sensor_param(),),
              sensor.ErrorIndicator, 27, target="sensor"),
+        Kind("wheel_sensor_dropout", Seam.SENSORS, "a wheel-speed sensor loses its signal: reads 0 km/h",
+             (Param("sensor", "choice", REQUIRED, choices=WHEEL_SENSOR_NAMES, doc="a wheel-speed sensor"),),
+             sensor.Zero, 28, target="sensor"),
         Kind("drop", Seam.FRAMES, "drops frames: all, every n-th, or at a seeded rate",
              (_messages(all_messages), Param("mode", "choice", "all", choices=("all", "every", "rate")),
               Param("n", "int", 2, low=1, high=1000), Param("rate", "float", 0.5, low=0.0, high=1.0),

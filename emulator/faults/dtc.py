@@ -23,6 +23,7 @@ STANDARD_SPN: dict[str, int] = {
     "pz1": 1087, "pz2": 1088,  # service brake circuit 1 / 2 air pressure (AIR1)
     "pz3": 46,  # pneumatic supply pressure (AIR1)
     APPLICATION: 116,  # brake application pressure (B)
+    "wfl": 789, "wfr": 790, "wrl": 791, "wrr": 792,  # wheel sensor ABS axle 1 left ... axle 2 right
 }  # fmt: skip
 SPN_J1939_NETWORK_1 = 639
 #: Proprietary SPN blocks, by what they name.
@@ -50,6 +51,7 @@ KINDS: dict[str, tuple[str, int, Lamp]] = {
     "sensor_dropout": ("sensor", 5, Lamp.AMBER_WARNING),
     "sensor_out_of_range": ("sensor", 0, Lamp.AMBER_WARNING),
     "sensor_error": ("sensor", 12, Lamp.AMBER_WARNING),
+    "wheel_sensor_dropout": ("sensor", 5, Lamp.AMBER_WARNING),
     "drop": ("", 9, Lamp.AMBER_WARNING),
     "delay": ("", 9, Lamp.AMBER_WARNING),
     "duplicate": ("", 19, Lamp.AMBER_WARNING),
@@ -72,7 +74,7 @@ def spn(kind: str, place: object) -> int:
         place = pneumatic.RESERVOIRS[str(place)].name  # z1 -> its pressure state pz1
     if isinstance(place, str) and place in STANDARD_SPN:
         return STANDARD_SPN[place]
-    if kind.startswith("sensor_"):
+    if kind.startswith("sensor_") or kind == "wheel_sensor_dropout":
         return PROPRIETARY + _BLOCK["sensor"] + _SENSORS.index(place)
     if kind in ("leak", "reservoir_drained"):
         return PROPRIETARY + _BLOCK["pressure"] + pneumatic.PRESSURE_NAMES.index(place)

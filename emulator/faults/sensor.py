@@ -71,6 +71,13 @@ class Drift:
 
 
 @dataclass
+class Zero:
+    """Reads 0: a wheel-speed sensor whose signal is lost (no teeth counted)."""
+
+    def apply(self, reading: float, t_s: float, start_s: float) -> float | Indication:
+        return 0.0
+
+
 class Dropout:
     def apply(self, reading: float, t_s: float, start_s: float) -> float | Indication:
         return Indication.NOT_AVAILABLE

@@ -14,7 +14,7 @@ PSI_PA = 0.45359237 * 9.80665 / 0.0254**2
 # dimension -> {unit spelling: factor to SI}
 UNITS: dict[str, dict[str, float]] = {
     "1": {"1": 1.0, "-": 1.0},
-    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "ft": 0.3048},  # FMVSS 121 gives distances in feet
     "volume": {
         "m^3": 1.0,
         "L": 1e-3,

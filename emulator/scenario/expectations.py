@@ -14,6 +14,7 @@ from typing import Any
 
 from emulator.bus.indication import Indication
 from emulator.bus.sensors import APPLICATION, PRESSURE_SENSORS
+from emulator.model.states import WHEEL_NAMES
 from emulator.model.units import UNITS, UnitError, to_si
 from emulator.scenario import signals
 from emulator.scenario.document import Path_
@@ -158,6 +159,56 @@ def _frame_rate(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[st
     return args
 
 
+def _length(r: Reader, value: Any, path: Path_) -> float:
+    """A distance: a number [m], or a string with its unit ('310 ft', '61.2 m')."""
+    if isinstance(value, str):
+        number, _, unit = value.strip().partition(" ")
+        try:
+            return to_si(float(number), unit.strip(), "length")
+        except (ValueError, UnitError):
+            raise r.fail(path, f"{show(value)}: expected a distance [m] or one with its unit "
+                               f"({', '.join(UNITS['length'])}), e.g. '310 ft'") from None  # fmt: skip
+    return r.number(value, path, low=0, unit="m", strict_low=True)
+
+
+def _wheels(r: Reader, m: dict[str, Any], p: Path_) -> list[int]:
+    names = r.items(m.get("wheels", list(WHEEL_NAMES)), (*p, "wheels"), "wheels")
+    for j, w in enumerate(names):
+        r.choice(w, (*p, "wheels", j), WHEEL_NAMES)
+    return [WHEEL_NAMES.index(w) for w in names]
+
+
+def _stops_within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {"max_m": _length(r, m["max"], (*p, "max"))}
+
+
+def _mfdd_at_least(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {"min_mps2": r.number(m["min"], (*p, "min"), low=0, unit="m/s^2", strict_low=True)}
+
+
+def _no_wheel_locked(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {
+        "wheels": _wheels(r, m, p),
+        "above_kmh": r.number(m.get("above_kmh", 15.0), (*p, "above_kmh"), low=0, unit="km/h"),
+        "longer_than_s": r.number(m.get("longer_than_s", 0.1), (*p, "longer_than_s"), low=0, unit="s"),
+    }
+
+
+def _wheel_locks(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {
+        "wheels": _wheels(r, m, p),
+        "within_s": r.number(m["within"], (*p, "within"), low=0, unit="s", strict_low=True),
+    }
+
+
+def _slip_within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {
+        "wheels": _wheels(r, m, p),
+        "max": r.number(m["max"], (*p, "max"), low=0, high=1, strict_low=True),
+        "above_kmh": r.number(m.get("above_kmh", 15.0), (*p, "above_kmh"), low=0, unit="km/h"),
+    }
+
+
 @dataclass(frozen=True)
 class Kind:
     keys: tuple[str, ...]  # beyond id, kind, at, during
@@ -179,7 +230,15 @@ KINDS: dict[str, Kind] = {
     ),
     "frame_rate": Kind(("message", "min_hz", "max_hz"), ("message",), _frame_rate, ("during",)),
     "status": Kind(("signal", "equals", "min", "max"), ("signal",), _status),
+    # the vehicle's (scenarios with vehicle:): judged on the emulator's truth, over the whole run
+    "stops_within": Kind(("max",), ("max",), _stops_within, ()),
+    "mfdd_at_least": Kind(("min",), ("min",), _mfdd_at_least, ()),
+    "no_wheel_locked": Kind(("wheels", "above_kmh", "longer_than_s"), (), _no_wheel_locked, ()),
+    "slip_within": Kind(("wheels", "max", "above_kmh"), ("max",), _slip_within, ("during",)),
+    "wheel_locks": Kind(("wheels", "within"), ("wheels", "within"), _wheel_locks, ()),
 }
+#: The kinds that need the scenario's vehicle.
+VEHICLE_KINDS = ("stops_within", "mfdd_at_least", "no_wheel_locked", "slip_within", "wheel_locks")
 
 
 def expectations(r: Reader, value: Any, duration: float, faults: list[FaultSpec]) -> list[Expectation]:

@@ -12,16 +12,19 @@ from typing import Any
 import cantools
 
 from emulator.bus import dbc
+from emulator.inputs import valve_timeline
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
 from emulator.scenario import timeline
 from emulator.scenario.demand_spec import demand
 from emulator.scenario.document import Document, load
-from emulator.scenario.expectations import expectations
+from emulator.scenario.expectations import VEHICLE_KINDS, expectations
 from emulator.scenario.fault_spec import faults
 from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
-from emulator.scenario.spec import Scenario
+from emulator.scenario.spec import Scenario, ValvesSpec
+from emulator.vehicle import parameters as vparams
+from emulator.vehicle.setup import VehicleSetup
 
 TOP_KEYS = (
     "name",
@@ -33,6 +36,8 @@ TOP_KEYS = (
     "demand",
     "faults",
     "expect",
+    "vehicle",
+    "valves",
 )
 #: As in a campaign file, the description is optional.
 REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
@@ -89,8 +94,64 @@ def parse(doc: Document, base: ParameterSet | None = None,
     demand_spec = demand(r, top["demand"], db)
     fault_specs = faults(r, top.get("faults", []), duration, db)
     expected = expectations(r, top["expect"], duration, fault_specs)
+    setup = _vehicle(r, top["vehicle"]) if "vehicle" in top else None
+    valves = _valves(r, top["valves"], doc) if "valves" in top else None
+    if valves is not None and setup is None:
+        setup = VehicleSetup()
+    for i, e in enumerate(expected):
+        if e.kind in VEHICLE_KINDS and (setup is None or setup.v0_kmh <= 0):
+            raise r.fail(("expect", i, "kind"), f"{e.kind}: judges a stop: the scenario needs "
+                                                "vehicle: with v0_kmh above 0")  # fmt: skip
     return Scenario(name, description, duration, doc.file, params, dict(overrides), drained, demand_spec,
-                    fault_specs, expected, doc)  # fmt: skip
+                    fault_specs, expected, doc, setup, valves)  # fmt: skip
+
+
+VEHICLE_KEYS = ("set", "road", "road_left", "road_right", "v0_kmh", "grade_pct")
+
+
+def _vehicle(r: Reader, value: Any) -> VehicleSetup:
+    """``vehicle:``: the set, the road (or each side's), the initial speed and the grade."""
+    m = r.mapping(value, ("vehicle",), VEHICLE_KEYS)
+    if "road" in m and m.keys() & {"road_left", "road_right"}:
+        raise r.fail(("vehicle", "road"), "give road, or road_left and road_right, not both")
+    surfaces = tuple(vparams.surfaces())
+    sides = {}
+    for key in ("road", "road_left", "road_right"):
+        if key in m:
+            sides[key] = r.choice(m[key], ("vehicle", key), surfaces)
+    left = sides.get("road_left", sides.get("road", vparams.DEFAULT_SURFACE))
+    right = sides.get("road_right", sides.get("road", vparams.DEFAULT_SURFACE))
+    try:
+        vehicle = vparams.load_vehicle(r.text(m.get("set", vparams.DEFAULT_VEHICLE), ("vehicle", "set")))
+    except ParameterError as exc:
+        raise r.fail(("vehicle", "set"), str(exc)) from None
+    v0 = r.number(m.get("v0_kmh", 0.0), ("vehicle", "v0_kmh"), low=0, high=250, unit="km/h")
+    grade = r.number(m.get("grade_pct", 0.0), ("vehicle", "grade_pct"), low=-30, high=30, unit="%")
+    return VehicleSetup(vehicle, vparams.road(left, right), grade_pct=grade, v0_kmh=v0)
+
+
+def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
+    """``valves:``: ``abs: reference``, or ``file:`` (a CSV t_s,fl,fr,rl,rr) and/or ``pressure_demand:``
+    (wheels -> setpoint breakpoints 't:kPa,...')."""
+    m = r.mapping(value, ("valves",), ("abs", "file", "pressure_demand"))
+    if "abs" in m:
+        r.choice(m["abs"], ("valves", "abs"), ("reference",))
+        if m.keys() & {"file", "pressure_demand"}:
+            raise r.fail(("valves", "abs"), "the reference ABS commands the valves itself: "
+                                             "leave out file and pressure_demand")  # fmt: skip
+        return ValvesSpec(abs=True)
+    path = None
+    if "file" in m:
+        path = str((doc.file.parent / r.text(m["file"], ("valves", "file"))).resolve())
+    specs = []
+    for wheels, breakpoints in r.any_mapping(m.get("pressure_demand", {}), ("valves", "pressure_demand"),
+                                             "wheels to setpoint breakpoints").items():  # fmt: skip
+        specs.append(f"{wheels}={breakpoints}")
+    try:
+        line = valve_timeline.timeline(path, specs)
+    except ValueError as exc:
+        raise r.fail(("valves",), str(exc)) from None
+    return ValvesSpec(timeline=line)
 
 
 def load_scenario(path: str | Path, base: ParameterSet | None = None,

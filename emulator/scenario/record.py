@@ -22,6 +22,10 @@ from emulator.scenario import signals
 SENSOR_ORDER = sensors.NAMES
 
 
+def _inputs(ecu: Ecu) -> tuple[int, ...]:
+    return (*ecu.last.valves, *(0 if sp is None else 1 for sp in ecu.last.setpoints_kpa))
+
+
 @dataclass(frozen=True)
 class FaultWindow:
     id: str
@@ -37,6 +41,9 @@ class Recording:
     states: list[np.ndarray] = field(default_factory=list)
     sensors: list[list[float]] = field(default_factory=list)
     pedal: list[float] = field(default_factory=list)
+    #: The modulators' inputs applied from each row on: command bits (fl, fr, rl, rr), then 1 for
+    #: each wheel following a pressure setpoint.
+    valves: list[tuple[int, ...]] = field(default_factory=list)
     active: list[int] = field(default_factory=list)
     bus: list[tuple[float, can.Message]] = field(default_factory=list)
     faults: list[FaultWindow] = field(default_factory=list)
@@ -50,12 +57,14 @@ class Recording:
         r, shown = ecu.readings, ecu.indications
         self.sensors.append([math.nan if n in shown else r[n] for n in SENSOR_ORDER])
         self.pedal.append(ecu.last_pedal_pct)
+        self.valves.append(_inputs(ecu))
         self.active.append(ecu.active_faults)
 
     def next_row(self, ecu: Ecu) -> None:
         """After a tick: the last row gets the demand applied from it on, then the new row."""
         if self.pedal:
             self.pedal[-1] = ecu.last_pedal_pct
+            self.valves[-1] = _inputs(ecu)
         self.row(ecu)
 
     def frames(self, t_s: float, msgs: list[can.Message]) -> None:

@@ -16,11 +16,16 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy
+from emulator.bus.sensors import WHEEL_SENSORS
 from emulator.bus.tester import DemandSender
+from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
+from emulator.pipeline.valve_inputs import HeldCommands
+from emulator.scenario import timeline
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome, judge
+from emulator.testers.abs import ReferenceAbs
 
 #: Frames between two progress reports of :func:`run_offline`.
 PROGRESS_FRAMES = 100
@@ -33,10 +38,41 @@ class Result(Outcome):
     recording: Recording | None = None
 
 
-def make_ecu(scn: Scenario, db, **kwargs) -> Ecu:
-    """The ECU of a scenario: its parameters, initial state, demand settings and faults."""
+class TimelineSource:
+    """A scenario's valve timeline as the receive stage's valve source (frame n's inputs)."""
+
+    def __init__(self, line: ValveTimeline, frame_s: float) -> None:
+        self.line, self.frame_s = line, frame_s
+
+    def at(self, n: int) -> tuple[tuple[int, ...], tuple[float | None, ...]]:
+        row = self.line.rows(n, n + 1, self.frame_s)[0]
+        bits = tuple(int(b) for b in row[:4])
+        return bits, tuple(row[8 + j] / 1e3 if row[4 + j] else None for j in range(4))
+
+
+def valve_source(scn: Scenario) -> HeldCommands | TimelineSource | None:
+    """Where the scenario's modulator commands come from (the ABS sets a held one each frame)."""
+    if scn.valves is None:
+        return None
+    if scn.valves.abs:
+        return HeldCommands()
+    return TimelineSource(scn.valves.timeline, timeline.FRAME_S)
+
+
+def make_ecu(scn: Scenario, db, valves=None, **kwargs) -> Ecu:
+    """The ECU of a scenario: its parameters, initial state, demand settings, faults and vehicle."""
     config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
-    return build(scn.params, db, demand=config, drained=scn.drained, faults=scn.make_faults(db), **kwargs)
+    return build(scn.params, db, demand=config, drained=scn.drained, faults=scn.make_faults(db),
+                 vehicle=scn.vehicle, valves=valves, **kwargs)  # fmt: skip
+
+
+def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: object) -> None:
+    """The reference ABS, a client: this frame's wheel-speed readings (after the sensor faults) set
+    the next frame's commands, as over the bus."""
+    if abs_ is None:
+        return
+    r = ecu.readings
+    held.bits = abs_.step(tuple(r.get(n, 0.0) for n in WHEEL_SENSORS))  # type: ignore[attr-defined]
 
 
 def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
@@ -60,7 +96,9 @@ def demand_frames(scn: Scenario, db, n_frames: int) -> dict[int, list[can.Messag
 def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
     """Run ``scn`` in simulated time; ``progress(k)`` is told of every k frames done."""
     db = db or dbc.load()
-    ecu = make_ecu(scn, db)
+    source = valve_source(scn)
+    ecu = make_ecu(scn, db, valves=source)
+    abs_ = ReferenceAbs(ecu.integrator.frame_s) if scn.valves is not None and scn.valves.abs else None
     rec = new_recording(scn, ecu, db)
     n_frames = round(scn.duration_s / ecu.integrator.frame_s)
     feed = demand_frames(scn, db, n_frames)
@@ -68,11 +106,13 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
     pending = frames_now(ecu)
     rec.row(ecu)
     rec.frames(0.0, pending)
+    abs_step(ecu, abs_, source)
     for n in range(n_frames):
         rx = feed.get(n, [])
         rec.frames(n * ecu.integrator.frame_s, rx)
         pending = tick(ecu, rx)
         rec.next_row(ecu)
+        abs_step(ecu, abs_, source)
         rec.frames(ecu.t, pending)
         if progress is not None and (n + 1) % PROGRESS_FRAMES == 0:
             progress(PROGRESS_FRAMES)

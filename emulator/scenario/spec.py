@@ -15,9 +15,11 @@ import numpy as np
 
 from emulator.faults.catalogue import CATALOGUE, message_target, seam_of
 from emulator.faults.injector import Fault
+from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.model.parameters import ParameterSet
 from emulator.scenario import timeline
 from emulator.scenario.document import Document
+from emulator.vehicle.setup import VehicleSetup
 
 DEMAND_FORMS = ("breakpoints", "segments", "csv", "candump")
 
@@ -70,6 +72,14 @@ class Expectation:
     line: int
 
 
+@dataclass(frozen=True)
+class ValvesSpec:
+    """``valves:``: the reference ABS in the loop, or a timeline of commands and setpoints."""
+
+    abs: bool = False
+    timeline: ValveTimeline | None = None
+
+
 @dataclass
 class Scenario:
     name: str
@@ -83,6 +93,9 @@ class Scenario:
     faults: list[FaultSpec]
     expectations: list[Expectation]
     document: Document = field(repr=False)
+    #: The vehicle (None: the brake alone, standing) and where its modulators' commands come from.
+    vehicle: VehicleSetup | None = None
+    valves: ValvesSpec | None = None
 
     def make_faults(self, db) -> list[Fault]:
         """Fresh fault objects (seeded generators, delay lines start empty): one set per run."""
