@@ -42,6 +42,9 @@ def _tester(scn: Scenario, bus: can.BusABC, db, stop: threading.Event) -> None:
 def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.BusABC] | None, db,
              *, external: bool = False, on_log: Callable[[str], None] | None = None) -> Result:  # fmt: skip
     """Run ``scn`` on ``bus`` for its duration; ``open_tester_bus`` gives the tester its own handle."""
+    if scn.valves is not None:
+        raise ValueError(f"{scn.file}: valves: the modulators' commands are not on the bus yet "
+                         "(VALVE_COMMANDS): run this scenario offline, without --live")  # fmt: skip
     ecu = make_ecu(scn, db)
     rec = new_recording(scn, ecu, db)
 
