@@ -229,6 +229,6 @@ def test_every_kind_in_the_catalogue_has_a_test_here():
         "sensor_error", "sensor_out_of_range", "drop", "delay", "duplicate", "freeze_counter",
         "corrupt_crc", "silent", "babble", "wrong_dlc", "demand_loss",
     }  # fmt: skip
-    pneumatic = {k for k, v in CATALOGUE.items() if v.seam == "parameters"}  # tests/test_fault_physics.py
+    pneumatic = {k for k, v in CATALOGUE.items() if v.seam == "parameters"}  # test_fault_physics/_vehicle
     assert tested | pneumatic == set(CATALOGUE)
     assert set(MESSAGES) <= {m.name for m in DB.messages}

@@ -12,6 +12,7 @@ import pytest
 from conftest import pedal_rows, run_pedal
 from test_derivatives import _compare
 
+from emulator.faults import pneumatic
 from emulator.model import coefficients, parameters
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, WHEELS, S
@@ -325,3 +326,41 @@ def test_the_analytic_jacobian_matches_central_differences_on_each_branch(branch
     y = _branch_state(**state)
     checked, skipped = _compare(y, FULL, c)
     assert checked > 0 and skipped <= 0.02 * checked
+
+
+# -- the vehicle's fault kinds --------------------------------------------------------------------
+
+
+def _with_fault(setup: VehicleSetup, fault, pedal: str, duration: float, valves=None):
+    c = setup.coefficients(BRAKE)
+    fault.apply(c)
+    kw: dict = {"coeffs": c, "v0_mps": setup.v0_mps}
+    if valves is not None:
+        kw["valve_rows"] = lambda a, b: np.array([valve_input_row(*valves) for _ in range(a, b)])
+    if setup.v0_kmh > 0:
+        kw["until"] = lambda y: y[S.vx] <= 0.0
+    return simulate(BRAKE, pedal_rows(BRAKE, pedal, duration), **kw)
+
+
+def test_an_exhaust_solenoid_stuck_open_vents_its_chamber_under_the_pedal():
+    trace = _with_fault(VehicleSetup(), pneumatic.SolenoidStuck("fl", "exhaust", "open"), "0:100", 1.0)
+    fl, fr, rl = _gauge_kpa(trace, S.pk1), _gauge_kpa(trace, S.pk2), _gauge_kpa(trace, S.pk3)
+    # fl's backup valve is open: the front circuit bleeds through it, fr (on the same tee) less so
+    assert fl[-1] < fr[-1] - 50.0 and fr[-1] < 0.5 * rl[-1]
+    assert rl[-1] > 700.0  # the rear circuit is another
+
+
+def test_an_inlet_solenoid_stuck_closed_refuses_the_electronic_apply():
+    apply_all = ((BIT_B | BIT_I,) * 4, (None,) * 4)
+    trace = _with_fault(
+        VehicleSetup(), pneumatic.SolenoidStuck("rr", "inlet", "closed"), "0:0", 0.5, apply_all
+    )
+    assert _gauge_kpa(trace, S.pk4)[-1] < 1.0 and _gauge_kpa(trace, S.pk3)[-1] > 600.0
+
+
+def test_a_road_change_to_ice_lengthens_the_stop():
+    setup = VehicleSetup(v0_kmh=80.0)
+    dry = _stop(_run(setup, APPLY, 15.0)).distance_m
+    icy = _stop(_with_fault(setup, pneumatic.RoadChange("ice", "both"), APPLY, 60.0)).distance_m
+    half = _stop(_with_fault(setup, pneumatic.RoadChange("ice", "right"), APPLY, 60.0)).distance_m
+    assert dry < half < icy

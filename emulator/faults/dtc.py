@@ -14,6 +14,7 @@ from emulator.bus.j1939.diagnostics import Dtc, Lamp
 from emulator.bus.sensors import APPLICATION
 from emulator.faults import pneumatic
 from emulator.faults.injector import Fault
+from emulator.model.states import WHEEL_NAMES
 
 #: J1939-73: SPNs 520192-524287 are assigned by the manufacturer.
 PROPRIETARY = 520192
@@ -28,7 +29,8 @@ STANDARD_SPN: dict[str, int] = {
 SPN_J1939_NETWORK_1 = 639
 #: Proprietary SPN blocks, by what they name.
 _SENSORS = sensors.NAMES
-_BLOCK = {"sensor": 0, "pressure": 64, "pipe": 128, "relay": 192, "valve_section": 200, "spring": 210}
+_BLOCK = {"sensor": 0, "pressure": 64, "pipe": 128, "relay": 192, "valve_section": 200, "spring": 210,
+          "solenoid": 220}  # fmt: skip
 
 # FMIs (J1939-73): 0 above normal (most severe), 1 below normal (most severe), 2 erratic or incorrect,
 # 5 current below normal / open circuit, 7 mechanical system not responding, 9 abnormal update rate,
@@ -43,6 +45,11 @@ KINDS: dict[str, tuple[str, int, Lamp]] = {
     "relay_stuck": ("", 7, Lamp.RED_STOP),
     "valve_section_stuck": ("section", 7, Lamp.RED_STOP),
     "broken_spring": ("chamber", 7, Lamp.RED_STOP),
+    "solenoid_stuck": ("wheel", 7, Lamp.RED_STOP),
+}
+#: Kinds that are no fault of the truck (a change of the world): active, but no DTC in DM1.
+NO_DTC = frozenset({"road_change"})
+KINDS |= {
     "sensor_stuck": ("sensor", 2, Lamp.AMBER_WARNING),
     "sensor_offset": ("sensor", 13, Lamp.AMBER_WARNING),
     "sensor_gain": ("sensor", 13, Lamp.AMBER_WARNING),
@@ -84,17 +91,23 @@ def spn(kind: str, place: object) -> int:
         return PROPRIETARY + _BLOCK["relay"]
     if kind == "valve_section_stuck":
         return PROPRIETARY + _BLOCK["valve_section"] + int(place)
+    if kind == "solenoid_stuck":
+        return PROPRIETARY + _BLOCK["solenoid"] + WHEEL_NAMES.index(str(place))
     return PROPRIETARY + _BLOCK["spring"] + int(place)
 
 
-def of(fault: Fault) -> Dtc:
-    """The DTC an active fault shows."""
+def of(fault: Fault) -> Dtc | None:
+    """The DTC an active fault shows (None for a kind of :data:`NO_DTC`)."""
+    if fault.kind in NO_DTC:
+        return None
     param, fmi, lamp = KINDS[fault.kind]
     return Dtc(spn(fault.kind, fault.params.get(param) if param else None), fmi, lamp)
 
 
 def describe(kind: str, choices: tuple = ()) -> str:
     """One line for ``emulator faults``: the DTC the kind shows in DM1, per choice of its place."""
+    if kind in NO_DTC:
+        return "DM1: no DTC (not a fault of the truck: the ECU cannot know it)"
     param, fmi, lamp = KINDS[kind]
     if param and choices:
         where = f"SPN by {param}: " + ", ".join(f"{c} {spn(kind, c)}" for c in choices)

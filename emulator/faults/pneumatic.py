@@ -15,6 +15,7 @@ import numpy as np
 
 from emulator.model.coefficients import (
     KC,
+    KV,
     LEAK0,
     RELAY_FREE,
     RELAY_STUCK_CLOSED,
@@ -22,8 +23,10 @@ from emulator.model.coefficients import (
     K,
     chamber_slot,
     leak_psi,
+    vehicle_slot,
 )
-from emulator.model.states import PRESSURES, S
+from emulator.model.states import PRESSURES, WHEEL_NAMES, S
+from emulator.vehicle import parameters as vehicle_parameters
 
 #: Long pipes and their last internal chamber (the far end); short pipes and the chamber they end in.
 #: A long pipe's last internal chamber, where a rupture near its far end vents.
@@ -118,6 +121,42 @@ class BrokenSpring:
 
     def apply(self, c: np.ndarray) -> None:
         c[chamber_slot(self.chamber - 1, KC.C)] = 0.0
+
+
+#: The solenoids of a modulator, in the order of their openings' slots.
+SOLENOIDS = ("backup", "inlet", "exhaust")
+
+
+@dataclass(frozen=True)
+class SolenoidStuck:
+    """One solenoid of wheel ``wheel``'s modulator stuck ``open`` or ``closed``, whatever its command."""
+
+    wheel: str
+    valve: str
+    position: str
+
+    def apply(self, c: np.ndarray) -> None:
+        j, v = WHEEL_NAMES.index(self.wheel), SOLENOIDS.index(self.valve)
+        c[vehicle_slot(KV.STUCK0, 3 * j + v)] = 1.0 if self.position == "open" else 0.0
+
+
+@dataclass(frozen=True)
+class RoadChange:
+    """The road under one side (or both) becomes ``surface`` (not a fault of the truck: a change of
+    the world, injected the same way)."""
+
+    surface: str
+    side: str
+
+    def apply(self, c: np.ndarray) -> None:
+        s = vehicle_parameters.surface(self.surface)
+        for j, side in enumerate(("left", "right", "left", "right")):
+            if self.side in ("both", side):
+                c[vehicle_slot(KV.C1_0, j)], c[vehicle_slot(KV.C2_0, j)], c[vehicle_slot(KV.C3_0, j)] = (
+                    s.c1,
+                    s.c2,
+                    s.c3,
+                )
 
 
 def healthy(c: np.ndarray) -> bool:

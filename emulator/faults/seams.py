@@ -56,7 +56,7 @@ class FaultedSensors:
         frame.readings, frame.indications = self.faults.sensors(frame.readings, t)
         active = self.faults.active(t)
         frame.active_faults = len(active)
-        frame.dtcs = tuple(dtc.of(f) for f in active)
+        frame.dtcs = tuple(d for d in (dtc.of(f) for f in active) if d is not None)
 
 
 @dataclass
