@@ -153,6 +153,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             _joined(kept, frame_s * every),
             args.plot,
             title + (f" (every {every}th row)" if every > 1 else ""),
+            vehicle=setup is not None,
         )
         print(f"wrote {args.plot}")
     print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
@@ -185,12 +186,14 @@ def _stop_line(stop: stops.Stop) -> str:
 def _every(chunk: Trace, k: int) -> Trace:
     """The rows of ``chunk`` whose index is a multiple of ``k``."""
     rows = slice(-chunk.first_row % k, None, k)
+    inputs = None if chunk.valve_inputs is None else chunk.valve_inputs[rows].copy()
     return Trace(chunk.frame_s, chunk.y[rows].copy(), chunk.yh_m[rows].copy(), chunk.accepted[rows],
-                 chunk.rejected[rows], chunk.coefficients, chunk.params)  # fmt: skip
+                 chunk.rejected[rows], chunk.coefficients, chunk.params, 0, inputs)  # fmt: skip
 
 
 def _joined(chunks: list[Trace], frame_s: float) -> Trace:
     first = chunks[0]
+    inputs = None if first.valve_inputs is None else np.concatenate([c.valve_inputs for c in chunks])
     return Trace(frame_s, np.concatenate([c.y for c in chunks]), np.concatenate([c.yh_m for c in chunks]),
                  np.concatenate([c.accepted for c in chunks]), np.concatenate([c.rejected for c in chunks]),
-                 first.coefficients, first.params)  # fmt: skip
+                 first.coefficients, first.params, 0, inputs)  # fmt: skip

@@ -8,9 +8,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 
-from emulator.model.coefficients import K
-from emulator.model.states import S
+from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.states import WHEEL_NAMES, WHEELS, S
 from emulator.output.files import atomic_write
 from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace
@@ -26,8 +27,9 @@ CIRCUIT = (
 RESERVOIRS = ((S.pz1, "Z1"), (S.pz2, "Z2"), (S.pz3, "Z3"))
 
 
-def figure(trace: Trace, title: str):
-    """A matplotlib figure of ``trace``."""
+def figure(trace: Trace, title: str, vehicle: bool = False):
+    """A matplotlib figure of ``trace``; with the ``vehicle``, a panel of wheel and vehicle speeds
+    and one of the modulators' command bits under it."""
     t = trace.t
     pa = trace.coefficients[K.PA]
     y = trace.y
@@ -35,7 +37,9 @@ def figure(trace: Trace, title: str):
     def kpa(s: S):
         return (y[:, s] - pa) / 1e3
 
-    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(10, 11), constrained_layout=True)
+    rows = 6 if vehicle else 4
+    fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(10, 11 + 4 * vehicle), constrained_layout=True,
+                             gridspec_kw={"height_ratios": [3, 3, 3, 3, 3, 2][:rows]})  # fmt: skip
     ax = axes[0]
     for s, label in FRONT:
         ax.plot(t, kpa(s), label=label)
@@ -61,11 +65,30 @@ def figure(trace: Trace, title: str):
     pedal.step(t, trace.yh_m / yh_full * 100.0, where="post", color="k", lw=1, label="pedal")
     pedal.set_ylabel("pedal [%]")
     pedal.set_ylim(-5, 105)
+    if vehicle:
+        _vehicle_panels(trace, axes[4], axes[5])
+        axes[3].set_xlabel("")
+        axes[5].set_xlabel("time [s]")
     for a in axes:
         a.grid(True, alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
     pedal.legend(loc="center right", fontsize=8)
     return fig
+
+
+def _vehicle_panels(trace: Trace, speeds, valves) -> None:
+    """Wheel speeds (w r) and the vehicle's speed [km/h]; each wheel's command bits (1 B, 2 I, 4 E)."""
+    t, y = trace.t, trace.y
+    r = trace.coefficients[vehicle_slot(KV.R)]
+    speeds.plot(t, y[:, S.vx].clip(min=0.0) * 3.6, color="k", lw=2, label="vehicle")
+    for j, (s, name) in enumerate(zip(WHEELS, WHEEL_NAMES, strict=True)):
+        speeds.plot(t, y[:, s] * r * 3.6, "-" if j < 2 else "--", lw=1, label=f"wheel {name}")
+    speeds.set_ylabel("speed [km/h]")
+    bits = np.zeros((len(t), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
+    for j, name in enumerate(WHEEL_NAMES):  # one band per wheel: 0 pass, 1 hold, 5 dump, 3 apply
+        valves.step(t, bits[:, j] / 8.0 + 3 - j, where="post", lw=1, label=f"{name}")
+    valves.set_yticks([3 - j for j in range(4)], list(WHEEL_NAMES))
+    valves.set_ylabel("commands\n(bits / 8 per wheel)")
 
 
 def save(fig, path: str | Path) -> None:
@@ -78,9 +101,9 @@ def save(fig, path: str | Path) -> None:
         plt.close(fig)
 
 
-def write(trace: Trace, path: str | Path, title: str) -> None:
+def write(trace: Trace, path: str | Path, title: str, vehicle: bool = False) -> None:
     """Save the figure of ``trace``."""
-    save(figure(trace, title), path)
+    save(figure(trace, title, vehicle), path)
 
 
 def write_bus_trace(
