@@ -111,3 +111,14 @@ def test_bad_vehicle_options_are_refused_in_one_line(args, message):
     r = _simulate("--pedal", "0:0", "--duration", "0.1", *args)
     assert r.returncode == 2 and message in r.stderr, r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_the_plot_has_the_vehicle_panels(tmp_path):
+    png = tmp_path / "stop.png"
+    r = _simulate("--pedal", FULL, "--duration", "1", "--v0-kmh", "50", "--abs", "reference",
+                  "--plot", str(png))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    from PIL import Image
+
+    with Image.open(png) as image:
+        assert image.format == "PNG" and image.size[1] > 1500  # six panels: the brake's four are 1210 px
