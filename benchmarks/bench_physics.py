@@ -140,7 +140,9 @@ def measure_baseline(budget_s: float) -> dict:
         rhs(yy, u, c, out)
         return out
 
-    atol = np.r_[np.full(28, 1.0), np.full(4, 1e-8), np.full(4, 1e-5)]
+    from emulator.solver.integrator import SolverSettings
+
+    atol = SolverSettings().atol()  # the integrator's: 1 Pa, 1e-8 m, 1e-5 m/s and the vehicle's states
     per_frame = []
     start = time.perf_counter()
     for n in range(len(rows) - 1):

@@ -8,6 +8,7 @@ times are ``frame_index * frame_s`` from an integer count, never summed floats.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
@@ -109,6 +110,16 @@ def unrolled_flag(lu) -> np.ndarray:
     return np.zeros(1, dtype=np.int64)
 
 
+@functools.cache
+def _structure() -> tuple[Structure, np.ndarray, np.ndarray]:
+    """The model's Jacobian structure and the packed index arrays the compiled code walks: fixed by
+    the model, so built once per process (a few ms: a short offline run would spend more on it
+    than on integrating). The arrays are only read."""
+    st = Structure()
+    jac_idx = packed.pack((st.group_ptr, st.group_cols, st.col_ptr, st.row_idx))
+    return st, jac_idx, st.lu.packed(unrolled_flag(st.lu))
+
+
 class SolverError(RuntimeError):
     """The integrator could not complete a frame."""
 
@@ -148,10 +159,7 @@ class Integrator:
         if y0.shape != (N_STATES,):
             raise ValueError(f"state must have {N_STATES} entries, got shape {y0.shape}")
         s = self.settings
-        st = Structure()
-        self._structure = st
-        self._jac_idx = packed.pack((st.group_ptr, st.group_cols, st.col_ptr, st.row_idx))
-        self._lu_idx = st.lu.packed(unrolled_flag(st.lu))
+        self._structure, self._jac_idx, self._lu_idx = _structure()
         self._state = frame_state.new(N_STATES)
         r = self._state[0]
         r["rtol"], r["fd_step"], r["h_floor"] = s.rtol, s.fd_rel_step, s.h_floor_s
