@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from emulator.bus import dbc
 from emulator.scenario.document import ScenarioError
 from emulator.scenario.loader import load_scenario
 
@@ -104,7 +105,7 @@ CASES = [
     ("param-bound", GOOD + "parameters: {pipes.pipe5_length: 12}\n",
      "s.yaml:10: parameters.pipes.pipe5_length: "),
     ("two-timelines", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', '  breakpoints: "0:0"\n  csv: x.csv'),
-     "s.yaml:4: demand: expected exactly one timeline: breakpoints, segments, csv, candump (found 2)"),
+     "s.yaml:4: demand: expected exactly one timeline: breakpoints, segments, csv, candump, log (found 2)"),
     ("breakpoint", GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:abc"'),
      "s.yaml:5: demand.breakpoints: breakpoint 2 '1:abc' is not 'seconds:%' with two numbers"),
     ("breakpoint-order", GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:10,0.5:20"'),
@@ -190,3 +191,40 @@ def test_bundled_scenarios_are_valid():
     assert len(set(names)) == len(names)
     for path, name in zip(paths, names, strict=True):  # each as its file says
         assert f"name: {name}\n" in path.read_text()
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_a_demand_log_in_asc_or_blf_replays_as_its_candump(tmp_path, suffix):
+    """`emulator run --log` writes .log, .asc and .blf: the same demand frames, written by the
+    emulator's own BusLog in each format, replay alike (to the formats' time resolution)."""
+    from emulator.bus.tester import DemandSender
+    from emulator.output.buslog import BusLog
+    from emulator.scenario import timeline
+
+    db = dbc.load()
+    sender = DemandSender(db)
+    frames = []
+    for n, pct in enumerate([0, 20, 40, 60, 80, 100, 100, 50, 0]):
+        m = sender.frame(float(pct))
+        m.timestamp = 1000.0 + 0.01 * n
+        frames.append(m)
+    logs = {}
+    for s in (".log", suffix):
+        log = BusLog(tmp_path / f"d{s}", channel="vcan0")
+        for m in frames:
+            log(m)
+        log.close()
+        logs[s] = timeline.read_log(tmp_path / f"d{s}", db)
+    a, b = logs[".log"].frames, logs[suffix].frames
+    assert len(a) == len(b) == len(frames)
+    for (ta, ma), (tb, mb) in zip(a, b, strict=True):
+        assert tb == pytest.approx(ta, abs=1e-5) and ma.arbitration_id == mb.arbitration_id
+        assert bytes(ma.data) == bytes(mb.data)
+
+
+def test_a_demand_log_of_another_kind_is_refused(tmp_path):
+    from emulator.scenario import timeline
+
+    (tmp_path / "d.trc").write_text("x")
+    with pytest.raises(ScenarioError, match=r"d.trc: .trc: expected a bus log \(.log, .asc, .blf\)"):
+        timeline.read_log(tmp_path / "d.trc", dbc.load())

@@ -92,4 +92,6 @@ def demand(r: Reader, value: Any, db: cantools.database.can.Database) -> DemandS
     file = r.file(m[form], q)
     if form == "csv":
         return DemandSpec(source, timeout, policy, form, breakpoints=timeline.read_csv(file), file=file)
+    if form == "log":  # candump .log, .asc or .blf, by suffix
+        return DemandSpec(source, timeout, policy, form, file=file, replay=timeline.read_log(file, db))
     return DemandSpec(source, timeout, policy, form, file=file, replay=timeline.read_candump(file, db))

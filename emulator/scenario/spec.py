@@ -21,7 +21,7 @@ from emulator.scenario import timeline
 from emulator.scenario.document import Document
 from emulator.vehicle.setup import VehicleSetup
 
-DEMAND_FORMS = ("breakpoints", "segments", "csv", "candump")
+DEMAND_FORMS = ("breakpoints", "segments", "csv", "candump", "log")
 
 
 @dataclass(frozen=True)

@@ -104,6 +104,37 @@ def read_csv(path: Path) -> tuple[tuple[float, float], ...]:
     return tuple(points)
 
 
+#: Demand logs by suffix: candump -L, Vector ASC, Vector BLF (what ``emulator run --log`` writes).
+LOG_READERS = {".log": "candump", ".asc": "asc", ".blf": "blf"}
+
+
+def read_log(path: Path, db) -> Replay:
+    """The BRAKE_DEMAND frames of a bus log, by its suffix: ``.log`` (candump -L), ``.asc``, ``.blf``."""
+    kind = LOG_READERS.get(path.suffix.lower())
+    if kind is None:
+        raise ScenarioError(f"{path}: {path.suffix or 'no suffix'}: expected a bus log "
+                            f"({', '.join(LOG_READERS)})")  # fmt: skip
+    if kind == "candump":
+        return read_candump(path, db)
+    reader = can.ASCReader if kind == "asc" else can.BLFReader
+    try:
+        messages = list(reader(str(path)))
+    except Exception as exc:  # the readers raise what their parsers do: name the file instead
+        raise ScenarioError(f"{path}: cannot read as a {kind.upper()} log: {exc}") from None
+    return _demand_frames(path, messages, db)
+
+
+def _demand_frames(path: Path, messages, db) -> Replay:
+    key = j1939.pgn_key(dbc.message(db, "BRAKE_DEMAND").frame_id)
+    frames = [
+        (m.timestamp, m) for m in messages if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key
+    ]
+    if not frames:
+        raise ScenarioError(f"{path}: no BRAKE_DEMAND frames (identifier 0x{key << 8:08X} with any source)")
+    t0 = frames[0][0]
+    return Replay(tuple((t - t0, m) for t, m in frames))
+
+
 def read_candump(path: Path, db) -> Replay:
     """The BRAKE_DEMAND frames of a candump -L log (any source address), times from the first."""
     key = j1939.pgn_key(dbc.message(db, "BRAKE_DEMAND").frame_id)
