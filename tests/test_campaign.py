@@ -15,6 +15,7 @@ import pytest
 
 from emulator.scenario.campaign import load_campaign, run_dask, run_local, verdict_table
 from emulator.scenario.document import ScenarioError
+from emulator.scenario.loader import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = """\
@@ -135,6 +136,25 @@ def test_campaign_cli_table_junit_and_exit_status(tmp_path):
     assert "FAIL     chamber-leak[long_pipe_m=5,fault=leak-rl]/s4-holds" in result.stdout
     root = ET.parse(tmp_path / "c.xml").getroot()
     assert root.get("name") == "small" and len(root.findall("./testsuite")) == 8
+
+
+def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
+    path = _campaign(tmp_path, SMALL)
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "emulator", "campaign", str(path), "--workers", "2",
+                             "--out", str(out), "--no-plot"], capture_output=True, text=True, cwd=REPO,
+                            timeout=600)  # fmt: skip
+    assert result.returncode == 1 and f"outputs of 8 case(s) in {out}/" in result.stdout
+    root = ET.parse(out / "junit.xml").getroot()
+    names = [s.get("name") for s in root.findall("./testsuite")]
+    assert len(names) == 8
+    for name in names:  # one CSV with a row per frame and one candump log per case
+        rows = (out / f"{name}.csv").read_text().splitlines()
+        scenario = "fmvss121_actuation" if name.startswith("fmvss121") else "chamber_leak"
+        duration = load_scenario(REPO / "scenarios" / f"{scenario}.yaml").duration_s
+        assert len(rows) == round(duration / 0.01) + 2  # the header and rows 0..N
+        assert (out / f"{name}.log").stat().st_size > 0
+        assert not (out / f"{name}.png").exists()
 
 
 def test_a_bad_fault_of_the_campaign_names_the_campaign_file_and_line(tmp_path):

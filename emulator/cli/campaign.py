@@ -27,6 +27,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")
     p.add_argument("--junit", metavar="PATH", help="write a JUnit XML report (one testcase per expectation)")
+    p.add_argument("--out", metavar="DIR", help="write each case's CSV, candump log and PNG into DIR, "
+                   "and DIR/junit.xml")  # fmt: skip
+    p.add_argument("--no-plot", action="store_true", help="with --out: no PNG")
     p.set_defaults(func=_do_campaign)
 
 
@@ -43,14 +46,23 @@ def _do_campaign(args: argparse.Namespace) -> int:
     print(f"campaign {campaign.name}: {len(campaign.cases)} case(s) on {where}", flush=True)
     t0 = time.perf_counter()
     with tqdm(total=len(campaign.cases), unit="case", file=sys.stderr) as bar:
+        keep = args.out is not None
         if args.dask:
-            results = run_dask(campaign.cases, args.dask, bar.update)
+            results = run_dask(campaign.cases, args.dask, bar.update, keep_recording=keep)
         else:
-            results = run_local(campaign.cases, args.workers, bar.update)
+            results = run_local(campaign.cases, args.workers, bar.update, keep_recording=keep)
     wall = time.perf_counter() - t0
     print(report.table(results, unit="case"))
     print(f"campaign wall time {wall:.1f} s")
     if args.junit:
         report.junit(results, Path(args.junit), suite=campaign.name)
         print(f"wrote {args.junit}")
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for r in results:
+            report.write_outputs(r, out, plot=not args.no_plot)
+            r.recording = None  # written: let it go
+        report.junit(results, out / "junit.xml", suite=campaign.name)
+        print(f"outputs of {len(results)} case(s) in {out}/")
     return 0 if all(r.passed for r in results) else 1

@@ -71,8 +71,11 @@ class CaseInfo:
     duration_s: float
 
 
+@dataclass
 class CaseResult(Outcome):
-    """A case's outcome (its scenario: a :class:`CaseInfo`)."""
+    """A case's outcome (its scenario: a :class:`CaseInfo`), with its recording when asked for."""
+
+    recording: Any = None
 
 
 @dataclass
@@ -170,11 +173,13 @@ class Job:
     file: Path
     scenario: Scenario
     sources: str
+    #: Send the recording back (for the client to write the case's CSV, log and PNG).
+    keep_recording: bool = False
 
 
-def jobs(cases: Iterable[Case]) -> list[Job]:
+def jobs(cases: Iterable[Case], keep_recording: bool = False) -> list[Job]:
     key = sources_key()
-    return [Job(case.name, case.file, case.scenario(), key) for case in cases]
+    return [Job(case.name, case.file, case.scenario(), key, keep_recording) for case in cases]
 
 
 def sources_key() -> str:
@@ -202,11 +207,13 @@ def run_case(job: Job) -> CaseResult:
     result = run_offline(job.scenario)
     verdicts = [replace(v, scenario=job.name) for v in result.verdicts]
     info = CaseInfo(job.name, job.file, job.scenario.duration_s)
-    return CaseResult(info, verdicts, result.wall_s, result.log)
+    return CaseResult(
+        info, verdicts, result.wall_s, result.log, result.recording if job.keep_recording else None
+    )
 
 
-def run_local(cases: list[Case], workers: int | None = None,
-              progress: Callable[[int], None] | None = None) -> list[CaseResult]:  # fmt: skip
+def run_local(cases: list[Case], workers: int | None = None, progress: Callable[[int], None] | None = None,
+              keep_recording: bool = False) -> list[CaseResult]:  # fmt: skip
     """Every case on ``workers`` processes (default: all cores); results in case order."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -215,7 +222,7 @@ def run_local(cases: list[Case], workers: int | None = None,
     results: list[CaseResult | None] = [None] * len(cases)
     context = multiprocessing.get_context("spawn")  # no fork of a process that has threads and LLVM
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(run_case, job): i for i, job in enumerate(jobs(cases))}
+        futures = {pool.submit(run_case, job): i for i, job in enumerate(jobs(cases, keep_recording))}
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             if progress is not None:
@@ -223,8 +230,8 @@ def run_local(cases: list[Case], workers: int | None = None,
     return [r for r in results if r is not None]
 
 
-def run_dask(cases: list[Case], address: Any,
-             progress: Callable[[int], None] | None = None) -> list[CaseResult]:  # fmt: skip
+def run_dask(cases: list[Case], address: Any, progress: Callable[[int], None] | None = None,
+             keep_recording: bool = False) -> list[CaseResult]:  # fmt: skip
     """Every case on the Dask distributed cluster at ``address`` (or a Client / cluster object)."""
     try:
         from distributed import Client, as_completed
@@ -233,7 +240,7 @@ def run_dask(cases: list[Case], address: Any,
     own = not hasattr(address, "submit")
     client = Client(address) if own else address
     try:
-        futures = client.map(run_case, jobs(cases), pure=False)
+        futures = client.map(run_case, jobs(cases, keep_recording), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list[CaseResult | None] = [None] * len(cases)
         for future in as_completed(futures):

@@ -92,7 +92,7 @@ def write_plot(result: Result, path: Path) -> None:
 
 def write_outputs(result: Result, out: Path, *, plot: bool = True) -> list[Path]:
     """``<name>.csv``, ``<name>.log`` and (``plot``) ``<name>.png`` in ``out``."""
-    base = out / result.scenario.name
+    base = out / result.scenario.name.replace("/", "_")  # a campaign case's name may hold a path
     paths = [base.with_suffix(".csv"), base.with_suffix(".log")]
     write_csv(result, paths[0])
     write_log(result, paths[1])
