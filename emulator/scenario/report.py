@@ -42,6 +42,41 @@ def write_csv(result: Result, path: Path) -> None:
             w.writerow([f"{row[0]:.2f}", *(f"{v:.6g}" for v in row[1:])])
 
 
+#: The signals of the figure's first two panels: chambers, then reservoirs and circuits.
+CHAMBER_SIGNALS = frozenset(f"{k}_kpa" for k in ("pk1", "pk2", "pk3", "pk4")) | {
+    f"sensor.pk{j}" for j in range(1, 5)
+}
+CIRCUIT_SIGNALS = frozenset(f"{k}_kpa" for k in ("pz1", "pz2", "pz3", "p12", "p22", "p2"))
+
+
+def _expectation_marks(scn, rec, chambers, circuits) -> None:
+    """Each bound of a within / never_exceeds / reaches expectation on the panel of its signals, over
+    its window (dashed), labelled with its id."""
+    t_end = (rec.n_rows - 1) * rec.frame_s
+    for e in getattr(scn, "expectations", ()):
+        a = e.args
+        names = set(a.get("signals", ()))
+        ax = (
+            chambers
+            if names and names <= CHAMBER_SIGNALS
+            else circuits
+            if names and names <= CIRCUIT_SIGNALS
+            else None
+        )
+        if ax is None:
+            continue
+        if "at" in a:
+            t0 = t1 = a["at"]
+        else:
+            t0, t1 = a.get("during", (0.0, t_end))
+        levels = [a[k] for k in ("min", "max", "equals") if k in a]
+        if e.kind == "reaches" and "value" in a:
+            levels, t1 = [a["value"]], t_end
+        for i, level in enumerate(levels):
+            ax.hlines(level, t0, max(t1, t0 + rec.frame_s), colors="k", linestyles="--", lw=0.8,
+                      label=f"expect {e.id}" if i == 0 else None)  # fmt: skip
+
+
 def write_plot(result: Result, path: Path) -> None:
     import matplotlib
 
@@ -80,9 +115,12 @@ def write_plot(result: Result, path: Path) -> None:
         for a in axes:
             a.axvspan(w.start_s, end, color=colors[(j + 3) % len(colors)], alpha=0.12,
                       label=f"fault {w.id} ({w.kind})" if a is axes[0] else None)  # fmt: skip
+    _expectation_marks(scn, rec, axes[0], axes[1])
     for a in axes:
         a.grid(True, alpha=0.3)
-        a.legend(loc="upper right", fontsize=7, ncol=2)
+        a.legend(
+            loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0
+        )  # beside: never on a trace
     try:
         with atomic_write(path, "wb") as f:
             fig.savefig(f, format="png", dpi=100)
