@@ -343,7 +343,7 @@ def _with_fault(setup: VehicleSetup, fault, pedal: str, duration: float, valves=
 
 
 def test_an_exhaust_solenoid_stuck_open_vents_its_chamber_under_the_pedal():
-    trace = _with_fault(VehicleSetup(), pneumatic.SolenoidStuck("fl", "exhaust", "open"), "0:100", 1.0)
+    trace = _with_fault(VehicleSetup(), pneumatic.SolenoidStuck("fl-exhaust", 1.0), "0:100", 1.0)
     fl, fr, rl = _gauge_kpa(trace, S.pk1), _gauge_kpa(trace, S.pk2), _gauge_kpa(trace, S.pk3)
     # fl's backup valve is open: the front circuit bleeds through it, fr (on the same tee) less so
     assert fl[-1] < fr[-1] - 50.0 and fr[-1] < 0.5 * rl[-1]
@@ -352,15 +352,31 @@ def test_an_exhaust_solenoid_stuck_open_vents_its_chamber_under_the_pedal():
 
 def test_an_inlet_solenoid_stuck_closed_refuses_the_electronic_apply():
     apply_all = ((BIT_B | BIT_I,) * 4, (None,) * 4)
-    trace = _with_fault(
-        VehicleSetup(), pneumatic.SolenoidStuck("rr", "inlet", "closed"), "0:0", 0.5, apply_all
-    )
+    trace = _with_fault(VehicleSetup(), pneumatic.SolenoidStuck("rr-inlet", 0.0), "0:0", 0.5, apply_all)
     assert _gauge_kpa(trace, S.pk4)[-1] < 1.0 and _gauge_kpa(trace, S.pk3)[-1] > 600.0
 
 
 def test_a_road_change_to_ice_lengthens_the_stop():
     setup = VehicleSetup(v0_kmh=80.0)
     dry = _stop(_run(setup, APPLY, 15.0)).distance_m
-    icy = _stop(_with_fault(setup, pneumatic.RoadChange("ice", "both"), APPLY, 60.0)).distance_m
-    half = _stop(_with_fault(setup, pneumatic.RoadChange("ice", "right"), APPLY, 60.0)).distance_m
+    icy = _stop(_with_fault(setup, pneumatic.RoadChange("ice"), APPLY, 60.0)).distance_m
+    half = _stop(_with_fault(setup, pneumatic.RoadChange("ice@right"), APPLY, 60.0)).distance_m
     assert dry < half < icy
+
+
+def test_the_vehicles_fault_kinds_go_through_emulator_control():
+    """EMULATOR_CONTROL carries a kind's target and value: a solenoid (wheel-solenoid) and its
+    opening, a road (surface@side); the ECU decodes what was encoded."""
+    from emulator.bus import dbc
+    from emulator.faults.catalogue import CATALOGUE
+    from emulator.pipeline import control
+
+    db = dbc.load()
+    cases = (("solenoid_stuck", {"solenoid": "rl-inlet", "opening": 0.5}),
+             ("road_change", {"road": "snow@left"}), ("wheel_sensor_dropout", {"sensor": "wfr"}))  # fmt: skip
+    for kind, params in cases:
+        frame = control.encode(db, control.INJECT, 0, CATALOGUE[kind], params)
+        decoded = db.decode_message(frame.arbitration_id, frame.data, decode_choices=False)
+        got_kind, given, _ = control.injected_fault(db, int(decoded["Kind"]), int(decoded["Target"]),
+                                                    int(decoded["Value"]))  # fmt: skip
+        assert got_kind.name == kind and given == params

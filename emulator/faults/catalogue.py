@@ -15,7 +15,6 @@ from typing import Any
 from emulator.bus import j1939, sensors
 from emulator.faults import bus, pneumatic, sensor
 from emulator.faults.params import REQUIRED, FaultError, Param
-from emulator.model.states import WHEEL_NAMES
 
 
 class Seam(StrEnum):
@@ -129,15 +128,14 @@ def kinds(messages: tuple[str, ...]) -> dict[str, Kind]:
         Kind("broken_spring", Seam.PARAMETERS, "a brake chamber's return spring broken",
              (Param("chamber", "choice", REQUIRED, choices=(1, 2, 3, 4)),),
              pneumatic.BrokenSpring, 7, target="chamber"),
-        Kind("solenoid_stuck", Seam.PARAMETERS, "a modulator's solenoid stuck open or closed",
-             (Param("wheel", "choice", REQUIRED, choices=WHEEL_NAMES),
-              Param("valve", "choice", REQUIRED, choices=pneumatic.SOLENOIDS),
-              Param("position", "choice", REQUIRED, choices=("open", "closed"))),
-             pneumatic.SolenoidStuck, 8, target="wheel"),
-        Kind("road_change", Seam.PARAMETERS, "the road under one side or both becomes another surface",
-             (Param("surface", "choice", REQUIRED, choices=SURFACE_NAMES),
-              Param("side", "choice", "both", choices=("both", "left", "right"))),
-             pneumatic.RoadChange, 9, target="surface"),
+        Kind("solenoid_stuck", Seam.PARAMETERS, "a modulator's solenoid held open, closed or between",
+             (Param("solenoid", "choice", REQUIRED, choices=pneumatic.SOLENOID_NAMES, doc="wheel-solenoid"),
+              Param("opening", "float", REQUIRED, low=0.0, high=1.0, doc="1 open, 0 closed")),
+             pneumatic.SolenoidStuck, 8, target="solenoid", value="opening", scale=0.001),
+        Kind("road_change", Seam.PARAMETERS, "the road under both sides, or one (@left, @right), changes",
+             (Param("road", "choice", REQUIRED, choices=pneumatic.road_names(SURFACE_NAMES),
+                    doc="a surface, or <surface>@left, <surface>@right"),),
+             pneumatic.RoadChange, 9, target="road"),
         Kind("sensor_stuck", Seam.SENSORS, "reads a constant (the reading at its start, or value)",
              (_sensor_param(), Param("value", "float", None, low=-1e4, high=1e4,
                                      doc="the reading at the fault's start")),

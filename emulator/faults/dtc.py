@@ -14,7 +14,6 @@ from emulator.bus.j1939.diagnostics import Dtc, Lamp
 from emulator.bus.sensors import APPLICATION
 from emulator.faults import pneumatic
 from emulator.faults.injector import Fault
-from emulator.model.states import WHEEL_NAMES
 
 #: J1939-73: SPNs 520192-524287 are assigned by the manufacturer.
 PROPRIETARY = 520192
@@ -45,7 +44,7 @@ KINDS: dict[str, tuple[str, int, Lamp]] = {
     "relay_stuck": ("", 7, Lamp.RED_STOP),
     "valve_section_stuck": ("section", 7, Lamp.RED_STOP),
     "broken_spring": ("chamber", 7, Lamp.RED_STOP),
-    "solenoid_stuck": ("wheel", 7, Lamp.RED_STOP),
+    "solenoid_stuck": ("solenoid", 7, Lamp.RED_STOP),
 }
 #: Kinds that are no fault of the truck (a change of the world): active, but no DTC in DM1.
 NO_DTC = frozenset({"road_change"})
@@ -92,7 +91,7 @@ def spn(kind: str, place: object) -> int:
     if kind == "valve_section_stuck":
         return PROPRIETARY + _BLOCK["valve_section"] + int(place)
     if kind == "solenoid_stuck":
-        return PROPRIETARY + _BLOCK["solenoid"] + WHEEL_NAMES.index(str(place))
+        return PROPRIETARY + _BLOCK["solenoid"] + pneumatic.SOLENOID_NAMES.index(str(place))
     return PROPRIETARY + _BLOCK["spring"] + int(place)
 
 

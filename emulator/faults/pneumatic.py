@@ -123,40 +123,48 @@ class BrokenSpring:
         c[chamber_slot(self.chamber - 1, KC.C)] = 0.0
 
 
-#: The solenoids of a modulator, in the order of their openings' slots.
+#: The solenoids of a modulator, in the order of their openings' slots, and their names as a fault
+#: names them: ``<wheel>-<solenoid>`` (fl-backup ... rr-exhaust).
 SOLENOIDS = ("backup", "inlet", "exhaust")
+SOLENOID_NAMES = tuple(f"{w}-{v}" for w in WHEEL_NAMES for v in SOLENOIDS)
+#: A road change names the surface, and the side when only one changes: ``ice``, ``ice@left``, ``ice@right``.
+SIDES = ("both", "left", "right")
 
 
 @dataclass(frozen=True)
 class SolenoidStuck:
-    """One solenoid of wheel ``wheel``'s modulator stuck ``open`` or ``closed``, whatever its command."""
+    """A modulator's solenoid (``fl-exhaust``) held at ``opening`` (1 open, 0 closed, or between),
+    whatever its command."""
 
-    wheel: str
-    valve: str
-    position: str
+    solenoid: str
+    opening: float
 
     def apply(self, c: np.ndarray) -> None:
-        j, v = WHEEL_NAMES.index(self.wheel), SOLENOIDS.index(self.valve)
-        c[vehicle_slot(KV.STUCK0, 3 * j + v)] = 1.0 if self.position == "open" else 0.0
+        wheel, valve = self.solenoid.split("-")
+        j, v = WHEEL_NAMES.index(wheel), SOLENOIDS.index(valve)
+        c[vehicle_slot(KV.STUCK0, 3 * j + v)] = self.opening
 
 
 @dataclass(frozen=True)
 class RoadChange:
-    """The road under one side (or both) becomes ``surface`` (not a fault of the truck: a change of
-    the world, injected the same way)."""
+    """The road under one side (``ice@right``) or both (``ice``) becomes another surface (not a fault
+    of the truck: a change of the world, injected the same way)."""
 
-    surface: str
-    side: str
+    road: str
 
     def apply(self, c: np.ndarray) -> None:
-        s = vehicle_parameters.surface(self.surface)
+        name, _, only = self.road.partition("@")
+        s = vehicle_parameters.surface(name)
         for j, side in enumerate(("left", "right", "left", "right")):
-            if self.side in ("both", side):
-                c[vehicle_slot(KV.C1_0, j)], c[vehicle_slot(KV.C2_0, j)], c[vehicle_slot(KV.C3_0, j)] = (
-                    s.c1,
-                    s.c2,
-                    s.c3,
-                )
+            if only in ("", side):
+                c[vehicle_slot(KV.C1_0, j)] = s.c1
+                c[vehicle_slot(KV.C2_0, j)] = s.c2
+                c[vehicle_slot(KV.C3_0, j)] = s.c3
+
+
+def road_names(surfaces: tuple[str, ...]) -> tuple[str, ...]:
+    """Every ``road`` a road change may name: each surface for both sides, or ``@left`` / ``@right``."""
+    return tuple(f"{s}{'' if side == 'both' else '@' + side}" for s in surfaces for side in SIDES)
 
 
 def healthy(c: np.ndarray) -> bool:
