@@ -380,3 +380,25 @@ def test_the_vehicles_fault_kinds_go_through_emulator_control():
         got_kind, given, _ = control.injected_fault(db, int(decoded["Kind"]), int(decoded["Target"]),
                                                     int(decoded["Value"]))  # fmt: skip
         assert got_kind.name == kind and given == params
+
+
+def test_the_vehicle_rows_are_skipped_only_while_it_stands_idle():
+    """The integrator marks a frame idle (and the right-hand side skips the vehicle's rows, exact
+    zeros then) only when the vehicle stands with every valve de-energised and at rest."""
+    from emulator.solver.integrator import make_integrator
+
+    idle = vehicle_slot(KV.IDLE)
+    standing = make_integrator(BRAKE, frame_s=0.01)
+    standing.advance(FULL)
+    assert standing.coefficients[idle] == 1.0
+    moving = make_integrator(BRAKE, frame_s=0.01, v0_mps=1.0)
+    moving.advance(0.0)
+    assert moving.coefficients[idle] == 0.0
+    commanded = make_integrator(BRAKE, frame_s=0.01)
+    set_valve_inputs(commanded.coefficients, (HOLD, 0, 0, 0), (None,) * 4)
+    commanded.advance(0.0)
+    assert commanded.coefficients[idle] == 0.0
+    commanded.advance(0.0)  # B is closing: not at rest, whatever the command
+    set_valve_inputs(commanded.coefficients, (0, 0, 0, 0), (None,) * 4)
+    commanded.advance(0.0)
+    assert commanded.coefficients[idle] == 0.0 and commanded.y[S.sb1] != 1.0

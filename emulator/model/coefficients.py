@@ -154,11 +154,14 @@ class KV(IntEnum):
     PSET0 = 47  # pressure setpoint, gauge [Pa], four
     # Faults: a valve's opening held (-1: free), at STUCK0 + 3 j + (0 B, 1 I, 2 E)
     STUCK0 = 51
+    # Set by the integrator at each frame's start: 1.0 while the vehicle stands with every valve idle,
+    # when the vehicle's rates are exact zeros and the right-hand side skips them
+    IDLE = 63
 
 
 #: First slot of the vehicle's block.
 VEHICLE0 = VOLUME0 + N_PRESSURES
-N_COEFFICIENTS = VEHICLE0 + int(KV.STUCK0) + 12
+N_COEFFICIENTS = VEHICLE0 + int(KV.IDLE) + 1
 #: A valve's opening that no fault holds.
 VALVE_FREE = -1.0
 

@@ -43,7 +43,7 @@ from emulator.model.flow import dg, g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_jacobian
 from emulator.model.rhs import CHAMBER_INDEX, INLET_SUPPLY
 from emulator.model.states import N_PRESSURES, S
-from emulator.model.wheels import vehicle_jacobian
+from emulator.model.wheels import vehicle_jacobian, zero_vehicle_rows
 
 #: The brake-valve pressures of the gradients' 5-tuples, in their order (a global array: a constant to numba).
 VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)
@@ -286,4 +286,7 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
             jac[i, i] -= c[LEAK0 + i] * dg(y[i], pa, sh)[0] / c[VOLUME0 + i]
 
     valve_jacobian(y, c, jac)
-    vehicle_jacobian(y, c, jac)
+    if c[VEHICLE0 + KV.IDLE] != 0.0:
+        zero_vehicle_rows(None, jac)
+    else:
+        vehicle_jacobian(y, c, jac)

@@ -28,7 +28,7 @@ from emulator.model.coefficients import KV, LEAK0, VEHICLE0, VOLUME0, K
 from emulator.model.flow import g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_rates
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
-from emulator.model.wheels import vehicle_rates
+from emulator.model.wheels import vehicle_rates, zero_vehicle_rows
 
 #: State index of chamber S1..S4's pressure (a global array: a constant to numba).
 CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
@@ -40,6 +40,8 @@ INLET_SUPPLY = np.array([S.pz2, S.pz2, S.pz3, S.pz3], dtype=np.int64)
 def modulator_flows(y, c, j: int, q_pipe: float) -> tuple[float, float, float]:
     """Flows of wheel ``j``'s modulator [Pa m^3/s], eq. (M4): through B (``q_pipe``, the last
     pipe's flow, scaled by B's opening), in through I from the reservoir, out through E."""
+    if c[VEHICLE0 + KV.IDLE] != 0.0:  # B open, I and E closed: the seed's pipe
+        return q_pipe, 0.0, 0.0
     pk, pa, sh = y[CHAMBER_INDEX[j]], c[K.PA], c[K.SHAPE]
     s_b, _, _ = opening(y, c, j, VALVE_B, pk - pa)
     s_i, _, _ = opening(y, c, j, VALVE_I, pk - pa)
@@ -149,5 +151,8 @@ def rhs(y, yh: float, c, out) -> None:
         if c[LEAK0 + i] != 0.0 and c[VOLUME0 + i] != 0.0:
             out[i] -= c[LEAK0 + i] * g(y[i], pa, sh) / c[VOLUME0 + i]
 
-    valve_rates(y, c, out)
-    vehicle_rates(y, c, out)
+    if c[VEHICLE0 + KV.IDLE] != 0.0:
+        zero_vehicle_rows(out, None)
+    else:
+        valve_rates(y, c, out)
+        vehicle_rates(y, c, out)

@@ -160,3 +160,46 @@ def truth_rows(y, c):
             tb, _ = brake_torque(y[n, CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
             out[n, j], out[n, 4 + j], out[n, 8 + j] = lam, mu, tb
     return out
+
+
+@njit(cache=True)
+def vehicle_idle(y, c) -> float:
+    """1.0 if the vehicle stands (v = 0, every wheel at 0, no grade to roll it) with every solenoid
+    de-energised, free and at rest (B open, I and E closed): then every rate of the vehicle's states
+    is an exact zero, and stays so over a frame whose inputs are held. Else 0.0."""
+    b = VEHICLE0
+    if y[S.vx] != 0.0 or y[S.af] != 0.0 or resistance(0.0, c) < 0.0:
+        return 0.0
+    for j in range(4):
+        if y[S.w1 + j] != 0.0 or c[b + KV.CMD0 + j] != 0.0 or c[b + KV.MODE0 + j] != 0.0:
+            return 0.0
+        if y[S.sb1 + j] != 1.0 or y[S.si1 + j] != 0.0 or y[S.se1 + j] != 0.0:
+            return 0.0
+    for i in range(12):
+        if c[b + KV.STUCK0 + i] != -1.0:
+            return 0.0
+    return 1.0
+
+
+@njit(cache=True)
+def zero_vehicle_rows(out, jac) -> None:
+    """The vehicle's rates (into ``out``, or None) and Jacobian rows (into ``jac``, or None) while it
+    is idle: zeros, and the valves' own lag on their diagonals' behalf left to :func:`valve_jacobian`."""
+    if out is not None:
+        for i in range(S.w1, S.se4 + 1):
+            out[i] = 0.0
+    if jac is not None:
+        for j in range(4):
+            wi = S.w1 + j
+            jac[wi, CHAMBER_OF_WHEEL[j]] = 0.0
+            jac[wi, wi] = 0.0
+            jac[wi, S.vx] = 0.0
+            jac[wi, S.af] = 0.0
+            jac[S.vx, wi] = 0.0
+            jac[S.af, wi] = 0.0
+        jac[S.vx, S.vx] = 0.0
+        jac[S.vx, S.af] = 0.0
+        jac[S.dist, S.vx] = 0.0
+        jac[S.dist, S.dist] = 0.0
+        jac[S.af, S.vx] = 0.0
+        jac[S.af, S.af] = 0.0

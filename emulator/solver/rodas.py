@@ -20,10 +20,11 @@ import math
 
 from numba import njit
 
-from emulator.model.coefficients import KC, KC_STRIDE, K
+from emulator.model.coefficients import KC, KC_STRIDE, KV, VEHICLE0, K
 from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
+from emulator.model.wheels import vehicle_idle
 from emulator.solver import lu_unrolled, sparse_lu
 from emulator.solver.frame_state import (
     W_DELTA,
@@ -76,6 +77,7 @@ FAC_MIN_EVENT = 0.1
 LANDING_SLACK = 1e-9
 
 ROD_X0 = int(S.x1)
+IDLE_SLOT = VEHICLE0 + int(KV.IDLE)
 
 # Status codes of advance()
 OK = 0
@@ -263,6 +265,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
     fd_jac = r.fd_jacobian != 0
     max_steps, n_pressures = r.max_steps, r.n_pressures
     regions = rod_regions(y, c)
+    c[IDLE_SLOT] = vehicle_idle(y, c)  # the vehicle's rows are skipped over a frame it stands idle
     group_ptr, group_cols = part(ji, JI_GROUP_PTR), part(ji, JI_GROUP_COLS)
     col_ptr, row_idx = part(ji, JI_COL_PTR), part(ji, JI_ROW_IDX)
     r.accepted = 0
