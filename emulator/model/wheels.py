@@ -60,25 +60,39 @@ def axle_loads(m: float, g: float, l_f: float, length: float, h: float, a_f: flo
     return 0.5 * (m * g * lr / length + transfer), 0.5 * (m * g * l_f / length - transfer)
 
 
+@njit(cache=True, inline="always")
+def normal_loads(y, c) -> tuple[float, float]:
+    """(V7) at state ``y``: the normal load of one front and one rear wheel [N]."""
+    b = VEHICLE0
+    return axle_loads(c[b + KV.M], c[b + KV.G], c[b + KV.LF], c[b + KV.L], c[b + KV.H], y[S.af])
+
+
+@njit(cache=True, inline="always")
+def wheel_terms(y, c, j: int):
+    """Wheel ``j``'s brake torque (V2), slip (V4), friction (V5) and brake sign (V3) at state ``y``,
+    each with its derivative: (T_b, dT_b/dp, lambda, dlambda/dv, dlambda/dw, mu, dmu/dlambda, sgn,
+    dsgn/dw)."""
+    b = VEHICLE0
+    tb, dtb = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+    lam, dl_dv, dl_dw = slip(y[S.vx], y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
+    mu, dmu = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+    sg, dsg = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
+    return tb, dtb, lam, dl_dv, dl_dw, mu, dmu, sg, dsg
+
+
 @njit(cache=True)
 def vehicle_rates(y, c, out) -> None:
     """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8)."""
     b = VEHICLE0
-    m, g, r = c[b + KV.M], c[b + KV.G], c[b + KV.R]
-    pa = c[K.PA]
-    v, a_f = y[S.vx], y[S.af]
-    fz_front, fz_rear = axle_loads(m, g, c[b + KV.LF], c[b + KV.L], c[b + KV.H], a_f)
+    v, a_f, r = y[S.vx], y[S.af], c[b + KV.R]
+    fz_front, fz_rear = normal_loads(y, c)
     forces = 0.0
     for j in range(4):
-        w = y[S.w1 + j]
-        tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - pa, c[b + KV.KT0 + j], c[b + KV.P_THR])
-        lam, _, _ = slip(v, w, r, c[b + KV.V_EPS])
-        mu, _ = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+        tb, _, _, _, _, mu, _, sg, _ = wheel_terms(y, c, j)
         fx = mu * (fz_front if j < 2 else fz_rear)
-        sg, _ = regularised_sign(w, c[b + KV.EPS_W])
         out[S.w1 + j] = (fx * r - tb * sg) / c[b + KV.J0 + j]
         forces += fx
-    dv = -(forces + resistance(v, c)) / m
+    dv = -(forces + resistance(v, c)) / c[b + KV.M]
     if v <= 0.0 and dv < 0.0:  # it stops; it does not reverse
         dv = 0.0
     out[S.vx] = dv
@@ -99,23 +113,18 @@ def resistance(v: float, c) -> float:
 def vehicle_jacobian(y, c, jac) -> None:
     """Rows of the wheels, the vehicle's speed, distance and lagged deceleration in d(rhs)/dy."""
     b = VEHICLE0
-    m, g, r = c[b + KV.M], c[b + KV.G], c[b + KV.R]
-    pa = c[K.PA]
-    v, a_f = y[S.vx], y[S.af]
-    fz_front, fz_rear = axle_loads(m, g, c[b + KV.LF], c[b + KV.L], c[b + KV.H], a_f)
+    m, r = c[b + KV.M], c[b + KV.R]
+    v = y[S.vx]
+    fz_front, fz_rear = normal_loads(y, c)
     dfz = 0.5 * m * c[b + KV.H] / c[b + KV.L]  # d F_z / d a_f of a front wheel (a rear one: -)
     forces = 0.0
     df_dv = 0.0
     df_daf = 0.0
     for j in range(4):
         wi = S.w1 + j
-        w = y[wi]
         k = CHAMBER_OF_WHEEL[j]
-        tb, dtb = brake_torque(y[k] - pa, c[b + KV.KT0 + j], c[b + KV.P_THR])
-        lam, dl_dv, dl_dw = slip(v, w, r, c[b + KV.V_EPS])
-        mu, dmu = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+        tb, dtb, _, dl_dv, dl_dw, mu, dmu, sg, dsg = wheel_terms(y, c, j)
         fz, dfz_j = (fz_front, dfz) if j < 2 else (fz_rear, -dfz)
-        sg, dsg = regularised_sign(w, c[b + KV.EPS_W])
         inv_j = 1.0 / c[b + KV.J0 + j]
         jac[wi, k] = -dtb * sg * inv_j
         jac[wi, wi] = (r * fz * dmu * dl_dw - tb * dsg) * inv_j
@@ -148,16 +157,13 @@ def truth_rows(y, c):
     """Per row of states ``y`` (rows x states), per wheel: slip lambda, friction mu and brake torque
     T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr); column
     12 the vehicle's acceleration dv/dt [m/s^2], eq. (V6)."""
-    b = VEHICLE0
     out = np.empty((y.shape[0], 13))
     rates = np.zeros(y.shape[1])
     for n in range(y.shape[0]):
         vehicle_rates(y[n], c, rates)
         out[n, 12] = rates[S.vx]
         for j in range(4):
-            lam, _, _ = slip(y[n, S.vx], y[n, S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
-            mu, _ = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
-            tb, _ = brake_torque(y[n, CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+            tb, _, lam, _, _, mu, _, _, _ = wheel_terms(y[n], c, j)
             out[n, j], out[n, 4 + j], out[n, 8 + j] = lam, mu, tb
     return out
 
