@@ -66,13 +66,13 @@ def make_ecu(scn: Scenario, db, valves=None, **kwargs) -> Ecu:
                  vehicle=scn.vehicle, valves=valves, **kwargs)  # fmt: skip
 
 
-def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: object) -> None:
+def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: HeldCommands | TimelineSource | None) -> None:
     """The reference ABS, a client: this frame's wheel-speed readings (after the sensor faults) set
     the next frame's commands, as over the bus."""
-    if abs_ is None:
+    if abs_ is None or not isinstance(held, HeldCommands):
         return
     r = ecu.readings
-    held.bits = abs_.step(tuple(r.get(n, 0.0) for n in WHEEL_SENSORS))  # type: ignore[attr-defined]
+    held.bits = abs_.step(tuple(r.get(n, 0.0) for n in WHEEL_SENSORS))
 
 
 def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
