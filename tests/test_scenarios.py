@@ -79,6 +79,18 @@ def test_outputs_per_scenario_are_readable_by_the_can_tools(bundled_run):
     assert not any(2.0 <= m.timestamp < 3.0 - 1e-9 for m in frames if m.arbitration_id == chamber.frame_id)
     header = (out / f"{scn.name}.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t_s", "pz1_kpa", "pz2_kpa"] and "sensor.pk4" in header
+    # grouped: model, pedal, sensors, faults, the ECU's demand state and rejections, the bus's values
+    groups = ["x4_mm", "pedal_pct", "sensor.pk1", "active_faults", "status.DemandState", "status.RejectedCrc",
+              "bus.CHAMBER_PRESSURES.PressureFL", "bus.ROD_STROKES.StrokeRR"]  # fmt: skip
+    assert [header.index(g) for g in groups] == sorted(header.index(g) for g in groups)
+    rows = [r.split(",") for r in (out / f"{scn.name}.csv").read_text().splitlines()[1:]]
+    fl = [float(r[header.index("bus.CHAMBER_PRESSURES.PressureFL")]) for r in rows]
+    model = [float(r[header.index("pk1_kpa")]) for r in rows]
+    sent = [v for v in fl if v == v]  # not NaN: after the first frame
+    assert all(v * 4 == round(v * 4) for v in sent)  # as sent: 0.25 kPa a bit, not the model's value
+    assert any(abs(a - b) > 1e-3 for a, b in zip(fl[1:], model[1:], strict=True))
+    silent = [fl[k] for k in range(len(rows)) if 2.0 < float(rows[k][0]) < 3.0]
+    assert len(set(silent)) == 1  # held at the last value received while the ECU is silent
     assert (out / f"{scn.name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert isinstance(db, cantools.database.can.Database)
 

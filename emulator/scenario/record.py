@@ -20,6 +20,12 @@ from emulator.pipeline.tick import Ecu
 from emulator.scenario import signals
 
 SENSOR_ORDER = sensors.NAMES
+#: The ECU's view of the demand in the trace CSV: its state and each rejection count.
+STATUS_COLUMNS = ("status.DemandState", *(f"status.{s}" for s in signals.BUS["EMULATOR_REJECTS"]))
+#: The 10 ms messages' values in the trace CSV, as a receiver decodes them (no counters, CRCs).
+TEN_MS_MESSAGES = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
+BUS_COLUMNS = tuple(f"bus.{m}.{s}" for m in TEN_MS_MESSAGES
+                    for s in signals.BUS[m] if s not in ("Counter", "CRC"))  # fmt: skip
 
 
 def _inputs(ecu: Ecu) -> tuple[int, ...]:
@@ -145,8 +151,12 @@ class Recording:
         )
 
     def model_table(self) -> tuple[list[str], np.ndarray]:
-        """Columns and rows of the trace CSV: time, model, pedal, sensors, active faults."""
+        """Columns and rows of the trace CSV, grouped: time; the model (pressures, strokes, the pedal
+        applied); the sensors; the faults active; the ECU's view of the demand (DemandState, the
+        rejections by reason); and the values as sent on the bus (after the bus faults; empty
+        until a message is first seen)."""
         names = ["t_s", *(f"{s.name}_kpa" for s in PRESSURES), *(f"{s.name}_mm" for s in STROKES),
-                 "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults"]  # fmt: skip
+                 "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults",
+                 *STATUS_COLUMNS, *BUS_COLUMNS]  # fmt: skip
         cols = [self.t, *(self.column(n) for n in names[1:])]
         return names, np.column_stack(cols)
