@@ -12,6 +12,7 @@ import numpy as np
 
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import N_STATES, S
+from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import vehicle_rates
 
 #: Pressure sensors: name -> state.
@@ -30,8 +31,6 @@ WHEEL_SENSORS: dict[str, S] = {"wfl": S.w1, "wfr": S.w2, "wrl": S.w3, "wrr": S.w
 ACCELERATION = "ax"
 #: Every sensor of the sensor stage, in the order the recording, the signals and the faults use.
 NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION, *WHEEL_SENSORS, ACCELERATION)
-#: km/h per m/s.
-KMH_PER_MPS = 3.6
 RADIUS = vehicle_slot(KV.R)
 SIN_GRADE = vehicle_slot(KV.SIN_GRADE)
 GRAVITY = vehicle_slot(KV.G)

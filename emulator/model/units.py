@@ -10,6 +10,8 @@ from __future__ import annotations
 #: One pound-force per square inch [Pa]: 0.45359237 kg x 9.80665 m/s^2 / (0.0254 m)^2 (FMVSS 121 is
 #: written in psi).
 PSI_PA = 0.45359237 * 9.80665 / 0.0254**2
+#: km/h in one m/s.
+KMH_PER_MPS = 3.6
 
 # dimension -> {unit spelling: factor to SI}
 UNITS: dict[str, dict[str, float]] = {

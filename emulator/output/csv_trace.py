@@ -14,17 +14,18 @@ from typing import IO
 
 import numpy as np
 
-from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.coefficients import K
 from emulator.model.observables import valve_displacements_rows
-from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, WHEELS, S
+from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, S
+from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import truth_rows
 from emulator.output import fixed_point
 from emulator.output.files import atomic_write
 from emulator.runner.offline import Trace
+from emulator.vehicle import stops
 
 #: Digits after the point of every column but time.
 DECIMALS = fixed_point.DECIMALS
-KMH_PER_MPS = 3.6
 #: Rows end as RFC 4180 (and Python's csv module) say.
 LINE_END = "\r\n"
 
@@ -63,10 +64,10 @@ def table(trace: Trace, vehicle: bool = False) -> tuple[np.ndarray, np.ndarray]:
         truth = truth_rows(np.ascontiguousarray(y), c)
         bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
         parts += [
-            np.maximum(y[:, S.vx], 0.0) * KMH_PER_MPS,
+            stops.speeds_mps(y) * KMH_PER_MPS,
             y[:, S.dist],
             truth[:, 12],
-            y[:, list(WHEELS)] * c[vehicle_slot(KV.R)] * KMH_PER_MPS,
+            stops.wheel_speeds_kmh(y, c),
             truth[:, 0:4],
             truth[:, 4:8],
             truth[:, 8:12] / 1e3,

@@ -10,11 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from emulator.model.coefficients import KV, K, vehicle_slot
-from emulator.model.states import WHEEL_NAMES, WHEELS, S
+from emulator.model.coefficients import K
+from emulator.model.states import WHEEL_NAMES, S
+from emulator.model.units import KMH_PER_MPS
 from emulator.output.files import atomic_write
 from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace
+from emulator.vehicle import stops
 
 FRONT = ((S.pk1, "S1 front left"), (S.pk2, "S2 front right"))
 REAR = ((S.pk3, "S3 rear left"), (S.pk4, "S4 rear right"))
@@ -79,10 +81,10 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
 def _vehicle_panels(trace: Trace, speeds, valves) -> None:
     """Wheel speeds (w r) and the vehicle's speed [km/h]; each wheel's command bits (1 B, 2 I, 4 E)."""
     t, y = trace.t, trace.y
-    r = trace.coefficients[vehicle_slot(KV.R)]
-    speeds.plot(t, y[:, S.vx].clip(min=0.0) * 3.6, color="k", lw=2, label="vehicle")
-    for j, (s, name) in enumerate(zip(WHEELS, WHEEL_NAMES, strict=True)):
-        speeds.plot(t, y[:, s] * r * 3.6, "-" if j < 2 else "--", lw=1, label=f"wheel {name}")
+    speeds.plot(t, stops.speeds_mps(y) * KMH_PER_MPS, color="k", lw=2, label="vehicle")
+    wheels = stops.wheel_speeds_kmh(y, trace.coefficients)
+    for j, name in enumerate(WHEEL_NAMES):
+        speeds.plot(t, wheels[:, j], "-" if j < 2 else "--", lw=1, label=f"wheel {name}")
     speeds.set_ylabel("speed [km/h]")
     bits = np.zeros((len(t), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
     for j, name in enumerate(WHEEL_NAMES):  # one band per wheel: 0 pass, 1 hold, 5 dump, 3 apply

@@ -7,22 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emulator.model.coefficients import KV, vehicle_slot
 from emulator.pipeline.context import Frame
 from emulator.pipeline.events import EventLog
-from emulator.solver.integrator import Integrator, SolverError
-
-CMD0, MODE0, PSET0 = vehicle_slot(KV.CMD0), vehicle_slot(KV.MODE0), vehicle_slot(KV.PSET0)
+from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator, SolverError, write_inputs
 
 
 def set_valve_inputs(c: np.ndarray, valves: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
     """Write one frame's modulator inputs into the coefficient vector ``c``, in place: per wheel the
     command bits, or (when given) the pressure setpoint [kPa gauge], which then rules that wheel."""
-    for j in range(4):
-        sp = setpoints_kpa[j]
-        c[CMD0 + j] = valves[j]
-        c[MODE0 + j] = 0.0 if sp is None else 1.0
-        c[PSET0 + j] = 0.0 if sp is None else sp * 1e3
+    write_inputs(c[INPUTS_AT : INPUTS_AT + N_INPUTS], valves, setpoints_kpa)
 
 
 @dataclass

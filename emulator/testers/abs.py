@@ -29,7 +29,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-KMH = 1.0 / 3.6  # [m/s per km/h]
+from emulator.model.units import KMH_PER_MPS
+
+KMH = 1.0 / KMH_PER_MPS  # [m/s per km/h]
 
 #: Command bits of one modulator (docs/model.md, Modulator): B backup, I inlet, E exhaust.
 BACKUP, INLET, EXHAUST = 1, 2, 4

@@ -8,9 +8,8 @@ import numpy as np
 
 from emulator.model import coefficients
 from emulator.model.parameters import ParameterSet
+from emulator.model.units import KMH_PER_MPS
 from emulator.vehicle.parameters import Road, load_vehicle, road
-
-KMH = 1.0 / 3.6  # [m/s per km/h]
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,7 @@ class VehicleSetup:
 
     @property
     def v0_mps(self) -> float:
-        return self.v0_kmh * KMH
+        return self.v0_kmh * (1.0 / KMH_PER_MPS)  # as it always was: bit for bit the same speed
 
     def coefficients(self, params: ParameterSet) -> np.ndarray:
         """The coefficient vector of the brake ``params`` with this vehicle."""

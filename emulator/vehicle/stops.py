@@ -11,9 +11,9 @@ import numpy as np
 
 from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.states import WHEELS, S
+from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import truth_rows
 
-KMH_PER_MPS = 3.6
 #: ECE R13 Annex 4, 1.1.2: the MFDD is taken between these fractions of the initial speed.
 MFDD_FROM, MFDD_TO = 0.8, 0.1
 #: A wheel is locked when its slip exceeds this (docs/model.md, Checks).
