@@ -9,6 +9,10 @@ from emulator.bus import dbc, j1939
 from emulator.bus.transmit import LAYOUT, Transmitter
 
 OURS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
+#: The EBS's commands to the emulator, and the emulator's wheel and vehicle messages (the EBS interface).
+COMMANDS = ("VALVE_COMMANDS", "PRESSURE_DEMAND")
+WHEEL_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH")
+FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", *COMMANDS)
 
 
 @pytest.fixture(scope="module")
@@ -27,6 +31,10 @@ def test_loads_strictly_with_every_message(db):
         "B",
         "AIR1",
         "EBC1",
+        *COMMANDS,
+        *WHEEL_MESSAGES,
+        "EBC2",
+        "CCVS1",
     } <= names
     cantools.database.load_file(str(dbc.DEFAULT_DBC), strict=True)  # raises on overlaps
 
@@ -34,19 +42,21 @@ def test_loads_strictly_with_every_message(db):
 def test_j1939_identifiers_senders_and_cycle_times(db):
     for m in db.messages:
         assert m.is_extended_frame and m.length == 8 and m.protocol == "j1939", m.name
-    for name in ("BRAKE_DEMAND", *OURS):
+    for name in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES):
         assert db.get_message_by_name(name).cycle_time == 10
-    for name in ("EMULATOR_STATUS", "EMULATOR_REJECTS", "EBC3", "EBC1"):
+    for name in ("EMULATOR_STATUS", "EMULATOR_REJECTS", "EBC3", "EBC1", "EBC2", "CCVS1"):
         assert db.get_message_by_name(name).cycle_time == 100
     for name in ("B", "AIR1"):
         assert db.get_message_by_name(name).cycle_time == 1000
     for m in db.messages:
-        sender = "EBS" if m.name in ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL") else "EMU"
+        sender = "EBS" if m.name in FROM_EBS else "EMU"
         assert m.senders == [sender], m.name
         assert j1939.source_address(m.frame_id) == (0x0B if sender == "EBS" else 0x80)
     proprietary_b = [
-        m for m in db.messages if m.name in ("BRAKE_DEMAND", *OURS, "EMULATOR_STATUS", "EMULATOR_CONTROL")
-    ]
+        m for m in db.messages
+        if m.name in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES, "EMULATOR_STATUS",
+                      "EMULATOR_CONTROL")
+    ]  # fmt: skip
     for m in proprietary_b:
         assert 0xFF00 <= j1939.pgn(m.frame_id) <= 0xFFFF, m.name
 
@@ -58,13 +68,20 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
         ("B", 65274, "BrakePrimaryPressure", 4, 1000),
         ("AIR1", 65198, "ServiceBrakeCircuit1AirPress", 8, 2000),
         ("EBC1", 61441, "BrakePedalPosition", 0.4, 100),
+        ("EBC2", 65215, "RelativeSpeedFrontAxleLeftWheel", 1 / 16, 7.8125),
+        ("EBC2", 65215, "FrontAxleSpeed", 1 / 256, 250.996),
+        ("CCVS1", 65265, "WheelBasedVehicleSpeed", 1 / 256, 250.996),
     ],
 )
 def test_standard_j1939_messages(db, name, pgn, signal, scale, maximum):
     m = db.get_message_by_name(name)
     assert j1939.pgn(m.frame_id) == pgn
     s = m.get_signal_by_name(signal)
-    assert s.scale == scale and s.maximum == maximum and s.length == 8
+    assert s.scale == scale and s.maximum == maximum
+    # J1939-71: 8-bit parameters, 16-bit speeds (1/256 km/h); a relative speed's offset is -125/16 km/h
+    assert s.length == (16 if scale == 1 / 256 else 8)
+    if name == "EBC2" and s.length == 8:
+        assert s.offset == -125 / 16 and s.minimum == -125 / 16
 
 
 def test_resolution_and_e2e_fields(db):
@@ -74,12 +91,22 @@ def test_resolution_and_e2e_fields(db):
         demand.get_signal_by_name("PedalPosition").minimum,
         demand.get_signal_by_name("PedalPosition").maximum,
     ) == (0, 100)
-    for name in ("BRAKE_DEMAND", *OURS):
+    for name in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES):
         m = db.get_message_by_name(name)
         counter, crc = m.get_signal_by_name("Counter"), m.get_signal_by_name("CRC")
         assert counter.length == 4 and (crc.start, crc.length) == (56, 8)
     for sig in db.get_message_by_name("CHAMBER_PRESSURES").signals[:4]:
         assert sig.scale <= 0.25 and sig.unit == "kPa"
+    # the EBS interface's resolutions: setpoints 0.25 kPa over 0-1000 kPa, wheel speeds 1/16 km/h,
+    # distance 0.01 m or finer, each wheel's valves 3 bits
+    for w in ("FL", "FR", "RL", "RR"):
+        sp = db.get_message_by_name("PRESSURE_DEMAND").get_signal_by_name(f"Setpoint{w}")
+        assert sp.scale <= 0.25 and (sp.minimum, sp.maximum) == (0, 1000) and sp.unit == "kPa"
+        assert (1 << sp.length) - 1 > sp.maximum / sp.scale  # room for "not available"
+        ws = db.get_message_by_name("WHEEL_SPEEDS").get_signal_by_name(f"WheelSpeed{w}")
+        assert ws.scale <= 1 / 16 and ws.unit == "km/h"
+        assert db.get_message_by_name("VALVE_COMMANDS").get_signal_by_name(f"Valves{w}").length == 3
+    assert db.get_message_by_name("EMULATOR_TRUTH").get_signal_by_name("Distance").scale <= 0.01
 
 
 def test_every_message_round_trips(db):
@@ -115,10 +142,16 @@ def test_value_tables_name_the_states_and_the_catalogue(db):
     from emulator.faults.catalogue import CATALOGUE
     from emulator.pipeline import control
 
-    status = db.get_message_by_name("EMULATOR_STATUS").get_signal_by_name("DemandState")
-    assert {int(k): str(v) for k, v in status.choices.items()} == {
-        int(s): s.name.lower().replace("resync", "resynchronising") for s in DemandState
-    }
+    for name in ("DemandState", "ValveCommandState", "PressureDemandState"):
+        status = db.get_message_by_name("EMULATOR_STATUS").get_signal_by_name(name)
+        assert {int(k): str(v) for k, v in status.choices.items()} == {
+            int(s): s.name.lower().replace("resync", "resynchronising") for s in DemandState
+        }, name
+    from emulator.testers.abs import BACKUP, DUMP, HOLD, INLET, PASS
+
+    valves = db.get_message_by_name("VALVE_COMMANDS").get_signal_by_name("ValvesFL")
+    assert {str(v): int(k) for k, v in valves.choices.items()} == {"pass": PASS, "hold": HOLD, "dump": DUMP,
+                                                                  "apply": BACKUP | INLET}  # fmt: skip
     ctl = db.get_message_by_name("EMULATOR_CONTROL")
     kinds = {int(k): str(v) for k, v in ctl.get_signal_by_name("Kind").choices.items()}
     assert kinds == {k.code: k.name for k in CATALOGUE.values()}

@@ -49,6 +49,14 @@ def read(y: np.ndarray, c: np.ndarray) -> Readings:
     return readings
 
 
+def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
+    """EMULATOR_TRUTH's signals: the vehicle's speed [km/h] and distance [m], and whether it stands
+    (v = 0: the model holds a stopped vehicle exactly at rest). For test verdicts, never for control."""
+    v = float(y[S.vx])
+    stopped = 1.0 if v <= 0.0 else 0.0
+    return {"VehicleSpeed": v * KMH_PER_MPS, "Distance": float(y[S.dist]), "Stopped": stopped}
+
+
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
     """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth)."""
     r = c[RADIUS] * KMH_PER_MPS

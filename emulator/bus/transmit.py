@@ -3,7 +3,9 @@
 Which reading goes into which signal is data (:data:`LAYOUT`); everything
 else (identifiers, bit positions, scaling, ranges, cycle times) is read from
 the DBC. A signal mapped to ``None`` is sent as J1939 "not available" (all
-ones). Messages with ``Counter`` and ``CRC`` signals get an alive counter of
+ones); one mapped to a :class:`Derived` is what the ECU computes from its
+sensors (EBC2's axle speeds), not available when one of them sends an
+indication. Messages with ``Counter`` and ``CRC`` signals get an alive counter of
 their own and a CRC-8/SAE-J1850 in byte 7.
 """
 
@@ -18,8 +20,29 @@ from emulator.bus import dbc, e2e, j1939
 from emulator.bus.indication import Indication, raw_of
 from emulator.bus.sensors import APPLICATION, Readings
 
+
+@dataclass(frozen=True)
+class Derived:
+    """A value the ECU computes from its sensors' readings: sum of weight * reading."""
+
+    terms: tuple[tuple[str, float], ...]
+
+    def of(self, readings: Readings) -> float:
+        return sum(w * readings[s] for s, w in self.terms)
+
+
+#: J1939 EBC2 (SPN 904): the front axle speed, the mean of its wheels; the relative speeds are each
+#: wheel's reading minus it (SPN 905-908). CCVS1 (SPN 84): the rear (driven) axle's mean.
+FRONT_AXLE = Derived((("wfl", 0.5), ("wfr", 0.5)))
+REAR_AXLE = Derived((("wrl", 0.5), ("wrr", 0.5)))
+
+
+def relative_to_front(sensor: str) -> Derived:
+    return Derived(((sensor, 1.0), *((s, -w) for s, w in FRONT_AXLE.terms)))
+
+
 #: message -> signal -> sensor name (None: not available). Status messages come from the status stage.
-LAYOUT: dict[str, dict[str, str | None]] = {
+LAYOUT: dict[str, dict[str, str | Derived | None]] = {
     "CHAMBER_PRESSURES": {"PressureFL": "pk1", "PressureFR": "pk2", "PressureRL": "pk3", "PressureRR": "pk4"},
     "CIRCUIT_PRESSURES_1": {
         "PressureZ1": "pz1",
@@ -55,8 +78,33 @@ LAYOUT: dict[str, dict[str, str | None]] = {
         "ServiceBrakeCircuit1AirPress": "pz1",
         "ServiceBrakeCircuit2AirPress": "pz2",
     },
+    "WHEEL_SPEEDS": {
+        "WheelSpeedFL": "wfl",
+        "WheelSpeedFR": "wfr",
+        "WheelSpeedRL": "wrl",
+        "WheelSpeedRR": "wrr",
+    },
+    "VEHICLE_MOTION": {"LongitudinalAccel": "ax"},
+    "EBC2": {
+        "FrontAxleSpeed": FRONT_AXLE,
+        "RelativeSpeedFrontAxleLeftWheel": relative_to_front("wfl"),
+        "RelativeSpeedFrontAxleRightWheel": relative_to_front("wfr"),
+        "RelativeSpeedRearAxle1LeftWheel": relative_to_front("wrl"),
+        "RelativeSpeedRearAxle1RightWheel": relative_to_front("wrr"),
+        "RelativeSpeedRearAxle2LeftWheel": None,
+        "RelativeSpeedRearAxle2RightWheel": None,
+    },
+    "CCVS1": {"WheelBasedVehicleSpeed": REAR_AXLE},
 }
-STATUS_MESSAGES = ("EMULATOR_STATUS", "EMULATOR_REJECTS", "EMULATOR_E2E")
+#: The model's own state, for test verdicts (the sensor stage's truth values).
+TRUTH_MESSAGES = ("EMULATOR_TRUTH",)
+STATUS_MESSAGES = (
+    "EMULATOR_STATUS",
+    "EMULATOR_REJECTS",
+    "EMULATOR_E2E",
+    "EMULATOR_REJECTS_VALVES",
+    "EMULATOR_REJECTS_PRESSURE",
+)
 
 
 @dataclass
@@ -88,7 +136,7 @@ class Transmitter:
     def __init__(self, db: cantools.database.can.Database, source_address: int) -> None:
         self.source_address = source_address
         self._out: dict[str, _Outgoing] = {}
-        for name in (*LAYOUT, *STATUS_MESSAGES):
+        for name in (*LAYOUT, *TRUTH_MESSAGES, *STATUS_MESSAGES):
             msg = dbc.message(db, name)
             if not msg.cycle_time:
                 raise dbc.DbcError(f"the DBC gives {name} no GenMsgCycleTime")
@@ -143,10 +191,19 @@ class Transmitter:
         raw = None
         o = self._out[name]
         if name in LAYOUT:
-            values = {sig: readings[src] for sig, src in LAYOUT[name].items() if src is not None}
+            values = {}
+            for sig, src in LAYOUT[name].items():
+                if isinstance(src, str):
+                    values[sig] = readings[src]
+                elif src is not None:
+                    values[sig] = src.of(readings)
             if indications:
-                raw = {sig: indication_raw(o.fields[sig], indications[src])
-                       for sig, src in LAYOUT[name].items() if src in indications}  # fmt: skip
+                raw = {}
+                for sig, src in LAYOUT[name].items():
+                    if isinstance(src, str) and src in indications:
+                        raw[sig] = indication_raw(o.fields[sig], indications[src])
+                    elif isinstance(src, Derived) and any(s in indications for s, _ in src.terms):
+                        raw[sig] = indication_raw(o.fields[sig], Indication.NOT_AVAILABLE)
         else:
             values = {sig: status[sig] for sig in o.fields if sig in status}
         data = self.pack(name, values, raw=raw)

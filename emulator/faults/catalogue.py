@@ -29,6 +29,8 @@ class Seam(StrEnum):
 SENSOR_NAMES = sensors.NAMES
 ANY_MESSAGE = "all"
 DEMAND_MESSAGE = "BRAKE_DEMAND"
+#: The messages the ECU receives: bus faults on them act where they arrive (the demand seam).
+INCOMING_MESSAGES = (DEMAND_MESSAGE, "VALVE_COMMANDS", "PRESSURE_DEMAND")
 
 
 @dataclass(frozen=True)
@@ -199,8 +201,9 @@ def kinds(messages: tuple[str, ...]) -> dict[str, Kind]:
 
 
 def seam_of(kind: Kind, given: dict[str, Any]) -> Seam:
-    """Bus faults on BRAKE_DEMAND act where it arrives (the demand seam), the others where frames leave."""
-    if kind.seam is Seam.FRAMES and given.get("message") == DEMAND_MESSAGE:
+    """Bus faults on the messages the ECU receives act where they arrive (the demand seam), the others
+    where frames leave."""
+    if kind.seam is Seam.FRAMES and given.get("message") in INCOMING_MESSAGES:
         return Seam.DEMAND
     return kind.seam
 
@@ -233,6 +236,8 @@ def describe(dtc_line: Callable[[str, tuple], str] | None = None) -> str:
 MESSAGES: tuple[str, ...] = (
     DEMAND_MESSAGE, "CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES",
     "EBC3", "B", "AIR1", "EMULATOR_STATUS", "EMULATOR_REJECTS", "EMULATOR_E2E",
+    "VALVE_COMMANDS", "PRESSURE_DEMAND", "WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH", "EBC2", "CCVS1",
+    "EMULATOR_REJECTS_VALVES", "EMULATOR_REJECTS_PRESSURE",
 )  # fmt: skip
 CATALOGUE: dict[str, Kind] = kinds(MESSAGES)
 BY_CODE: dict[int, Kind] = {k.code: k for k in CATALOGUE.values()}

@@ -37,6 +37,8 @@ class Frame:
     #: What the sensors read of the state, after the sensor faults; sensors sending an indication.
     readings: Readings = field(default_factory=dict)
     indications: dict[str, Indication] = field(default_factory=dict)
+    #: The model's own vehicle state by EMULATOR_TRUTH's signal names: for verdicts, never for control.
+    truth: dict[str, float] = field(default_factory=dict)
     #: Active faults, and the DTCs they show in DM1.
     active_faults: int = 0
     dtcs: tuple[Dtc, ...] = ()

@@ -1,15 +1,18 @@
 """The receive stage: frames in, routed by identifier; the demand to apply over this frame out.
 
-BRAKE_DEMAND (or EBC1) goes to the demand receiver, EMULATOR_CONTROL to the
-control receiver, address claims and requests to the J1939 node; anything
-else is counted and ignored. Then the demand receiver says what to apply, and
-the valve source (when there is one) what each wheel's modulator does.
+BRAKE_DEMAND (or EBC1) goes to the demand receiver, VALVE_COMMANDS and
+PRESSURE_DEMAND to the command receivers, EMULATOR_CONTROL to the control
+receiver, address claims and requests to the J1939 node; anything else is
+counted and ignored. Then the demand receiver says what to apply, and the
+command receivers (or, offline, a scenario's valve source instead) what each
+wheel's modulator does.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from emulator.bus.commands import BusCommands
 from emulator.bus.demand import DemandReceiver
 from emulator.faults.injector import FaultSet
 from emulator.inputs.profile import plunger_m
@@ -30,8 +33,10 @@ class ReceiveStage:
     log: EventLog
     #: Plunger travel of 100 % pedal [m].
     yh_full_m: float
+    #: VALVE_COMMANDS and PRESSURE_DEMAND from the bus.
+    commands: BusCommands
     ignored: int = 0
-    #: Where the modulators' commands come from (None: every solenoid de-energised).
+    #: Offline: where the modulators' commands come from instead of the bus (a timeline, a client).
     valves: ValveSource | None = None
 
     def run(self, frame: Frame) -> None:
@@ -39,6 +44,8 @@ class ReceiveStage:
         for msg in frame.rx:  # the caller bounds how many (the real-time loop's drain)
             if self.demand.handles(msg):
                 self.demand.receive(msg, n)
+            elif (stream := self.commands.handles(msg)) is not None:
+                stream.receive(msg, n)
             elif self.control.handles(msg):
                 self.control.receive(msg, n, self.faults, t, self.log)
             elif self.network.handles(msg):
@@ -48,5 +55,6 @@ class ReceiveStage:
                 self.ignored += 1
         frame.pedal_pct = self.demand.pedal_pct(n)
         frame.plunger_m = plunger_m(frame.pedal_pct, self.yh_full_m)
-        if self.valves is not None:
-            frame.valves, frame.setpoints_kpa = self.valves.at(n)
+        frame.valves, frame.setpoints_kpa = (self.commands if self.valves is None else self.valves).at(n)
+        for line in self.commands.transitions(n):
+            self.log.append(f"t={t:.2f} s: {line}")

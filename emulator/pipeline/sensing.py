@@ -15,4 +15,6 @@ class SensorStage:
     integrator: Integrator
 
     def run(self, frame: Frame) -> None:
-        frame.readings = sensors.read(self.integrator.y, self.integrator.coefficients)
+        y, c = self.integrator.y, self.integrator.coefficients
+        frame.readings = sensors.read(y, c)
+        frame.truth = sensors.truth(y, c)

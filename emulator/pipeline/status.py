@@ -13,7 +13,9 @@ from dataclasses import dataclass
 import cantools
 
 from emulator.bus import dbc
+from emulator.bus.commands import WHEELS, BusCommands, electronic
 from emulator.bus.demand import DemandReceiver, Policy, Reason
+from emulator.bus.protected import ProtectedReceiver
 from emulator.bus.transmit import STATUS_MESSAGES, Transmitter
 from emulator.pipeline.context import Frame
 from emulator.pipeline.control import ControlReceiver
@@ -34,6 +36,7 @@ REJECT_SIGNALS: dict[Reason, str] = {
 class StatusStage:
     demand: DemandReceiver
     control: ControlReceiver
+    commands: BusCommands
     db: cantools.database.can.Database
     frame_ms: int
     #: Read only: which messages are due, and whether a request may ask for one.
@@ -68,4 +71,19 @@ class StatusStage:
         }
         for reason, signal in REJECT_SIGNALS.items():
             status[signal] = d.rejected[reason]
+        cmd = self.commands
+        status["ValveCommandState"] = int(cmd.valves.state(n))
+        status["PressureDemandState"] = int(cmd.pressure.state(n))
+        for wheel, on in zip(WHEELS, electronic(frame.valves, frame.setpoints_kpa), strict=True):
+            status[f"Electronic{wheel}"] = int(on)
+        _stream_counts(status, "Valves", cmd.valves)
+        _stream_counts(status, "Pressure", cmd.pressure)
         frame.status = status
+
+
+def _stream_counts(status: dict[str, float], prefix: str, stream: ProtectedReceiver) -> None:
+    """EMULATOR_REJECTS_VALVES' or _PRESSURE's signals of ``stream``."""
+    for reason, signal in REJECT_SIGNALS.items():
+        status[prefix + signal] = stream.rejected[reason]
+    status[prefix + "Timeouts"] = stream.machine.timeouts
+    status[prefix + "SyncLosses"] = stream.machine.sync_losses

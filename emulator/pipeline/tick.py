@@ -21,6 +21,7 @@ import can
 import cantools
 
 from emulator.bus import dbc
+from emulator.bus.commands import BusCommands, CommandConfig
 from emulator.bus.demand import DemandConfig, DemandReceiver
 from emulator.bus.indication import Indication
 from emulator.bus.j1939.name import Name
@@ -68,6 +69,10 @@ class Ecu:
     @property
     def demand(self) -> DemandReceiver:
         return self.receive.demand
+
+    @property
+    def commands(self) -> BusCommands:
+        return self.receive.commands
 
     @property
     def control(self) -> ControlReceiver:
@@ -136,6 +141,7 @@ def build(
     faults: Iterable[Fault] = (),
     vehicle: VehicleSetup | None = None,
     valves: ValveSource | None = None,
+    commands: CommandConfig | None = None,
 ) -> Ecu:
     """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet.
 
@@ -143,7 +149,8 @@ def build(
     builds with False and claims it on the bus before the first frame. ``faults``: the run's
     faults; with them, or with EMULATOR_CONTROL enabled, the stages are wrapped at their seams.
     ``vehicle``: the vehicle, road, grade and initial speed (default: the loaded truck standing on
-    a dry road); ``valves``: where the modulators' commands come from (default: none, de-energised).
+    a dry road); ``valves``: where the modulators' commands come from offline (default: the bus's
+    VALVE_COMMANDS and PRESSURE_DEMAND, checked as ``commands`` says).
     """
     tx = Transmitter(db, source_address)
     log = EventLog()
@@ -157,11 +164,12 @@ def build(
     network = J1939Stage(node, tx.period_ms, int(dbc.message(db, "DM1").cycle_time))
     demand_rx = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     control_rx = ControlReceiver(db, control or ControlConfig())
+    commands_rx = BusCommands(db, commands or CommandConfig(), tx.period_ms)
     receive = ReceiveStage(demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"),
-                           valves=valves)  # fmt: skip
+                           commands_rx, valves=valves)  # fmt: skip
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)
-    status = StatusStage(demand_rx, control_rx, db, tx.period_ms, tx, network)
+    status = StatusStage(demand_rx, control_rx, commands_rx, db, tx.period_ms, tx, network)
     transmit = TransmitStage(tx, network)
     inputs: list[Stage] = [receive, model]
     outputs: list[Stage] = [sensors, status, transmit]

@@ -21,7 +21,8 @@ class TransmitStage:
 
     def run(self, frame: Frame) -> None:
         n = frame.n
-        out = self.network.outgoing(n, frame.dtcs, self.tx, frame.readings, frame.status, frame.indications)
+        values = {**frame.status, **frame.truth} if frame.status else frame.truth
+        out = self.network.outgoing(n, frame.dtcs, self.tx, frame.readings, values, frame.indications)
         if not self.network.node.silent:
-            out += self.tx.frames(n, frame.readings, frame.status, frame.indications)
+            out += self.tx.frames(n, frame.readings, values, frame.indications)
         frame.out = out
