@@ -65,11 +65,61 @@ def test_every_byte_of_a_standard_message(reference, applied, name):
     assert word & unused == unused, f"{name}: an unused bit is 0"
 
 
-@pytest.mark.parametrize("name", ["EBC1", "EBC3", "B", "AIR1"])
-def test_layouts_match_the_standard(reference, name):
+STANDARD = [
+    ("EBC1", "EBC1"),
+    ("EBC3", "EBC3"),
+    ("B", "B"),
+    ("AIR1", "AIR1"),
+    ("EBC2", "EBC2"),
+    ("CCVS1", "CCVS"),
+]
+
+
+@pytest.mark.parametrize(("name", "theirs"), STANDARD)
+def test_layouts_match_the_standard(reference, name, theirs):
     ours = dbc.load().get_message_by_name(name)
-    ref = reference.get_message_by_name(name)
+    ref = reference.get_message_by_name(theirs)
     assert j1939.pgn(ours.frame_id) == j1939.pgn(ref.frame_id)
     assert sorted((s.start, s.length) for s in ours.signals) == sorted(
         (s.start, s.length) for s in ref.signals
     )
+
+
+#: J1939-71 wheel speeds: SPN 84 and 904 at 1/256 km/h, the relative speeds 905-910 at 1/16 km/h with an
+#: offset of -7.8125 km/h (canmatrix's definition gives positions only).
+SPEED_KMH_PER_BIT = {84: 1 / 256, 904: 1 / 256}
+RELATIVE = {905: "wfl", 906: "wfr", 907: "wrl", 908: "wrr"}
+RELATIVE_KMH_PER_BIT, RELATIVE_OFFSET_KMH = 1 / 16, -7.8125
+
+
+@pytest.mark.parametrize(("ours", "theirs"), [("EBC2", "EBC2"), ("CCVS1", "CCVS")])
+def test_the_wheel_speed_messages_match_the_standard(reference, ours, theirs):
+    """EBC2 and CCVS1 of a truck braking from 60 km/h, decoded with the independent definition: the
+    speeds at J1939's resolution from the wheel sensors, everything else not available, unused bits 1."""
+    from emulator.vehicle.setup import VehicleSetup
+
+    db = dbc.load()
+    ecu, tester = build(parameters.load(), db, vehicle=VehicleSetup(v0_kmh=60.0)), DemandSender(db)
+    ref = reference.get_message_by_name(theirs)
+    assert j1939.pgn(db.get_message_by_name(ours).frame_id) == j1939.pgn(ref.frame_id)
+    frame = None
+    for _ in range(100):  # 1 s at 40 %: the wheels slip a little, so the relative speeds are not all 0
+        frames = tick(ecu, [tester.frame(40.0)])
+        frame = next((m for m in frames if j1939.pgn(m.arbitration_id) == j1939.pgn(ref.frame_id)), frame)
+        if frame is not None and ecu.frame % 10 == 0:
+            break
+    r = ecu.readings
+    assert r["wfl"] > 30.0
+    raw = ref.decode(bytes(frame.data), decode_choices=False, scaling=False)
+    front = (r["wfl"] + r["wfr"]) / 2
+    for s in ref.signals:
+        spn = _spn(s)
+        if spn == 904:
+            assert raw[s.name] == round(front / SPEED_KMH_PER_BIT[spn]), spn
+        elif spn == 84:
+            assert raw[s.name] == round((r["wrl"] + r["wrr"]) / 2 / SPEED_KMH_PER_BIT[spn]), spn
+        elif spn in RELATIVE:
+            expected = round((r[RELATIVE[spn]] - front - RELATIVE_OFFSET_KMH) / RELATIVE_KMH_PER_BIT)
+            assert raw[s.name] == expected, spn
+        else:
+            assert raw[s.name] == (1 << s.length) - 1, f"{ours} SPN {spn}: expected not available"

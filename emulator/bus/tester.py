@@ -37,6 +37,39 @@ class DemandSender:
                            is_extended_id=True, data=e2e.seal(data))  # fmt: skip
 
 
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+@dataclass
+class CommandSender:
+    """VALVE_COMMANDS and PRESSURE_DEMAND as an EBS sends them: one alive counter each, CRC set."""
+
+    db: cantools.database.can.Database
+    source_address: int = TESTER_SOURCE_ADDRESS
+    counters: dict[str, int] = field(default_factory=lambda: {"VALVE_COMMANDS": 0, "PRESSURE_DEMAND": 0})
+
+    def _frame(self, name: str, raw: dict[str, int]) -> can.Message:
+        m = dbc.message(self.db, name)
+        raw = {**raw, "Counter": self.counters[name], "CRC": 0}
+        self.counters[name] = (self.counters[name] + 1) % e2e.COUNTER_MODULUS
+        data = bytearray(m.encode(raw, scaling=False, strict=False))
+        return can.Message(arbitration_id=j1939.with_source(m.frame_id, self.source_address),
+                           is_extended_id=True, data=e2e.seal(data))  # fmt: skip
+
+    def valves(self, bits: tuple[int, int, int, int]) -> can.Message:
+        """The next VALVE_COMMANDS: per wheel (fl, fr, rl, rr) bit 0 B, bit 1 I, bit 2 E."""
+        return self._frame("VALVE_COMMANDS", {f"Valves{w}": b for w, b in zip(WHEELS, bits, strict=True)})
+
+    def setpoints(self, kpa: tuple[float | None, float | None, float | None, float | None]) -> can.Message:
+        """The next PRESSURE_DEMAND: per wheel a setpoint [kPa gauge], None for "not available" (pass)."""
+        m = dbc.message(self.db, "PRESSURE_DEMAND")
+        raw = {}
+        for w, value in zip(WHEELS, kpa, strict=True):
+            s = m.get_signal_by_name(f"Setpoint{w}")
+            raw[s.name] = (1 << s.length) - 1 if value is None else round((value - s.offset) / s.scale)
+        return self._frame("PRESSURE_DEMAND", raw)
+
+
 def decode(db: cantools.database.can.Database, msg: can.Message) -> tuple[str, dict] | None:
     """(message name, signals) of a frame of the DBC, matched by PGN (any source address)."""
     for m in db.messages:

@@ -45,12 +45,15 @@ def valve_input_row(bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ..
 
 
 def write_inputs(row: np.ndarray, bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
-    """Fill ``row`` (N_INPUTS entries: a row of inputs, or the coefficients' slice of them) in place."""
+    """Fill ``row`` (N_INPUTS entries: a row of inputs, or the coefficients' slice of them) in place.
+
+    Per wheel, nonzero command bits win over a setpoint (docs/model.md, Modulator, (M3)): the setpoint
+    then stays unused."""
     b0, b1, b2, b3 = bits
     row[0], row[1], row[2], row[3] = b0, b1, b2, b3
     for j in range(4):
         sp = setpoints_kpa[j]
-        row[4 + j], row[8 + j] = (0.0, 0.0) if sp is None else (1.0, sp * 1e3)
+        row[4 + j], row[8 + j] = (0.0, 0.0) if sp is None or bits[j] else (1.0, sp * 1e3)
 
 
 @dataclass(frozen=True)
