@@ -21,10 +21,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "`cansend vcan0 $(emulator control inject leak at=pk1 diameter_mm=2)`. See `emulator faults` "
         "for the kinds and their parameters.",
     )
-    p.add_argument("action", choices=("inject", "clear", "clear-all"))
+    p.add_argument("action", choices=("inject", "clear", "clear-all", "restart"))
     p.add_argument("kind", nargs="?", help="fault kind (inject)")
     p.add_argument("params", nargs="*", metavar="NAME=VALUE", help="the kind's target and value parameters")
     p.add_argument("--slot", type=int, default=0, help="fault slot 0-15 (default 0)")
+    p.add_argument("--v0-kmh", type=float, default=0.0, metavar="V",
+                   help="restart: the vehicle's new speed [km/h] (default 0: standing)")  # fmt: skip
     p.add_argument("--duration", type=float, default=0.0, metavar="S",
                    help="active for S seconds (default 0: until cleared)")  # fmt: skip
     p.add_argument("--source-address", type=source_address, default=0x0B, metavar="SA",
@@ -37,7 +39,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _do_control(args: argparse.Namespace) -> int:
-    command = {"inject": control.INJECT, "clear": control.CLEAR, "clear-all": control.CLEAR_ALL}[args.action]
+    command = {"inject": control.INJECT, "clear": control.CLEAR, "clear-all": control.CLEAR_ALL,
+               "restart": control.RESTART}[args.action]  # fmt: skip
     kind = None
     params: dict = {}
     if command == control.INJECT:
@@ -53,10 +56,20 @@ def _do_control(args: argparse.Namespace) -> int:
                 raise ValueError(f"{item!r}: expected NAME=VALUE")
             params[name] = yaml.safe_load(value)  # 2 -> int, 2.5 -> float, pk1 -> str
     elif args.kind or args.params:
-        raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot)")
+        raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot, or --v0-kmh)")
+    if args.v0_kmh and command != control.RESTART:
+        raise ValueError(f"--v0-kmh is for restart, not {args.action}")
     try:
         msg = control.encode(
-            dbc.load(), command, args.slot, kind, params, args.duration, args.source_address, args.counter
+            dbc.load(),
+            command,
+            args.slot,
+            kind,
+            params,
+            args.duration,
+            args.source_address,
+            args.counter,
+            restart_kmh=args.v0_kmh,
         )
     except FaultError as exc:
         raise ValueError(str(exc)) from None

@@ -8,11 +8,22 @@ import sys
 from collections.abc import Sequence
 
 from emulator import __version__
-from emulator.cli import campaign, control, demand, demo, early_stop, faults, run, scenario, simulate
+from emulator.cli import (
+    abs_reference,
+    campaign,
+    control,
+    demand,
+    demo,
+    early_stop,
+    faults,
+    run,
+    scenario,
+    simulate,  # fmt: skip
+)
 
-SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control)
+SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control, abs_reference)
 #: Commands that end cleanly on SIGTERM themselves (exit 0, summary, complete log).
-STOPPABLE = ("run",)
+STOPPABLE = ("run", "abs-reference")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,11 +8,13 @@ import sys
 import threading
 
 from emulator.bus import dbc
+from emulator.bus.commands import CommandConfig
 from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
+from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namespace
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
@@ -76,6 +78,15 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--e2e-max-errors", type=int, default=2, metavar="E",
                    help="errors (bad CRC, DLC, range, repeated counter) allowed in the window; one more "
                    "loses sync (default 2)")  # fmt: skip
+    c = p.add_argument_group("EBS commands (VALVE_COMMANDS, PRESSURE_DEMAND)",
+                             "checked as the demand is, with the same --e2e-* settings")  # fmt: skip
+    c.add_argument("--command-timeout-ms", type=int, default=100, metavar="MS",
+                   help="no valid commands for longer de-energises every solenoid: the pneumatic backup "
+                   "(default 100)")  # fmt: skip
+    c.add_argument("--command-source", type=source_address, action="append", metavar="SA",
+                   help="accept the commands only from this source address (repeatable; default "
+                   "any)")  # fmt: skip
+    add_vehicle_arguments(p, "the vehicle around the brake: it starts at --v0-kmh and coasts until braked")
     j = p.add_argument_group("J1939 node (address claim, requests, DM1)")
     j.add_argument("--j1939-identity", type=lambda v: int(v, 0), default=DEFAULT_IDENTITY, metavar="N",
                    help=f"identity number of the NAME, 21 bits (default {DEFAULT_IDENTITY:#x})")  # fmt: skip
@@ -116,6 +127,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help=f"after sending, sleep this long before computing the next frame, so that receivers wake to a "
         f"free CPU (default {YIELD_NS // 1000}; 0: compute at once)",
     )
+    p.add_argument("--compute-lead-us", type=int, default=0, metavar="US",
+                   help="compute each frame this long before its deadline, not right after sending: a "
+                   "client that answers a frame within the period (a closed loop, an ABS) then acts on the "
+                   "next frame, one frame of latency (default 0: right after sending)")  # fmt: skip
     p.add_argument(
         "--rt-priority",
         default="auto",
@@ -170,8 +185,28 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
     )
     name = Name(identity_number=ns.j1939_identity, ecu_instance=ns.j1939_ecu_instance,
                 arbitrary_address_capable=ns.j1939_arbitrary_address)  # fmt: skip
+    if ns.command_timeout_ms <= 0:
+        raise ValueError(f"--command-timeout-ms {ns.command_timeout_ms}: must be positive")
+    commands = CommandConfig(
+        timeout_ms=ns.command_timeout_ms,
+        allowed_sources=frozenset(ns.command_source) if ns.command_source else None,
+        e2e_resync=ns.e2e_resync,
+        e2e_max_delta=ns.e2e_max_delta,
+        e2e_window=ns.e2e_window,
+        e2e_max_errors=ns.e2e_max_errors,
+    )
     return pipeline.build(params, db, source_address=ns.source_address, demand=config, control=control,
-                          name=name, claimed=False)  # fmt: skip
+                          name=name, claimed=False, vehicle=vehicle_from_namespace(ns),
+                          commands=commands)  # fmt: skip
+
+
+#: The longest compute lead: at least a millisecond of the frame stays for the clients to answer in.
+MAX_LEAD_US = 9000
+
+
+def check_lead(lead_us: int) -> None:
+    if not 0 <= lead_us <= MAX_LEAD_US:
+        raise ValueError(f"--compute-lead-us {lead_us}: expected 0 to {MAX_LEAD_US} (of a 10 ms frame)")
 
 
 def _print_log(line: str) -> None:
@@ -183,6 +218,7 @@ def _do_run(args: argparse.Namespace) -> int:
         raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
     if not 0 <= args.yield_us <= 5000:
         raise ValueError(f"--yield-us {args.yield_us}: expected 0 to 5000 (half a 10 ms frame)")
+    check_lead(args.compute_lead_us)
     ecu = ecu_from_namespace(args)
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
@@ -206,7 +242,7 @@ def _do_run(args: argparse.Namespace) -> int:
         control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
         loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
-                            yield_ns=args.yield_us * 1000)  # fmt: skip
+                            yield_ns=args.yield_us * 1000, lead_ns=args.compute_lead_us * 1000)  # fmt: skip
         stats = loop.run()
     finally:
         for s, handler in previous.items():

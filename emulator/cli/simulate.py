@@ -9,7 +9,9 @@ import math
 import numpy as np
 from tqdm import tqdm
 
+from emulator.cli import vehicle_args
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
+from emulator.cli.vehicle_args import add_vehicle_arguments
 from emulator.inputs import profile, valve_timeline
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
@@ -19,11 +21,8 @@ from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace, default_frame_s, stream
 from emulator.testers.abs import ReferenceAbs
 from emulator.testers.abs import controller as abs_controller
-from emulator.vehicle import parameters as vparams
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
-
-SURFACES = ("dry", "wet", "cobblestone-dry", "cobblestone-wet", "snow", "ice")
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -48,15 +47,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="MS",
         help="frame length [ms] (default: the DBC's, 10)",
     )
-    veh = p.add_argument_group("vehicle", "the vehicle around the brake (any of these adds it to the CSV)")
-    veh.add_argument("--vehicle", metavar="SET", help="a vehicle set: truck-4x2-loaded (default), "
-                     "truck-4x2-unloaded, or a .toml file")  # fmt: skip
-    veh.add_argument("--road", metavar="SURFACE", help=f"the road under both sides: {', '.join(SURFACES)} "
-                     "(default dry)")  # fmt: skip
-    veh.add_argument("--road-left", metavar="SURFACE", help="the road under the left wheels (split-mu)")
-    veh.add_argument("--road-right", metavar="SURFACE", help="the road under the right wheels (split-mu)")
-    veh.add_argument("--v0-kmh", type=float, metavar="V", help="initial speed [km/h] (default 0: standing)")
-    veh.add_argument("--grade-pct", type=float, metavar="G", help="road grade [%%], uphill positive")
+    veh = add_vehicle_arguments(p, "the vehicle around the brake (any of these adds it to the CSV)")
     veh.add_argument("--abs", choices=("reference",), help="close the loop with the reference ABS (a client "
                      "reading the wheel-speed sensors)")  # fmt: skip
     veh.add_argument("--valves", metavar="FILE", help="per-wheel command bits: a CSV t_s,fl,fr,rl,rr (0-7: "
@@ -72,20 +63,14 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
-VEHICLE_OPTIONS = ("vehicle", "road", "road_left", "road_right", "v0_kmh", "grade_pct", "abs", "valves")
 
 
 def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
     """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
-    if not (any(getattr(args, k) is not None for k in VEHICLE_OPTIONS) or args.pressure_demand):
+    if not (vehicle_args.given(args) or any(getattr(args, k) is not None for k in ("abs", "valves"))
+            or args.pressure_demand):  # fmt: skip
         return None
-    if args.road is not None and (args.road_left or args.road_right):
-        raise ValueError("--road names both sides: give it, or --road-left and --road-right, not both")
-    left = args.road_left or args.road or vparams.DEFAULT_SURFACE
-    right = args.road_right or args.road or vparams.DEFAULT_SURFACE
-    vehicle = vparams.load_vehicle(args.vehicle or vparams.DEFAULT_VEHICLE)
-    road = vparams.road(left, right)
-    return VehicleSetup(vehicle, road, grade_pct=args.grade_pct or 0.0, v0_kmh=args.v0_kmh or 0.0)
+    return vehicle_args.vehicle_from_namespace(args)
 
 
 def _do_simulate(args: argparse.Namespace) -> int:

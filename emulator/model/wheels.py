@@ -209,3 +209,15 @@ def zero_vehicle_rows(out, jac) -> None:
         jac[S.dist, S.dist] = 0.0
         jac[S.af, S.vx] = 0.0
         jac[S.af, S.af] = 0.0
+
+
+def vehicle_at(y: np.ndarray, c: np.ndarray, v_mps: float) -> None:
+    """Put the vehicle of state ``y`` at ``v_mps`` [m/s], in place: every wheel rolling (w = v / r),
+    distance and lagged deceleration 0 (docs/model.md, States); the brake's and valves' states stay."""
+    if not v_mps >= 0.0:
+        raise ValueError(f"vehicle speed {v_mps!r} m/s: expected 0 or more")
+    y[S.vx] = v_mps
+    for wheel in (S.w1, S.w2, S.w3, S.w4):
+        y[wheel] = v_mps / c[VEHICLE0 + KV.R]
+    y[S.dist] = 0.0
+    y[S.af] = 0.0

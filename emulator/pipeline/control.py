@@ -1,4 +1,5 @@
-"""EMULATOR_CONTROL: faults of the catalogue injected and cleared at run time, by frame.
+"""EMULATOR_CONTROL: faults of the catalogue injected and cleared at run time, by frame, and the
+vehicle restarted at a speed (stop after stop in one run).
 
 Refused (and counted) unless enabled (``emulator run --allow-control``), from a
 source address not allowed, with a bad length or CRC, with a counter the E2E
@@ -27,8 +28,11 @@ from emulator.faults.injector import Fault, FaultSet
 from emulator.faults.params import REQUIRED, FaultError
 from emulator.pipeline.events import EventLog
 
-CLEAR, INJECT, CLEAR_ALL = 0, 1, 2
+CLEAR, INJECT, CLEAR_ALL, RESTART = 0, 1, 2, 3
 VALUE_DEFAULT = -32768  # the Value field's "use the kind's default"
+#: A restart's Value: the vehicle's new speed in units of this [km/h], 0 to the vehicle's range.
+RESTART_KMH_PER_UNIT = 0.01
+RESTART_MAX_KMH = 250.0
 #: Allowed senders by default: the EBS / test tool (0x0B) and J1939's off-board diagnostic tool (0xF9).
 DEFAULT_SOURCES = frozenset({0x0B, 0xF9})
 
@@ -51,6 +55,8 @@ class ControlReceiver:
     accepted: int = 0
     refused: int = 0
     repeated: int = 0  # of the refused: the counter repeated the last one
+    #: A restart taken and not yet applied: the vehicle's new speed [km/h].
+    restart_kmh: float | None = None
 
     def __post_init__(self) -> None:
         self._message = dbc.message(self.db, "EMULATOR_CONTROL")
@@ -99,12 +105,17 @@ class ControlReceiver:
         command = int(s["Command"])
         if command == CLEAR_ALL:
             return f"cleared {faults.clear_all(t_s)} fault(s)"
+        if command == RESTART:
+            self.restart_kmh = restart_speed_kmh(int(s["Value"]))
+            return f"vehicle restarted at {self.restart_kmh:g} km/h (distance 0)"
         if command == CLEAR:
             if not faults.clear(slot, t_s):
                 raise FaultError(f"no active fault in slot {slot}")
             return f"cleared {slot}"
         if command != INJECT:
-            raise FaultError(f"Command {command}: expected 0 (clear), 1 (inject) or 2 (clear all)")
+            raise FaultError(
+                f"Command {command}: expected 0 (clear), 1 (inject), 2 (clear all) or 3 (restart)"
+            )
         kind, given, obj = injected_fault(self.db, int(s["Kind"]), int(s["Target"]), int(s["Value"]))
         duration = int(s["Duration"]) * 0.1
         fault = Fault(
@@ -114,6 +125,19 @@ class ControlReceiver:
         faults.add(fault)
         until = f" for {duration:.1f} s" if duration else " until cleared"
         return f"injected {kind.name} {given} in {slot}{until}"
+
+    def take_restart(self) -> float | None:
+        """The restart speed taken since the last call [km/h], once (None: none)."""
+        kmh, self.restart_kmh = self.restart_kmh, None
+        return kmh
+
+
+def restart_speed_kmh(value: int) -> float:
+    """A restart's speed [km/h] from the Value field (its default: standing)."""
+    kmh = 0.0 if value == VALUE_DEFAULT else value * RESTART_KMH_PER_UNIT
+    if not 0.0 <= kmh <= RESTART_MAX_KMH:
+        raise FaultError(f"restart at {kmh:g} km/h: expected 0 to {RESTART_MAX_KMH:g} km/h")
+    return kmh
 
 
 def injected_fault(db: cantools.database.can.Database, code: int, target: int,
@@ -149,6 +173,7 @@ def encode(
     duration_s: float = 0.0,
     source_address: int = 0x0B,
     counter: int = 0,
+    restart_kmh: float = 0.0,
 ) -> can.Message:
     """An EMULATOR_CONTROL frame (CRC set): the inverse of :meth:`ControlReceiver.receive`.
 
@@ -181,6 +206,9 @@ def encode(
             carried = " and ".join(x for x in (kind.target, kind.value) if x) or "nothing"
             raise FaultError(f"{', '.join(params)}: EMULATOR_CONTROL carries {carried} for {kind.name}")
         injected_fault(db, kind.code, target, value)  # checked as the ECU checks it: no frame it refuses
+    if command_code == RESTART:
+        value = round(restart_kmh / RESTART_KMH_PER_UNIT)
+        restart_speed_kmh(value)  # checked as the ECU checks it
     if not 0 <= slot <= 15:
         raise FaultError(f"slot {slot}: expected 0-15")
     if not 0.0 <= duration_s <= 25.5:

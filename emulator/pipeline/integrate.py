@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emulator.model.units import KMH_PER_MPS
 from emulator.pipeline.context import Frame
 from emulator.pipeline.events import EventLog
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator, SolverError, write_inputs
@@ -25,6 +26,8 @@ class ModelStage:
     solver_errors: int = 0
 
     def run(self, frame: Frame) -> None:
+        if frame.restart_kmh is not None:
+            self.integrator.restart_vehicle(frame.restart_kmh / KMH_PER_MPS)
         set_valve_inputs(self.integrator.coefficients, frame.valves, frame.setpoints_kpa)
         try:
             self.integrator.advance(frame.plunger_m)

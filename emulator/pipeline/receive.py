@@ -53,6 +53,7 @@ class ReceiveStage:
                     self.log.append(f"t={t:.2f} s: {line}")
             else:
                 self.ignored += 1
+        frame.restart_kmh = self.control.take_restart()
         frame.pedal_pct = self.demand.pedal_pct(n)
         frame.plunger_m = plunger_m(frame.pedal_pct, self.yh_full_m)
         frame.valves, frame.setpoints_kpa = (self.commands if self.valves is None else self.valves).at(n)

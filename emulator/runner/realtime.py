@@ -131,6 +131,10 @@ class RealTimeLoop:
     on_log: Callable[[str], None] | None = None
     spin_ns: int = SPIN_NS
     yield_ns: int = YIELD_NS
+    #: Compute each frame this long before its deadline (0: right after sending, after the yield): the
+    #: inputs that arrive meanwhile, a closed-loop client's answers to the frames just sent, act over
+    #: this frame (one frame of latency; docs/bus.md).
+    lead_ns: int = 0
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
 
@@ -219,7 +223,11 @@ class RealTimeLoop:
             wall = time.time()
             for msg in pending:
                 self._send(stats, msg, wall)
-            if self.yield_ns > 0 and time.perf_counter_ns() - due < self.yield_ns:  # not when catching up
+            if self.lead_ns > 0:
+                start = due + period_ns - self.lead_ns
+                if (left := start - time.perf_counter_ns()) > 0:  # not when catching up
+                    time.sleep(left / NS)
+            elif self.yield_ns > 0 and time.perf_counter_ns() - due < self.yield_ns:  # not when catching up
                 time.sleep(self.yield_ns / NS)
             rx = self._drain()
             stats.received += len(rx)

@@ -26,6 +26,7 @@ from emulator.model.states import (
     WHEELS,
     S,
 )
+from emulator.model.wheels import vehicle_at
 from emulator.solver import frame_state, lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
 
@@ -197,6 +198,12 @@ class Integrator:
         self.frame_index += 1
         r = self._state[0]
         return FrameStats(*(int(r[name]) for name in frame_state.STATS))
+
+    def restart_vehicle(self, v_mps: float) -> None:
+        """Put the vehicle at ``v_mps`` [m/s] with every wheel rolling, distance and load transfer 0; the
+        brake's states and the valves' openings stay. The step size starts afresh (the state jumped)."""
+        vehicle_at(self.y, self.coefficients, v_mps)
+        self._state[0]["h"] = self.settings.h_initial_s
 
     def skip_frame(self) -> None:
         """Move on one frame without integrating (after a :class:`SolverError`: the state stays where

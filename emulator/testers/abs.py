@@ -22,7 +22,9 @@ Per wheel, each frame:
 - a wheel whose reading falls faster than any wheel can (``implausible_mps2``,
   a sensor dropout reads 0 at once) is taken as a failed sensor: that wheel
   passes (no ABS on it) for the rest of the stop, and is left out of the
-  speed estimate.
+  speed estimate;
+- every wheel reading 0 for ``rest_s``: the vehicle stands, the stop is over;
+  the controller starts afresh (the next stop, after a restart, is a new one).
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ class AbsSettings:
     reaccel_mps2: float = 5.0  # a wheel spinning up faster than this is recovering [m/s^2]
     learn_after_s: float = 0.05  # an extrapolation shorter than this teaches nothing [s]
     implausible_mps2: float = 300.0  # a reading falling faster is a failed sensor [m/s^2]
+    rest_s: float = 1.0  # every wheel at 0 for this long: the stop is over [s]
 
 
 @dataclass
@@ -69,10 +72,21 @@ class ReferenceAbs:
     #: ... and the last frame (index, estimate) at which a wheel did.
     anchor: tuple[int, float] = (0, 0.0)
     frames: int = 0
+    #: Frames in a row with every wheel reading 0.
+    standing: int = 0
+
+    def reset(self) -> None:
+        """Forget the stop: the estimate, the learned slope, the failed sensors."""
+        self.v_ref_mps = self.last_mps = self.decel_mps2 = None
+        self.failed = [False] * 4
+        self.anchor, self.frames, self.standing = (0, 0.0), 0, 0
 
     def step(self, wheel_kmh: tuple[float, ...]) -> tuple[int, int, int, int]:
         """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h]."""
         s = self.settings
+        self.standing = self.standing + 1 if max(wheel_kmh) <= 0.0 else 0
+        if self.standing * self.frame_s >= s.rest_s:
+            self.reset()
         w = [max(0.0, x) * KMH for x in wheel_kmh]
         last = self.last_mps or w
         for i in range(4):

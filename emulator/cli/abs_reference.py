@@ -1,0 +1,65 @@
+"""``emulator abs-reference``: the reference ABS as a bus client, closing the loop with a running ECU."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+
+from emulator.bus import dbc
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS
+from emulator.cli import early_stop
+from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
+from emulator.testers.abs_client import AbsClient
+
+TRACE_EVERY_S = 0.5
+
+
+def add_subparser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "abs-reference",
+        help="the reference ABS as a bus client: WHEEL_SPEEDS in, VALVE_COMMANDS out",
+        description="Reads WHEEL_SPEEDS from a running `emulator run` (checking CRC and counter) and answers "
+        "each frame with VALVE_COMMANDS from the reference slip-threshold ABS: the example of an EBS "
+        "closing its loop over the bus. Ends after --duration or on SIGINT/SIGTERM (exit 0, summary).",
+    )
+    add_bus_arguments(p)
+    p.add_argument("--duration", type=float, metavar="S", help="run this long (default: until stopped)")
+    p.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
+    p.add_argument("--source-address", type=source_address, default=TESTER_SOURCE_ADDRESS, metavar="SA",
+                   help="J1939 source address of the commands (default 0x0B, the EBS)")  # fmt: skip
+    p.add_argument("--trace", action="store_true",
+                   help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s")  # fmt: skip
+    p.set_defaults(func=_do_abs)
+
+
+def _do_abs(args: argparse.Namespace) -> int:
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    db = dbc.load(args.dbc)
+    bus = open_bus(args)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    if early_stop.received():
+        stop.set()
+    every = round(TRACE_EVERY_S * 1e3 / dbc.frame_ms(db))
+    steps = [0]
+
+    def trace(speeds: tuple[float, ...], commands: tuple[int, int, int, int]) -> None:
+        steps[0] += 1
+        if steps[0] % every == 0:
+            text = ", ".join(f"{w} {v:6.2f} km/h {c}" for w, v, c in zip(("FL", "FR", "RL", "RR"), speeds,
+                                                                         commands, strict=True))  # fmt: skip
+            print(f"  WHEEL_SPEEDS {text}", flush=True)
+
+    client = AbsClient(bus, db, args.source_address, on_step=trace if args.trace else None)
+    print(f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
+          f"{args.source_address:#04x}", flush=True)  # fmt: skip
+    try:
+        stats = client.run(stop, args.duration)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        bus.shutdown()
+    print(stats.summary(), flush=True)
+    return 0

@@ -1,0 +1,112 @@
+"""The reference ABS as a bus client: ``WHEEL_SPEEDS`` in, ``VALVE_COMMANDS`` out, as an EBS under test.
+
+It is the example of how an EBS talks to the emulator (README, "Closing the
+loop"), built on python-can and cantools alone:
+
+- it reads ``WHEEL_SPEEDS`` (10 ms) and checks each frame as a receiver
+  should: CRC-8/SAE-J1850 in byte 7, and the alive counter advancing by one;
+  a frame that fails is not used (the last commands are sent again, so that
+  the command stream stays alive);
+- it answers each frame at once with ``VALVE_COMMANDS`` (its own alive counter,
+  CRC set). An answer that reaches the emulator before it computes the next
+  frame (``emulator run --compute-lead-us``) acts over that frame: one frame
+  of latency, as in the offline runner;
+- if it stops sending for longer than the command timeout (100 ms), the
+  emulator de-energises every solenoid: the pedal brakes without ABS.
+
+The controller is :class:`emulator.testers.abs.ReferenceAbs`, the same object
+the offline runner closes the loop with.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import cantools
+
+from emulator.bus import dbc, e2e, j1939
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, WHEELS, CommandSender
+from emulator.testers.abs import AbsSettings, ReferenceAbs
+
+WHEEL_SPEEDS = "WHEEL_SPEEDS"
+
+
+@dataclass
+class ClientStats:
+    """What the client saw and did."""
+
+    answered: int = 0
+    bad_crc: int = 0
+    counter_gaps: int = 0  # frames whose counter did not advance by exactly one
+    dumps: int = 0  # wheel-frames commanded to dump
+    holds: int = 0
+    started_ns: int | None = None
+
+    def summary(self) -> str:
+        return (f"{self.answered} WHEEL_SPEEDS frames answered with VALVE_COMMANDS; {self.bad_crc} with a "
+                f"bad CRC and {self.counter_gaps} counter gaps (not used); {self.dumps} wheel-frames dumped, "
+                f"{self.holds} held")  # fmt: skip
+
+
+@dataclass
+class AbsClient:
+    """The reference ABS closing the loop over ``bus``."""
+
+    bus: can.BusABC
+    db: cantools.database.can.Database
+    source_address: int = TESTER_SOURCE_ADDRESS
+    settings: AbsSettings = field(default_factory=AbsSettings)
+    #: Called with (wheel speeds [km/h], commands) for each frame answered (a trace, a plot).
+    on_step: Callable[[tuple[float, ...], tuple[int, int, int, int]], None] | None = None
+    stats: ClientStats = field(default_factory=ClientStats)
+
+    def __post_init__(self) -> None:
+        m = dbc.message(self.db, WHEEL_SPEEDS)
+        self._message = m
+        self._key = j1939.pgn_key(m.frame_id)
+        self._signals = tuple(f"WheelSpeed{w}" for w in WHEELS)
+        self.abs = ReferenceAbs(dbc.frame_ms(self.db) / 1e3, self.settings)
+        self.sender = CommandSender(self.db, self.source_address)
+        self.commands: tuple[int, int, int, int] = (0, 0, 0, 0)
+        self._last_counter: int | None = None
+
+    def answer(self, msg: can.Message) -> can.Message | None:
+        """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame)."""
+        if not msg.is_extended_id or j1939.pgn_key(msg.arbitration_id) != self._key:
+            return None
+        data = bytes(msg.data)
+        if len(data) != self._message.length or not e2e.crc_ok(data):
+            self.stats.bad_crc += 1
+            return self.sender.valves(self.commands)
+        decoded = self._message.decode(data, decode_choices=False)
+        counter = int(decoded["Counter"])
+        in_sequence = self._last_counter is None or e2e.counter_step(self._last_counter, counter) == 1
+        self._last_counter = counter
+        if not in_sequence:
+            self.stats.counter_gaps += 1
+            return self.sender.valves(self.commands)
+        speeds = tuple(float(decoded[s]) for s in self._signals)
+        self.commands = self.abs.step(speeds)
+        self.stats.answered += 1
+        self.stats.dumps += sum(1 for c in self.commands if c & 4)
+        self.stats.holds += sum(1 for c in self.commands if c == 1)
+        if self.on_step is not None:
+            self.on_step(speeds, self.commands)
+        return self.sender.valves(self.commands)
+
+    def run(self, stop: threading.Event, duration_s: float | None = None) -> ClientStats:
+        """Answer every WHEEL_SPEEDS frame until ``stop`` is set or ``duration_s`` has passed."""
+        t0 = time.monotonic()
+        self.stats.started_ns = time.monotonic_ns()
+        while not stop.is_set() and (duration_s is None or time.monotonic() - t0 < duration_s):
+            msg = self.bus.recv(timeout=0.1)
+            if msg is None:
+                continue
+            out = self.answer(msg)
+            if out is not None:
+                self.bus.send(out)
+        return self.stats
