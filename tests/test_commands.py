@@ -257,3 +257,33 @@ def test_commands_from_another_address_than_allowed_never_reach_the_modulators()
     assert ecu.last.valves == (0, 0, 0, 0)
     assert ecu.commands.valves.rejected[Reason.SENDER] == 50
     assert j1939.source_address(stranger.valves((0,) * 4).arbitration_id) == 0x33
+
+
+# -- stop after stop ------------------------------------------------------------------------------
+
+
+def test_emulator_control_restarts_the_vehicle_for_stop_after_stop():
+    """Two stops from 50 km/h in one run, each begun by a restart (EMULATOR_CONTROL, command 3) with the
+    pedal already at 60 %: the vehicle is put back at the speed with the distance at 0, and the second
+    stop is the first one again (the brake released and recharged in between, to within the
+    reservoirs' small loss)."""
+    from emulator.pipeline import control
+
+    ecu = _ecu(0.0, control=control.ControlConfig(enabled=True))
+    demand = DemandSender(DB)
+    for _ in range(10):  # the demand in use before the first stop, as before the second
+        tick(ecu, [demand.frame(0.0)])
+    distances = []
+    for counter in (1, 2):
+        restart = control.encode(DB, control.RESTART, counter=counter, restart_kmh=50.0)
+        out = _decoded(tick(ecu, [demand.frame(60.0), restart]))
+        assert out["EMULATOR_TRUTH"]["VehicleSpeed"] == pytest.approx(50.0, abs=0.3)  # after its first frame
+        assert out["EMULATOR_TRUTH"]["Distance"] < 50 / 3.6 * FRAME_S + 0.01
+        while ecu.integrator.y[S.vx] > 0.0:
+            tick(ecu, [demand.frame(60.0)])
+        distances.append(float(ecu.integrator.y[S.dist]))
+        for _ in range(300):  # release, let the chambers vent
+            tick(ecu, [demand.frame(0.0)])
+    assert distances[1] == pytest.approx(distances[0], rel=0.01)
+    assert distances[0] > (50 / 3.6) ** 2 / (2 * 9.81)  # no better than 1 g
+    assert sum("restarted at 50 km/h" in line for line in ecu.log) == 2

@@ -113,3 +113,23 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
             slip_over = v > 15.0 and (v - t[f"WheelSpeed{w}"]) / v > 0.9
             locked_frames[j] = locked_frames[j] + 1 if slip_over else 0
             assert locked_frames[j] * 0.01 <= 0.1, (w, v)
+
+
+def test_the_abs_demo_stops_with_the_abs_cycling_and_writes_its_log_and_plot(tmp_path):
+    cmd = [sys.executable, "-m", "emulator", "demo", "--abs", "--embedded", "--out", str(tmp_path)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "WHEEL_SPEEDS km/h" in out and "valves FL" in out and "0CFF2880" in out
+    stop_line = next(line for line in out.splitlines() if line.startswith("stopped "))
+    distance = float(stop_line.split(" in ")[1].split(" m")[0])
+    v0 = 80 / 3.6
+    # a full stop on a wet road: longer than an ideal 1 g stop, shorter than one at 0.2 g
+    assert v0**2 / (2 * 9.81) < distance < v0**2 / (2 * 0.2 * 9.81)
+    abs_line = next(line for line in out.splitlines() if line.startswith("ABS: "))
+    dumped = int(abs_line.split(" wheel-frames dumped")[0].rsplit(" ", 1)[1])
+    assert dumped > 0 and "0 with a bad CRC" in abs_line
+    assert (tmp_path / "demo_abs.png").read_bytes()[:4] == b"\x89PNG"
+    logged = list(can.LogReader(str(tmp_path / "demo_abs.log")))
+    valve_frames = [m for m in logged if (m.arbitration_id >> 8) & 0xFFFF == 0xFF11]
+    assert len(valve_frames) > 300  # the ABS's commands, every 10 ms, logged as the ECU received them

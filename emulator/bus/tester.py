@@ -86,17 +86,18 @@ def drive(
     on_receive: Callable[[float, can.Message], None] | None = None,
     extra: Callable[[float], list[can.Message]] | None = None,
     period_s: float | None = None,
+    until: Callable[[], bool] | None = None,
 ) -> None:
     """Play a demand for ``seconds``: a BRAKE_DEMAND of ``pedal(t)`` % every period on absolute deadlines.
 
     ``extra(t)`` may return further frames to send after each demand (malformed ones, say);
     every frame received meanwhile goes to ``on_receive(t, msg)`` (t since the start [s]);
-    without it the tester only sends.
+    without it the tester only sends. ``until()`` true ends the play early.
     """
     period_s = dbc.frame_ms(sender.db) / 1e3 if period_s is None else period_s
     t0 = time.monotonic()
     k = 0
-    while (t := time.monotonic() - t0) < seconds:
+    while (t := time.monotonic() - t0) < seconds and not (until is not None and until()):
         bus.send(sender.frame(pedal(t)))
         for msg in extra(t) if extra is not None else ():
             bus.send(msg)

@@ -37,35 +37,45 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--channel", default="vcan0", help="SocketCAN channel to try first (default vcan0)")
     p.add_argument("--embedded", action="store_true", help="use the embedded bus even if vcan0 exists")
     p.add_argument("--out", default="out", metavar="DIR", help="where to write demo.log and demo.png")
+    p.add_argument("--abs", action="store_true",
+                   help="the closed loop instead: a full stop on a wet road from 80 km/h (unless the vehicle "
+                   "options say otherwise) with the reference ABS as a bus client; writes demo_abs.log and "
+                   "demo_abs.png")  # fmt: skip
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_demo)
 
 
-def _buses(args: argparse.Namespace) -> tuple[can.BusABC, can.BusABC, str, str]:
-    """(ECU's bus, tester's bus, description, channel label for the trace)."""
+def buses(args: argparse.Namespace, n: int = 2) -> tuple[list[can.BusABC], str, str]:
+    """(``n`` handles on one bus: the ECU's first, description, channel label for the trace)."""
     if not args.embedded:
+        opened: list[can.BusABC] = []
         try:
-            ecu_bus = can.Bus(interface="socketcan", channel=args.channel)
-            tester_bus = can.Bus(interface="socketcan", channel=args.channel)
-            return ecu_bus, tester_bus, f"socketcan {args.channel}", args.channel
+            for _ in range(n):
+                opened.append(can.Bus(interface="socketcan", channel=args.channel))
+            return opened, f"socketcan {args.channel}", args.channel
         except (OSError, can.CanError, ImportError):
-            pass
+            for bus in opened:
+                bus.shutdown()
     channel = f"demo-{uuid.uuid4()}"
     why = "--embedded" if args.embedded else f"no {args.channel} here"
-    return (can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual", channel=channel),
+    return ([can.Bus(interface="virtual", channel=channel) for _ in range(n)],
             f"the embedded bus (python-can virtual; {why})", "virtual")  # fmt: skip
 
 
-def _candump(msg: can.Message, channel: str, text: str) -> str:
+def candump(msg: can.Message, channel: str, text: str) -> str:
     data = " ".join(f"{b:02X}" for b in msg.data)
     return f"  {channel}  {msg.arbitration_id:08X}   [{msg.dlc}]  {data}  ::  {text}"
 
 
 def _do_demo(args: argparse.Namespace) -> int:
+    if args.abs:
+        from emulator.cli.demo_abs import run_abs_demo
+
+        return run_abs_demo(args)
     ecu = ecu_from_namespace(args)
     db = dbc.load(args.dbc)
     try:
-        ecu_bus, tester_bus, where, label = _buses(args)
+        (ecu_bus, tester_bus), where, label = buses(args)
     except (OSError, can.CanError) as exc:
         raise BusError(f"cannot open a bus for the demo: {exc}") from None
     out = Path(args.out)
@@ -124,7 +134,7 @@ def _do_demo(args: argparse.Namespace) -> int:
             if t >= next_trace:
                 text = ", ".join(f"{k[8:]} {d[1][k]:6.1f}" for k in series)
                 note = f"CHAMBER_PRESSURES kPa {text}  (pedal {pedal_sent[-1]:5.1f} %)"
-                print(_candump(msg, label, note), flush=True)
+                print(candump(msg, label, note), flush=True)
                 next_trace += TRACE_EVERY_S
 
         drive(tester_bus, sender, DURATION_S, pedal.at, on_receive=received, extra=malformed)

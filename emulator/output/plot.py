@@ -126,3 +126,38 @@ def write_bus_trace(
     twin.set_ylim(-5, 105)
     twin.legend(loc="upper right", fontsize=8)
     save(fig, path)
+
+
+def write_abs_trace(times: list[float], rows: dict[str, list[float]], path: str | Path, title: str) -> None:
+    """A closed-loop stop as the bus carried it: wheel and vehicle speeds, slip, chamber pressures and
+    valve commands; PNG (or by suffix), atomically. ``rows``: WheelSpeed<W>, VehicleSpeed, Pressure<W>,
+    Valves<W> by signal name."""
+    wheels = ("FL", "FR", "RL", "RR")
+    fig, (ax_v, ax_s, ax_p, ax_c) = plt.subplots(4, 1, figsize=(10, 11), sharex=True, constrained_layout=True,
+                                                 gridspec_kw={"height_ratios": [3, 2, 3, 2]})  # fmt: skip
+    v = np.asarray(rows["VehicleSpeed"])
+    ax_v.plot(times, v, color="k", lw=1.5, label="vehicle (EMULATOR_TRUTH)")
+    for w in wheels:
+        ax_v.plot(times, rows[f"WheelSpeed{w}"], lw=0.9, label=w)
+        wheel = np.asarray(rows[f"WheelSpeed{w}"])
+        slip = np.where(v > 1.0, (v - wheel) / np.maximum(v, 1.0), 0.0)
+        ax_s.plot(times, slip, lw=0.9, label=w)
+        ax_p.plot(times, rows[f"Pressure{w}"], lw=0.9, label=w)
+    for j, w in enumerate(wheels):
+        bits = np.asarray(rows[f"Valves{w}"], dtype=int)
+        level = 4 * (3 - j)
+        ax_c.step(times, level + np.where(bits & 4, 2, np.where(bits & 1, 1, 0)), where="post", lw=0.9,
+                  label=w)  # fmt: skip
+    ax_v.set_ylabel("speed [km/h]")
+    ax_v.set_title(title)
+    ax_s.set_ylabel("slip [1]")
+    ax_s.set_ylim(-0.05, 1.05)
+    ax_p.set_ylabel("CHAMBER_PRESSURES [kPa]")
+    ax_c.set_ylabel("VALVE_COMMANDS")
+    ax_c.set_yticks([4 * (3 - j) + k for j in range(4) for k in (0, 1, 2)],
+                    [f"{w} {s}" for w in wheels for s in ("pass", "hold", "dump")], fontsize=6)  # fmt: skip
+    ax_c.set_xlabel("time since the driver braked [s]")
+    for ax in (ax_v, ax_s, ax_p, ax_c):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    save(fig, path)
