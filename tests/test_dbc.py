@@ -156,4 +156,5 @@ def test_value_tables_name_the_states_and_the_catalogue(db):
     kinds = {int(k): str(v) for k, v in ctl.get_signal_by_name("Kind").choices.items()}
     assert kinds == {k.code: k.name for k in CATALOGUE.values()}
     commands = {str(v): int(k) for k, v in ctl.get_signal_by_name("Command").choices.items()}
-    assert commands == {"clear": control.CLEAR, "inject": control.INJECT, "clear_all": control.CLEAR_ALL}
+    assert commands == {"clear": control.CLEAR, "inject": control.INJECT, "clear_all": control.CLEAR_ALL,
+                        "restart": control.RESTART}  # fmt: skip
