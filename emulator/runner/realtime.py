@@ -223,10 +223,8 @@ class RealTimeLoop:
             wall = time.time()
             for msg in pending:
                 self._send(stats, msg, wall)
-            if self.lead_ns > 0:
-                start = due + period_ns - self.lead_ns
-                if (left := start - time.perf_counter_ns()) > 0:  # not when catching up
-                    time.sleep(left / NS)
+            if self.lead_ns > 0:  # sleep, then spin, to the compute's start: a late wake-up is an overrun
+                _wait_until(due + period_ns - self.lead_ns, self.spin_ns)  # (not when catching up)
             elif self.yield_ns > 0 and time.perf_counter_ns() - due < self.yield_ns:  # not when catching up
                 time.sleep(self.yield_ns / NS)
             rx = self._drain()
