@@ -133,3 +133,29 @@ def test_the_abs_demo_stops_with_the_abs_cycling_and_writes_its_log_and_plot(tmp
     logged = list(can.LogReader(str(tmp_path / "demo_abs.log")))
     valve_frames = [m for m in logged if (m.arbitration_id >> 8) & 0xFFFF == 0xFF11]
     assert len(valve_frames) > 300  # the ABS's commands, every 10 ms, logged as the ECU received them
+
+
+def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_offline_verdicts(tmp_path):
+    """`emulator scenario --live` on udp_multicast: the wet ABS stop with the reference ABS in a process
+    of its own, and the electronic apply's valve timeline sent as VALVE_COMMANDS; every verdict as
+    offline, the stopping distance within 3 % (docs/scenarios.md, live tolerances)."""
+    from emulator.scenario.loader import load_scenario as load
+    from emulator.scenario.runner import run_offline
+
+    files = [REPO / "scenarios" / "stop_wet_unloaded_abs.yaml", REPO / "scenarios" / "electronic_apply.yaml"]
+    port = random.randint(40000, 59999)
+    cmd = [sys.executable, "-m", "emulator", "scenario", *map(str, files), "--live", "--interface",
+           "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}", "--out", str(tmp_path),
+           "--no-plot"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    live = {line.split()[1]: line.split()[2:4] for line in proc.stdout.splitlines()
+            if line.startswith(("PASS ", "FAIL "))}  # fmt: skip
+    for f in files:
+        for v in run_offline(load(f)).verdicts:
+            assert v.passed and v.name in live, v.name
+            if v.measured.endswith(" m"):
+                live_m, offline_m = float(live[v.name][0]), float(v.measured.split()[0])
+                assert live_m == pytest.approx(offline_m, rel=TOLERANCE), v.name
+    abs_line = next(line for line in proc.stdout.splitlines() if line.startswith("reference ABS: "))
+    assert int(abs_line.split(" wheel-frames dumped")[0].rsplit(" ", 1)[1]) > 0, abs_line

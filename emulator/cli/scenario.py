@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
@@ -50,6 +51,18 @@ BUS_OPTIONS = {"interface": "-i/--interface", "channel": "-c/--channel", "bitrat
                "timing": "--timing"}  # fmt: skip
 
 
+def _abs_runner(scn, args: argparse.Namespace, db):
+    """The reference ABS of a live ``abs: reference`` scenario: a process of its own, or a thread where
+    the bus does not cross processes (python-can virtual)."""
+    if scn.valves is None or not scn.valves.abs:
+        return None
+    from emulator.scenario.live import AbsProcess, AbsThread
+
+    if args.interface == "virtual":
+        return AbsThread(open_bus(args), db)
+    return AbsProcess(functools.partial(open_bus, args))
+
+
 def _do_scenario(args: argparse.Namespace) -> int:
     given = [flag for attr, flag in BUS_OPTIONS.items() if getattr(args, attr, None) not in (None, False)]
     if given and not args.live:
@@ -80,7 +93,8 @@ def _do_scenario(args: argparse.Namespace) -> int:
             bus = open_bus(args)
             try:
                 result = run_live(scn, bus, lambda: open_bus(args), db, external=args.demand == "external",
-                                  on_log=lambda line: print(line, flush=True))  # fmt: skip
+                                  on_log=lambda line: print(line, flush=True),
+                                  abs_runner=_abs_runner(scn, args, db))  # fmt: skip
             finally:
                 bus.shutdown()
         else:
