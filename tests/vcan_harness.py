@@ -24,7 +24,7 @@ from pathlib import Path
 import can
 
 from emulator.bus import dbc, j1939
-from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender
 from emulator.faults.catalogue import CATALOGUE
 from emulator.pipeline import control
 
@@ -51,6 +51,20 @@ RELEASED_KPA = 10.0
 #: The fault one EMULATOR_CONTROL frame injects at the end of run A (a reservoir sensor, so that the
 #: chamber checks are untouched): the Z3 sensor stuck at this value [kPa].
 CONTROL_FAULT = {"sensor": "pz3", "value": 123.4}
+#: Run C, the loop closed on vcan0: the unloaded truck on a wet road from this speed, the reference ABS
+#: as a client of its own, a full pedal from ABS_FRAMES cansend frames (held by the demand timeout).
+ABS_VEHICLE = ("--vehicle", "truck-4x2-unloaded", "--road", "wet", "--v0-kmh", "60")
+ABS_FRAMES = 20
+#: The compute lead of run C [us] (emulator run --compute-lead-us).
+LEAD_US = 3000
+#: Run C's demand timeout [ms]: the ABS_FRAMES hold the pedal through the stop, in a guest as here.
+ABS_DEMAND_TIMEOUT_MS = 5000
+#: Then the timeout case: VALVE_COMMANDS frames (every wheel dumped) sent by cansend beside the pedal,
+#: and silence: the commands time out first (after this [ms]), the pedal brakes again.
+COMMAND_TIMEOUT_MS = {"native": 100, "vm": 2500}
+DUMP_FRAMES = 20
+#: Braking again on the pedal alone, after the fallback: every chamber above this [kPa gauge].
+REAPPLIED_KPA = 300.0
 
 
 @dataclass(frozen=True)
@@ -134,6 +148,14 @@ def prepare(out: Path, place: Place) -> None:
     }
     for name, frames in phases.items():
         (out / name).write_text("\n".join(frames) + "\n")
+    (out / "abs_apply.txt").write_text("\n".join(demand_frames(sender, 100.0, ABS_FRAMES)) + "\n")
+    commands = CommandSender(db)
+    both = []
+    for demand in demand_frames(sender, 100.0, DUMP_FRAMES):
+        m = commands.valves((5, 5, 5, 5))  # dump (B + E) at every wheel
+        both += [demand, f"{m.arbitration_id:08X}#{bytes(m.data).hex().upper()}"]
+    (out / "dump_then_silence.txt").write_text("\n".join(both) + "\n")
+    valves_id = j1939.with_source(dbc.message(db, "VALVE_COMMANDS").frame_id, TESTER_SOURCE_ADDRESS)
     fault = control.encode(db, control.INJECT, 0, CATALOGUE["sensor_stuck"], CONTROL_FAULT)
     (out / "control.txt").write_text(f"{fault.arbitration_id:08X}#{bytes(fault.data).hex().upper()}\n")
     demand_id = j1939.with_source(dbc.message(db, "BRAKE_DEMAND").frame_id, TESTER_SOURCE_ADDRESS)
@@ -155,6 +177,14 @@ def prepare(out: Path, place: Place) -> None:
         "fault_value": CONTROL_FAULT["value"],
         "demand_id": f"{demand_id:08X}",
         "control_id": f"{fault.arbitration_id:08X}",
+        "valves_id": f"{valves_id:08X}",
+        "abs_vehicle": list(ABS_VEHICLE),
+        "abs_frames": ABS_FRAMES,
+        "dump_frames": DUMP_FRAMES,
+        "lead_us": LEAD_US,
+        "command_timeout_ms": COMMAND_TIMEOUT_MS[place.kind],
+        "abs_demand_timeout_ms": ABS_DEMAND_TIMEOUT_MS,
+        "reapplied_kpa": REAPPLIED_KPA,
     }
     (out / "config.json").write_text(json.dumps(config, indent=1) + "\n")
 

@@ -20,6 +20,14 @@ DROPCOUNT line for any frame the capture lost: the session refuses those),
 and ``candump -L | python -m cantools decode`` decodes it live.
 Run B: a fresh emulator; the BRAKE_DEMAND frames of run A replayed with
 ``canplayer -I``; the run ends once the timeout's release shows.
+Run C: the loop closed on vcan0. The emulator with a vehicle coasting, and
+``emulator abs-reference`` as a process of its own, answering every
+WHEEL_SPEEDS frame with VALVE_COMMANDS; a full pedal by cansend; the run
+goes on until EMULATOR_TRUTH reports the vehicle stopped, then the ABS is
+stopped and its commands time out. Then VALVE_COMMANDS frames by cansend
+(every wheel dumped) beside the pedal, and silence: once the commands time
+out (before the demand), the pedal brakes again, the pneumatic backup. A
+second ``candump | cantools decode`` pipe decodes the new messages.
 
 Captures are written to the machine's own /tmp (not a guest's shared folder, which
 is slow to write) and copied to OUT at the end, whatever happens.
@@ -59,6 +67,8 @@ RCVBUF = "8388608"
 CHAMBERS = ("PressureFL", "PressureFR", "PressureRL", "PressureRR")
 DEMAND_ID = int(CONFIG["demand_id"], 16)
 CONTROL_ID = int(CONFIG["control_id"], 16)
+VALVES_ID = int(CONFIG["valves_id"], 16)
+TIMED_OUT, VALID = int(DemandState.TIMED_OUT), int(DemandState.VALID)
 
 
 def note(text: str) -> None:
@@ -181,6 +191,49 @@ def fault_reported(value: float):
     return done
 
 
+def stopped_after(nth_demand: int):
+    """After the nth demand frame: EMULATOR_TRUTH says the vehicle stands."""
+
+    def done(c: Capture) -> bool:
+        i = c.index_of(DEMAND_ID, nth_demand)
+        return i is not None and any(
+            n == "EMULATOR_TRUTH" and s["Stopped"] == 1 for _, n, s in c.frames[i + 1 :]
+        )
+
+    return done
+
+
+def commands_timed_out(after: int):
+    """A status after capture position ``after`` with the valve commands timed out, no wheel electronic."""
+
+    def done(c: Capture) -> bool:
+        return any(n == "EMULATOR_STATUS" and s["ValveCommandState"] == TIMED_OUT and s["ElectronicFL"] == 0
+                   for _, n, s in c.frames[after + 1 :])  # fmt: skip
+
+    return done
+
+
+def fallback_after(nth_valves: int, reapplied_kpa: float):
+    """After the nth VALVE_COMMANDS frame: the commands timed out while the demand is valid, and then
+    every chamber above ``reapplied_kpa`` for SETTLE_FRAMES frames."""
+
+    def done(c: Capture) -> bool:
+        i = c.index_of(VALVES_ID, nth_valves)
+        if i is None:
+            return False
+        later = c.frames[i + 1 :]
+        t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS"
+                  and s["ValveCommandState"] == TIMED_OUT and s["DemandState"] == VALID), None)  # fmt: skip
+        if t is None:
+            return False
+        chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
+        return len(chambers) >= SETTLE_FRAMES and all(
+            s[k] > reapplied_kpa for s in chambers[-5:] for k in CHAMBERS
+        )
+
+    return done
+
+
 def emulator_sending(c: Capture) -> bool:
     return len(c.named("CHAMBER_PRESSURES")) > 0
 
@@ -200,11 +253,11 @@ class Session:
         self.procs.append(proc)
         return proc
 
-    def start_emulator(self, run: str, capture: Capture) -> subprocess.Popen:
+    def start_emulator(self, run: str, capture: Capture, *extra: str) -> subprocess.Popen:
         log = self.file(OUT / f"{run}_emulator.txt")
         cmd = [PYTHON, "-m", "emulator", "run", "--interface", "socketcan", "--channel", "vcan0",
                "--allow-control", "--timeout-ms", str(CONFIG["timeout_ms"]),
-               "--timeout-policy", "release"]  # fmt: skip
+               "--timeout-policy", "release", *extra]  # fmt: skip
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
         self.procs.append(proc)
         wait(f"run {run}: the emulator's first frame", capture, emulator_sending, proc)
@@ -230,16 +283,21 @@ class Session:
         proc.terminate()
         proc.wait(timeout=STEP_LIMIT_S)
 
-    def run_a(self) -> None:
-        capture = Capture(self.work / "a_all.log")
-        dump = self.candump("a_all.log")
-        decoded = self.file(self.work / "a_decoded.txt")
+    def decode_pipe(self, name: str) -> subprocess.Popen:
+        """``candump -L -n N vcan0 | python -m cantools decode``, into ``name``; returns the decoder."""
+        decoded = self.file(self.work / name)
         piped = subprocess.Popen(["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), "vcan0"],
                                  stdout=subprocess.PIPE)  # fmt: skip
         decoder = subprocess.Popen([PYTHON, "-m", "cantools", "decode", "--single-line", CONFIG["dbc"]],
                                    stdin=piped.stdout, stdout=decoded)  # fmt: skip
         piped.stdout.close()
         self.procs += [piped, decoder]
+        return decoder
+
+    def run_a(self) -> None:
+        capture = Capture(self.work / "a_all.log")
+        dump = self.candump("a_all.log")
+        decoder = self.decode_pipe("a_decoded.txt")
         time.sleep(0.5)  # candump's sockets bound (the emulator's start takes seconds more)
         emu = self.start_emulator("a", capture)
         n = CONFIG["phase_frames"]
@@ -286,6 +344,41 @@ class Session:
             raise Failed(f"candump lost frames: {capture.drops[0]}")
         note(f"run B: {len(capture.frames)} frames captured")
 
+    def run_c(self) -> None:
+        capture = Capture(self.work / "c_all.log")
+        dump = self.candump("c_all.log")
+        time.sleep(0.5)
+        closed_loop = ["--compute-lead-us", str(CONFIG["lead_us"]),
+                       "--timeout-ms", str(CONFIG["abs_demand_timeout_ms"]),
+                       "--command-timeout-ms", str(CONFIG["command_timeout_ms"])]  # fmt: skip
+        emu = self.start_emulator("c", capture, *CONFIG["abs_vehicle"], *closed_loop)
+        abs_log = self.file(OUT / "c_abs.txt")
+        cmd = [PYTHON, "-m", "emulator", "abs-reference", "--interface", "socketcan", "--channel", "vcan0"]
+        client = subprocess.Popen(cmd, stdout=abs_log, stderr=subprocess.STDOUT)
+        self.procs.append(client)
+        wait("run C: the ABS answering", capture, lambda c: len(c.named("VALVE_COMMANDS")) >= 10, emu)
+        decoder = self.decode_pipe("c_decoded.txt")  # with the ABS's commands on the bus
+        self.send("abs_apply.txt")
+        wait("run C: stopped with the ABS", capture, stopped_after(CONFIG["abs_frames"]), emu)
+        self.stop(client, "the reference ABS")
+        capture.read()
+        wait("run C: the ABS's commands timed out", capture, commands_timed_out(len(capture.frames) - 1), emu)
+        from_abs = len(capture.named("VALVE_COMMANDS"))
+        note(f"run C: {from_abs} VALVE_COMMANDS frames from the ABS")
+        self.send("dump_then_silence.txt")
+        fallback = fallback_after(from_abs + CONFIG["dump_frames"], CONFIG["reapplied_kpa"])
+        wait("run C: the pneumatic fallback", capture, fallback, emu)
+        self.stop(emu, "the emulator of run C")
+        rc = decoder.wait(timeout=STEP_LIMIT_S)
+        if rc != 0:
+            raise Failed(f"candump | cantools decode (run C) exited with status {rc}")
+        self.end_capture(dump)
+        capture.read()
+        if capture.drops:
+            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        (OUT / "c_from_abs.txt").write_text(f"{from_abs}\n")
+        note(f"run C: {len(capture.frames)} frames captured")
+
     def close(self) -> None:
         for proc in self.procs:
             if proc.poll() is None:
@@ -310,6 +403,7 @@ def main() -> int:
         vcan0_up()
         session.run_a()
         session.run_b()
+        session.run_c()
     except (Failed, subprocess.SubprocessError, OSError) as exc:
         note(f"FAILED: {exc}")
         print(f"vcan session failed: {exc}", file=sys.stderr)
