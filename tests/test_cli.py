@@ -35,6 +35,10 @@ def test_simulate_writes_the_csv_and_the_plot(tmp_path, capsys):
     assert np.array_equal(data[:, 0], np.round(np.arange(351) * 0.01, 9))
     col = {name: data[:, i] for i, name in enumerate(header)}
     assert col["yh_mm"][15] == pytest.approx(20.0) and col["yh_mm"][12] == pytest.approx(8.0)
+    # the pedal beside the plunger it moves: 100 % is yh_full (20 mm)
+    assert header.index("pedal_pct") == header.index("yh_mm") + 1
+    assert np.allclose(col["pedal_pct"], col["yh_mm"] / 20.0 * 100.0, atol=1e-6)
+    assert col["pedal_pct"][15] == pytest.approx(100.0) and col["pedal_pct"][12] == pytest.approx(40.0)
     assert col["pk1_kpa"][0] == 0.0 and col["pz1_kpa"][0] == pytest.approx(800.0)
     assert col["pk1_kpa"].max() > 700 and col["pk3_kpa"].max() > 700
     assert col["pk1_kpa"][-1] < 5 and col["pk3_kpa"][-1] < 5

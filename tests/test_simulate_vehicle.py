@@ -34,7 +34,7 @@ def test_a_stop_prints_the_distance_and_mfdd_the_csv_shows(tmp_path):
     r = _simulate("--pedal", FULL, "--duration", "8", "--v0-kmh", "80", "--csv", str(out))
     assert r.returncode == 0, r.stderr
     header = out.read_text().splitlines()[0].split(",")
-    assert header == csv_trace.columns(vehicle=True)
+    assert header == csv_trace.columns(vehicle=True, pedal=True)
     data = _read(out)
     v, x, t = data["v_kmh"] / 3.6, data["x_m"], data["t_s"]
     stopped = np.flatnonzero(v <= 0)[0]
@@ -51,7 +51,7 @@ def test_a_stop_prints_the_distance_and_mfdd_the_csv_shows(tmp_path):
 def test_without_vehicle_options_the_csv_is_the_brakes_alone(tmp_path):
     out = tmp_path / "brake.csv"
     assert _simulate("--pedal", FULL, "--duration", "0.5", "--csv", str(out)).returncode == 0
-    assert out.read_text().splitlines()[0].split(",") == csv_trace.columns()
+    assert out.read_text().splitlines()[0].split(",") == csv_trace.columns(pedal=True)
 
 
 def test_a_pressure_demand_moves_only_its_wheel(tmp_path):

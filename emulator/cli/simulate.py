@@ -113,7 +113,9 @@ def _do_simulate(args: argparse.Namespace) -> int:
     stop_rows: list[Trace] = []
     with contextlib.ExitStack() as stack:
         out = (
-            stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None)) if args.csv else None
+            stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None, yh_full_m=yh_full))
+            if args.csv
+            else None
         )
         bar = stack.enter_context(tqdm(total=n_frames, unit="frame", delay=1.0, desc="simulate", leave=False))
         for chunk in chunks:

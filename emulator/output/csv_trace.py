@@ -14,6 +14,7 @@ from typing import IO
 
 import numpy as np
 
+from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
 from emulator.model.observables import valve_displacements_rows
 from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, S
@@ -30,10 +31,11 @@ DECIMALS = fixed_point.DECIMALS
 LINE_END = "\r\n"
 
 
-def columns(vehicle: bool = False) -> list[str]:
-    """``t_s``, every pressure state ``<state>_kpa`` (gauge), ``x1_mm``..``x4_mm``, valve pistons, input;
-    with the ``vehicle``: its speed, distance and acceleration, then per wheel (fl, fr, rl, rr) its
-    speed, slip, friction, brake torque and the modulator's command bits (1 B, 2 I, 4 E)."""
+def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
+    """``t_s``, every pressure state ``<state>_kpa`` (gauge), ``x1_mm``..``x4_mm``, valve pistons, input
+    (``yh_mm``, and with ``pedal`` the pedal ``pedal_pct`` beside it); with the ``vehicle``: its speed,
+    distance and acceleration, then per wheel (fl, fr, rl, rr) its speed, slip, friction, brake torque
+    and the modulator's command bits (1 B, 2 I, 4 E)."""
     out = [
         "t_s",
         *(f"{s.name}_kpa" for s in PRESSURES),
@@ -41,6 +43,7 @@ def columns(vehicle: bool = False) -> list[str]:
         "y1_mm",
         "y2_mm",
         "yh_mm",
+        *(["pedal_pct"] if pedal else []),
         "yr_mm",
     ]
     if vehicle:
@@ -50,15 +53,19 @@ def columns(vehicle: bool = False) -> list[str]:
     return out
 
 
-def table(trace: Trace, vehicle: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The times and the other columns of ``trace``'s rows, in the units of :func:`columns`."""
+def table(
+    trace: Trace, vehicle: bool = False, yh_full_m: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The times and the other columns of ``trace``'s rows, in the units of :func:`columns` (the pedal
+    with ``yh_full_m``, the plunger travel of 100 % [m])."""
     c = trace.coefficients
     y = trace.y
     valves = valve_displacements_rows(y, trace.yh_m, c) * 1e3  # y1, y2, yr [mm]
     parts = [
         (y[:, [int(s) for s in PRESSURES]] - c[K.PA]) / 1e3,
         y[:, [int(s) for s in STROKES]] * 1e3,
-        valves[:, 0], valves[:, 1], trace.yh_m * 1e3, valves[:, 2],
+        valves[:, 0], valves[:, 1], trace.yh_m * 1e3,
+        *([trace.yh_m * (PEDAL_FULL_PCT / yh_full_m)] if yh_full_m is not None else []), valves[:, 2],
     ]  # fmt: skip
     if vehicle:
         truth = truth_rows(np.ascontiguousarray(y), c)
@@ -79,20 +86,22 @@ def table(trace: Trace, vehicle: bool = False) -> tuple[np.ndarray, np.ndarray]:
 class CsvTrace:
     """``with CsvTrace(path) as csv: csv.write(chunk)`` for each chunk of a trace, in order."""
 
-    def __init__(self, path: str | Path, vehicle: bool = False) -> None:
+    def __init__(self, path: str | Path, vehicle: bool = False, yh_full_m: float | None = None) -> None:
         self.path = Path(path)
         self.vehicle = vehicle
+        #: The plunger travel of 100 % pedal [m]: with it, ``pedal_pct`` beside ``yh_mm``.
+        self.yh_full_m = yh_full_m
         self.rows = 0
         self._ctx = atomic_write(self.path, newline="")
         self._f: IO | None = None
 
     def __enter__(self) -> CsvTrace:
         self._f = self._ctx.__enter__()
-        self._f.write(",".join(columns(self.vehicle)) + LINE_END)
+        self._f.write(",".join(columns(self.vehicle, self.yh_full_m is not None)) + LINE_END)
         return self
 
     def write(self, trace: Trace) -> None:
-        t, values = table(trace, self.vehicle)
+        t, values = table(trace, self.vehicle, self.yh_full_m)
         times = [f"{x:g}" for x in t.tolist()]
         if self.vehicle:  # the command bits as integers, after the fixed-point columns
             text = fixed_point.text(times, values[:, :-4], ",", LINE_END)
