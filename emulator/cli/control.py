@@ -16,7 +16,8 @@ from emulator.pipeline import control
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "control",
-        help="print the EMULATOR_CONTROL frame that injects or clears a fault (cansend syntax)",
+        help="print the EMULATOR_CONTROL frame that injects or clears a fault, or restarts the vehicle "
+        "(cansend syntax)",
         description="Prints one cansend frame for a running `emulator run --allow-control`, e.g. "
         "`cansend vcan0 $(emulator control inject leak at=pk1 diameter_mm=2)`. See `emulator faults` "
         "for the kinds and their parameters.",
