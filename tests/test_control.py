@@ -125,6 +125,9 @@ def test_encode_refuses_what_the_ecu_would_refuse():
     (["inject"], "error: inject needs a fault kind: emulator control inject KIND"),
     (["inject", "leak", "at=pk1"], "error: leak needs diameter_mm"),
     (["inject", "leak", "at=pk1", "diameter_mm=200"], "error: diameter_mm: 200: expected a number"),
+    (["restart", "--v0-kmh", "300"], "error: restart at 300 km/h: expected 0 to 250 km/h"),
+    (["restart", "--v0-kmh", "80", "--slot", "2"], "error: restart takes no --slot"),
+    (["clear", "--v0-kmh", "80"], "error: --v0-kmh is for restart, not clear"),
 ])  # fmt: skip
 def test_the_control_command_says_what_is_wrong(capsys, args, message):
     from emulator.cli.main import main

@@ -60,6 +60,8 @@ def _do_control(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot, or --v0-kmh)")
     if args.v0_kmh and command != control.RESTART:
         raise ValueError(f"--v0-kmh is for restart, not {args.action}")
+    if command == control.RESTART and args.slot:
+        raise ValueError("restart takes no --slot (it injects no fault)")
     try:
         msg = control.encode(
             dbc.load(),

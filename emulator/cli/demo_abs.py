@@ -24,6 +24,7 @@ from emulator.cli.demo import buses, candump
 from emulator.cli.run import ecu_from_namespace
 from emulator.output.buslog import BusLog
 from emulator.runner.realtime import RealTimeLoop
+from emulator.testers.abs import BACKUP, DUMP, HOLD, INLET, PASS
 from emulator.testers.abs_client import AbsClient
 
 #: The demo's stop, unless the vehicle options say otherwise: the unloaded truck, whose rear axle locks
@@ -37,7 +38,7 @@ LEAD_US = 3000
 TRACE_EVERY_S = 0.25
 #: The threads share the GIL: switch often, so that the ABS answers within the frame.
 SWITCH_INTERVAL_S = 0.0005
-VALVE_NAMES = {0: "pass", 1: "hold", 3: "apply", 5: "dump"}
+VALVE_NAMES = {PASS: "pass", HOLD: "hold", BACKUP | INLET: "apply", DUMP: "dump"}
 
 
 def run_abs_demo(args: argparse.Namespace) -> int:
