@@ -130,6 +130,22 @@ def test_wet_unloaded_with_the_reference_abs_no_wheel_locks_and_it_stops_no_long
     assert _stop(with_abs).distance_m <= _stop(locked).distance_m
 
 
+@pytest.mark.parametrize("v0_kmh", [77.5, 78.25, 79.0])
+def test_the_abs_stop_scales_with_the_speed_squared_from_any_start(v0_kmh):
+    """Wet, unloaded, with the ABS, from speeds a little apart: each stop is about (v0/80)^2 of the one
+    from 80 km/h, and shorter than the locked one. From 78.25 km/h the ABS's speed estimate once ran away
+    above the vehicle (a slope learned from a recovery that fell short of the vehicle's speed), held
+    every brake for the rest of the stop and took 60.3 m, longer than locked."""
+    wet = vp.road("wet")
+    unloaded = vp.load_vehicle("truck-4x2-unloaded")
+    ref = _stop(_run(VehicleSetup(unloaded, wet, v0_kmh=80.0), APPLY, 20.0, abs_=True)).distance_m
+    setup = VehicleSetup(unloaded, wet, v0_kmh=v0_kmh)
+    stop = _stop(_run(setup, APPLY, 20.0, abs_=True)).distance_m
+    locked = _stop(_run(setup, APPLY, 20.0)).distance_m
+    assert stop < locked
+    assert stop == pytest.approx(ref * (v0_kmh / 80.0) ** 2, rel=0.05)
+
+
 def test_on_ice_with_abs_the_stop_takes_v0_over_the_peak_friction():
     setup = VehicleSetup(road=vp.road("ice"), v0_kmh=40.0)
     trace = _run(setup, APPLY, 60.0, abs_=True)

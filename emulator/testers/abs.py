@@ -23,6 +23,11 @@ Per wheel, each frame:
   a sensor dropout reads 0 at once) is taken as a failed sensor: that wheel
   passes (no ABS on it) for the rest of the stop, and is left out of the
   speed estimate;
+- every wheel held or dumped for longer than ``stale_s``: the estimate has
+  run away above the vehicle (a slope learned from a recovery that never
+  reached the vehicle's speed reads every wheel as slipping, and the brakes
+  stay held). It is put back on the fastest wheel, falling at
+  ``max_decel_mps2`` until the next recovery teaches a slope again;
 - every wheel reading 0 for ``rest_s``: the vehicle stands, the stop is over;
   the controller starts afresh (the next stop, after a restart, is a new one).
 """
@@ -56,6 +61,7 @@ class AbsSettings:
     learn_after_s: float = 0.05  # an extrapolation shorter than this teaches nothing [s]
     implausible_mps2: float = 300.0  # a reading falling faster is a failed sensor [m/s^2]
     rest_s: float = 1.0  # every wheel at 0 for this long: the stop is over [s]
+    stale_s: float = 0.3  # every wheel held or dumped for longer: the estimate is too high [s]
 
 
 @dataclass
@@ -74,12 +80,14 @@ class ReferenceAbs:
     frames: int = 0
     #: Frames in a row with every wheel reading 0.
     standing: int = 0
+    #: Frames in a row with every wheel held or dumped.
+    held: int = 0
 
     def reset(self) -> None:
         """Forget the stop: the estimate, the learned slope, the failed sensors."""
         self.v_ref_mps = self.last_mps = self.decel_mps2 = None
         self.failed = [False] * 4
-        self.anchor, self.frames, self.standing = (0, 0.0), 0, 0
+        self.anchor, self.frames, self.standing, self.held = (0, 0.0), 0, 0, 0
 
     def step(self, wheel_kmh: tuple[float, ...]) -> tuple[int, int, int, int]:
         """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h]."""
@@ -99,6 +107,9 @@ class ReferenceAbs:
         if self.v_ref_mps is None or self.decel_mps2 is None:
             self.v_ref_mps, self.decel_mps2 = fastest, s.max_decel_mps2
             self.anchor = (self.frames, fastest)
+        if self.held * self.frame_s > s.stale_s:  # the estimate ran away: back onto the wheels
+            self.v_ref_mps, self.decel_mps2, self.held = fastest, s.max_decel_mps2, 0
+            self.anchor = (self.frames, fastest)
         falling = self.v_ref_mps - self.decel_mps2 * self.frame_s
         if fastest >= falling:  # a wheel holds the estimate up
             span_s = (self.frames - self.anchor[0]) * self.frame_s
@@ -112,6 +123,7 @@ class ReferenceAbs:
             self.v_ref_mps = falling
         v = self.v_ref_mps
         if v < s.active_above_kmh * KMH:
+            self.held = 0
             return PASS, PASS, PASS, PASS
         out = []
         for i in range(4):
@@ -127,6 +139,8 @@ class ReferenceAbs:
                 out.append(HOLD)
             else:
                 out.append(PASS)
+        braked = [out[i] for i in range(4) if not self.failed[i]]
+        self.held = self.held + 1 if braked and all(c != PASS for c in braked) else 0
         return out[0], out[1], out[2], out[3]
 
 
