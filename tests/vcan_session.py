@@ -283,6 +283,18 @@ class Session:
         proc.terminate()
         proc.wait(timeout=STEP_LIMIT_S)
 
+    def finish(self, dump: subprocess.Popen, capture: Capture, decoder: subprocess.Popen | None,
+               run: str) -> None:  # fmt: skip
+        """The end of a run: its decode pipe done (if any), its capture ended and read, no frame lost."""
+        if decoder is not None:
+            rc = decoder.wait(timeout=STEP_LIMIT_S)
+            if rc != 0:
+                raise Failed(f"candump | cantools decode ({run}) exited with status {rc}")
+        self.end_capture(dump)
+        capture.read()
+        if capture.drops:
+            raise Failed(f"candump lost frames: {capture.drops[0]}")
+
     def decode_pipe(self, name: str) -> subprocess.Popen:
         """``candump -L -n N vcan0 | python -m cantools decode``, into ``name``; returns the decoder."""
         decoded = self.file(self.work / name)
@@ -314,13 +326,7 @@ class Session:
         wait("run A: the injected fault reported", capture, fault_reported(CONFIG["fault_value"]), emu)
         self.stop(emu, "the emulator of run A")
         note("run A stopped")
-        rc = decoder.wait(timeout=STEP_LIMIT_S)
-        if rc != 0:
-            raise Failed(f"candump | cantools decode exited with status {rc}")
-        self.end_capture(dump)
-        capture.read()
-        if capture.drops:
-            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        self.finish(dump, capture, decoder, "run A")
         # The demand frames of run A, for canplayer: the capture's lines with the demand identifier.
         demand = [line for line in (self.work / "a_all.log").read_text().splitlines()
                   if f" {DEMAND_ID:08X}#" in line]  # fmt: skip
@@ -338,10 +344,7 @@ class Session:
         n = 3 * CONFIG["phase_frames"]
         wait("run B: timeout and release", capture, timed_out_and_released(n, CONFIG["released_kpa"]), emu)
         self.stop(emu, "the emulator of run B")
-        self.end_capture(dump)
-        capture.read()
-        if capture.drops:
-            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        self.finish(dump, capture, None, "run B")
         note(f"run B: {len(capture.frames)} frames captured")
 
     def run_c(self) -> None:
@@ -369,13 +372,7 @@ class Session:
         fallback = fallback_after(from_abs + CONFIG["dump_frames"], CONFIG["reapplied_kpa"])
         wait("run C: the pneumatic fallback", capture, fallback, emu)
         self.stop(emu, "the emulator of run C")
-        rc = decoder.wait(timeout=STEP_LIMIT_S)
-        if rc != 0:
-            raise Failed(f"candump | cantools decode (run C) exited with status {rc}")
-        self.end_capture(dump)
-        capture.read()
-        if capture.drops:
-            raise Failed(f"candump lost frames: {capture.drops[0]}")
+        self.finish(dump, capture, decoder, "run C")
         (OUT / "c_from_abs.txt").write_text(f"{from_abs}\n")
         note(f"run C: {len(capture.frames)} frames captured")
 

@@ -6,6 +6,7 @@ import argparse
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import can
@@ -62,6 +63,18 @@ def buses(args: argparse.Namespace, n: int = 2) -> tuple[list[can.BusABC], str, 
             f"the embedded bus (python-can virtual; {why})", "virtual")  # fmt: skip
 
 
+def locked(logger: BusLog) -> tuple[Callable[[can.Message], None], threading.Lock]:
+    """``logger`` for frames from several threads (the loop's, the tester's), and its lock (hold it to
+    close the log)."""
+    lock = threading.Lock()
+
+    def log(msg: can.Message) -> None:
+        with lock:
+            logger(msg)
+
+    return log, lock
+
+
 def candump(msg: can.Message, channel: str, text: str) -> str:
     data = " ".join(f"{b:02X}" for b in msg.data)
     return f"  {channel}  {msg.arbitration_id:08X}   [{msg.dlc}]  {data}  ::  {text}"
@@ -82,12 +95,7 @@ def _do_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "demo.log"
     logger = BusLog(log_path, channel=label)
-    lock = threading.Lock()
-
-    def log(msg: can.Message) -> None:
-        with lock:
-            logger(msg)
-
+    log, lock = locked(logger)
     stop = threading.Event()
     loop = RealTimeLoop(ecu, ecu_bus, stop=stop, on_frame=log, spin_ns=0)  # threads share the GIL: no spin
     stats_box: dict = {}

@@ -20,7 +20,7 @@ import can
 from emulator.bus import dbc
 from emulator.bus.tester import WHEELS, DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
-from emulator.cli.demo import buses, candump
+from emulator.cli.demo import buses, candump, locked
 from emulator.cli.run import ecu_from_namespace
 from emulator.output.buslog import BusLog
 from emulator.runner.realtime import RealTimeLoop
@@ -60,12 +60,7 @@ def run_abs_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log_path, png = out / "demo_abs.log", out / "demo_abs.png"
     logger = BusLog(log_path, channel=label)
-    lock = threading.Lock()
-
-    def log(msg: can.Message) -> None:
-        with lock:
-            logger(msg)
-
+    log, lock = locked(logger)
     previous_switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     stop = threading.Event()
