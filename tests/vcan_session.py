@@ -23,8 +23,9 @@ Run B: a fresh emulator; the BRAKE_DEMAND frames of run A replayed with
 Run C: the loop closed on vcan0. The emulator with a vehicle coasting, and
 ``emulator abs-reference`` as a process of its own, answering every
 WHEEL_SPEEDS frame with VALVE_COMMANDS; a full pedal by cansend; the run
-goes on until EMULATOR_TRUTH reports the vehicle stopped, then the ABS is
-stopped and its commands time out. Then VALVE_COMMANDS frames by cansend
+goes on until EMULATOR_TRUTH reports the vehicle stopped and the ABS's
+``--trace`` shows it has seen the stop (a guest's ABS can run seconds
+behind), then the ABS is stopped and its commands time out. Then VALVE_COMMANDS frames by cansend
 (every wheel dumped) beside the pedal, and silence: once the commands time
 out (before the demand), the pedal brakes again, the pneumatic backup. A
 second ``candump | cantools decode`` pipe decodes the new messages.
@@ -203,6 +204,17 @@ def stopped_after(nth_demand: int):
     return done
 
 
+def abs_saw_the_stop(trace: Path):
+    """The ABS's ``--trace`` shows every wheel at 0 km/h: it has answered the frames of the stop."""
+
+    def done(_: Capture) -> bool:
+        lines = trace.read_text().splitlines() if trace.exists() else []
+        return any(line.lstrip().startswith("WHEEL_SPEEDS") and line.count(" 0.00 km/h") == 4
+                   for line in lines)  # fmt: skip
+
+    return done
+
+
 def commands_timed_out(after: int):
     """A status after capture position ``after`` with the valve commands timed out, no wheel electronic."""
 
@@ -356,13 +368,16 @@ class Session:
                        "--command-timeout-ms", str(CONFIG["command_timeout_ms"])]  # fmt: skip
         emu = self.start_emulator("c", capture, *CONFIG["abs_vehicle"], *closed_loop)
         abs_log = self.file(OUT / "c_abs.txt")
-        cmd = [PYTHON, "-m", "emulator", "abs-reference", "--interface", "socketcan", "--channel", "vcan0"]
+        cmd = [PYTHON, "-m", "emulator", "abs-reference", "--interface", "socketcan", "--channel", "vcan0",
+               "--trace"]  # fmt: skip
         client = subprocess.Popen(cmd, stdout=abs_log, stderr=subprocess.STDOUT)
         self.procs.append(client)
         wait("run C: the ABS answering", capture, lambda c: len(c.named("VALVE_COMMANDS")) >= 10, emu)
         decoder = self.decode_pipe("c_decoded.txt")  # with the ABS's commands on the bus
         self.send("abs_apply.txt")
         wait("run C: stopped with the ABS", capture, stopped_after(CONFIG["abs_frames"]), emu)
+        # A guest's ABS can run seconds behind the bus: stopped now, it would never have seen the stop.
+        wait("run C: the ABS saw the stop", capture, abs_saw_the_stop(OUT / "c_abs.txt"), emu)
         self.stop(client, "the reference ABS")
         capture.read()
         wait("run C: the ABS's commands timed out", capture, commands_timed_out(len(capture.frames) - 1), emu)

@@ -3,8 +3,10 @@
 It is the example of how an EBS talks to the emulator (README, "Closing the
 loop"), built on python-can and cantools alone:
 
-- it reads ``WHEEL_SPEEDS`` (10 ms) and checks each frame as a receiver
-  should: CRC-8/SAE-J1850 in byte 7, and the alive counter advancing by one;
+- it reads ``WHEEL_SPEEDS`` (10 ms), and only that: the client sets its bus's
+  receive filter to the message (any sender), so that on SocketCAN the kernel
+  drops the rest of the traffic before Python sees it. It checks each frame as
+  a receiver should: CRC-8/SAE-J1850 in byte 7, and the alive counter advancing by one;
   a frame that fails is not used (the last commands are sent again, so that
   the command stream stays alive);
 - it answers each frame at once with ``VALVE_COMMANDS`` (its own alive counter,
@@ -68,11 +70,17 @@ class AbsClient:
         m = dbc.message(self.db, WHEEL_SPEEDS)
         self._message = m
         self._key = j1939.pgn_key(m.frame_id)
+        self.bus.set_filters(self.receive_filters())
         self._signals = tuple(f"WheelSpeed{w}" for w in WHEELS)
         self.abs = ReferenceAbs(dbc.frame_ms(self.db) / 1e3, self.settings)
         self.sender = CommandSender(self.db, self.source_address)
         self.commands: tuple[int, int, int, int] = (0, 0, 0, 0)
         self._last_counter: int | None = None
+
+    def receive_filters(self) -> list[can.typechecking.CanFilter]:
+        """The bus filter passing ``WHEEL_SPEEDS`` from any source address and at any priority."""
+        key_bits = j1939.pgn_key(~0) << 8  # data page, PF and PS: the bits pgn_key compares
+        return [{"can_id": self._message.frame_id & key_bits, "can_mask": key_bits, "extended": True}]
 
     def answer(self, msg: can.Message) -> can.Message | None:
         """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame)."""
