@@ -75,3 +75,85 @@ def test_external_demand_from_another_process(tmp_path):
         bus.shutdown()
     assert proc.returncode == 0, out + err
     assert "3 of 3 verdicts passed" in out
+
+
+FIRST_DEMAND = """\
+name: clock-at-first-demand
+description: the scenario's clock starts at the EBS's first valid demand, which comes late
+duration_s: 2.0
+demand: {source: external}
+faults:
+  - {id: offset, kind: sensor_offset, sensor: pk3, offset: 50, start: 1.0}
+expect:
+  - {id: pedal-from-0, kind: within, signal: pedal_pct, min: 59.9, max: 60.1, during: [0.0, 2.0]}
+  - {id: at-rest-at-0, kind: within, signal: pk1_kpa, max: 1, at: 0.0}
+  - {id: no-fault-before-1, kind: within, signal: active_faults, equals: 0, during: [0.0, 0.99]}
+  - {id: fault-from-1, kind: within, signal: active_faults, equals: 1, during: [1.0, 2.0]}
+"""
+
+
+def test_the_clock_starts_at_the_first_valid_demand_of_a_late_ebs(tmp_path):
+    """The EBS starts braking only once it has seen LATE_FRAMES of the ECU's frames: the scenario's
+    t = 0 is that demand's frame, so the pedal is on from row 0 and the fault's window moved with it."""
+    late_frames = 150
+    path = tmp_path / "first.yaml"
+    path.write_text(FIRST_DEMAND)
+    port = random.randint(40000, 59999)
+    cmd = _scenario_cmd(port, str(path), "--demand", "external", "--clock", "first-demand", "--out",
+                        str(tmp_path))  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+    db = dbc.load()
+    sender, pressures = DemandSender(db), dbc.message(db, "CHAMBER_PRESSURES").frame_id
+    stop = threading.Event()
+    seen = [0]
+
+    def ebs() -> None:
+        while not stop.is_set() and seen[0] < late_frames:
+            msg = bus.recv(timeout=0.1)
+            seen[0] += msg is not None and msg.arbitration_id == pressures
+        while not stop.wait(0.01):
+            bus.send(sender.frame(60.0))
+
+    thread = threading.Thread(target=ebs, daemon=True)
+    thread.start()
+    try:
+        out, err = proc.communicate(timeout=120)
+    finally:
+        stop.set()
+        thread.join()
+        bus.shutdown()
+    assert seen[0] == late_frames, "the EBS never saw the ECU run before it braked"
+    assert proc.returncode == 0, out + err
+    assert "4 of 4 verdicts passed" in out
+    frames = list(can.CanutilsLogReader(tmp_path / "clock-at-first-demand.log"))
+    times = [m.timestamp for m in frames]
+    assert min(times) == 0.0 and max(times) <= 2.0 + 1e-9
+    first_demand = next(m for m in frames if m.arbitration_id == sender.frame(0.0).arbitration_id)
+    assert first_demand.timestamp == 0.0
+
+
+def test_the_first_demand_clock_gives_up_with_one_line_when_no_demand_comes(tmp_path):
+    path = tmp_path / "first.yaml"
+    path.write_text(FIRST_DEMAND)
+    port = random.randint(40000, 59999)
+    cmd = _scenario_cmd(port, str(path), "--demand", "external", "--clock", "first-demand", "--start-timeout",
+                        "0.5", "--out", str(tmp_path))  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "no valid BRAKE_DEMAND within 0.5 s: nothing was judged" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "clock-at-first-demand.csv").exists()
+
+
+def test_the_first_demand_clock_is_refused_where_nothing_external_starts_it(tmp_path):
+    bundled = str(REPO / "scenarios" / "silent_ecu.yaml")
+    cmd = [sys.executable, "-m", "emulator", "scenario", bundled, "--clock", "first-demand"]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
+    assert result.returncode == 2
+    assert "--clock first-demand needs --live" in result.stderr
+    port = random.randint(40000, 59999)
+    result = subprocess.run(_scenario_cmd(port, bundled, "--clock", "first-demand"), capture_output=True,
+                            text=True, timeout=60, cwd=REPO)  # fmt: skip
+    assert result.returncode == 2
+    assert "silent_ecu.yaml sends its own demand" in result.stderr

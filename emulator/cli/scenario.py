@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import functools
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from tqdm import tqdm
@@ -13,6 +15,7 @@ from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, open_bus
 from emulator.scenario import report
 from emulator.scenario.document import ScenarioError
+from emulator.scenario.live import START_TIMEOUT_S
 from emulator.scenario.loader import load_scenario
 from emulator.scenario.runner import Result, run_offline
 from emulator.scenario.timeline import FRAME_S
@@ -34,6 +37,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--junit", metavar="PATH", help="write a JUnit XML report (one testcase per expectation)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plots (faster)")
+    p.add_argument("--no-csv", action="store_true", help="skip the trace CSVs (a soak run's can be GBs)")
+    p.add_argument("--no-log", action="store_true", help="skip the candump logs of the bus")
     p.add_argument("--live", action="store_true", help="run in real time on the bus given by the bus options")
     p.add_argument(
         "--demand",
@@ -41,6 +46,16 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         default="scenario",
         help="live: the scenario sends BRAKE_DEMAND (default) or the EBS under test does (external)",
     )
+    p.add_argument(
+        "--clock",
+        choices=("start", "first-demand"),
+        default="start",
+        help="live, external demand: the scenario's t = 0 is the start (default) or the first BRAKE_DEMAND "
+        "the ECU takes into use (first-demand; the ECU runs and sends meanwhile, the vehicle held at v0)",
+    )
+    p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S, metavar="S",
+                   help="with --clock first-demand: give up after S s without a valid demand "
+                   "(default %(default)g; exit 2)")  # fmt: skip
     add_bus_arguments(p)
     p.set_defaults(func=_do_scenario)
 
@@ -63,6 +78,31 @@ def _abs_runner(scn, args: argparse.Namespace, db):
     return AbsProcess(functools.partial(open_bus, args))
 
 
+def _check_disk(scenarios, db, out: Path, args: argparse.Namespace) -> None:
+    """Refuse, before anything runs, a run whose recording or outputs would not fit on the disk."""
+    temp = Path(tempfile.gettempdir())
+    for scn in scenarios:
+        spill, files = report.disk_needed(scn.duration_s, db, FRAME_S, trace=not args.no_csv,
+                                          log=not args.no_log)  # fmt: skip
+        for need, folder, what, hint in (
+            (spill, temp, "records", "a shorter duration_s, or TMPDIR on a larger disk"),
+            (files, _existing(out), "writes", "--no-csv and --no-log, or --out on a larger disk"),
+        ):
+            free = shutil.disk_usage(folder).free
+            if need > free:
+                gb, free_gb = need / 1e9, free / 1e9
+                raise ValueError(f"{scn.file}: duration_s {scn.duration_s:g} {what} about {gb:.1f} GB in "
+                                 f"{folder}, which has {free_gb:.1f} GB free: {hint}")  # fmt: skip
+
+
+def _existing(path: Path) -> Path:
+    """``path`` or its nearest existing parent (the output folder is made later)."""
+    path = path.resolve()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
 def _do_scenario(args: argparse.Namespace) -> int:
     given = [flag for attr, flag in BUS_OPTIONS.items() if getattr(args, attr, None) not in (None, False)]
     if given and not args.live:
@@ -80,11 +120,22 @@ def _do_scenario(args: argparse.Namespace) -> int:
         raise ValueError(f"two scenarios are named {dupes[0]!r}: their outputs would collide")
     if args.demand == "external" and not args.live:
         raise ValueError("--demand external needs --live: offline, nobody else is on the bus")
+    first_demand = args.clock == "first-demand"
+    if first_demand:
+        if not args.live:
+            raise ValueError("--clock first-demand needs --live: offline, the scenario's demand starts at 0")
+        inner = [s.file for s in scenarios if s.demand.form != "external"]
+        if args.demand != "external" and inner:
+            raise ValueError(f"--clock first-demand: {inner[0]} sends its own demand; the clock starts at "
+                             "an EBS under test's first demand only (add --demand external)")  # fmt: skip
+        if not args.start_timeout > 0:
+            raise ValueError(f"--start-timeout {args.start_timeout:g}: expected a positive number of seconds")
     for scn in scenarios:
         if scn.demand.form == "external" and not args.live:
             raise ValueError(f"{scn.file}: its demand is external (the EBS under test's): run it with --live")
     db = dbc.load()
     out = Path(args.out)
+    _check_disk(scenarios, db, out, args)
     results: list[Result] = []
     for scn in scenarios:
         if args.live:
@@ -94,14 +145,15 @@ def _do_scenario(args: argparse.Namespace) -> int:
             try:
                 result = run_live(scn, bus, lambda: open_bus(args), db, external=args.demand == "external",
                                   on_log=lambda line: print(line, flush=True),
-                                  abs_runner=_abs_runner(scn, args, db))  # fmt: skip
+                                  abs_runner=_abs_runner(scn, args, db), first_demand=first_demand,
+                                  start_timeout_s=args.start_timeout)  # fmt: skip
             finally:
                 bus.shutdown()
         else:
             n_frames = round(scn.duration_s / FRAME_S)
             with tqdm(total=n_frames, unit="frame", delay=1.0, desc=scn.name, leave=False) as bar:
                 result = run_offline(scn, db, progress=bar.update)
-        report.write_outputs(result, out, plot=not args.no_plot)
+        report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log)
         results.append(result)
         state = "pass" if result.passed else "FAIL"
         print(f"{scn.name}: {state} ({scn.duration_s:g} s simulated in {result.wall_s:.2f} s)", flush=True)

@@ -15,10 +15,17 @@ deadline, so that the ABS's answer to a frame acts over the next one: one
 frame of latency, as offline. The verdicts are the offline ones within the
 tolerances of docs/scenarios.md (the bus quantises the wheel speeds; an
 answer can miss its frame on a loaded machine).
+
+With an external demand, the scenario's clock can start at the first valid
+demand instead of at once (:class:`FirstDemandClock`): the ECU runs and
+sends from the start, the vehicle held at its initial speed, and t = 0 of
+the recording, the faults and the expectations is the boundary of the frame
+in which the ECU first took a BRAKE_DEMAND into use.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import threading
 import time
@@ -29,8 +36,11 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.tester import CommandSender, DemandSender, drive
+from emulator.faults.injector import Fault
+from emulator.pipeline.tick import Ecu
 from emulator.runner.realtime import RealTimeLoop
 from emulator.scenario import timeline
+from emulator.scenario.record import Recording
 from emulator.scenario.runner import Result, TimelineSource, make_ecu, new_recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import judge
@@ -38,6 +48,77 @@ from emulator.testers.abs_client import AbsClient
 
 #: The compute lead of a closed-loop scenario [us] (emulator run --compute-lead-us).
 LEAD_US = 3000
+#: How long a scenario whose clock starts at the first valid demand waits for it, by default [s].
+START_TIMEOUT_S = 60.0
+
+
+class NoDemand(RuntimeError):
+    """The first valid demand never came: nothing was judged."""
+
+
+class FirstDemandClock:
+    """The recorder of a live run whose clock starts at the first valid demand.
+
+    Until then, each frame boundary replaces the one before it (the state, the
+    frames sent and received since), the vehicle is put back at its initial
+    speed after every tick, and the faults' windows lie in the future. After the
+    tick in which the demand was first in use (frame n, from t_n), the boundary
+    t_n becomes row 0, its frames time 0, the faults' windows move by t_n, and
+    the recording goes on as a run that started there. Once it has the
+    scenario's rows it sets ``stop``.
+    """
+
+    def __init__(self, scn: Scenario, rec: Recording, faults: list[Fault], stop: threading.Event,
+                 timeout_s: float) -> None:  # fmt: skip
+        self.scn, self.rec, self.stop, self.timeout_s = scn, rec, stop, timeout_s
+        self.windows = [(f, f.start_s, f.end_s) for f in faults]
+        for f in faults:
+            f.start_s, f.end_s = math.inf, None  # not before the start
+        self.t0_s: float | None = None
+        self.timed_out = False
+        self.rows = round(scn.duration_s / timeline.FRAME_S) + 1
+        self._frames: list[tuple[float, can.Message]] = []
+        self._row_t: float | None = None  # the time of the boundary kept while waiting [s]
+
+    def frame(self, ecu: Ecu, msg: can.Message) -> None:
+        """A frame sent or received (stamped with the boundary it belongs to)."""
+        if self.t0_s is None:
+            self._frames.append((ecu.t, msg))
+        else:
+            self.rec.frames(ecu.t - self.t0_s, [msg])
+
+    def tick(self, ecu: Ecu) -> None:
+        """At the ECU's initial state, then after each tick."""
+        if self.t0_s is not None:
+            self.rec.next_row(ecu)
+        elif self._row_t is not None and ecu.demand.in_use(ecu.frame - 1):  # in the tick just run
+            self._start(ecu, self._row_t)
+        else:
+            self._wait(ecu)
+        if self.rec.n_rows >= self.rows:
+            self.stop.set()
+
+    def _wait(self, ecu: Ecu) -> None:
+        if ecu.t > self.timeout_s:
+            self.timed_out = True
+            self.stop.set()
+            return
+        vehicle = self.scn.vehicle
+        if vehicle is not None and vehicle.v0_kmh > 0:
+            ecu.integrator.restart_vehicle(vehicle.v0_mps)
+        self.rec.clear_rows()
+        self.rec.row(ecu)
+        self._row_t = ecu.t
+        self._frames = [(t, m) for t, m in self._frames if t >= ecu.t]
+
+    def _start(self, ecu: Ecu, t0_s: float) -> None:
+        self.t0_s = t0_s
+        for f, start_s, end_s in self.windows:
+            f.start_s, f.end_s = start_s + t0_s, None if end_s is None else end_s + t0_s
+        for t, m in self._frames:
+            self.rec.frames(t - t0_s, [m])
+        self._frames = []
+        self.rec.next_row(ecu)
 
 
 class AbsRunner(Protocol):
@@ -128,21 +209,33 @@ def _tester(scn: Scenario, bus: can.BusABC, db, stop: threading.Event) -> None:
 
 def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.BusABC] | None, db,
              *, external: bool = False, on_log: Callable[[str], None] | None = None,
-             abs_runner: AbsRunner | None = None) -> Result:  # fmt: skip
+             abs_runner: AbsRunner | None = None, first_demand: bool = False,
+             start_timeout_s: float = START_TIMEOUT_S) -> Result:  # fmt: skip
     """Run ``scn`` on ``bus`` for its duration; ``open_tester_bus`` gives the tester its own handle.
-    A scenario with ``abs: reference`` needs ``abs_runner`` (:class:`AbsProcess`, :class:`AbsThread`)."""
+    A scenario with ``abs: reference`` needs ``abs_runner`` (:class:`AbsProcess`, :class:`AbsThread`).
+    ``first_demand``: the demand is external and the scenario's clock starts at its first valid frame
+    (:class:`FirstDemandClock`; :class:`NoDemand` if none came within ``start_timeout_s``)."""
     closed = scn.valves is not None
     if closed and scn.valves.abs and abs_runner is None:
         raise ValueError(f"{scn.file}: valves: abs: reference needs the reference ABS on the bus")
-    ecu = make_ecu(scn, db)  # the modulators' commands come from the bus
+    external = external or scn.demand.form == "external"
+    if first_demand and not external:
+        raise ValueError(f"{scn.file}: the clock can start at the first demand only with an external demand")
+    faults = scn.make_faults(db)
+    ecu = make_ecu(scn, db, faults=faults)  # the modulators' commands come from the bus
     rec = new_recording(scn, ecu, db)
 
     lead_ns = LEAD_US * 1000 if closed else 0
-    loop = RealTimeLoop(ecu, bus, scn.duration_s, on_frame=lambda m: rec.frames(ecu.t, [m]),
-                        on_tick=rec.next_row, on_log=on_log, lead_ns=lead_ns)  # fmt: skip
     stop = threading.Event()
+    clock = FirstDemandClock(scn, rec, faults, stop, start_timeout_s) if first_demand else None
+    if clock is None:
+        loop = RealTimeLoop(ecu, bus, scn.duration_s, stop=stop, on_frame=lambda m: rec.frames(ecu.t, [m]),
+                            on_tick=rec.next_row, on_log=on_log, lead_ns=lead_ns)  # fmt: skip
+    else:
+        loop = RealTimeLoop(ecu, bus, None, stop=stop, on_frame=lambda m: clock.frame(ecu, m),
+                            on_tick=clock.tick, on_log=on_log, lead_ns=lead_ns)  # fmt: skip
     tester = None
-    if not external and scn.demand.form != "external":
+    if not external:
         tester_bus = open_tester_bus() if open_tester_bus is not None else bus
         tester = threading.Thread(target=_tester, args=(scn, tester_bus, db, stop), daemon=True)
     runner = threading.Thread(target=loop.run, daemon=True)
@@ -166,4 +259,7 @@ def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.B
         log.append("reference ABS: " + abs_runner.stop())
         if on_log is not None:
             on_log(log[-1])
+    if clock is not None and clock.t0_s is None:
+        raise NoDemand(f"{scn.file}: no valid BRAKE_DEMAND within {start_timeout_s:g} s: nothing was judged "
+                       "(the scenario's clock starts at the first valid demand)")  # fmt: skip
     return Result(scn, judge(scn, rec), wall, log, recording=rec)

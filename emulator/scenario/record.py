@@ -3,11 +3,17 @@
 Row n is the frame boundary t_n = n * frame_s: the model state and the sensor
 readings there, and the demand the ECU applied from t_n on. Bus signals are
 decoded from the frames on demand and held from one frame to the next.
+
+Rows and frames are numpy records in :class:`~emulator.output.spill.SpillTable`
+tables, in fixed memory however long the run (a soak run's older rows are in
+a temporary file); columns are computed from them vectorised, and the trace
+CSV is built chunk by chunk (:meth:`Recording.model_chunks`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import can
@@ -15,7 +21,8 @@ import numpy as np
 
 from emulator.bus import dbc, indication, j1939, sensors
 from emulator.bus.indication import Indication
-from emulator.model.states import PRESSURES, STROKES
+from emulator.model.states import N_STATES, PRESSURES, STROKES
+from emulator.output.spill import SpillTable
 from emulator.pipeline.tick import Ecu
 from emulator.scenario import signals
 
@@ -26,6 +33,31 @@ STATUS_COLUMNS = ("status.DemandState", *(f"status.{s}" for s in signals.BUS["EM
 TEN_MS_MESSAGES = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
 BUS_COLUMNS = tuple(f"bus.{m}.{s}" for m in TEN_MS_MESSAGES
                     for s in signals.BUS[m] if s not in ("Counter", "CRC"))  # fmt: skip
+
+
+#: Rows of the trace CSV built at a time.
+CSV_CHUNK_ROWS = 4096
+#: Rows of a bus column decoded at a time.
+COLUMN_CHUNK_ROWS = 65536
+#: Data bytes kept per frame in the frame table; a longer (CAN FD) frame keeps the rest aside.
+FRAME_BYTES = 8
+ROW_DTYPE = np.dtype([("y", "f8", (N_STATES,)), ("sensors", "f8", (len(SENSOR_ORDER),)), ("pedal", "f8"),
+                      ("valves", "f8", (8,)), ("active", "f8")])  # fmt: skip
+FRAME_DTYPE = np.dtype([("t", "f8"), ("id", "u4"), ("extended", "u1"), ("dlc", "u1"),
+                        ("data", f"V{FRAME_BYTES}")])  # fmt: skip
+#: Indications as small codes in a column's companion array (0: a value).
+_INDICATIONS = (None, *Indication)
+#: A bus column over some rows: values (NaN: none) and indication codes.
+Column = tuple[np.ndarray, np.ndarray]
+#: Each bus column's last value and code, carried from one chunk of rows to the next.
+Carry = dict[tuple[str, str], tuple[float, int]]
+
+
+def bytes_per_row(db, frame_s: float) -> int:
+    """What a recording takes per row on disk (rows and frames, spilled): one row, the frames the
+    emulator sends per row at their DBC cycle times, and one received frame (the demand)."""
+    per_s = sum(1e3 / m.cycle_time for m in db.messages if m.cycle_time and dbc.EMULATOR_NODE in m.senders)
+    return ROW_DTYPE.itemsize + math.ceil(per_s * frame_s + 1) * FRAME_DTYPE.itemsize
 
 
 def _inputs(ecu: Ecu) -> tuple[int, ...]:
@@ -44,119 +76,248 @@ class FaultWindow:
 class Recording:
     frame_s: float
     db: object
-    states: list[np.ndarray] = field(default_factory=list)
-    sensors: list[list[float]] = field(default_factory=list)
-    pedal: list[float] = field(default_factory=list)
-    #: The modulators' inputs applied from each row on: command bits (fl, fr, rl, rr), then 1 for
-    #: each wheel following a pressure setpoint.
-    valves: list[tuple[int, ...]] = field(default_factory=list)
-    active: list[int] = field(default_factory=list)
-    bus: list[tuple[float, can.Message]] = field(default_factory=list)
     faults: list[FaultWindow] = field(default_factory=list)
     p_atm: float = 0.0
+    _rows: SpillTable = field(default_factory=lambda: SpillTable(ROW_DTYPE), repr=False)
+    _frames: SpillTable = field(default_factory=lambda: SpillTable(FRAME_DTYPE), repr=False)
+    _long_data: dict[int, bytes] = field(default_factory=dict, repr=False)  # frame index: its data
+    _last_t: float = field(default=-math.inf, repr=False)
     _columns: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
-    _indications: dict[str, list] = field(default_factory=dict, repr=False)
+    _indications: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def row(self, ecu: Ecu) -> None:
         """Record the ECU's state at its current frame boundary."""
-        self.states.append(ecu.integrator.y.copy())
         r, shown = ecu.readings, ecu.indications
-        self.sensors.append([math.nan if n in shown else r[n] for n in SENSOR_ORDER])
-        self.pedal.append(ecu.last_pedal_pct)
-        self.valves.append(_inputs(ecu))
-        self.active.append(ecu.active_faults)
+        sensed = [math.nan if n in shown else r[n] for n in SENSOR_ORDER]
+        y = ecu.integrator.y.copy()
+        self._rows.append((y, sensed, ecu.last_pedal_pct, _inputs(ecu), ecu.active_faults))
 
     def next_row(self, ecu: Ecu) -> None:
         """After a tick: the last row gets the demand applied from it on, then the new row."""
-        if self.pedal:
-            self.pedal[-1] = ecu.last_pedal_pct
-            self.valves[-1] = _inputs(ecu)
+        if len(self._rows):
+            y, sensed, _, _, active = self._rows.last
+            self._rows.replace_last((y, sensed, ecu.last_pedal_pct, _inputs(ecu), active))
         self.row(ecu)
 
+    def clear_rows(self) -> None:
+        """Forget every row and frame (a run whose clock has not started yet)."""
+        self._rows.clear()
+        self._frames.clear()
+        self._long_data.clear()
+        self._last_t = -math.inf
+
     def frames(self, t_s: float, msgs: list[can.Message]) -> None:
+        """Frames on the bus at ``t_s`` [s]; times never go back (the columns rely on the order)."""
+        if not msgs:
+            return
+        if t_s < self._last_t:
+            raise ValueError(f"frames at {t_s:g} s after frames at {self._last_t:g} s")
+        self._last_t = t_s
         for m in msgs:
-            m.timestamp = t_s
-            self.bus.append((t_s, m))
+            data = bytes(m.data)
+            if len(data) > FRAME_BYTES:
+                self._long_data[len(self._frames)] = data
+            self._frames.append((t_s, m.arbitration_id, m.is_extended_id, len(data), data[:FRAME_BYTES]))
+
+    def close(self) -> None:
+        """Give back the temporary files (the recording is not read after this)."""
+        self._rows.close()
+        self._frames.close()
+
+    @property
+    def bus(self) -> Iterator[tuple[float, can.Message]]:
+        """Every frame on the bus as (simulated time [s], message), in order."""
+        table = self._frames.array()
+        for start in range(0, len(table), CSV_CHUNK_ROWS):
+            chunk = table[start : start + CSV_CHUNK_ROWS]
+            for k, (t, ident, ext, dlc, data) in enumerate(chunk.tolist()):
+                payload = self._long_data.get(start + k, data[:dlc])
+                msg = can.Message(timestamp=t, arbitration_id=ident, is_extended_id=bool(ext), data=payload)
+                yield t, msg
+            self._frames.release()
 
     @property
     def n_rows(self) -> int:
-        return len(self.states)
+        return len(self._rows)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self._frames)
 
     @property
     def t(self) -> np.ndarray:
         return np.arange(self.n_rows) * self.frame_s
 
-    def column(self, name: str) -> np.ndarray:
-        """The values of signal ``name`` (see :mod:`emulator.scenario.signals`) per row."""
-        if name not in self._columns:
-            self._columns[name] = self._compute(name)
-        return self._columns[name]
+    # The rows' fields, read-only (mapped from the temporary file in a long run).
+    @property
+    def states(self) -> np.ndarray:
+        return self._rows.array()["y"]
 
-    def _compute(self, name: str) -> np.ndarray:
+    @property
+    def sensors(self) -> np.ndarray:
+        return self._rows.array()["sensors"]
+
+    @property
+    def pedal(self) -> np.ndarray:
+        return self._rows.array()["pedal"]
+
+    @property
+    def valves(self) -> np.ndarray:
+        return self._rows.array()["valves"]
+
+    @property
+    def active(self) -> np.ndarray:
+        return self._rows.array()["active"]
+
+    def column(self, name: str, *, cached: bool = True) -> np.ndarray:
+        """The values of signal ``name`` (see :mod:`emulator.scenario.signals`) per row; ``cached``: kept
+        for the next call (the verdicts' few signals; a figure's traces are computed and let go)."""
+        if name in self._columns:
+            return self._columns[name]
+        values = self._compute(name, slice(0, self.n_rows))
+        if cached:
+            self._columns[name] = values
+        return values
+
+    def _compute(self, name: str, rows: slice) -> np.ndarray:
+        if not name.startswith(("bus.", "status.")):  # a field of the rows, read a block at a time
+            r0, r1, _ = rows.indices(self.n_rows)
+            out = np.empty(max(0, r1 - r0))
+            for b0 in range(r0, r1, COLUMN_CHUNK_ROWS):
+                b1 = min(r1, b0 + COLUMN_CHUNK_ROWS)
+                out[b0 - r0 : b1 - r0] = self._field(name, self._rows.array()[b0:b1])
+                self._rows.release()
+            return out
+        message, signal = signals.bus_of(name)
+        values, _ = self._bus_column(message, signal)
+        return values[rows]
+
+    def _field(self, name: str, table: np.ndarray) -> np.ndarray:
         if name.endswith("_kpa") and not name.startswith(("bus.", "status.", "sensor.")):
             i = next(int(s) for s in PRESSURES if f"{s.name}_kpa" == name)
-            return (np.array([y[i] for y in self.states]) - self.p_atm) / 1e3
+            return (table["y"][:, i] - self.p_atm) / 1e3
         if name.endswith("_mm") and not name.startswith(("bus.", "status.", "sensor.")):
             i = next(int(s) for s in STROKES if f"{s.name}_mm" == name)
-            return np.array([y[i] for y in self.states]) * 1e3
+            return table["y"][:, i] * 1e3
         if name == "pedal_pct":
-            return np.array(self.pedal)
+            return table["pedal"]
         if name == "active_faults":
-            return np.array(self.active, dtype=float)
+            return table["active"]
         if name.startswith("sensor."):
             j = SENSOR_ORDER.index(name.removeprefix("sensor."))
-            return np.array([row[j] for row in self.sensors])
-        message, signal = signals.bus_of(name)
-        return self._bus_column(message, signal)
+            return table["sensors"][:, j]
+        raise KeyError(name)
 
     def indications(self, name: str) -> list[Indication | None]:
         """Per row, the J1939 indication a ``bus.``/``status.`` signal showed instead of a value (None: a
         value, or no frame yet); its :meth:`column` is NaN on those rows."""
-        self.column(name)
-        return self._indications.get(name, [None] * self.n_rows)
+        message, signal = signals.bus_of(name)
+        key = f"{message}.{signal}"
+        if key not in self._indications:
+            self._bus_column(message, signal)
+        return [_INDICATIONS[k] for k in self._indications[key].tolist()]
 
-    def _bus_column(self, message: str, signal: str) -> np.ndarray:
-        msg = self.db.get_message_by_name(message)
-        sig = msg.get_signal_by_name(signal)
-        raw_of = dbc.Raw.of(sig)
-        key = j1939.pgn_key(msg.frame_id)
-        out = np.full(self.n_rows, np.nan)
-        shown: list[Indication | None] = [None] * self.n_rows
-        seen = np.zeros(self.n_rows, dtype=bool)
-        for t, m in self.bus:
-            if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key and len(m.data) == msg.length:
-                row = round(t / self.frame_s)
-                if 0 <= row < self.n_rows:
-                    raw = int(msg.decode(bytes(m.data), decode_choices=False, scaling=False)[signal])
-                    seen[row] = True
-                    shown[row] = indication.of_raw(raw, sig.length, raw_of.high)
-                    out[row] = math.nan if shown[row] is not None else raw_of.decode(raw)
-        # hold each value (or indication) until the next frame
-        last, last_shown = np.nan, None
-        for i in range(self.n_rows):
-            if seen[i]:
-                last, last_shown = out[i], shown[i]
-            else:
-                out[i], shown[i] = last, last_shown
-        self._indications[f"bus.{message}.{signal}"] = shown
-        self._indications[f"status.{signal}"] = shown
+    def _bus_column(self, message: str, signal: str) -> tuple[np.ndarray, np.ndarray]:
+        """A bus signal per row, held from frame to frame (NaN before the first frame and where it showed an
+        indication), and its indication codes per row (built chunk by chunk)."""
+        carry: Carry = {}
+        values, codes = np.full(self.n_rows, np.nan), np.zeros(self.n_rows, dtype=np.int8)
+        for r0 in range(0, self.n_rows, COLUMN_CHUNK_ROWS):
+            r1 = min(self.n_rows, r0 + COLUMN_CHUNK_ROWS)
+            values[r0:r1], codes[r0:r1] = self._bus_chunk([(message, signal)], r0, r1, carry)[0]
+            self._frames.release()
+        self._indications[f"{message}.{signal}"] = codes
+        return values, codes
+
+    def _bus_chunk(self, wanted: list[tuple[str, str]], r0: int, r1: int, carry: Carry) -> list[Column]:
+        """Rows r0..r1 of each (message, signal) in ``wanted``, each value held from the last frame at or
+        before its row; ``carry`` holds each one's last value and code from the rows before r0, and is
+        moved on to r1."""
+        table = self._frames.array()
+        t = table["t"]
+        # the frames whose row round(t / frame_s) is in r0..r1 (frames are in time order)
+        lo, hi = np.searchsorted(t, [(r0 - 0.5) * self.frame_s, (r1 - 0.5) * self.frame_s], side="left")
+        chunk = table[lo:hi]
+        rows = np.rint(chunk["t"] / self.frame_s).astype(np.int64) - r0
+        keys = (chunk["id"] >> 8) & 0x3FFFF
+        n = r1 - r0
+        out = []
+        for message, signal in wanted:
+            msg = self.db.get_message_by_name(message)
+            sig = msg.get_signal_by_name(signal)
+            raw_of = dbc.Raw.of(sig)
+            mine = (chunk["extended"] == 1) & (keys == j1939.pgn_key(msg.frame_id))
+            mine &= (chunk["dlc"] == msg.length) & (rows >= 0) & (rows < n)
+            raws = _raw_values(chunk["data"][mine], msg, sig)
+            frame_codes = np.zeros(len(raws), dtype=np.int8)
+            for raw in np.unique(raws[raws > raw_of.high]).tolist():  # the few raw values above the range
+                shown = indication.of_raw(int(raw), sig.length, raw_of.high)
+                frame_codes[raws == raw] = _INDICATIONS.index(shown)
+            frame_values = np.where(frame_codes == 0, raws * raw_of.scale + raw_of.offset, math.nan)
+            latest = np.full(n, -1, dtype=np.int64)
+            np.maximum.at(latest, rows[mine], np.arange(len(raws)))  # the last frame in each row
+            latest = np.maximum.accumulate(latest)
+            held = latest >= 0
+            value0, code0 = carry.get((message, signal), (math.nan, 0))
+            values, codes = np.full(n, value0), np.full(n, code0, dtype=np.int8)
+            values[held], codes[held] = frame_values[latest[held]], frame_codes[latest[held]]
+            if n:
+                carry[(message, signal)] = (float(values[-1]), int(codes[-1]))
+            out.append((values, codes))
         return out
 
     def frame_times(self, message: str) -> np.ndarray:
         """Times [s] of every frame of ``message`` on the bus."""
-        msg = self.db.get_message_by_name(message)
-        key = j1939.pgn_key(msg.frame_id)
-        return np.array(
-            [t for t, m in self.bus if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key]
-        )
+        key = j1939.pgn_key(self.db.get_message_by_name(message).frame_id)
+        out = []
+        for start in range(0, self.n_frames, COLUMN_CHUNK_ROWS):
+            chunk = self._frames.array()[start : start + COLUMN_CHUNK_ROWS]
+            mine = (chunk["extended"] == 1) & (((chunk["id"] >> 8) & 0x3FFFF) == key)
+            out.append(np.array(chunk["t"][mine]))
+            self._frames.release()
+        return np.concatenate(out) if out else np.zeros(0)
 
-    def model_table(self) -> tuple[list[str], np.ndarray]:
-        """Columns and rows of the trace CSV, grouped: time; the model (pressures, strokes, the pedal
+    def model_names(self) -> list[str]:
+        """The columns of the trace CSV, grouped: time; the model (pressures, strokes, the pedal
         applied); the sensors; the faults active; the ECU's view of the demand (DemandState, the
         rejections by reason); and the values as sent on the bus (after the bus faults; empty
         until a message is first seen)."""
-        names = ["t_s", *(f"{s.name}_kpa" for s in PRESSURES), *(f"{s.name}_mm" for s in STROKES),
-                 "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults",
-                 *STATUS_COLUMNS, *BUS_COLUMNS]  # fmt: skip
-        cols = [self.t, *(self.column(n) for n in names[1:])]
-        return names, np.column_stack(cols)
+        return ["t_s", *(f"{s.name}_kpa" for s in PRESSURES), *(f"{s.name}_mm" for s in STROKES),
+                "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults",
+                *STATUS_COLUMNS, *BUS_COLUMNS]  # fmt: skip
+
+    def model_chunks(self, chunk_rows: int = CSV_CHUNK_ROWS) -> Iterator[np.ndarray]:
+        """The rows of the trace CSV (columns :meth:`model_names`), a block of ``chunk_rows`` at a time: the
+        memory it takes does not grow with the run."""
+        names = self.model_names()
+        model = names[1 : names.index("active_faults") + 1]
+        bus = [signals.bus_of(n) for n in names[len(model) + 1 :]]
+        carry: Carry = {}
+        for r0 in range(0, self.n_rows, chunk_rows):
+            r1 = min(self.n_rows, r0 + chunk_rows)
+            rows = slice(r0, r1)
+            cols = [np.arange(r0, r1) * self.frame_s, *(self._compute(n, rows) for n in model)]
+            cols += [values for values, _ in self._bus_chunk(bus, r0, r1, carry)]
+            self._frames.release()
+            yield np.column_stack(cols)
+
+    def model_table(self) -> tuple[list[str], np.ndarray]:
+        """The whole trace CSV's columns and rows (a short run's; a long one goes by :meth:`model_chunks`)."""
+        names = self.model_names()
+        blocks = list(self.model_chunks())
+        return names, np.vstack(blocks) if blocks else np.zeros((0, len(names)))
+
+
+def _raw_values(data: np.ndarray, msg, sig) -> np.ndarray:
+    """The raw field of ``sig`` in each element of ``data`` (8-byte payloads of frames of ``msg``), as
+    cantools decodes it without scaling: vectorised for a little-endian signal, frame by frame otherwise."""
+    if not len(data):
+        return np.zeros(0)
+    if sig.byte_order == "little_endian":
+        word = np.ascontiguousarray(data).view("<u8")
+        out = ((word >> np.uint64(sig.start)) & np.uint64((1 << sig.length) - 1)).astype(np.int64)
+        if sig.is_signed:
+            out = np.where(out >= 1 << (sig.length - 1), out - (1 << sig.length), out)
+        return out.astype(np.float64)
+    decoded = (msg.decode(row.tobytes()[: msg.length], decode_choices=False, scaling=False) for row in data)
+    return np.array([float(d[sig.name]) for d in decoded])

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from emulator.output.files import atomic_write
+from emulator.scenario import record
 from emulator.scenario.runner import Result
 from emulator.scenario.verdicts import Outcome
 
@@ -34,12 +35,13 @@ def write_log(result: Result, path: Path) -> None:
 
 
 def write_csv(result: Result, path: Path) -> None:
-    names, rows = result.recording.model_table()
+    """The trace CSV, built and written a block of rows at a time (a soak run's as well)."""
+    rec = result.recording
     with atomic_write(path, newline="") as f:
         w = csv.writer(f)
-        w.writerow(names)
-        for row in rows:
-            w.writerow([f"{row[0]:.2f}", *(f"{v:.6g}" for v in row[1:])])
+        w.writerow(rec.model_names())
+        for block in rec.model_chunks():
+            w.writerows([f"{row[0]:.2f}", *(f"{v:.6g}" for v in row[1:])] for row in block.tolist())
 
 
 #: The signals of the figure's first two panels: chambers, then reservoirs and circuits.
@@ -77,6 +79,33 @@ def _expectation_marks(scn, rec, chambers, circuits) -> None:
                       label=f"expect {e.id}" if i == 0 else None)  # fmt: skip
 
 
+#: Points per trace in a figure at most: a longer run is drawn as each bucket's minimum and maximum.
+PLOT_POINTS = 20_000
+
+
+def thinned(t: np.ndarray, v: np.ndarray, points: int = PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, v)`` with at most about ``points`` points: each bucket of rows gives its minimum and its
+    maximum in their order, so that a spike of one frame in a soak run still shows."""
+    n = len(v)
+    if n <= points:
+        return t, v
+    size = -(-n // (points // 2))
+    cut = n - n % size
+    buckets = v[:cut].reshape(-1, size)
+    filled = np.where(np.isnan(buckets), np.inf, buckets)
+    lo, hi = np.argmin(filled, axis=1), np.argmax(np.where(np.isnan(buckets), -np.inf, buckets), axis=1)
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    base = np.arange(len(buckets)) * size
+    idx = np.column_stack([base + first, base + second]).ravel()
+    if cut < n:
+        idx = np.concatenate([idx, [n - 1]])
+    return t[idx], v[idx]
+
+
+def _trace(rec, t: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    return thinned(t, rec.column(name, cached=False))
+
+
 def write_plot(result: Result, path: Path) -> None:
     import matplotlib
 
@@ -89,8 +118,9 @@ def write_plot(result: Result, path: Path) -> None:
     labels = {"pk1": "S1 front left", "pk2": "S2 front right", "pk3": "S3 rear left", "pk4": "S4 rear right"}
     ax = axes[0]
     for i, (k, label) in enumerate(labels.items()):
-        line = ax.plot(t, rec.column(f"{k}_kpa"), "-" if i < 2 else "--", label=f"{label} (model)")[0]
-        ax.plot(t, rec.column(f"sensor.{k}"), ":", color=line.get_color(), lw=2, label=f"{k} sensor")
+        style = "-" if i < 2 else "--"
+        line = ax.plot(*_trace(rec, t, f"{k}_kpa"), style, label=f"{label} (model)")[0]
+        ax.plot(*_trace(rec, t, f"sensor.{k}"), ":", color=line.get_color(), lw=2, label=f"{k} sensor")
     ax.set_ylabel("chamber pressure\n[kPa gauge]")
     ax.set_title(f"{scn.name}: {'PASS' if result.passed else 'FAIL'}")
     ax = axes[1]
@@ -102,10 +132,10 @@ def write_plot(result: Result, path: Path) -> None:
         ("p22", "p22"),
         ("p2", "p2"),
     ):
-        ax.plot(t, rec.column(f"{name}_kpa"), label=label)
+        ax.plot(*_trace(rec, t, f"{name}_kpa"), label=label)
     ax.set_ylabel("reservoir and circuit\n[kPa gauge]")
     ax = axes[2]
-    ax.step(t, rec.column("pedal_pct"), where="post", color="k", label="demand applied")
+    ax.step(*_trace(rec, t, "pedal_pct"), where="post", color="k", label="demand applied")
     ax.set_ylabel("pedal [%]")
     ax.set_ylim(-5, 105)
     ax.set_xlabel("simulated time [s]")
@@ -128,16 +158,37 @@ def write_plot(result: Result, path: Path) -> None:
         plt.close(fig)
 
 
-def write_outputs(result: Result, out: Path, *, plot: bool = True) -> list[Path]:
-    """``<name>.csv``, ``<name>.log`` and (``plot``) ``<name>.png`` in ``out``."""
+#: What the trace CSV and the candump log take, about: per value, and per frame [bytes].
+CSV_BYTES_PER_VALUE = 10
+LOG_BYTES_PER_FRAME = 45
+
+
+def write_outputs(result: Result, out: Path, *, plot: bool = True, trace: bool = True,
+                  log: bool = True) -> list[Path]:  # fmt: skip
+    """``<name>.csv`` (``trace``), ``<name>.log`` (``log``) and ``<name>.png`` (``plot``) in ``out``."""
     base = out / result.scenario.name.replace("/", "_")  # a campaign case's name may hold a path
-    paths = [base.with_suffix(".csv"), base.with_suffix(".log")]
-    write_csv(result, paths[0])
-    write_log(result, paths[1])
-    if plot:
-        paths.append(base.with_suffix(".png"))
-        write_plot(result, paths[2])
+    paths = []
+    wanted = ((trace, ".csv", write_csv), (log, ".log", write_log), (plot, ".png", write_plot))
+    for asked, suffix, write in wanted:
+        if asked:
+            paths.append(base.with_suffix(suffix))
+            write(result, paths[-1])
     return paths
+
+
+def disk_needed(
+    duration_s: float, db, frame_s: float, *, trace: bool = True, log: bool = True
+) -> tuple[int, int]:
+    """About how many bytes a run of ``duration_s`` takes: in the temporary folder while it runs (the
+    recording, :mod:`emulator.output.spill`), and in the output folder (CSV, log)."""
+    rows = round(duration_s / frame_s) + 1
+    per_row = record.bytes_per_row(db, frame_s)
+    frames = (per_row - record.ROW_DTYPE.itemsize) // record.FRAME_DTYPE.itemsize
+    width = len(record.BUS_COLUMNS) + len(record.STATUS_COLUMNS) + record.ROW_DTYPE["y"].shape[0]
+    out = rows * (
+        (width * CSV_BYTES_PER_VALUE if trace else 0) + (frames * LOG_BYTES_PER_FRAME if log else 0)
+    )
+    return rows * per_row, out
 
 
 def junit(results: Sequence[Outcome], path: Path, suite: str = "emulator-scenarios") -> None:

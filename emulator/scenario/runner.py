@@ -18,6 +18,7 @@ from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy
 from emulator.bus.sensors import WHEEL_SENSORS
 from emulator.bus.tester import DemandSender
+from emulator.faults.injector import Fault
 from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
 from emulator.pipeline.valve_inputs import HeldCommands
@@ -59,10 +60,12 @@ def valve_source(scn: Scenario) -> HeldCommands | TimelineSource | None:
     return TimelineSource(scn.valves.timeline, timeline.FRAME_S)
 
 
-def make_ecu(scn: Scenario, db, valves=None, **kwargs) -> Ecu:
-    """The ECU of a scenario: its parameters, initial state, demand settings, faults and vehicle."""
+def make_ecu(scn: Scenario, db, valves=None, faults: list[Fault] | None = None, **kwargs) -> Ecu:
+    """The ECU of a scenario: its parameters, initial state, demand settings, faults (``faults``: these
+    objects of ``scn.make_faults``, to move their windows; default fresh ones) and vehicle."""
     config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
-    return build(scn.params, db, demand=config, drained=scn.drained, faults=scn.make_faults(db),
+    faults = scn.make_faults(db) if faults is None else faults
+    return build(scn.params, db, demand=config, drained=scn.drained, faults=faults,
                  vehicle=scn.vehicle, valves=valves, **kwargs)  # fmt: skip
 
 
@@ -81,16 +84,18 @@ def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
     return rec
 
 
-def demand_frames(scn: Scenario, db, n_frames: int) -> dict[int, list[can.Message]]:
-    """The BRAKE_DEMAND frames the offline tester sends, by tick."""
+def demand_frames(scn: Scenario, db, n_frames: int) -> Callable[[int], list[can.Message]]:
+    """The BRAKE_DEMAND frames the offline tester sends in tick n (each made when its tick comes: a soak
+    run's would not fit in memory made at once)."""
     d = scn.demand
     if d.form == "external":
-        return {}
+        return lambda n: []
     if d.replay is not None:
-        return d.replay.ticks()
+        ticks = d.replay.ticks()
+        return lambda n: ticks.get(n, [])
     pedal = d.pedal_per_frame(n_frames)
     sender = DemandSender(db)
-    return {n: [sender.frame(float(p))] for n, p in enumerate(pedal)}
+    return lambda n: [sender.frame(float(pedal[n]))] if n < len(pedal) else []
 
 
 def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
@@ -108,7 +113,7 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
     rec.frames(0.0, pending)
     abs_step(ecu, abs_, source)
     for n in range(n_frames):
-        rx = feed.get(n, [])
+        rx = feed(n)
         rec.frames(n * ecu.integrator.frame_s, rx)
         pending = tick(ecu, rx)
         rec.next_row(ecu)

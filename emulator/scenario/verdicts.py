@@ -220,13 +220,10 @@ def _frame_rate(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
 
 def _vehicle_trace(rec: Recording, scn: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """t, states, plunger travel (as pedal > 0) and the modulators' inputs (bits, modes) per row."""
-    y = np.array(rec.states)
-    pedal = np.array(rec.pedal, dtype=float)
+    y = rec.states
     inputs = np.zeros((len(y), 12))
-    if rec.valves:
-        v = np.array(rec.valves, dtype=float)
-        inputs[:, :8] = v[:, :8]
-    return rec.t, y, pedal, inputs
+    inputs[:, :8] = rec.valves
+    return rec.t, y, rec.pedal, inputs
 
 
 def _stop_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, str]:
