@@ -37,11 +37,13 @@ def run(duration: float, folder: Path) -> tuple[float, float, float]:
     out = folder / f"out_{duration:g}"
     cmd = [sys.executable, "-m", "emulator", "scenario", str(path), "--out", str(out), "--no-plot"]
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"the {duration:g} s run failed")
+    with open(folder / "stderr.txt", "w+") as err:  # its progress bar, or why it failed
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        if os.waitstatus_to_exitcode(status) != 0:
+            err.seek(0)
+            raise SystemExit(f"the {duration:g} s run failed: {err.read()[-2000:]}")
     size = sum(p.stat().st_size for p in out.iterdir()) / 1e6
     return usage.ru_maxrss / 1024, size, wall
 

@@ -113,7 +113,7 @@ def test_memory_does_not_grow_with_the_duration_of_a_scenario(tmp_path):
     (can.Message objects and lists), 270 MB more for the longer run here."""
     short, long = _peak_rss_mb(tmp_path, 60.0), _peak_rss_mb(tmp_path, 600.0)
     before_mb = (600.0 - 60.0) / FRAME_S * 5e3 / 1e6
-    assert long < short + 0.1 * before_mb, (short, long)
+    assert long < short + 0.05 * before_mb, (short, long)
 
 
 def test_a_scenario_may_run_longer_than_an_hour_and_up_to_a_week(tmp_path):

@@ -12,6 +12,7 @@ CSV is built chunk by chunk (:meth:`Recording.model_chunks`).
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -37,8 +38,10 @@ BUS_COLUMNS = tuple(f"bus.{m}.{s}" for m in TEN_MS_MESSAGES
 
 #: Rows of the trace CSV built at a time.
 CSV_CHUNK_ROWS = 4096
-#: Rows of a bus column decoded at a time.
+#: Rows of a bus column decoded at a time (and frames scanned at a time: 22 B each).
 COLUMN_CHUNK_ROWS = 65536
+#: Rows of the row table read at a time for a column (0.7 kB each: the pages read are given back).
+ROW_BLOCK_ROWS = 8192
 #: Data bytes kept per frame in the frame table; a longer (CAN FD) frame keeps the rest aside.
 FRAME_BYTES = 8
 ROW_DTYPE = np.dtype([("y", "f8", (N_STATES,)), ("sensors", "f8", (len(SENSOR_ORDER),)), ("pedal", "f8"),
@@ -46,7 +49,7 @@ ROW_DTYPE = np.dtype([("y", "f8", (N_STATES,)), ("sensors", "f8", (len(SENSOR_OR
 FRAME_DTYPE = np.dtype([("t", "f8"), ("id", "u4"), ("extended", "u1"), ("dlc", "u1"),
                         ("data", f"V{FRAME_BYTES}")])  # fmt: skip
 #: Indications as small codes in a column's companion array (0: a value).
-_INDICATIONS = (None, *Indication)
+INDICATIONS = (None, *Indication)
 #: A bus column over some rows: values (NaN: none) and indication codes.
 Column = tuple[np.ndarray, np.ndarray]
 #: Each bus column's last value and code, carried from one chunk of rows to the next.
@@ -183,8 +186,8 @@ class Recording:
         if not name.startswith(("bus.", "status.")):  # a field of the rows, read a block at a time
             r0, r1, _ = rows.indices(self.n_rows)
             out = np.empty(max(0, r1 - r0))
-            for b0 in range(r0, r1, COLUMN_CHUNK_ROWS):
-                b1 = min(r1, b0 + COLUMN_CHUNK_ROWS)
+            for b0 in range(r0, r1, ROW_BLOCK_ROWS):
+                b1 = min(r1, b0 + ROW_BLOCK_ROWS)
                 out[b0 - r0 : b1 - r0] = self._field(name, self._rows.array()[b0:b1])
                 self._rows.release()
             return out
@@ -208,14 +211,17 @@ class Recording:
             return table["sensors"][:, j]
         raise KeyError(name)
 
-    def indications(self, name: str) -> list[Indication | None]:
-        """Per row, the J1939 indication a ``bus.``/``status.`` signal showed instead of a value (None: a
-        value, or no frame yet); its :meth:`column` is NaN on those rows."""
+    def indication_codes(self, name: str) -> np.ndarray:
+        """Per row, the code (an index of :data:`INDICATIONS`; 0: a value, or no frame yet) of the J1939
+        indication a ``bus.``/``status.`` signal showed instead of a value; its :meth:`column` is NaN on
+        those rows. A model or sensor signal shows none."""
+        if not name.startswith(("bus.", "status.")):
+            return np.zeros(self.n_rows, dtype=np.int8)
         message, signal = signals.bus_of(name)
         key = f"{message}.{signal}"
         if key not in self._indications:
             self._bus_column(message, signal)
-        return [_INDICATIONS[k] for k in self._indications[key].tolist()]
+        return self._indications[key]
 
     def _bus_column(self, message: str, signal: str) -> tuple[np.ndarray, np.ndarray]:
         """A bus signal per row, held from frame to frame (NaN before the first frame and where it showed an
@@ -236,7 +242,9 @@ class Recording:
         table = self._frames.array()
         t = table["t"]
         # the frames whose row round(t / frame_s) is in r0..r1 (frames are in time order)
-        lo, hi = np.searchsorted(t, [(r0 - 0.5) * self.frame_s, (r1 - 0.5) * self.frame_s], side="left")
+        # bisect, not np.searchsorted: that copies a strided view whole, every page of the file with it
+        lo = bisect.bisect_left(t, (r0 - 0.5) * self.frame_s)
+        hi = bisect.bisect_left(t, (r1 - 0.5) * self.frame_s, lo)
         chunk = table[lo:hi]
         rows = np.rint(chunk["t"] / self.frame_s).astype(np.int64) - r0
         keys = (chunk["id"] >> 8) & 0x3FFFF
@@ -252,7 +260,7 @@ class Recording:
             frame_codes = np.zeros(len(raws), dtype=np.int8)
             for raw in np.unique(raws[raws > raw_of.high]).tolist():  # the few raw values above the range
                 shown = indication.of_raw(int(raw), sig.length, raw_of.high)
-                frame_codes[raws == raw] = _INDICATIONS.index(shown)
+                frame_codes[raws == raw] = INDICATIONS.index(shown)
             frame_values = np.where(frame_codes == 0, raws * raw_of.scale + raw_of.offset, math.nan)
             latest = np.full(n, -1, dtype=np.int64)
             np.maximum.at(latest, rows[mine], np.arange(len(raws)))  # the last frame in each row

@@ -17,7 +17,7 @@ import numpy as np
 
 from emulator.bus.indication import Indication
 from emulator.model.states import WHEEL_NAMES
-from emulator.scenario.record import Recording
+from emulator.scenario.record import INDICATIONS, Recording
 from emulator.scenario.spec import Expectation, Scenario
 from emulator.vehicle import stops
 
@@ -96,11 +96,9 @@ def _fmt(x: float, lo: float = -math.inf, hi: float = math.inf) -> str:
     return short if (lo - EPS <= float(short) <= hi + EPS) == inside else repr(x)
 
 
-def _indicated(rec: Recording, name: str, rows: slice) -> list[Indication | None]:
-    """The J1939 indications a bus or status signal showed on ``rows`` (None where it had a value)."""
-    if name.startswith(("bus.", "status.")):
-        return rec.indications(name)[rows]
-    return [None] * len(range(*rows.indices(rec.n_rows)))
+def _shown(rec: Recording, name: str, rows: slice) -> set[Indication | None]:
+    """The J1939 indications a bus or status signal showed on ``rows`` (None: rows with a value)."""
+    return {INDICATIONS[k] for k in np.unique(rec.indication_codes(name)[rows]).tolist()}
 
 
 def _first_outside(rec: Recording, rows: slice, v: np.ndarray, lo: float, hi: float) -> str:
@@ -121,7 +119,7 @@ def _within(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     parts, ok, first = [], True, ""
     for name in e.args["signals"]:
         v = rec.column(name)[rows]
-        shown = {i.value for i in _indicated(rec, name, rows) if i is not None}
+        shown = {i.value for i in _shown(rec, name, rows) if i is not None}
         finite = v[~np.isnan(v)]
         vmin, vmax = (float(np.min(finite)), float(np.max(finite))) if finite.size else (math.nan, math.nan)
         good = v.size > 0 and finite.size == v.size and vmin >= lo - EPS and vmax <= hi + EPS
@@ -144,10 +142,10 @@ def _shows(rec: Recording, e: Expectation, rows: slice) -> tuple[bool, str, str]
     want = e.args["indicator"]
     parts, ok = [], True
     for name in e.args["signals"]:
-        shown = _indicated(rec, name, rows)
+        shown = _shown(rec, name, rows)
         good = bool(shown) and all(i is not None and i.value == want for i in shown)
         ok &= good
-        kinds = sorted({"a value" if i is None else i.value for i in shown})
+        kinds = sorted("a value" if i is None else i.value for i in shown)
         parts.append(f"{name} {' and '.join(kinds) or 'nothing'}")
     return ok, ", ".join(parts) + _where(e.args), f"J1939 {want}{_where(e.args)}"
 
