@@ -112,6 +112,8 @@ def main() -> None:
                     help="the emulator's --yield-us (default: its own default)")  # fmt: skip
     ap.add_argument("--lead-us", type=int, metavar="US",
                     help="the emulator's --compute-lead-us (default: none)")  # fmt: skip
+    ap.add_argument("--spin-us", type=int, metavar="US",
+                    help="the emulator's --spin-us (default: its own default)")  # fmt: skip
     ap.add_argument("--soak", type=float, metavar="S",
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
@@ -126,6 +128,7 @@ def main() -> None:
     me = [sys.executable, __file__, "--port", str(port)]
     extra = [] if args.yield_us is None else ["--yield-us", str(args.yield_us)]
     extra += [] if args.lead_us is None else ["--compute-lead-us", str(args.lead_us)]
+    extra += [] if args.spin_us is None else ["--spin-us", str(args.spin_us)]
     emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
                             "--channel", GROUP, "--bus-kwargs", f"port={port}", *extra],
                            stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip

@@ -137,7 +137,8 @@ def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
     assert rx.pedal_pct(32) == pytest.approx(37.5)
 
 
+@pytest.mark.parametrize("option", ["--yield-us", "--spin-us"])
 @pytest.mark.parametrize("value", ["-1", "5001"])
-def test_yield_is_bounded(value, capsys):
-    assert main(["run", "--interface", "virtual", "--duration", "0.1", "--yield-us", value]) == 2
-    assert "--yield-us" in capsys.readouterr().err
+def test_yield_and_spin_are_bounded(option, value, capsys):
+    assert main(["run", "--interface", "virtual", "--duration", "0.1", option, value]) == 2
+    assert f"{option} {value}: expected 0 to 5000" in capsys.readouterr().err

@@ -18,7 +18,7 @@ from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namesp
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
-from emulator.runner.realtime import YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
+from emulator.runner.realtime import SPIN_NS, YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
 #: Exit status when another node won our J1939 address (and we are not arbitrary-address capable).
@@ -127,6 +127,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help=f"after sending, sleep this long before computing the next frame, so that receivers wake to a "
         f"free CPU (default {YIELD_NS // 1000}; 0: compute at once)",
     )
+    p.add_argument("--spin-us", type=int, default=SPIN_NS // 1000, metavar="US",
+                   help=f"sleep to this long before each deadline, then spin (busy-wait) to it: the send "
+                   f"times stay regular on a machine whose sleeps overshoot, at the cost of that much of a "
+                   f"core each frame (default {SPIN_NS // 1000}; 0: sleep only)")  # fmt: skip
     p.add_argument("--compute-lead-us", type=int, default=0, metavar="US",
                    help="compute each frame this long before its deadline, not right after sending: a "
                    "client that answers a frame within the period (a closed loop, an ABS) then acts on the "
@@ -218,6 +222,8 @@ def _do_run(args: argparse.Namespace) -> int:
         raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
     if not 0 <= args.yield_us <= 5000:
         raise ValueError(f"--yield-us {args.yield_us}: expected 0 to 5000 (half a 10 ms frame)")
+    if not 0 <= args.spin_us <= 5000:
+        raise ValueError(f"--spin-us {args.spin_us}: expected 0 to 5000 (half a 10 ms frame)")
     check_lead(args.compute_lead_us)
     ecu = ecu_from_namespace(args)
     cpu = pin_cpu(args.cpu)
@@ -242,7 +248,8 @@ def _do_run(args: argparse.Namespace) -> int:
         control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
         loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
-                            yield_ns=args.yield_us * 1000, lead_ns=args.compute_lead_us * 1000)  # fmt: skip
+                            yield_ns=args.yield_us * 1000, lead_ns=args.compute_lead_us * 1000,
+                            spin_ns=args.spin_us * 1000)  # fmt: skip
         stats = loop.run()
     finally:
         for s, handler in previous.items():
