@@ -114,6 +114,8 @@ def main() -> None:
                     help="the emulator's --compute-lead-us (default: none)")  # fmt: skip
     ap.add_argument("--spin-us", type=int, metavar="US",
                     help="the emulator's --spin-us (default: its own default)")  # fmt: skip
+    ap.add_argument("--emu", action="append", default=[], metavar="ARG",
+                    help="one more argument of `emulator run` (repeat: --emu=--rt-priority --emu=none)")
     ap.add_argument("--soak", type=float, metavar="S",
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
@@ -129,6 +131,7 @@ def main() -> None:
     extra = [] if args.yield_us is None else ["--yield-us", str(args.yield_us)]
     extra += [] if args.lead_us is None else ["--compute-lead-us", str(args.lead_us)]
     extra += [] if args.spin_us is None else ["--spin-us", str(args.spin_us)]
+    extra += args.emu
     emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
                             "--channel", GROUP, "--bus-kwargs", f"port={port}", *extra],
                            stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
