@@ -114,8 +114,13 @@ def main() -> None:
                     help="the emulator's --compute-lead-us (default: none)")  # fmt: skip
     ap.add_argument("--spin-us", type=int, metavar="US",
                     help="the emulator's --spin-us (default: its own default)")  # fmt: skip
-    ap.add_argument("--emu", action="append", default=[], metavar="ARG",
-                    help="one more argument of `emulator run` (repeat: --emu=--rt-priority --emu=none)")
+    ap.add_argument(
+        "--emu",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="one more argument of `emulator run` (repeat: --emu=--rt-priority --emu=none)",
+    )
     ap.add_argument("--soak", type=float, metavar="S",
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
