@@ -7,6 +7,7 @@ import random
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import can
@@ -21,6 +22,23 @@ REPO = Path(__file__).resolve().parents[1]
 def _scenario_cmd(port: int, *args: str) -> list[str]:
     return [sys.executable, "-m", "emulator", "scenario", *args, "--live", "--interface", "udp_multicast",
             "--channel", GROUP, "--bus-kwargs", f"port={port}"]  # fmt: skip
+
+
+def _beside_ebs(cmd: list[str], port: int, ebs: Callable[[can.BusABC, threading.Event], None]):
+    """Run ``cmd`` with ``ebs(bus, stop)`` in a thread on the same group and port, until ``cmd`` ends:
+    (returncode, stdout, stderr)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
+    stop = threading.Event()
+    thread = threading.Thread(target=ebs, args=(bus, stop), daemon=True)
+    thread.start()
+    try:
+        out, err = proc.communicate(timeout=120)
+    finally:
+        stop.set()
+        thread.join()
+        bus.shutdown()
+    return proc.returncode, out, err
 
 
 def test_a_bundled_scenario_passes_live(tmp_path):
@@ -55,25 +73,15 @@ def test_external_demand_from_another_process(tmp_path):
     path = tmp_path / "external.yaml"
     path.write_text(EXTERNAL)
     port = random.randint(40000, 59999)
-    proc = subprocess.Popen(_scenario_cmd(port, str(path), "--demand", "external", "--out", str(tmp_path)),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
-    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
     sender = DemandSender(dbc.load())
-    stop = threading.Event()
 
-    def ebs() -> None:  # 60 % every 10 ms until the scenario is over
+    def ebs(bus: can.BusABC, stop: threading.Event) -> None:  # 60 % every 10 ms until the scenario is over
         while not stop.wait(0.01):
             bus.send(sender.frame(60.0))
 
-    thread = threading.Thread(target=ebs, daemon=True)
-    thread.start()
-    try:
-        out, err = proc.communicate(timeout=120)
-    finally:
-        stop.set()
-        thread.join()
-        bus.shutdown()
-    assert proc.returncode == 0, out + err
+    rc, out, err = _beside_ebs(_scenario_cmd(port, str(path), "--demand", "external", "--out", str(tmp_path)),
+                               port, ebs)  # fmt: skip
+    assert rc == 0, out + err
     assert "3 of 3 verdicts passed" in out
 
 
@@ -101,30 +109,20 @@ def test_the_clock_starts_at_the_first_valid_demand_of_a_late_ebs(tmp_path):
     port = random.randint(40000, 59999)
     cmd = _scenario_cmd(port, str(path), "--demand", "external", "--clock", "first-demand", "--out",
                         str(tmp_path))  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
-    bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
     db = dbc.load()
     sender, pressures = DemandSender(db), dbc.message(db, "CHAMBER_PRESSURES").frame_id
-    stop = threading.Event()
     seen = [0]
 
-    def ebs() -> None:
+    def ebs(bus: can.BusABC, stop: threading.Event) -> None:  # brakes once the ECU has run a while
         while not stop.is_set() and seen[0] < late_frames:
             msg = bus.recv(timeout=0.1)
             seen[0] += msg is not None and msg.arbitration_id == pressures
         while not stop.wait(0.01):
             bus.send(sender.frame(60.0))
 
-    thread = threading.Thread(target=ebs, daemon=True)
-    thread.start()
-    try:
-        out, err = proc.communicate(timeout=120)
-    finally:
-        stop.set()
-        thread.join()
-        bus.shutdown()
+    rc, out, err = _beside_ebs(cmd, port, ebs)
     assert seen[0] == late_frames, "the EBS never saw the ECU run before it braked"
-    assert proc.returncode == 0, out + err
+    assert rc == 0, out + err
     assert "4 of 4 verdicts passed" in out
     frames = list(can.CanutilsLogReader(tmp_path / "clock-at-first-demand.log"))
     times = [m.timestamp for m in frames]

@@ -151,14 +151,11 @@ class Recording:
     def t(self) -> np.ndarray:
         return np.arange(self.n_rows) * self.frame_s
 
-    # The rows' fields, read-only (mapped from the temporary file in a long run).
+    # The rows' fields the vehicle's verdicts read whole, read-only (mapped from the temporary file in a
+    # long run); the other fields go through :meth:`column`.
     @property
     def states(self) -> np.ndarray:
         return self._rows.array()["y"]
-
-    @property
-    def sensors(self) -> np.ndarray:
-        return self._rows.array()["sensors"]
 
     @property
     def pedal(self) -> np.ndarray:
@@ -167,10 +164,6 @@ class Recording:
     @property
     def valves(self) -> np.ndarray:
         return self._rows.array()["valves"]
-
-    @property
-    def active(self) -> np.ndarray:
-        return self._rows.array()["active"]
 
     def column(self, name: str, *, cached: bool = True) -> np.ndarray:
         """The values of signal ``name`` (see :mod:`emulator.scenario.signals`) per row; ``cached``: kept
