@@ -80,13 +80,15 @@ def _abs_runner(scn, args: argparse.Namespace, db):
 
 def _check_disk(scenarios, db, out: Path, args: argparse.Namespace) -> None:
     """Refuse, before anything runs, a run whose recording or outputs would not fit on the disk."""
-    temp = Path(tempfile.gettempdir())
-    for scn in scenarios:
+    temp, written = Path(tempfile.gettempdir()), 0
+    for scn in scenarios:  # one recording at a time (each is closed once written); the outputs add up
         spill, files = report.disk_needed(scn.duration_s, db, FRAME_S, trace=not args.no_csv,
                                           log=not args.no_log)  # fmt: skip
+        written += files
+        writes = "writes" if written == files else "and the files before it write"
         for need, folder, what, hint in (
             (spill, temp, "records", "a shorter duration_s, or TMPDIR on a larger disk"),
-            (files, _existing(out), "writes", "--no-csv and --no-log, or --out on a larger disk"),
+            (written, _existing(out), writes, "--no-csv and --no-log, or --out on a larger disk"),
         ):
             free = shutil.disk_usage(folder).free
             if need > free:
@@ -154,6 +156,7 @@ def _do_scenario(args: argparse.Namespace) -> int:
             with tqdm(total=n_frames, unit="frame", delay=1.0, desc=scn.name, leave=False) as bar:
                 result = run_offline(scn, db, progress=bar.update)
         report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log)
+        result.recording.close()  # its temporary file goes now; the verdicts stay
         results.append(result)
         state = "pass" if result.passed else "FAIL"
         print(f"{scn.name}: {state} ({scn.duration_s:g} s simulated in {result.wall_s:.2f} s)", flush=True)

@@ -75,7 +75,6 @@ class FirstDemandClock:
         for f in faults:
             f.start_s, f.end_s = math.inf, None  # not before the start
         self.t0_s: float | None = None
-        self.timed_out = False
         self.rows = round(scn.duration_s / timeline.FRAME_S) + 1
         self._frames: list[tuple[float, can.Message]] = []
         self._row_t: float | None = None  # the time of the boundary kept while waiting [s]
@@ -99,8 +98,7 @@ class FirstDemandClock:
             self.stop.set()
 
     def _wait(self, ecu: Ecu) -> None:
-        if ecu.t > self.timeout_s:
-            self.timed_out = True
+        if ecu.t > self.timeout_s:  # run_live then says so
             self.stop.set()
             return
         vehicle = self.scn.vehicle
