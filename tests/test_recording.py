@@ -182,3 +182,22 @@ def test_recordings_refuse_frames_that_go_back_in_time():
     rec.frames(0.02, [msg])
     with pytest.raises(ValueError, match=r"frames at 0\.01 s after frames at 0\.02 s"):
         rec.frames(0.01, [msg])
+
+
+def test_the_disk_check_adds_up_the_outputs_of_every_scenario_of_the_run(tmp_path, monkeypatch, capsys):
+    paths = []
+    for name in ("first", "second"):
+        paths.append(tmp_path / f"{name}.yaml")
+        paths[-1].write_text(LONG.format(duration=86400.0).replace("name: soak", f"name: {name}"))
+    spill_bytes, out_bytes = report.disk_needed(86400.0, dbc.load(), FRAME_S)
+
+    class Usage:  # room for the recording and for one scenario's outputs, not two
+        def __init__(self, folder) -> None:
+            self.free = max(spill_bytes, out_bytes) * 1.5
+
+    monkeypatch.setattr("shutil.disk_usage", Usage)
+    assert main(["scenario", *map(str, paths), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    both_gb = 2 * out_bytes / 1e9
+    assert f"second.yaml: duration_s 86400 and the files before it write about {both_gb:.1f} GB" in err
+    assert not (tmp_path / "out").exists()  # refused before the first ran
