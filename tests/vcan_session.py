@@ -156,23 +156,27 @@ def settled_after(nth_demand: int, frames: int = SETTLE_FRAMES):
     return done
 
 
+def _status_then_chambers(c: Capture, ident: int, nth: int, status_ok, chamber_ok, judged: int) -> bool:
+    """After the nth frame with ``ident``: an EMULATOR_STATUS with ``status_ok``, then SETTLE_FRAMES
+    CHAMBER_PRESSURES frames or more, the last ``judged`` of them all ``chamber_ok`` for every chamber."""
+    i = c.index_of(ident, nth)
+    if i is None:
+        return False
+    later = c.frames[i + 1 :]
+    t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS" and status_ok(s)), None)
+    if t is None:
+        return False
+    chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
+    settled = len(chambers) >= SETTLE_FRAMES
+    return settled and all(chamber_ok(s[k]) for s in chambers[-judged:] for k in CHAMBERS)
+
+
 def timed_out_and_released(nth_demand: int, released_kpa: float):
     """After the nth demand frame: a TIMED_OUT status, then chambers released for SETTLE_FRAMES frames."""
-
-    def done(c: Capture) -> bool:
-        i = c.index_of(DEMAND_ID, nth_demand)
-        if i is None:
-            return False
-        later = c.frames[i + 1 :]
-        t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS"
-                  and s["DemandState"] == int(DemandState.TIMED_OUT)), None)  # fmt: skip
-        if t is None:
-            return False
-        chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
-        tail = chambers[-SETTLE_FRAMES:]
-        return len(tail) == SETTLE_FRAMES and all(s[c] < released_kpa for s in tail for c in CHAMBERS)
-
-    return done
+    return lambda c: _status_then_chambers(
+        c, DEMAND_ID, nth_demand, lambda s: s["DemandState"] == int(DemandState.TIMED_OUT),
+        lambda kpa: kpa < released_kpa, SETTLE_FRAMES,
+    )  # fmt: skip
 
 
 def fault_reported(value: float):
@@ -225,25 +229,17 @@ def commands_timed_out(after: int):
     return done
 
 
+#: Of the frames after the pneumatic fallback, the last this many must show every chamber reapplied.
+REAPPLIED_FRAMES = 5
+
+
 def fallback_after(nth_valves: int, reapplied_kpa: float):
     """After the nth VALVE_COMMANDS frame: the commands timed out while the demand is valid, and then
-    every chamber above ``reapplied_kpa`` for SETTLE_FRAMES frames."""
-
-    def done(c: Capture) -> bool:
-        i = c.index_of(VALVES_ID, nth_valves)
-        if i is None:
-            return False
-        later = c.frames[i + 1 :]
-        t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS"
-                  and s["ValveCommandState"] == TIMED_OUT and s["DemandState"] == VALID), None)  # fmt: skip
-        if t is None:
-            return False
-        chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
-        return len(chambers) >= SETTLE_FRAMES and all(
-            s[k] > reapplied_kpa for s in chambers[-5:] for k in CHAMBERS
-        )
-
-    return done
+    SETTLE_FRAMES frames, the last REAPPLIED_FRAMES with every chamber above ``reapplied_kpa``."""
+    return lambda c: _status_then_chambers(
+        c, VALVES_ID, nth_valves, lambda s: s["ValveCommandState"] == TIMED_OUT and s["DemandState"] == VALID,
+        lambda kpa: kpa > reapplied_kpa, REAPPLIED_FRAMES,
+    )  # fmt: skip
 
 
 def emulator_sending(c: Capture) -> bool:

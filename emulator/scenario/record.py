@@ -240,7 +240,7 @@ class Recording:
         hi = bisect.bisect_left(t, (r1 - 0.5) * self.frame_s, lo)
         chunk = table[lo:hi]
         rows = np.rint(chunk["t"] / self.frame_s).astype(np.int64) - r0
-        keys = (chunk["id"] >> 8) & 0x3FFFF
+        keys = j1939.pgn_key(chunk["id"])
         n = r1 - r0
         out = []
         for message, signal in wanted:
@@ -273,7 +273,7 @@ class Recording:
         out = []
         for start in range(0, self.n_frames, COLUMN_CHUNK_ROWS):
             chunk = self._frames.array()[start : start + COLUMN_CHUNK_ROWS]
-            mine = (chunk["extended"] == 1) & (((chunk["id"] >> 8) & 0x3FFFF) == key)
+            mine = (chunk["extended"] == 1) & (j1939.pgn_key(chunk["id"]) == key)
             out.append(np.array(chunk["t"][mine]))
             self._frames.release()
         return np.concatenate(out) if out else np.zeros(0)
@@ -301,12 +301,6 @@ class Recording:
             cols += [values for values, _ in self._bus_chunk(bus, r0, r1, carry)]
             self._frames.release()
             yield np.column_stack(cols)
-
-    def model_table(self) -> tuple[list[str], np.ndarray]:
-        """The whole trace CSV's columns and rows (a short run's; a long one goes by :meth:`model_chunks`)."""
-        names = self.model_names()
-        blocks = list(self.model_chunks())
-        return names, np.vstack(blocks) if blocks else np.zeros((0, len(names)))
 
 
 def _raw_values(data: np.ndarray, msg, sig) -> np.ndarray:
