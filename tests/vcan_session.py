@@ -28,7 +28,8 @@ goes on until EMULATOR_TRUTH reports the vehicle stopped and the ABS's
 behind), then the ABS is stopped and its commands time out. Then VALVE_COMMANDS frames by cansend
 (every wheel dumped) beside the pedal, and silence: once the commands time
 out (before the demand), the pedal brakes again, the pneumatic backup. A
-second ``candump | cantools decode`` pipe decodes the new messages.
+second ``candump | cantools decode`` pipe, filtered to the EBS interface's
+messages, decodes them over those cansend frames.
 
 Captures are written to the machine's own /tmp (not a guest's shared folder, which
 is slow to write) and copied to OUT at the end, whatever happens.
@@ -69,6 +70,11 @@ CHAMBERS = ("PressureFL", "PressureFR", "PressureRL", "PressureRR")
 DEMAND_ID = int(CONFIG["demand_id"], 16)
 CONTROL_ID = int(CONFIG["control_id"], 16)
 VALVES_ID = int(CONFIG["valves_id"], 16)
+#: candump's mask for a J1939 message from any sender at any priority (data page, PF, PS).
+PGN_MASK = 0x03FFFF00
+#: The messages of the EBS interface that run C's decode pipe takes.
+EBS_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH", "VALVE_COMMANDS")
+EBS_INTERFACE = tuple(dbc.message(DB, n).frame_id for n in EBS_MESSAGES)
 TIMED_OUT, VALID = int(DemandState.TIMED_OUT), int(DemandState.VALID)
 
 
@@ -303,10 +309,12 @@ class Session:
         if capture.drops:
             raise Failed(f"candump lost frames: {capture.drops[0]}")
 
-    def decode_pipe(self, name: str) -> subprocess.Popen:
-        """``candump -L -n N vcan0 | python -m cantools decode``, into ``name``; returns the decoder."""
+    def decode_pipe(self, name: str, ids: tuple[int, ...] = ()) -> subprocess.Popen:
+        """``candump -L -n N vcan0[,id:mask...] | python -m cantools decode``, into ``name`` (only the frames
+        of ``ids``, any sender, if given); returns the decoder."""
         decoded = self.file(self.work / name)
-        piped = subprocess.Popen(["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), "vcan0"],
+        channel = ",".join(["vcan0", *(f"{i:08X}:{PGN_MASK:08X}" for i in ids)])
+        piped = subprocess.Popen(["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), channel],
                                  stdout=subprocess.PIPE)  # fmt: skip
         decoder = subprocess.Popen([PYTHON, "-m", "cantools", "decode", "--single-line", CONFIG["dbc"]],
                                    stdin=piped.stdout, stdout=decoded)  # fmt: skip
@@ -369,7 +377,6 @@ class Session:
         client = subprocess.Popen(cmd, stdout=abs_log, stderr=subprocess.STDOUT)
         self.procs.append(client)
         wait("run C: the ABS answering", capture, lambda c: len(c.named("VALVE_COMMANDS")) >= 10, emu)
-        decoder = self.decode_pipe("c_decoded.txt")  # with the ABS's commands on the bus
         self.send("abs_apply.txt")
         wait("run C: stopped with the ABS", capture, stopped_after(CONFIG["abs_frames"]), emu)
         # A guest's ABS can run seconds behind the bus: stopped now, it would never have seen the stop.
@@ -379,6 +386,10 @@ class Session:
         wait("run C: the ABS's commands timed out", capture, commands_timed_out(len(capture.frames) - 1), emu)
         from_abs = len(capture.named("VALVE_COMMANDS"))
         note(f"run C: {from_abs} VALVE_COMMANDS frames from the ABS")
+        # The EBS interface decoded live, with cansend's VALVE_COMMANDS in it (a guest's ABS can stall
+        # for longer than the pipe's frames last, so its commands are not counted on).
+        decoder = self.decode_pipe("c_decoded.txt", EBS_INTERFACE)
+        time.sleep(0.5)  # candump's socket bound
         self.send("dump_then_silence.txt")
         fallback = fallback_after(from_abs + CONFIG["dump_frames"], CONFIG["reapplied_kpa"])
         wait("run C: the pneumatic fallback", capture, fallback, emu)
