@@ -263,6 +263,8 @@ def test_bus_errors_are_counted_never_fatal(params, db):
         tester.shutdown()
     stats = result["stats"]
     assert stats.ticks == 100 and stats.receive_errors > 0 and stats.send_errors == 10
+    told = [line for line in ecu.log if "was not sent" in line]
+    assert len(told) == 1 and "No buffer space available" in told[0], told
     names = _by_name(db, got)
     assert (
         "EMULATOR_REJECTS" not in names and max(d["PressureFL"] for _, d in names["CHAMBER_PRESSURES"]) > 300

@@ -157,15 +157,27 @@ def test_pressure_frames_at_their_rate(run_a):
     assert 9.0 <= ratio <= 11.0
 
 
-def test_crcs_and_counters_of_every_emulator_frame(run_a, run_b):
-    for run in (run_a, run_b):
+def test_crcs_and_counters_of_every_emulator_frame(session, run_a, run_b):
+    """Every frame's CRC matches, and each message's counter goes up by one a frame. A gap is allowed
+    only as far as the session knows of frames lost: the emulator's send errors (a full socket buffer)
+    and the kernel's drops (its backlog overflowing in a slow guest)."""
+    for label, run in (("a", run_a), ("b", run_b)):
+        missing = {}
         for name in TEN_MS:
             frames = run.named(name)
             assert len(frames) > 100
             assert all(j1939.source_address(m.arbitration_id) == EMULATOR_SA for m, _ in frames)
             assert all(e2e.crc_ok(m.data) for m, _ in frames), f"{name}: a CRC does not match"
             counters = np.array([s["Counter"] for _, s in frames], dtype=int)
-            assert np.all(np.diff(counters) % e2e.COUNTER_MODULUS == 1), f"{name}: a counter skipped"
+            gaps = (np.diff(counters) - 1) % e2e.COUNTER_MODULUS  # frames missing between neighbours
+            if gaps.any():
+                missing[name] = {int(i): int(gaps[i]) for i in np.flatnonzero(gaps)}
+        send_errors, kernel_drops = harness.reported_losses(session, label)
+        lost = sum(sum(g.values()) for g in missing.values())
+        assert lost <= send_errors + kernel_drops, (
+            f"run {label}: counters skipped {missing} (frame: missing), but the emulator reported "
+            f"{send_errors} send errors and the kernel {kernel_drops} drops"
+        )
 
 
 def test_cansend_frames_are_accepted(run_a):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import glob
 import json
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -219,6 +220,15 @@ def run_session(out: Path, place: Place) -> subprocess.CompletedProcess:
     finally:
         if place.made_vcan0:
             _ip_link("delete", "vcan0")
+
+
+def reported_losses(out: Path, run: str) -> tuple[int, int]:
+    """What the session of ``out`` knows was lost in ``run`` (a, b, c): the frames the emulator could not
+    send (its summary's send errors) and the frames the kernel dropped (OUT/losses.json)."""
+    summary = re.findall(r"(\d+) send errors", (out / f"{run}_emulator.txt").read_text())
+    assert summary, f"run {run}: the emulator printed no summary"
+    kernel = json.loads((out / "losses.json").read_text())[run]["kernel_drops"]
+    return int(summary[-1]), kernel
 
 
 def read_capture(path: Path) -> list[can.Message]:

@@ -87,6 +87,23 @@ class Failed(Exception):
     pass
 
 
+def softnet_drops() -> int:
+    """Frames the kernel dropped before any socket saw them (its input backlog full), over all CPUs:
+    the second column of /proc/net/softnet_stat. A software-emulated guest can defer the backlog's
+    processing until it overflows; neither candump nor the sender is told."""
+    rows = Path("/proc/net/softnet_stat").read_text().splitlines()
+    return sum(int(row.split()[1], 16) for row in rows)
+
+
+def record_losses(run: str, before: int) -> None:
+    """The kernel's drops over ``run``, in OUT/losses.json (the test weighs counter gaps against them)."""
+    path = OUT / "losses.json"
+    losses = json.loads(path.read_text()) if path.exists() else {}
+    losses[run] = {"kernel_drops": softnet_drops() - before}
+    path.write_text(json.dumps(losses))
+    note(f"run {run}: {losses[run]['kernel_drops']} frames dropped by the kernel's backlog")
+
+
 class Capture:
     """A ``candump -L -d`` file read as it grows: frames decoded by the DBC, DROPCOUNT lines kept apart."""
 
@@ -323,6 +340,7 @@ class Session:
         return decoder
 
     def run_a(self) -> None:
+        drops = softnet_drops()
         capture = Capture(self.work / "a_all.log")
         dump = self.candump("a_all.log")
         decoder = self.decode_pipe("a_decoded.txt")
@@ -343,6 +361,7 @@ class Session:
         self.stop(emu, "the emulator of run A")
         note("run A stopped")
         self.finish(dump, capture, decoder, "run A")
+        record_losses("a", drops)
         # The demand frames of run A, for canplayer: the capture's lines with the demand identifier.
         demand = [line for line in (self.work / "a_all.log").read_text().splitlines()
                   if f" {DEMAND_ID:08X}#" in line]  # fmt: skip
@@ -350,6 +369,7 @@ class Session:
         note(f"run A: {len(capture.frames)} frames captured, {len(demand)} of them demands")
 
     def run_b(self) -> None:
+        drops = softnet_drops()
         capture = Capture(self.work / "b_all.log")
         dump = self.candump("b_all.log")
         time.sleep(0.5)
@@ -361,9 +381,11 @@ class Session:
         wait("run B: timeout and release", capture, timed_out_and_released(n, CONFIG["released_kpa"]), emu)
         self.stop(emu, "the emulator of run B")
         self.finish(dump, capture, None, "run B")
+        record_losses("b", drops)
         note(f"run B: {len(capture.frames)} frames captured")
 
     def run_c(self) -> None:
+        drops = softnet_drops()
         capture = Capture(self.work / "c_all.log")
         dump = self.candump("c_all.log")
         time.sleep(0.5)
@@ -395,6 +417,7 @@ class Session:
         wait("run C: the pneumatic fallback", capture, fallback, emu)
         self.stop(emu, "the emulator of run C")
         self.finish(dump, capture, decoder, "run C")
+        record_losses("c", drops)
         (OUT / "c_from_abs.txt").write_text(f"{from_abs}\n")
         note(f"run C: {len(capture.frames)} frames captured")
 

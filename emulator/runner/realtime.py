@@ -169,7 +169,10 @@ class RealTimeLoop:
         msg.timestamp = time.time() if wall is None else wall
         try:
             self.bus.send(msg)
-        except (can.CanError, OSError):
+        except (can.CanError, OSError) as exc:
+            if stats.send_errors == 0:  # the first one is told; the summary counts them all
+                self.ecu.log.append(f"a frame was not sent ({msg.arbitration_id:08X}): {exc}; "
+                                    "such frames are counted as send errors in the summary")  # fmt: skip
             stats.send_errors += 1
             return
         stats.sent += 1
