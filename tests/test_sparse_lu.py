@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import pedal_rows
 
-from emulator.model.states import N_STATES
+from emulator.model import parameters
+from emulator.model.derivatives import jacobian
+from emulator.model.states import N_BRAKE_STATES, N_STATES, S
+from emulator.model.wheels import vehicle_idle
 from emulator.solver import lu_codegen, lu_unrolled, rodas, sparse_lu
+from emulator.solver.integrator import make_integrator
 from emulator.solver.jacobian import Structure, pattern
 
 
@@ -57,10 +62,65 @@ def test_a_cancelled_pivot_falls_back_to_the_dense_pivoted_lu():
 
 
 def test_the_unrolled_lu_is_generated_for_the_model_pattern():
-    sym = Structure().lu
+    st = Structure()
     # if not: python -m emulator.solver.lu_codegen
-    assert lu_codegen.fingerprint(sym) == lu_unrolled.FINGERPRINT
-    assert lu_codegen.TARGET.read_text() == lu_codegen.source(sym)
+    assert lu_codegen.fingerprint(st.lu) == lu_unrolled.FINGERPRINT
+    assert lu_codegen.fingerprint(st.brake_lu) == lu_unrolled.BRAKE_FINGERPRINT
+    assert (lu_unrolled.N, lu_unrolled.N_BRAKE) == (N_STATES, N_BRAKE_STATES)
+    assert lu_codegen.TARGET.read_text() == lu_codegen.source(st.lu, st.brake_lu)
+
+
+def test_the_brake_blocks_unrolled_lu_equals_its_index_loops_bit_for_bit():
+    """The brake block's code against the generic loops on the brake block's own pattern."""
+    sym = Structure().brake_lu
+    n = N_BRAKE_STATES
+    p = pattern()[:n, :n]
+    rng = np.random.default_rng(12)
+    for fac in (4e2, 4e4, 4e6):
+        jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
+        np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+        b = rng.standard_normal(n)
+        mode, x_loops = _solve(jac, fac, sym, b)
+        assert mode == rodas.SPARSE
+        e = np.zeros((N_STATES, N_STATES))
+        big = np.zeros((N_STATES, N_STATES))
+        big[:n, :n] = jac
+        assert lu_unrolled.load_factor_brake(big, fac, e)
+        x = np.concatenate([b, np.zeros(N_STATES - n)])
+        lu_unrolled.solve_brake(e, x)
+        assert np.array_equal(x[:n], x_loops)
+
+
+def _cycle(li: np.ndarray | None) -> np.ndarray:
+    """The brake's 10 s cycle (vehicle standing, solenoids off) frame by frame in compiled code, with
+    the sparse LU index arrays ``li`` (None: the integrator's own)."""
+    params = parameters.load()
+    it = make_integrator(params, frame_s=0.01)
+    if li is not None:
+        it._lu_idx = li
+    rows = pedal_rows(params, "0:0,0.5:0,0.6:100,2:100,2.1:0,3:0,3.2:40,4.5:40,4.7:0,6:0", 6.0)
+    y, _ = it.advance_many(rows)
+    return y
+
+
+def test_an_idle_vehicle_leaves_the_brake_block_alone_bit_for_bit():
+    """While the vehicle stands idle its rows are exact zeros, so each stage's vehicle part is zero and
+    the brake's part is the brake block's own system: the brake block's LU gives the same states, bit
+    for bit, as the whole system's (the generic loops over all states, which never take the block)."""
+    params = parameters.load()
+    it = make_integrator(params, frame_s=0.01)
+    c = it.coefficients
+    assert vehicle_idle(it.y, c) == 1.0
+    # The block is what an idle frame's factorization takes:
+    jac = np.zeros((N_STATES, N_STATES))
+    jacobian(it.y, 0.0, c, it._state[0]["typical"], 1e-7, jac)
+    work = np.zeros((N_STATES, N_STATES)), np.zeros(N_STATES, dtype=np.int64), np.zeros(N_STATES)
+    assert rodas._factor(jac, 1e4, it._lu_idx, *work, True) == rodas.BRAKE
+    assert rodas._factor(jac, 1e4, it._lu_idx, *work, False) == rodas.UNROLLED
+    whole = Structure().lu.packed(np.zeros(1, dtype=np.int64))
+    block, every = _cycle(None), _cycle(whole)
+    assert np.ptp(block[:, S.pk1]) > 1e5  # the chambers did fill and vent
+    assert np.array_equal(block, every)
 
 
 def test_the_unrolled_lu_equals_the_index_loops_bit_for_bit():

@@ -102,9 +102,13 @@ class SolverSettings:
         return a
 
 
-def unrolled_flag(lu) -> np.ndarray:
-    """[1] if :mod:`.lu_unrolled` was generated for this structure, else [0] (with a warning)."""
-    if lu_codegen.fingerprint(lu) == lu_unrolled.FINGERPRINT:
+def unrolled_flag(lu, brake_lu) -> np.ndarray:
+    """[1] if :mod:`.lu_unrolled` was generated for this structure (the whole and its brake block),
+    else [0] (with a warning)."""
+    if (lu_codegen.fingerprint(lu), lu_codegen.fingerprint(brake_lu)) == (
+        lu_unrolled.FINGERPRINT,
+        lu_unrolled.BRAKE_FINGERPRINT,
+    ):
         return np.ones(1, dtype=np.int64)
     warnings.warn(
         "emulator/solver/lu_unrolled.py does not match the model's Jacobian pattern: using the slower "
@@ -121,7 +125,7 @@ def _structure() -> tuple[Structure, np.ndarray, np.ndarray]:
     than on integrating). The arrays are only read."""
     st = Structure()
     jac_idx = packed.pack((st.group_ptr, st.group_cols, st.col_ptr, st.row_idx))
-    return st, jac_idx, st.lu.packed(unrolled_flag(st.lu))
+    return st, jac_idx, st.lu.packed(unrolled_flag(st.lu, st.brake_lu))
 
 
 class SolverError(RuntimeError):

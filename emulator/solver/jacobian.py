@@ -14,6 +14,7 @@ from numba import njit
 from emulator.model.derivatives import difference_step
 from emulator.model.rhs import rhs
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, N_STATES, STROKES, VELOCITIES, WHEELS, S
+from emulator.model.states import N_BRAKE_STATES as N_BRAKE
 from emulator.solver import sparse_lu
 
 #: The five chambers whose pressures set the brake-valve pistons (41)-(44).
@@ -113,6 +114,8 @@ class Structure:
         p = pattern()
         self.pattern = p
         self.lu = sparse_lu.symbolic(p)
+        #: The brake's states alone: the system of a frame the vehicle stands idle (its rows zero).
+        self.brake_lu = sparse_lu.symbolic(p[:N_BRAKE, :N_BRAKE])
         colors = color_columns(p)
         self.n_colors = int(colors.max()) + 1
         order = np.argsort(colors, kind="stable")

@@ -116,22 +116,27 @@ LI_LOWER_PTR, LI_LOWER, LI_UPPER_PTR, LI_UPPER, LI_DENSE_PTR, LI_DENSE = range(7
 #: part(li, LI_UNROLLED)[0] == 1: the structure is the model's; lu_unrolled's straight-line code serves it.
 LI_UNROLLED = 13
 
-# Factorizations made by _factor
-SINGULAR, SPARSE, DENSE, UNROLLED = 0, 1, 2, 3
+# Factorizations made by _factor (BRAKE: of the brake's states alone, the vehicle idle)
+SINGULAR, SPARSE, DENSE, UNROLLED, BRAKE = 0, 1, 2, 3, 4
 
 
 @njit(cache=True)
-def _factor(jac, fac, li, e_lu, piv, diag0) -> int:
+def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     """Factor E = fac I - J, rows and columns in the order part(li, LI_PERM).
 
     Sparse without row exchanges when no pivot is cancelled (the unrolled
     code of :mod:`.lu_unrolled` for the model's structure, the index loops of
     :mod:`.sparse_lu` for any other); else dense with partial pivoting.
-    Returns UNROLLED, SPARSE, DENSE or SINGULAR.
+    ``idle``: the vehicle stands idle, so its rows of J are zero but for the
+    valves' lags on the diagonal: the vehicle's part of every stage is then an
+    exact zero and the brake's part solves the brake block alone (unrolled
+    code only). Returns BRAKE, UNROLLED, SPARSE, DENSE or SINGULAR.
     """
     perm = part(li, LI_PERM)
     if part(li, LI_UNROLLED)[0] == 1:
-        if lu_unrolled.load_factor(jac, fac, e_lu):
+        if idle and lu_unrolled.load_factor_brake(jac, fac, e_lu):
+            return BRAKE
+        if not idle and lu_unrolled.load_factor(jac, fac, e_lu):
             return UNROLLED
     else:
         sparse_lu.load(jac, fac, perm, part(li, LI_ENTRIES_PTR), part(li, LI_ENTRIES), e_lu)
@@ -148,6 +153,9 @@ def _solve(e_lu, piv, li, mode, b, tmp) -> None:
     if mode == UNROLLED:
         lu_unrolled.solve(e_lu, b)
         return
+    if mode == BRAKE:
+        lu_unrolled.solve_brake(e_lu, b)
+        return
     perm = part(li, LI_PERM)
     n = b.shape[0]
     for ip in range(n):
@@ -162,9 +170,9 @@ def _solve(e_lu, piv, li, mode, b, tmp) -> None:
 
 
 @njit(cache=True, inline="always")
-def _stage(e_lu, piv, li, mode, dy, acc, inv_h, kout, tmp) -> None:
-    """k = E^-1 (dy + acc / h); ``acc`` is sum_j c_ij k_j."""
-    for i in range(dy.shape[0]):
+def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
+    """k = E^-1 (dy + acc / h) over the first ``m`` states; ``acc`` is sum_j c_ij k_j."""
+    for i in range(m):
         kout[i] = dy[i] + acc[i] * inv_h
     _solve(e_lu, piv, li, mode, kout, tmp)
 
@@ -185,49 +193,55 @@ def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
         wv[W_K6],
     )
     yt, dy, acc, ynew, tmp = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM]
-    mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, wv[W_DELTA])
+    mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, wv[W_DELTA], c[IDLE_SLOT] != 0.0)
     if mode == SINGULAR:
         return math.inf
     if mode == DENSE:
         r.dense_lu += 1
     inv_h = 1.0 / h
+    # The states a stage moves: all, or, on the brake block, the brake's alone (the vehicle's stay
+    # where they are, as the whole system's exact zeros would leave them).
+    m = lu_unrolled.N_BRAKE if mode == BRAKE else n
+    for i in range(m, n):
+        yt[i] = y[i]
+        ynew[i] = y[i]
 
-    for i in range(n):
+    for i in range(m):
         k1[i] = f0[i]
     _solve(e_lu, piv, li, mode, k1, tmp)
 
-    for i in range(n):
+    for i in range(m):
         yt[i] = y[i] + A21 * k1[i]
         acc[i] = C21 * k1[i]
     rhs(yt, yh, c, dy)
-    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k2, tmp)
+    _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, k2, tmp)
 
-    for i in range(n):
+    for i in range(m):
         yt[i] = y[i] + A31 * k1[i] + A32 * k2[i]
         acc[i] = C31 * k1[i] + C32 * k2[i]
     rhs(yt, yh, c, dy)
-    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k3, tmp)
+    _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, k3, tmp)
 
-    for i in range(n):
+    for i in range(m):
         yt[i] = y[i] + A41 * k1[i] + A42 * k2[i] + A43 * k3[i]
         acc[i] = C41 * k1[i] + C42 * k2[i] + C43 * k3[i]
     rhs(yt, yh, c, dy)
-    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k4, tmp)
+    _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, k4, tmp)
 
-    for i in range(n):
+    for i in range(m):
         yt[i] = y[i] + A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]
         acc[i] = C51 * k1[i] + C52 * k2[i] + C53 * k3[i] + C54 * k4[i]
     rhs(yt, yh, c, dy)
-    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k5, tmp)
+    _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, k5, tmp)
 
-    for i in range(n):
+    for i in range(m):
         yt[i] += k5[i]  # the embedded solution of order 3
         acc[i] = C61 * k1[i] + C62 * k2[i] + C63 * k3[i] + C64 * k4[i] + C65 * k5[i]
     rhs(yt, yh, c, dy)
-    _stage(e_lu, piv, li, mode, dy, acc, inv_h, k6, tmp)
+    _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, k6, tmp)
 
     err = 0.0
-    for i in range(n):
+    for i in range(m):
         ynew[i] = yt[i] + k6[i]
         sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
         err += (k6[i] / sk) ** 2
