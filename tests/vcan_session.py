@@ -47,11 +47,8 @@ import tempfile
 import time
 from pathlib import Path
 
-import can
-
-from emulator.bus import dbc
+from emulator.bus import dbc, j1939
 from emulator.bus.demand import DemandState
-from emulator.bus.tester import decode
 
 OUT = Path(sys.argv[1])
 CONFIG = json.loads((OUT / "config.json").read_text())
@@ -104,8 +101,17 @@ def record_losses(run: str, before: int) -> None:
     note(f"run {run}: {losses[run]['kernel_drops']} frames dropped by the kernel's backlog")
 
 
+#: The DBC's messages by PGN (any sender, as emulator.bus.tester.decode matches them), and those whose
+#: signals the waits read: decoding only these, the reader is 3x faster (0.12 s against 0.33 s for
+#: run A's 27899 frames, on the host), so that a software-emulated guest's keeps up with the bus.
+BY_PGN = {j1939.pgn(m.frame_id): m for m in reversed(DB.messages)}
+DECODED = {"CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "EMULATOR_REJECTS", "EMULATOR_STATUS",
+           "EMULATOR_TRUTH"}  # fmt: skip
+
+
 class Capture:
-    """A ``candump -L -d`` file read as it grows: frames decoded by the DBC, DROPCOUNT lines kept apart."""
+    """A ``candump -L -d`` file read as it grows: frames named by the DBC (the signals of DECODED's
+    messages decoded), DROPCOUNT lines kept apart."""
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -131,9 +137,13 @@ class Capture:
             if len(parts) < 3 or "#" not in parts[2]:
                 continue
             ident, _, data = parts[2].partition("#")
-            msg = can.Message(arbitration_id=int(ident, 16), data=bytes.fromhex(data), is_extended_id=True)
-            named = decode(DB, msg)
-            self.frames.append((msg.arbitration_id, *(named or (None, {}))))
+            frame_id = int(ident, 16)
+            m = BY_PGN.get(j1939.pgn(frame_id)) if len(ident) == 8 else None  # 29-bit identifiers only
+            if m is None:
+                self.frames.append((frame_id, None, {}))
+            else:
+                signals = m.decode(bytes.fromhex(data), decode_choices=False) if m.name in DECODED else {}
+                self.frames.append((frame_id, m.name, signals))
 
     def named(self, name: str) -> list[dict]:
         return [s for _, n, s in self.frames if n == name]
@@ -180,8 +190,11 @@ def settled_after(nth_demand: int, frames: int = SETTLE_FRAMES):
 
 
 def _status_then_chambers(c: Capture, ident: int, nth: int, status_ok, chamber_ok, judged: int) -> bool:
-    """After the nth frame with ``ident``: an EMULATOR_STATUS with ``status_ok``, then SETTLE_FRAMES
-    CHAMBER_PRESSURES frames or more, the last ``judged`` of them all ``chamber_ok`` for every chamber."""
+    """After the nth frame with ``ident``: an EMULATOR_STATUS with ``status_ok``, then ``judged``
+    CHAMBER_PRESSURES frames in a row with ``chamber_ok`` for every chamber, the last of them
+    SETTLE_FRAMES or more after the status. Decided on the frames, in simulated time, however seldom
+    it is polled: a guest's reader that falls behind reads many frames at once, and a state that held
+    only for a while (the pedal's fallback, before the demand too times out) is still seen."""
     i = c.index_of(ident, nth)
     if i is None:
         return False
@@ -189,9 +202,12 @@ def _status_then_chambers(c: Capture, ident: int, nth: int, status_ok, chamber_o
     t = next((k for k, (_, n, s) in enumerate(later) if n == "EMULATOR_STATUS" and status_ok(s)), None)
     if t is None:
         return False
-    chambers = [s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"]
-    settled = len(chambers) >= SETTLE_FRAMES
-    return settled and all(chamber_ok(s[k]) for s in chambers[-judged:] for k in CHAMBERS)
+    run = 0
+    for seen, s in enumerate((s for _, n, s in later[t:] if n == "CHAMBER_PRESSURES"), start=1):
+        run = run + 1 if all(chamber_ok(s[k]) for k in CHAMBERS) else 0
+        if run >= judged and seen >= SETTLE_FRAMES:
+            return True
+    return False
 
 
 def timed_out_and_released(nth_demand: int, released_kpa: float):
