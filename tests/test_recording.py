@@ -201,3 +201,42 @@ def test_the_disk_check_adds_up_the_outputs_of_every_scenario_of_the_run(tmp_pat
     both_gb = 2 * out_bytes / 1e9
     assert f"second.yaml: duration_s 86400 and the files before it write about {both_gb:.1f} GB" in err
     assert not (tmp_path / "out").exists()  # refused before the first ran
+
+
+VEHICLE_SOAK = """\
+name: r13-soak
+description: the R13 stop, then standing for the rest of a long run
+duration_s: 600
+vehicle: {set: truck-4x2-loaded, road: dry, v0_kmh: 80}
+demand: {breakpoints: "0:0,0.1:0,0.1:100"}
+expect:
+  - {id: distance, kind: stops_within, max: 61.2}
+  - {id: mfdd, kind: mfdd_at_least, min: 5.0}
+  - {id: no-lock, kind: no_wheel_locked, above_kmh: 1, longer_than_s: 0}
+  - {id: slip, kind: slip_within, max: 0.5, above_kmh: 15}
+"""
+
+
+def test_the_vehicle_verdicts_of_a_long_run_read_its_rows_a_block_at_a_time(tmp_path):
+    """Judging a long vehicle run takes memory for a block of rows, not for the run: before, the verdicts
+    copied the whole state table (and its slips) into memory, 156 MB an hour of simulated time."""
+    import tracemalloc
+
+    from emulator.model.states import N_STATES
+    from emulator.scenario.verdicts import judge
+
+    path = tmp_path / "r13_soak.yaml"
+    path.write_text(VEHICLE_SOAK)
+    scn = load_scenario(path)
+    result = run_offline(scn)
+    rec = result.recording
+    assert [v.passed for v in result.verdicts] == [True] * 4
+    whole_states_mb = rec.n_rows * N_STATES * 8 / 1e6  # one copy of the run's states
+    tracemalloc.start()
+    try:
+        again = judge(scn, rec)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert again == result.verdicts
+    assert peak / 1e6 < 0.5 * whole_states_mb, (peak / 1e6, whole_states_mb)

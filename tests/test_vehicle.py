@@ -418,3 +418,55 @@ def test_the_vehicle_rows_are_skipped_only_while_it_stands_idle():
     set_valve_inputs(commanded.coefficients, (0, 0, 0, 0), (None,) * 4)
     commanded.advance(0.0)
     assert commanded.coefficients[idle] == 0.0 and commanded.y[S.sb1] != 1.0
+
+
+WHEEL = range(4)
+
+
+def _longest_runs_by_loop(held: np.ndarray) -> int:
+    longest = run = 0
+    for h in held:
+        run = run + 1 if h else 0
+        longest = max(longest, run)
+    return longest
+
+
+@pytest.mark.parametrize("block_rows", [1, 7, 100])
+def test_the_stop_and_lock_figures_folded_block_by_block_equal_the_whole_traces(wet_unloaded, block_rows):
+    """A long run's verdicts fold its rows a block at a time (fixed memory): the same figures, bit for bit,
+    as from the whole trace; the locks' spans equal a row-by-row count."""
+    for trace in wet_unloaded:
+        c = trace.coefficients
+        meter, locks = stops.StopMeter(), stops.LockMeter(c, trace.frame_s, 15.0)
+        for a in range(0, len(trace.y), block_rows):
+            rows = slice(a, a + block_rows)
+            t, y = trace.t[rows], trace.y[rows]
+            inputs = None if trace.valve_inputs is None else trace.valve_inputs[rows]
+            meter.add(t, y[:, S.vx], y[:, S.dist], trace.yh_m[rows], inputs)
+            locks.add(t, y)
+        whole = _stop(trace)
+        assert meter.result() == whole and whole.mfdd_mps2 is not None
+        lam = stops.slips(trace.y, c)
+        fast = trace.y[:, S.vx] * 3.6 > 15.0
+        counted = [_longest_runs_by_loop((lam[:, j] > stops.LOCK_SLIP) & fast) * trace.frame_s for j in WHEEL]
+        assert locks.spans_s() == counted == stops.locked_spans(trace.t, trace.y, c, 15.0)
+        firsts = [np.flatnonzero(lam[:, j] > stops.LOCK_SLIP) for j in range(4)]
+        assert locks.first_locked_s == [float(trace.t[f[0]]) if len(f) else None for f in firsts]
+    locked, _ = wet_unloaded
+    assert max(stops.locked_spans(locked.t, locked.y, locked.coefficients, 15.0)) > 1.0  # a lock to count
+
+
+def test_mfdd_comes_from_the_rows_where_the_speed_falls_through_0_8_and_0_1_of_v0():
+    """ECE R13's MFDD on a made-up trace: a constant deceleration, so every figure is known exactly."""
+    decel, v0 = 5.0, 20.0
+    t = np.arange(451) * 0.01
+    v = np.maximum(v0 - decel * t, 0.0)
+    x = np.where(v > 0.0, v0 * t - 0.5 * decel * t**2, v0**2 / (2 * decel))
+    assert stops.mfdd(v, x, v0) == pytest.approx(decel, rel=1e-6)
+    meter = stops.StopMeter()
+    for a in range(0, len(t), 13):
+        meter.add(t[a : a + 13], v[a : a + 13], x[a : a + 13], np.ones(len(t[a : a + 13])), None)
+    stop = meter.result()
+    assert stop.mfdd_mps2 == pytest.approx(decel, rel=1e-6) and stop.braking_from_s == 0.0
+    assert stop.stopped_at_s == pytest.approx(v0 / decel, abs=0.011)
+    assert stop.distance_m == pytest.approx(v0**2 / (2 * decel), rel=1e-6)

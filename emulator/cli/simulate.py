@@ -110,7 +110,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             line = valve_timeline.timeline(args.valves, args.pressure_demand)
             extra["valve_rows"] = lambda a, b: line.rows(a, b, frame_s)
     chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
-    stop_rows: list[Trace] = []
+    meter = stops.StopMeter()  # the stop's figures, folded chunk by chunk (memory does not grow)
     with contextlib.ExitStack() as stack:
         out = (
             stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None, yh_full_m=yh_full))
@@ -125,7 +125,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             if args.plot:
                 kept.append(_every(chunk, every))
             if setup is not None:
-                stop_rows.append(_stop_columns(chunk))
+                meter.add(chunk.t, chunk.y[:, S.vx], chunk.y[:, S.dist], chunk.yh_m, chunk.valve_inputs)
             bar.update(min(len(chunk.y), n_frames - chunk.first_row))  # the last chunk is row N alone
     if out is not None:
         print(f"wrote {args.csv} ({out.rows} rows)")
@@ -145,16 +145,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
         print(f"wrote {args.plot}")
     print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
     if setup is not None:
-        print(_stop_line(stops.measure(*(np.concatenate(x) for x in zip(*stop_rows, strict=True)))))
+        print(_stop_line(meter.result()))
     return 0
-
-
-def _stop_columns(chunk: Trace) -> tuple[np.ndarray, ...]:
-    """What :func:`stops.measure` needs of a chunk, kept small: t, the vehicle's states, yh, inputs."""
-    inputs = chunk.valve_inputs if chunk.valve_inputs is not None else np.zeros((len(chunk.y), 12))
-    y = np.zeros_like(chunk.y)
-    y[:, [S.vx, S.dist]] = chunk.y[:, [S.vx, S.dist]]
-    return chunk.t, y, chunk.yh_m, inputs
 
 
 def _stop_line(stop: stops.Stop) -> str:

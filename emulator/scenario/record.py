@@ -151,8 +151,8 @@ class Recording:
     def t(self) -> np.ndarray:
         return np.arange(self.n_rows) * self.frame_s
 
-    # The rows' fields the vehicle's verdicts read whole, read-only (mapped from the temporary file in a
-    # long run); the other fields go through :meth:`column`.
+    # The rows' fields whole, read-only (mapped from the temporary file in a long run): for tests and
+    # short runs; the verdicts read :meth:`vehicle_blocks`, the other fields go through :meth:`column`.
     @property
     def states(self) -> np.ndarray:
         return self._rows.array()["y"]
@@ -164,6 +164,22 @@ class Recording:
     @property
     def valves(self) -> np.ndarray:
         return self._rows.array()["valves"]
+
+    def vehicle_blocks(self, rows: slice | None = None, block_rows: int = ROW_BLOCK_ROWS,
+                       ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+        """The rows (all, or ``rows``) a block at a time, as (t [s], states, pedal, the modulators' command
+        bits and modes): what the vehicle's verdicts fold over, in memory that does not grow with the run."""
+        r0, r1, _ = (rows or slice(0, self.n_rows)).indices(self.n_rows)
+        for b0 in range(r0, r1, block_rows):
+            b1 = min(r1, b0 + block_rows)
+            table = self._rows.array()[b0:b1]
+            yield (
+                np.arange(b0, b1) * self.frame_s,
+                table["y"].copy(),
+                table["pedal"].copy(),
+                table["valves"].copy(),
+            )
+            self._rows.release()
 
     def column(self, name: str, *, cached: bool = True) -> np.ndarray:
         """The values of signal ``name`` (see :mod:`emulator.scenario.signals`) per row; ``cached``: kept

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from emulator.bus.indication import Indication
-from emulator.model.states import WHEEL_NAMES
+from emulator.model.states import WHEEL_NAMES, S
 from emulator.scenario.record import INDICATIONS, Recording
 from emulator.scenario.spec import Expectation, Scenario
 from emulator.vehicle import stops
@@ -216,17 +216,15 @@ def _frame_rate(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     return ok, f"{rate:.4g} Hz ({n} frames of {a['message']})", bound
 
 
-def _vehicle_trace(rec: Recording, scn: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """t, states, plunger travel (as pedal > 0) and the modulators' inputs (bits, modes) per row."""
-    y = rec.states
-    inputs = np.zeros((len(y), 12))
-    inputs[:, :8] = rec.valves
-    return rec.t, y, rec.pedal, inputs
+def _stop(rec: Recording) -> stops.Stop:
+    meter = stops.StopMeter()
+    for t, y, pedal, valves in rec.vehicle_blocks():
+        meter.add(t, y[:, S.vx], y[:, S.dist], pedal, valves)
+    return meter.result()
 
 
-def _stop_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, str]:
-    t, y, pedal, inputs = _vehicle_trace(rec, scn)
-    stop = stops.measure(t, y, pedal, inputs)
+def _stop_verdict(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
+    stop = _stop(rec)
     if e.kind == "stops_within":
         bound = f"<= {e.args['max_m']:.2f} m"
         if stop.distance_m is None:
@@ -243,32 +241,35 @@ def _not_stopped(stop: stops.Stop) -> str:
 
 
 def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, str]:
-    t, y, _, _ = _vehicle_trace(rec, scn)
     c = scn.vehicle.coefficients(scn.params)
     a = e.args
     names = [WHEEL_NAMES[j] for j in a["wheels"]]
+    if e.kind in ("no_wheel_locked", "wheel_locks"):
+        locks = stops.LockMeter(c, rec.frame_s, a.get("above_kmh", 0.0))
+        for t, y, _, _ in rec.vehicle_blocks():
+            locks.add(t, y)
     if e.kind == "no_wheel_locked":
-        spans = stops.locked_spans(t, y, c, a["above_kmh"])
+        spans = locks.spans_s()
         worst = max(a["wheels"], key=lambda j: spans[j])
         ok = all(spans[j] <= a["longer_than_s"] + EPS for j in a["wheels"])
         measured = f"longest lock {spans[worst]:.2f} s ({WHEEL_NAMES[worst]})"
         return ok, measured, f"<= {a['longer_than_s']:g} s above {a['above_kmh']:g} km/h ({', '.join(names)})"
     if e.kind == "wheel_locks":  # each of these wheels locks within the time of the first brake demand
-        start = stops.measure(t, y, *_vehicle_trace(rec, scn)[2:]).braking_from_s
-        lam = stops.slips(y, c)
+        start = _stop(rec).braking_from_s
         late = []
         for j in a["wheels"]:
-            locked = np.flatnonzero(lam[:, j] > stops.LOCK_SLIP)
-            late.append(math.inf if start is None or not len(locked) else float(t[locked[0]]) - start)
+            first = locks.first_locked_s[j]
+            late.append(math.inf if start is None or first is None else first - start)
         ok = all(x <= a["within_s"] + EPS for x in late)
         measured = ", ".join(f"{WHEEL_NAMES[j]} {'never' if x == math.inf else f'after {x:.2f} s'}"
                              for j, x in zip(a["wheels"], late, strict=True))  # fmt: skip
         return ok, f"locked: {measured}", f"within {a['within_s']:g} s of the first brake demand"
-    rows = _rows(rec, a)
-    lam = stops.slips(y, c)[rows]
-    fast = (stops.speeds_mps(y) * stops.KMH_PER_MPS > a["above_kmh"])[rows]
-    picked = lam[:, a["wheels"]][fast] if fast.any() else np.zeros((0, len(a["wheels"])))
-    worst = float(picked.max()) if picked.size else 0.0
+    worst = 0.0
+    for _, y, _, _ in rec.vehicle_blocks(_rows(rec, a)):
+        fast = stops.speeds_mps(y) * stops.KMH_PER_MPS > a["above_kmh"]
+        picked = stops.slips(y, c)[:, a["wheels"]][fast]
+        if picked.size:
+            worst = max(worst, float(picked.max()))
     return worst <= a["max"] + EPS, f"max slip {worst:.3f}", f"<= {a['max']:g} above {a['above_kmh']:g} km/h"
 
 
@@ -276,7 +277,7 @@ def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
     out = []
     for e in scn.expectations:
         if e.kind in ("stops_within", "mfdd_at_least"):
-            ok, measured, bound = _stop_verdict(rec, scn, e)
+            ok, measured, bound = _stop_verdict(rec, e)
         elif e.kind in ("no_wheel_locked", "slip_within", "wheel_locks"):
             ok, measured, bound = _wheels_verdict(rec, scn, e)
         elif e.kind in ("within", "status"):

@@ -32,8 +32,8 @@ class Stop:
 
 
 def speeds_mps(y: np.ndarray) -> np.ndarray:
-    """The vehicle's speed [m/s] per row (the model never reverses; a step's round-off below 0 is 0)."""
-    return np.maximum(y[:, S.vx], 0.0)
+    """The vehicle's speed [m/s] per row of states."""
+    return speeds(y[:, S.vx])
 
 
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -46,27 +46,82 @@ def slips(y: np.ndarray, c: np.ndarray) -> np.ndarray:
     return truth_rows(np.ascontiguousarray(y), c)[:, :4]
 
 
-def braking_start(t: np.ndarray, yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> float | None:
-    """The time of the first frame with a pedal demand, a valve command or a setpoint."""
+def _active(yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> np.ndarray:
+    """Per row: a pedal demand, a valve command or a setpoint."""
     active = yh_m > 0.0
     if valve_inputs is not None:
         active = active | (valve_inputs[:, :8] != 0.0).any(axis=1)
-    rows = np.flatnonzero(active)
+    return active
+
+
+def braking_start(t: np.ndarray, yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> float | None:
+    """The time of the first frame with a pedal demand, a valve command or a setpoint."""
+    rows = np.flatnonzero(_active(yh_m, valve_inputs))
     return float(t[rows[0]]) if len(rows) else None
 
 
+#: A crossing not yet seen in the rows so far.
+_SEARCHING = object()
+
+
+class StopMeter:
+    """:func:`measure` folded over a trace a block of rows at a time, in fixed memory: feed the blocks in
+    order with :meth:`add`, then read :meth:`result`. The same figures as from the whole trace."""
+
+    def __init__(self) -> None:
+        self.v0: float | None = None
+        self.start: tuple[float, float] | None = None  # (t, x) of the first row braking
+        self.end: tuple[float, float] | None = None  # (t, x) of the first row standing
+        self.last: tuple[float, float] | None = None  # (v, x) of the row before the next block
+        self.crossings: dict[float, object] = {}  # speed -> distance first reached at (None: at row 0)
+
+    def add(self, t: np.ndarray, vx: np.ndarray, dist: np.ndarray, yh_m: np.ndarray,
+            valve_inputs: np.ndarray | None) -> None:  # fmt: skip
+        """The next rows: times [s], the vehicle's speed [m/s] and distance [m] (state columns vx and
+        dist), the plunger travel [m] and the modulators' inputs (None: none)."""
+        if not len(t):
+            return
+        v = speeds(vx)
+        if self.v0 is None:
+            self.v0 = float(v[0])
+            self.crossings = {MFDD_FROM * self.v0: _SEARCHING, MFDD_TO * self.v0: _SEARCHING}
+        if self.start is None:
+            rows = np.flatnonzero(_active(yh_m, valve_inputs))
+            if len(rows):
+                self.start = float(t[rows[0]]), float(dist[rows[0]])
+        if self.end is None:
+            stopped = np.flatnonzero(v <= 0.0)
+            if len(stopped):
+                self.end = float(t[stopped[0]]), float(dist[stopped[0]])
+        for speed, found in self.crossings.items():
+            if found is _SEARCHING:
+                self.crossings[speed] = _crossing(v, dist, speed, self.last)
+        self.last = float(v[-1]), float(dist[-1])
+
+    def result(self) -> Stop:
+        v0 = 0.0 if self.v0 is None else self.v0
+        braking = None if self.start is None else self.start[0]
+        if v0 <= 0.0 or self.start is None or self.end is None:
+            return Stop(v0 * KMH_PER_MPS, braking, None, None, None)
+        (vb, sb), (ve, se) = self.crossings.items()
+        mfdd = None
+        if isinstance(sb, float) and isinstance(se, float) and se > sb:
+            mfdd = (vb * vb - ve * ve) / (2.0 * (se - sb))
+        return Stop(v0 * KMH_PER_MPS, braking, self.end[0], self.end[1] - self.start[1], mfdd)
+
+
+def speeds(vx: np.ndarray) -> np.ndarray:
+    """The vehicle's speed [m/s] from its state (the model never reverses; a step's round-off below 0
+    is 0)."""
+    return np.maximum(vx, 0.0)
+
+
 def measure(t: np.ndarray, y: np.ndarray, yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> Stop:
-    """The stop of a trace (rows at t with states y)."""
-    v = speeds_mps(y)
-    v0 = float(v[0])
-    start = braking_start(t, yh_m, valve_inputs)
-    stopped = np.flatnonzero(v <= 0.0)
-    if v0 <= 0.0 or start is None or not len(stopped):
-        return Stop(v0 * KMH_PER_MPS, start, None, None, None)
-    end = int(stopped[0])
-    x = y[:, S.dist]
-    x_start = float(np.interp(start, t, x))
-    return Stop(v0 * KMH_PER_MPS, start, float(t[end]), float(x[end]) - x_start, mfdd(v, x, v0))
+    """The stop of a trace (rows at t with states y), from its first braking demand to standstill:
+    distance, and the MFDD between the rows where the speed falls through 0.8 and 0.1 of its first."""
+    meter = StopMeter()
+    meter.add(t, y[:, S.vx], y[:, S.dist], yh_m, valve_inputs)
+    return meter.result()
 
 
 def mfdd(v: np.ndarray, x: np.ndarray, v0: float) -> float | None:
@@ -74,33 +129,68 @@ def mfdd(v: np.ndarray, x: np.ndarray, v0: float) -> float | None:
     m, v_b = 0.8 v0 and v_e = 0.1 v0, s_b and s_e the distances where the speed falls through them
     (interpolated between rows). In SI: (v_b^2 - v_e^2) / (2 (s_e - s_b))."""
     vb, ve = MFDD_FROM * v0, MFDD_TO * v0
-    sb, se = _distance_at(v, x, vb), _distance_at(v, x, ve)
-    if sb is None or se is None or se <= sb:
+    sb, se = _crossing(v, x, vb, None), _crossing(v, x, ve, None)
+    if not isinstance(sb, float) or not isinstance(se, float) or se <= sb:
         return None
     return (vb * vb - ve * ve) / (2.0 * (se - sb))
 
 
-def _distance_at(v: np.ndarray, x: np.ndarray, speed: float) -> float | None:
-    """The distance where the (falling) speed first reaches ``speed``."""
+def _crossing(v: np.ndarray, x: np.ndarray, speed: float, before: tuple[float, float] | None) -> object:
+    """The distance where the (falling) speed first reaches ``speed`` in these rows, interpolated
+    between rows; ``before``: (v, x) of the row before them, None if they are the trace's first. None
+    if the trace's first row is already there, _SEARCHING if no row of these is."""
     below = np.flatnonzero(v <= speed)
-    if not len(below) or below[0] == 0:
-        return None
+    if not len(below):
+        return _SEARCHING
     k = int(below[0])
-    f = (v[k - 1] - speed) / (v[k - 1] - v[k])
-    return float(x[k - 1] + f * (x[k] - x[k - 1]))
+    if k == 0 and before is None:
+        return None
+    v1, x1 = (float(v[k - 1]), float(x[k - 1])) if k > 0 else before
+    f = (v1 - speed) / (v1 - float(v[k]))
+    return x1 + f * (float(x[k]) - x1)
+
+
+class LockMeter:
+    """Per wheel, the longest time [s] it spent locked (slip > LOCK_SLIP) while the vehicle was faster
+    than ``above_kmh``, and when it first locked at all: folded over a trace a block of rows at a
+    time (:meth:`add`), in fixed memory."""
+
+    def __init__(self, c: np.ndarray, frame_s: float, above_kmh: float) -> None:
+        self.c, self.frame_s, self.above_kmh = c, frame_s, above_kmh
+        self.run = np.zeros(4, dtype=np.int64)  # rows locked up to the last row seen
+        self.longest = np.zeros(4, dtype=np.int64)
+        self.first_locked_s: list[float | None] = [None] * 4
+
+    def add(self, t: np.ndarray, y: np.ndarray) -> None:
+        """The next rows: times [s] and states."""
+        locked = slips(y, self.c) > LOCK_SLIP
+        fast = speeds(y[:, S.vx]) * KMH_PER_MPS > self.above_kmh
+        for j in range(4):
+            rows = np.flatnonzero(locked[:, j])
+            if self.first_locked_s[j] is None and len(rows):
+                self.first_locked_s[j] = float(t[rows[0]])
+            self.run[j], self.longest[j] = _longest_run(locked[:, j] & fast, int(self.run[j]),
+                                                        int(self.longest[j]))  # fmt: skip
+
+    def spans_s(self) -> list[float]:
+        return [int(n) * self.frame_s for n in self.longest]
+
+
+def _longest_run(held: np.ndarray, run: int, longest: int) -> tuple[int, int]:
+    """The run of True rows going on at the end of ``held`` and the longest so far, given the run going
+    on before it (``run``) and the longest before it."""
+    gaps = np.flatnonzero(~held)
+    if not len(gaps):
+        run += len(held)
+        return run, max(longest, run)
+    inner = int((np.diff(gaps) - 1).max()) if len(gaps) > 1 else 0
+    end = len(held) - 1 - int(gaps[-1])
+    return end, max(longest, run + int(gaps[0]), inner, end)
 
 
 def locked_spans(t: np.ndarray, y: np.ndarray, c: np.ndarray, above_kmh: float) -> list[float]:
     """Per wheel, the longest time [s] it spent locked (slip > LOCK_SLIP) while the vehicle was
     faster than ``above_kmh``."""
-    lam = slips(y, c)
-    fast = speeds_mps(y) * KMH_PER_MPS > above_kmh
-    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
-    out = []
-    for j in range(4):
-        longest = run = 0
-        for locked in (lam[:, j] > LOCK_SLIP) & fast:
-            run = run + 1 if locked else 0
-            longest = max(longest, run)
-        out.append(longest * dt)
-    return out
+    meter = LockMeter(c, float(t[1] - t[0]) if len(t) > 1 else 0.0, above_kmh)
+    meter.add(t, y)
+    return meter.spans_s()
