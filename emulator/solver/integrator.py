@@ -180,6 +180,9 @@ class Integrator:
         r["y"] = y0
         #: The model's state: a view of the record's, advanced in place.
         self.y = self._state["y"][0]
+        #: The frame's statistics, a view of the record's fields (read at once: 0.8 us a frame, against
+        #: 5.3 us field by field).
+        self._stats = self._state[list(frame_state.STATS)]
         self.frame_index = 0
 
     @property
@@ -200,8 +203,7 @@ class Integrator:
         if status != rodas.OK:
             raise self._failure(status, float(yh_m))
         self.frame_index += 1
-        r = self._state[0]
-        return FrameStats(*(int(r[name]) for name in frame_state.STATS))
+        return FrameStats(*self._stats[0].tolist())
 
     def restart_vehicle(self, v_mps: float) -> None:
         """Put the vehicle at ``v_mps`` [m/s] with every wheel rolling, distance and load transfer 0; the
