@@ -56,11 +56,16 @@ Column = tuple[np.ndarray, np.ndarray]
 Carry = dict[tuple[str, str], tuple[float, int]]
 
 
-def bytes_per_row(db, frame_s: float) -> int:
-    """What a recording takes per row on disk (rows and frames, spilled): one row, the frames the
-    emulator sends per row at their DBC cycle times, and one received frame (the demand)."""
+def frames_per_row(db, frame_s: float) -> int:
+    """The frames a recording keeps per row, about: those the emulator sends per row at their DBC cycle
+    times, and one received frame (the demand)."""
     per_s = sum(1e3 / m.cycle_time for m in db.messages if m.cycle_time and dbc.EMULATOR_NODE in m.senders)
-    return ROW_DTYPE.itemsize + math.ceil(per_s * frame_s + 1) * FRAME_DTYPE.itemsize
+    return math.ceil(per_s * frame_s + 1)
+
+
+def bytes_per_row(db, frame_s: float) -> int:
+    """What a recording takes per row on disk (rows and frames, spilled): one row and its frames."""
+    return ROW_DTYPE.itemsize + frames_per_row(db, frame_s) * FRAME_DTYPE.itemsize
 
 
 def _inputs(ecu: Ecu) -> tuple[int, ...]:

@@ -183,7 +183,7 @@ def disk_needed(
     recording, :mod:`emulator.output.spill`), and in the output folder (CSV, log)."""
     rows = round(duration_s / frame_s) + 1
     per_row = record.bytes_per_row(db, frame_s)
-    frames = (per_row - record.ROW_DTYPE.itemsize) // record.FRAME_DTYPE.itemsize
+    frames = record.frames_per_row(db, frame_s)
     width = len(record.BUS_COLUMNS) + len(record.STATUS_COLUMNS) + record.ROW_DTYPE["y"].shape[0]
     out = rows * (
         (width * CSV_BYTES_PER_VALUE if trace else 0) + (frames * LOG_BYTES_PER_FRAME if log else 0)
