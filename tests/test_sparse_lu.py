@@ -29,6 +29,13 @@ def _solve(jac: np.ndarray, fac: float, sym: sparse_lu.Symbolic, b: np.ndarray) 
     return mode, x
 
 
+def _random_jacobian(p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A Jacobian on pattern ``p``: random entries, a negative diagonal."""
+    jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
+    np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+    return jac
+
+
 def test_model_pattern_has_little_fill():
     sym = sparse_lu.symbolic(pattern())
     # a dense LU: n^2 entries and n^3 / 3 multiply-adds
@@ -41,8 +48,7 @@ def test_solves_newton_matrices_on_the_model_pattern():
     sym = sparse_lu.symbolic(p)
     rng = np.random.default_rng(3)
     for fac in (4e2, 4e4, 4e6):
-        jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
-        np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+        jac = _random_jacobian(p, rng)
         b = rng.standard_normal(N_STATES)
         mode, x = _solve(jac, fac, sym, b)
         assert mode == 1
@@ -77,8 +83,7 @@ def test_the_brake_blocks_unrolled_lu_equals_its_index_loops_bit_for_bit():
     p = pattern()[:n, :n]
     rng = np.random.default_rng(12)
     for fac in (4e2, 4e4, 4e6):
-        jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
-        np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+        jac = _random_jacobian(p, rng)
         b = rng.standard_normal(n)
         mode, x_loops = _solve(jac, fac, sym, b)
         assert mode == rodas.SPARSE
@@ -132,8 +137,7 @@ def test_the_unrolled_lu_equals_the_index_loops_bit_for_bit():
     li_unrolled = _li(sym, unrolled=1)
     n = N_STATES
     for fac in (4e2, 4e4, 4e6):
-        jac = np.where(p, rng.standard_normal(p.shape) * 1e4, 0.0)
-        np.fill_diagonal(jac, -np.abs(np.diag(jac)) - 1e3)
+        jac = _random_jacobian(p, rng)
         b = rng.standard_normal(n)
         results = []
         for li in (li_loops, li_unrolled):
