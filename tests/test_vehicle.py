@@ -420,9 +420,6 @@ def test_the_vehicle_rows_are_skipped_only_while_it_stands_idle():
     assert commanded.coefficients[idle] == 0.0 and commanded.y[S.sb1] != 1.0
 
 
-WHEEL = range(4)
-
-
 def _longest_runs_by_loop(held: np.ndarray) -> int:
     longest = run = 0
     for h in held:
@@ -448,9 +445,10 @@ def test_the_stop_and_lock_figures_folded_block_by_block_equal_the_whole_traces(
         assert meter.result() == whole and whole.mfdd_mps2 is not None
         lam = stops.slips(trace.y, c)
         fast = trace.y[:, S.vx] * 3.6 > 15.0
-        counted = [_longest_runs_by_loop((lam[:, j] > stops.LOCK_SLIP) & fast) * trace.frame_s for j in WHEEL]
+        locked = lam > stops.LOCK_SLIP
+        counted = [_longest_runs_by_loop(locked[:, j] & fast) * trace.frame_s for j in range(4)]
         assert locks.spans_s() == counted == stops.locked_spans(trace.t, trace.y, c, 15.0)
-        firsts = [np.flatnonzero(lam[:, j] > stops.LOCK_SLIP) for j in range(4)]
+        firsts = [np.flatnonzero(locked[:, j]) for j in range(4)]
         assert locks.first_locked_s == [float(trace.t[f[0]]) if len(f) else None for f in firsts]
     locked, _ = wet_unloaded
     assert max(stops.locked_spans(locked.t, locked.y, locked.coefficients, 15.0)) > 1.0  # a lock to count

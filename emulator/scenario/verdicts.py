@@ -216,10 +216,18 @@ def _frame_rate(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     return ok, f"{rate:.4g} Hz ({n} frames of {a['message']})", bound
 
 
+def _fold(rec: Recording, stop: stops.StopMeter | None = None, locks: stops.LockMeter | None = None) -> None:
+    """One pass over the recording's rows, a block at a time, into the meters given."""
+    for t, y, pedal, valves in rec.vehicle_blocks():
+        if stop is not None:
+            stop.add(t, y[:, S.vx], y[:, S.dist], pedal, valves)
+        if locks is not None:
+            locks.add(t, y)
+
+
 def _stop(rec: Recording) -> stops.Stop:
     meter = stops.StopMeter()
-    for t, y, pedal, valves in rec.vehicle_blocks():
-        meter.add(t, y[:, S.vx], y[:, S.dist], pedal, valves)
+    _fold(rec, stop=meter)
     return meter.result()
 
 
@@ -244,10 +252,10 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
     c = scn.vehicle.coefficients(scn.params)
     a = e.args
     names = [WHEEL_NAMES[j] for j in a["wheels"]]
-    if e.kind in ("no_wheel_locked", "wheel_locks"):
+    if e.kind in ("no_wheel_locked", "wheel_locks"):  # (wheel_locks: from the first brake demand)
         locks = stops.LockMeter(c, rec.frame_s, a.get("above_kmh", 0.0))
-        for t, y, _, _ in rec.vehicle_blocks():
-            locks.add(t, y)
+        stop = stops.StopMeter() if e.kind == "wheel_locks" else None
+        _fold(rec, stop, locks)
     if e.kind == "no_wheel_locked":
         spans = locks.spans_s()
         worst = max(a["wheels"], key=lambda j: spans[j])
@@ -255,7 +263,7 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
         measured = f"longest lock {spans[worst]:.2f} s ({WHEEL_NAMES[worst]})"
         return ok, measured, f"<= {a['longer_than_s']:g} s above {a['above_kmh']:g} km/h ({', '.join(names)})"
     if e.kind == "wheel_locks":  # each of these wheels locks within the time of the first brake demand
-        start = _stop(rec).braking_from_s
+        start = stop.result().braking_from_s
         late = []
         for j in a["wheels"]:
             first = locks.first_locked_s[j]

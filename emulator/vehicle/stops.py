@@ -73,7 +73,8 @@ class StopMeter:
         self.start: tuple[float, float] | None = None  # (t, x) of the first row braking
         self.end: tuple[float, float] | None = None  # (t, x) of the first row standing
         self.last: tuple[float, float] | None = None  # (v, x) of the row before the next block
-        self.crossings: dict[float, object] = {}  # speed -> distance first reached at (None: at row 0)
+        self.marks: tuple[float, float] = (0.0, 0.0)  # the speeds MFDD is taken between [m/s] ...
+        self.crossings: list[object] = [_SEARCHING, _SEARCHING]  # ... and where each was reached [m]
 
     def add(self, t: np.ndarray, vx: np.ndarray, dist: np.ndarray, yh_m: np.ndarray,
             valve_inputs: np.ndarray | None) -> None:  # fmt: skip
@@ -84,7 +85,7 @@ class StopMeter:
         v = speeds(vx)
         if self.v0 is None:
             self.v0 = float(v[0])
-            self.crossings = {MFDD_FROM * self.v0: _SEARCHING, MFDD_TO * self.v0: _SEARCHING}
+            self.marks = MFDD_FROM * self.v0, MFDD_TO * self.v0
         if self.start is None:
             rows = np.flatnonzero(_active(yh_m, valve_inputs))
             if len(rows):
@@ -93,9 +94,9 @@ class StopMeter:
             stopped = np.flatnonzero(v <= 0.0)
             if len(stopped):
                 self.end = float(t[stopped[0]]), float(dist[stopped[0]])
-        for speed, found in self.crossings.items():
-            if found is _SEARCHING:
-                self.crossings[speed] = _crossing(v, dist, speed, self.last)
+        for i, speed in enumerate(self.marks):
+            if self.crossings[i] is _SEARCHING:
+                self.crossings[i] = _crossing(v, dist, speed, self.last)
         self.last = float(v[-1]), float(dist[-1])
 
     def result(self) -> Stop:
@@ -103,7 +104,7 @@ class StopMeter:
         braking = None if self.start is None else self.start[0]
         if v0 <= 0.0 or self.start is None or self.end is None:
             return Stop(v0 * KMH_PER_MPS, braking, None, None, None)
-        (vb, sb), (ve, se) = self.crossings.items()
+        (vb, ve), (sb, se) = self.marks, self.crossings
         mfdd = None
         if isinstance(sb, float) and isinstance(se, float) and se > sb:
             mfdd = (vb * vb - ve * ve) / (2.0 * (se - sb))
