@@ -96,6 +96,57 @@ def test_the_brake_blocks_unrolled_lu_equals_its_index_loops_bit_for_bit():
         assert np.array_equal(x[:n], x_loops)
 
 
+def test_the_whole_unrolled_lu_equals_its_index_loops_bit_for_bit():
+    sym = Structure().lu
+    p = pattern()
+    rng = np.random.default_rng(13)
+    for fac in (4e2, 4e4, 4e6):
+        jac = _random_jacobian(p, rng)
+        b = rng.standard_normal(N_STATES)
+        mode, x_loops = _solve(jac, fac, sym, b)
+        assert mode == rodas.SPARSE
+        e = np.zeros((N_STATES, N_STATES))
+        assert lu_unrolled.load_factor(jac, fac, e)
+        lu_unrolled.solve(e, b)
+        assert np.array_equal(b, x_loops)
+
+
+def _cancelling(sym: sparse_lu.Symbolic) -> tuple[np.ndarray, int]:
+    """A Jacobian (with fac = 0, E = -J) whose pivot ``i`` the elimination by an earlier pivot ``k``
+    cancels: E = I but for E[i, k] = E[k, i] = 1 and E[i, i] = 1 + delta, so that pivot becomes
+    delta, below PIVOT_CANCELLATION times its first value (E stays regular)."""
+    n, perm = len(sym.perm), sym.perm
+    for k in range(n):
+        below = set(sym.below[sym.below_ptr[k] : sym.below_ptr[k + 1]].tolist())
+        right = set(sym.right[sym.right_ptr[k] : sym.right_ptr[k + 1]].tolist())
+        if both := sorted(below & right):
+            i = both[0]
+            jac = -np.eye(N_STATES)
+            jac[perm[i], perm[k]] = jac[perm[k], perm[i]] = -1.0
+            jac[perm[i], perm[i]] = -(1.0 + sparse_lu.PIVOT_CANCELLATION / 2)
+            return jac, i
+    raise AssertionError("no symmetric pair below and right of a pivot in the pattern")
+
+
+@pytest.mark.parametrize("idle", [False, True], ids=["whole", "brake block"])
+def test_the_unrolled_lu_refuses_a_cancelled_pivot_and_the_dense_lu_solves(idle):
+    st = Structure()
+    sym = st.brake_lu if idle else st.lu
+    jac, i = _cancelling(sym)
+    assert i > 0  # a pivot after the first: the flag has to carry through the elimination
+    e = np.zeros((N_STATES, N_STATES))
+    factor = lu_unrolled.load_factor_brake if idle else lu_unrolled.load_factor
+    assert not factor(jac, 0.0, e)
+    li = st.lu.packed(np.array([1], dtype=np.int64))
+    piv, diag0, tmp = np.zeros(N_STATES, dtype=np.int64), np.zeros(N_STATES), np.zeros(N_STATES)
+    mode = rodas._factor(jac, 0.0, li, e, piv, diag0, idle)
+    assert mode == rodas.DENSE
+    b = np.arange(1.0, N_STATES + 1.0)
+    x = b.copy()
+    rodas._solve(e, piv, li, mode, x, tmp)
+    assert x == pytest.approx(np.linalg.solve(-jac, b), rel=1e-10)
+
+
 def _cycle(li: np.ndarray | None) -> np.ndarray:
     """The brake's 10 s cycle (vehicle standing, solenoids off) frame by frame in compiled code, with
     the sparse LU index arrays ``li`` (None: the integrator's own)."""

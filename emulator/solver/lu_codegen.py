@@ -45,32 +45,44 @@ def _functions(sym: Symbolic, suffix: str, what: str) -> list[str]:
     out = [
         "",
         "",
-        "@njit(cache=True)",
+        '@njit(cache=True, error_model="numpy")',
         f"def load_factor{suffix}(jac, fac, e) -> bool:",
         f'    """e <- LU of (fac I - J){what} in factor order, reciprocal pivots; False: a pivot cancels."""',
+        "    bad = False",
     ]
+    # Each entry of E is a local, renamed at every update (e<i>_<j>_<version>), and stored once at the
+    # end: numba compiles straight-line code on locals in a fraction of the time it takes over array
+    # items. A cancelled pivot sets ``bad`` and the factorization runs on (its values are then
+    # discarded, and with numpy's error model a zero pivot gives inf, not an exception): one block of
+    # code, no branch per pivot.
+    version: dict[tuple[int, int], int] = {}
+
+    def name(i: int, j: int) -> str:
+        return f"e{i}_{j}_{version[i, j]}"
+
+    def assign(i: int, j: int, value: str) -> None:
+        version[i, j] = version.get((i, j), -1) + 1
+        out.append(f"    {name(i, j)} = {value}")
+
     for ip in range(n):
         for jp in _rows(sym.entries_ptr, sym.entries, ip):
-            value = f"-jac[{perm[ip]}, {perm[jp]}]"
-            if jp == ip:
-                value += " + fac"
-            out.append(f"    e[{ip}, {jp}] = {value}")
+            assign(ip, jp, f"-jac[{perm[ip]}, {perm[jp]}]" + (" + fac" if jp == ip else ""))
     for k in range(n):
-        out.append(f"    d{k} = abs(e[{k}, {k}])")
+        out.append(f"    d{k} = abs({name(k, k)})")
     for k in range(n):
-        out.append(f"    p = e[{k}, {k}]")
-        out.append(f"    if p == 0.0 or abs(p) < PIVOT_CANCELLATION * d{k}:")
-        out.append("        return False")
-        out.append("    inv = 1.0 / p")
-        out.append(f"    e[{k}, {k}] = inv")
-        below = _rows(sym.below_ptr, sym.below, k)
+        p = name(k, k)
+        out.append(f"    bad |= ({p} == 0.0) | (abs({p}) < PIVOT_CANCELLATION * d{k})")
+        assign(k, k, f"1.0 / {p}")
+        inv = name(k, k)
         right = _rows(sym.right_ptr, sym.right, k)
-        for i in below:
-            out.append(f"    lik = e[{i}, {k}] * inv")
-            out.append(f"    e[{i}, {k}] = lik")
+        for i in _rows(sym.below_ptr, sym.below, k):
+            assign(i, k, f"{name(i, k)} * {inv}")
+            lik = name(i, k)
             for j in right:
-                out.append(f"    e[{i}, {j}] -= lik * e[{k}, {j}]")
-    out.append("    return True")
+                assign(i, j, f"{name(i, j)} - {lik} * {name(k, j)}")
+    for i, j in version:
+        out.append(f"    e[{i}, {j}] = {name(i, j)}")
+    out.append("    return not bad")
     out += [
         "",
         "",
