@@ -273,7 +273,10 @@ def advance(state, yh, duration, c, ji, li) -> int:
     OK, or STEP_TOO_SMALL / TOO_MANY_STEPS with ``y`` at the last accepted point.
     """
     r = state[0]
-    y, atol, typical, jac, e_lu, piv, wv = r.y, r.atol, r.typical, r.jac, r.e_lu, r.piv, r.wv
+    # y as a plain contiguous view (r.y[:]), the type of the stages' wv rows: the model's functions
+    # are then compiled for one array type, not for the record's nested array as well (twice the
+    # compile time of rhs, the largest).
+    y, atol, typical, jac, e_lu, piv, wv = r.y[:], r.atol, r.typical, r.jac, r.e_lu, r.piv, r.wv
     f0, ynew = wv[W_F0], wv[W_YNEW]
     rtol, rel_step, h_floor, h_min, h_event = r.rtol, r.fd_step, r.h_floor, r.h_min, r.h_event
     fd_jac = r.fd_jacobian != 0
