@@ -62,6 +62,15 @@ def _writable(folder: Path) -> bool:
         return False
 
 
+def compiled_model_cached() -> bool:
+    """Whether numba's cache folder holds the integrator compiled (its index file is there).
+
+    False on a fresh machine or after an edit of a compiled module: the first run then
+    compiles for a minute or two, which the command line says before it starts."""
+    folder = Path(os.environ.get("NUMBA_CACHE_DIR", _numba_cache_dir()))
+    return any(folder.glob("solver_*/rodas.advance-*.nbi"))
+
+
 def _configure_numba_cache() -> None:
     os.environ["NUMBA_CACHE_DIR"] = str(_numba_cache_dir())
     import sys

@@ -19,6 +19,16 @@ def params() -> ParameterSet:
     return parameters.load()
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_model() -> None:
+    """The integrator compiled, into the cache the tests' own ``emulator`` processes inherit, before
+    the first test: on a fresh clone that takes a minute or two, which must not count against a
+    subprocess's timeout (it once did: CI went red on a 0.5 s run that was compiling)."""
+    from emulator.solver.integrator import make_integrator
+
+    make_integrator(parameters.load(), frame_s=default_frame_s()).warm_up()
+
+
 def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.ndarray:
     """Plunger travel [m] per frame row for a pedal profile 't:percent,...'."""
     prof = profile.parse(breakpoints, option="test", low=0.0, high=100.0, unit="%")

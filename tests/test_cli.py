@@ -142,3 +142,17 @@ def test_demand_frames_for_cansend_decode_as_a_valid_sequence(capsys):
 def test_yield_and_spin_are_bounded(option, value, capsys):
     assert main(["run", "--interface", "virtual", "--duration", "0.1", option, value]) == 2
     assert f"{option} {value}: expected 0 to 5000" in capsys.readouterr().err
+
+
+def test_a_first_run_says_it_is_compiling_and_a_warm_one_does_not(tmp_path, monkeypatch, capsys):
+    import emulator
+
+    assert emulator.compiled_model_cached()  # the suite compiled it into the cache (conftest)
+    args = ["simulate", "--pedal", CHECK, "--duration", "0.05", "--csv", str(tmp_path / "a.csv")]
+    assert main(args) == 0
+    assert "compiling" not in capsys.readouterr().err
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))  # as on a fresh machine
+    assert not emulator.compiled_model_cached()
+    assert main(args) == 0  # (this process has the model compiled already)
+    err = capsys.readouterr().err
+    assert err.startswith("compiling the model for this machine") and str(tmp_path / "empty") in err

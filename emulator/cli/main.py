@@ -7,7 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from emulator import __version__
+from emulator import __version__, compiled_model_cached
 from emulator.cli import (
     abs_reference,
     campaign,
@@ -24,6 +24,8 @@ from emulator.cli import (
 SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control, abs_reference)
 #: Commands that end cleanly on SIGTERM themselves (exit 0, summary, complete log).
 STOPPABLE = ("run", "abs-reference")
+#: The commands that integrate the model, and so compile it on their first run.
+INTEGRATING = ("simulate", "run", "demo", "scenario", "campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,6 +46,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command not in STOPPABLE:
         early_stop.release()
+    if args.command in INTEGRATING and not compiled_model_cached():
+        print(f"compiling the model for this machine: a minute or two, the first run only (kept in "
+              f"{os.environ['NUMBA_CACHE_DIR']})", file=sys.stderr, flush=True)  # fmt: skip
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
