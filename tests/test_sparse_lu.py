@@ -76,10 +76,14 @@ def test_the_unrolled_lu_is_generated_for_the_model_pattern():
     assert lu_codegen.TARGET.read_text() == lu_codegen.source(st.lu, st.brake_lu)
 
 
-def test_the_brake_blocks_unrolled_lu_equals_its_index_loops_bit_for_bit():
-    """The brake block's code against the generic loops on the brake block's own pattern."""
-    sym = Structure().brake_lu
-    n = N_BRAKE_STATES
+@pytest.mark.parametrize("idle", [False, True], ids=["whole", "brake block"])
+def test_the_unrolled_lu_equals_its_index_loops_bit_for_bit(idle):
+    """The generated code against the generic loops on its own pattern (the brake block's: the first
+    states of the whole)."""
+    st = Structure()
+    sym, n = (st.brake_lu, N_BRAKE_STATES) if idle else (st.lu, N_STATES)
+    factor, solve = (lu_unrolled.load_factor_brake, lu_unrolled.solve_brake) if idle else (
+        lu_unrolled.load_factor, lu_unrolled.solve)  # fmt: skip
     p = pattern()[:n, :n]
     rng = np.random.default_rng(12)
     for fac in (4e2, 4e4, 4e6):
@@ -87,28 +91,12 @@ def test_the_brake_blocks_unrolled_lu_equals_its_index_loops_bit_for_bit():
         b = rng.standard_normal(n)
         mode, x_loops = _solve(jac, fac, sym, b)
         assert mode == rodas.SPARSE
-        e = np.zeros((N_STATES, N_STATES))
-        big = np.zeros((N_STATES, N_STATES))
+        e, big = np.zeros((N_STATES, N_STATES)), np.zeros((N_STATES, N_STATES))
         big[:n, :n] = jac
-        assert lu_unrolled.load_factor_brake(big, fac, e)
+        assert factor(big, fac, e)
         x = np.concatenate([b, np.zeros(N_STATES - n)])
-        lu_unrolled.solve_brake(e, x)
+        solve(e, x)
         assert np.array_equal(x[:n], x_loops)
-
-
-def test_the_whole_unrolled_lu_equals_its_index_loops_bit_for_bit():
-    sym = Structure().lu
-    p = pattern()
-    rng = np.random.default_rng(13)
-    for fac in (4e2, 4e4, 4e6):
-        jac = _random_jacobian(p, rng)
-        b = rng.standard_normal(N_STATES)
-        mode, x_loops = _solve(jac, fac, sym, b)
-        assert mode == rodas.SPARSE
-        e = np.zeros((N_STATES, N_STATES))
-        assert lu_unrolled.load_factor(jac, fac, e)
-        lu_unrolled.solve(e, b)
-        assert np.array_equal(b, x_loops)
 
 
 def _cancelling(sym: sparse_lu.Symbolic) -> tuple[np.ndarray, int]:
