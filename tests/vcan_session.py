@@ -47,8 +47,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from emulator.bus import dbc, j1939
+from emulator.bus import dbc
 from emulator.bus.demand import DemandState
+from emulator.bus.tester import message_of
 
 OUT = Path(sys.argv[1])
 CONFIG = json.loads((OUT / "config.json").read_text())
@@ -101,10 +102,8 @@ def record_losses(run: str, before: int) -> None:
     note(f"run {run}: {losses[run]['kernel_drops']} frames dropped by the kernel's backlog")
 
 
-#: The DBC's messages by PGN (any sender, as emulator.bus.tester.decode matches them), and those whose
-#: signals the waits read: decoding only these, the reader is 3x faster (0.12 s against 0.33 s for
-#: run A's 27899 frames, on the host), so that a software-emulated guest's keeps up with the bus.
-BY_PGN = {j1939.pgn(m.frame_id): m for m in reversed(DB.messages)}
+#: The messages whose signals the waits read: decoding only these, the reader is 3x faster (0.12 s
+#: against 0.33 s for run A's 27899 frames, on the host), so that a software-emulated guest's keeps up.
 DECODED = {"CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "EMULATOR_REJECTS", "EMULATOR_STATUS",
            "EMULATOR_TRUTH"}  # fmt: skip
 
@@ -138,7 +137,7 @@ class Capture:
                 continue
             ident, _, data = parts[2].partition("#")
             frame_id = int(ident, 16)
-            m = BY_PGN.get(j1939.pgn(frame_id)) if len(ident) == 8 else None  # 29-bit identifiers only
+            m = message_of(DB, frame_id, extended=len(ident) == 8)
             if m is None:
                 self.frames.append((frame_id, None, {}))
             else:

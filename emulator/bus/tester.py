@@ -7,6 +7,7 @@ packer), so tests cross-check the two.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -70,12 +71,23 @@ class CommandSender:
         return self._frame("PRESSURE_DEMAND", raw)
 
 
+@functools.cache
+def _by_pgn(db: cantools.database.can.Database) -> dict[int, cantools.database.can.Message]:
+    """The DBC's messages by PGN, the first of the DBC's order where two share one."""
+    return {j1939.pgn(m.frame_id): m for m in reversed(db.messages)}
+
+
+def message_of(
+    db: cantools.database.can.Database, frame_id: int, extended: bool
+) -> cantools.database.can.Message | None:
+    """The DBC's message of a frame, matched by PGN (any source address); 29-bit identifiers only."""
+    return _by_pgn(db).get(j1939.pgn(frame_id)) if extended else None
+
+
 def decode(db: cantools.database.can.Database, msg: can.Message) -> tuple[str, dict] | None:
     """(message name, signals) of a frame of the DBC, matched by PGN (any source address)."""
-    for m in db.messages:
-        if j1939.pgn(m.frame_id) == j1939.pgn(msg.arbitration_id) and msg.is_extended_id:
-            return m.name, m.decode(bytes(msg.data), decode_choices=False, scaling=True)
-    return None
+    m = message_of(db, msg.arbitration_id, msg.is_extended_id)
+    return None if m is None else (m.name, m.decode(bytes(msg.data), decode_choices=False, scaling=True))
 
 
 def drive(

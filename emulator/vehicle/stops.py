@@ -54,12 +54,6 @@ def _active(yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> np.ndarray:
     return active
 
 
-def braking_start(t: np.ndarray, yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> float | None:
-    """The time of the first frame with a pedal demand, a valve command or a setpoint."""
-    rows = np.flatnonzero(_active(yh_m, valve_inputs))
-    return float(t[rows[0]]) if len(rows) else None
-
-
 #: A crossing not yet seen in the rows so far.
 _SEARCHING = object()
 
@@ -104,10 +98,7 @@ class StopMeter:
         braking = None if self.start is None else self.start[0]
         if v0 <= 0.0 or self.start is None or self.end is None:
             return Stop(v0 * KMH_PER_MPS, braking, None, None, None)
-        (vb, ve), (sb, se) = self.marks, self.crossings
-        mfdd = None
-        if isinstance(sb, float) and isinstance(se, float) and se > sb:
-            mfdd = (vb * vb - ve * ve) / (2.0 * (se - sb))
+        mfdd = _mfdd(*self.marks, *self.crossings)
         return Stop(v0 * KMH_PER_MPS, braking, self.end[0], self.end[1] - self.start[1], mfdd)
 
 
@@ -130,7 +121,11 @@ def mfdd(v: np.ndarray, x: np.ndarray, v0: float) -> float | None:
     m, v_b = 0.8 v0 and v_e = 0.1 v0, s_b and s_e the distances where the speed falls through them
     (interpolated between rows). In SI: (v_b^2 - v_e^2) / (2 (s_e - s_b))."""
     vb, ve = MFDD_FROM * v0, MFDD_TO * v0
-    sb, se = _crossing(v, x, vb, None), _crossing(v, x, ve, None)
+    return _mfdd(vb, ve, _crossing(v, x, vb, None), _crossing(v, x, ve, None))
+
+
+def _mfdd(vb: float, ve: float, sb: object, se: object) -> float | None:
+    """(v_b^2 - v_e^2) / (2 (s_e - s_b)) [m/s^2], or None unless both crossings were found, in order."""
     if not isinstance(sb, float) or not isinstance(se, float) or se <= sb:
         return None
     return (vb * vb - ve * ve) / (2.0 * (se - sb))
