@@ -48,7 +48,8 @@ def _start(args: list[str], expect: str) -> subprocess.Popen:
 def _from_braking(db, got: list[can.Message]) -> list[dict]:
     """Each frame's EMULATOR_TRUTH with its WHEEL_SPEEDS and CHAMBER_PRESSURES (a tick's messages go out
     together, in the DBC's order: the pressures and speeds before the truth), from the frame over which
-    the demand first acted: the one before the first chamber pressure above 0."""
+    the demand first acted: the one before the first chamber pressure above 0. The first tick seen may be
+    cut (the receiver joined the bus in the middle of its batch) and is left out."""
     frames: list[dict] = []
     batch: dict = {}
     for msg in got:
@@ -59,7 +60,12 @@ def _from_braking(db, got: list[can.Message]) -> list[dict]:
         if name in ("WHEEL_SPEEDS", "CHAMBER_PRESSURES"):
             batch.update({k: v for k, v in s.items() if k.startswith(("WheelSpeed", "Pressure"))})
         elif name == "EMULATOR_TRUTH":
-            frames.append({**batch, **s})
+            whole = "PressureFL" in batch and "WheelSpeedFL" in batch
+            # The receiver may join in the middle of a tick's batch: frames start from the first whole one.
+            assert whole or not frames, "a CHAMBER_PRESSURES or WHEEL_SPEEDS frame was lost on the way"
+            if whole:
+                frames.append({**batch, **s})
+            batch = {}
     counters = np.array([f["Counter"] for f in frames])
     assert np.all(np.diff(counters) % 16 == 1), "an EMULATOR_TRUTH frame was lost on the way"
     braked = [i for i, f in enumerate(frames) if f["PressureFL"] > 0.0]
