@@ -6,7 +6,10 @@ In one run, on one udp_multicast group and port of its own:
     integrator meets its transients),
   - python-can's thread-based ``send_periodic`` of a static 10 ms frame, for comparison,
   - a receiver that only receives and timestamps.
-Prints period deviation |period - 10 ms| p50/p99/p99.9/max and missed frames for both senders.
+Prints period deviation |period - 10 ms| p50/p99/p99.9/max and missed frames for both senders, at
+the receiver (when recv() returned each frame) and at its socket (the kernel's stamps, as candump's);
+then each frame's lag from the one to the other, split by the CPU the receiver took it on (the
+emulator's own or another: a receiver queued behind the emulator waits for it to sleep).
 Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --seconds 600).
 
     python benchmarks/bench_live.py [--seconds 60]
@@ -15,7 +18,9 @@ Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --s
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
+import os
 import random
 import subprocess
 import sys
@@ -38,24 +43,38 @@ def _bus(port: int):
     return can.Bus(interface="udp_multicast", channel=GROUP, port=port)
 
 
-def receiver(port: int, seconds: float) -> None:
+def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
     from emulator.bus import dbc
+
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
 
     db = dbc.load()
     chamber_id = db.get_message_by_name("CHAMBER_PRESSURES").frame_id
     bus = _bus(port)
-    arrivals: dict[str, list] = {"chamber": [], "counter": [], "static": []}
+    # Two stamps of each frame: when recv() returned it to this process (its wake-up, what an EBS's
+    # loop sees) and when the kernel queued it on the socket (SO_TIMESTAMPNS, as candump stamps).
+    on_cpu = ctypes.CDLL(None).sched_getcpu  # the CPU this receiver took each frame on (glibc)
+    names = ("chamber", "counter", "static", "chamber_k", "static_k", "chamber_lag", "static_lag",
+             "chamber_cpu", "static_cpu")  # fmt: skip
+    arrivals: dict[str, list] = {name: [] for name in names}
     end = time.perf_counter() + seconds
     while (left := end - time.perf_counter()) > 0:
         msg = bus.recv(timeout=min(left, 0.5))
         if msg is None:
             continue
-        now = time.perf_counter()
+        now, wall = time.perf_counter(), time.time()
         if msg.arbitration_id == chamber_id:
             arrivals["chamber"].append(now)
+            arrivals["chamber_k"].append(msg.timestamp)
+            arrivals["chamber_lag"].append(wall - msg.timestamp)
+            arrivals["chamber_cpu"].append(on_cpu())
             arrivals["counter"].append(msg.data[6] & 0x0F)
         elif msg.arbitration_id == STATIC_ID:
             arrivals["static"].append(now)
+            arrivals["static_k"].append(msg.timestamp)
+            arrivals["static_lag"].append(wall - msg.timestamp)
+            arrivals["static_cpu"].append(on_cpu())
     bus.shutdown()
     print(json.dumps(arrivals))
 
@@ -123,11 +142,16 @@ def main() -> None:
     )
     ap.add_argument("--soak", type=float, metavar="S",
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
+    ap.add_argument("--receiver-cpu", type=int, metavar="N",
+                    help="pin the receiver to CPU N (the emulator pins itself to the highest)")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.role:
-        {"receiver": receiver, "driver": driver, "periodic": periodic}[args.role](args.port, args.seconds)
+        if args.role == "receiver":
+            receiver(args.port, args.seconds, args.receiver_cpu)
+        else:
+            {"driver": driver, "periodic": periodic}[args.role](args.port, args.seconds)
         return
     if args.soak:
         args.seconds = args.soak
@@ -145,7 +169,8 @@ def main() -> None:
     sampler = threading.Thread(target=_sample_rss, args=(emu, rss), daemon=True)
     sampler.start()
     margin = 1.0
-    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin)],
+    pin = [] if args.receiver_cpu is None else ["--receiver-cpu", str(args.receiver_cpu)]
+    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin],
                           stdout=subprocess.PIPE, text=True)  # fmt: skip
     time.sleep(0.3)
     helpers = [subprocess.Popen([*me, "--role", role, "--seconds", str(args.seconds)]) for role in
@@ -179,6 +204,29 @@ def main() -> None:
               f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
     ok = e[1] <= 1.0 and e[3] <= 2.0 and missed_chamber == 0
     print(f"emulator p99 / send_periodic p99 at the receiver: {e[1] / s[1]:.2f}")
+    ek, sk = _figures(arrivals["chamber_k"]), _figures(arrivals["static_k"])
+    print(
+        f"at the receiver's socket (kernel stamps, as candump's): emulator p50 {ek[0]:.3f} ms, p99 "
+        f"{ek[1]:.3f} ms, max {ek[3]:.3f} ms; send_periodic p50 {sk[0]:.3f} ms, p99 {sk[1]:.3f} ms, "
+        f"max {sk[3]:.3f} ms; ratio of the p99s {ek[1] / sk[1]:.2f}"
+    )
+    lag = {k: np.asarray(arrivals[f"{k}_lag"]) * 1e3 for k in ("chamber", "static")}
+    print(
+        "from the socket to the receiver (its wake-up and recv): emulator "
+        + ", ".join(f"p{q:g} {np.percentile(lag['chamber'], q):.3f}" for q in (50, 99, 99.9))
+        + " ms; send_periodic "
+        + ", ".join(f"p{q:g} {np.percentile(lag['static'], q):.3f}" for q in (50, 99, 99.9))
+        + " ms"
+    )
+    emu_cpu = max(os.sched_getaffinity(0))  # where `emulator run` pins itself by default (--cpu auto)
+    for k, who in (("chamber", "emulator"), ("static", "send_periodic")):
+        on = np.asarray(arrivals[f"{k}_cpu"]) == emu_cpu
+        for label, sel in (("on the emulator's CPU", on), ("on another CPU", ~on)):
+            late = lag[k][sel]
+            if len(late):
+                p99 = np.percentile(late, 99)
+                print(f"  {who}'s frames taken {label}: {len(late)}, lag p99 {p99:.3f} ms, "
+                      f"{int(np.sum(late > 0.5))} later than 0.5 ms")  # fmt: skip
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 
 

@@ -269,3 +269,45 @@ def test_bus_errors_are_counted_never_fatal(params, db):
     assert (
         "EMULATOR_REJECTS" not in names and max(d["PressureFL"] for _, d in names["CHAMBER_PRESSURES"]) > 300
     )
+
+
+class _SlowBus(can.BusABC):
+    """A virtual bus whose every send takes at least SEND_NS: a tick's frames (7 or more) then take
+    longer than the loop's yield of 0.3 ms, as they do on udp_multicast (0.2-0.6 ms measured)."""
+
+    SEND_NS = 60_000
+
+    def __init__(self, channel: str) -> None:
+        self._inner = can.Bus(interface="virtual", channel=channel)
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        return self._inner.recv(timeout), False
+
+    def send(self, msg, timeout=None):
+        end = time.perf_counter_ns() + self.SEND_NS
+        while time.perf_counter_ns() < end:
+            pass
+        self._inner.send(msg, timeout)
+
+    def shutdown(self):
+        self._inner.shutdown()
+        super().shutdown()
+
+
+def test_the_loop_yields_after_its_sends_however_long_they_took(params, db):
+    """Issue 12, defect 19: the yield that frees the CPU for the receivers of the frames just sent was
+    skipped whenever the sends had taken longer than the yield itself (in 16 % of the ticks on
+    udp_multicast), and a receiver queued behind the loop then waited for the whole tick. Now only a
+    loop catching up (its previous tick overran) may skip it."""
+    channel = f"test-{uuid.uuid4()}"
+    bus = _SlowBus(channel)
+    ecu = build(params, db)
+    loop = RealTimeLoop(ecu, bus, duration_s=0.3, spin_ns=0)
+    try:
+        stats = loop.run()
+    finally:
+        bus.shutdown()
+    per_tick = stats.sent / stats.ticks
+    assert per_tick * _SlowBus.SEND_NS > loop.yield_ns  # the sends outlast the yield
+    assert stats.ticks == 30 and stats.yields >= stats.ticks - stats.overruns

@@ -35,7 +35,9 @@ NS = 1_000_000_000
 SPIN_NS = 2_000_000
 #: After sending, the loop sleeps this long before it drains and computes: the CPU is free when the
 #: receivers wake for the frames just sent, as python-can's send_periodic leaves it (see docs/bus.md).
-#: The inputs that arrive meanwhile are still taken in this tick. A loop catching up does not yield.
+#: The yield follows the last send, however long the sends took (0.2-0.6 ms for a tick's frames on
+#: udp_multicast here), unless it would end in the period's second half (a loop catching up). The
+#: inputs that arrive meanwhile are still taken in this tick.
 YIELD_NS = 300_000
 #: Received frames drained per tick at most (the rest wait for the next tick): a flood of frames
 #: cannot cost more than a few milliseconds of a 10 ms frame. A busy real bus carries ~80 per frame.
@@ -56,6 +58,7 @@ class LoopStats:
     sent: int = 0
     received: int = 0
     echoes: int = 0
+    yields: int = 0  # ticks that slept YIELD_NS after their sends
     send_errors: int = 0
     receive_errors: int = 0
     log_dropped: int = 0  # log lines the printer had no room for
@@ -228,8 +231,9 @@ class RealTimeLoop:
                 self._send(stats, msg, wall)
             if self.lead_ns > 0:  # sleep, then spin, to the compute's start: a late wake-up is an overrun
                 _wait_until(due + period_ns - self.lead_ns, self.spin_ns)  # (not when catching up)
-            elif self.yield_ns > 0 and time.perf_counter_ns() - due < self.yield_ns:  # not when catching up
-                time.sleep(self.yield_ns / NS)
+            elif self.yield_ns > 0 and time.perf_counter_ns() + self.yield_ns < due + period_ns // 2:
+                time.sleep(self.yield_ns / NS)  # (not catching up: that yield would end in the 2nd half)
+                stats.yields += 1
             rx = self._drain()
             stats.received += len(rx)
             pending = tick(ecu, rx, stats.overruns)
