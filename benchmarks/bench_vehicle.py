@@ -2,8 +2,9 @@
 
 Prints, for the ECE R13 stop (loaded, dry, 80 km/h, full pedal) and the wet stop of the unloaded
 truck with the reference ABS cycling (and, for the step counts, the ice stop with ABS):
-  - simulated seconds per wall second (median of 7 runs; the R13 stop in one call into compiled
-    code as `emulator simulate` runs it, the ABS stop frame by frame with the controller between);
+  - simulated seconds per wall second (median of 7 runs, as `emulator simulate` runs them: the R13
+    stop in one call into compiled code, the ABS stops with the controller closed in compiled code
+    too; beside them, alternated, the ABS stops with the controller called through Python);
   - solver steps of each stop (accepted + rejected);
   - per-frame compute time of the ABS stop (model and controller) p50, p99, max;
   - a naive baseline on the R13 stop: scipy's solve_ivp (Radau, the compiled right-hand side and
@@ -39,7 +40,10 @@ def _setups():
     }
 
 
-def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None):
+def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None, through_python: bool = False):
+    """One stop; with ``abs_`` the reference ABS closes the loop in compiled code, as `simulate --abs
+    reference` runs it, or ``through_python`` (and always with ``frame_times``) as an in-process client
+    called between frames, as the scenario runner does."""
     from emulator.model.states import S
     from emulator.runner.offline import simulate
     from emulator.testers.abs import ReferenceAbs, controller
@@ -52,7 +56,9 @@ def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None):
         "v0_mps": setup.v0_mps,
         "until": lambda y: y[S.vx] <= 0.0,
     }
-    if abs_:
+    if abs_ and not through_python and frame_times is None:
+        kw["reference_abs"] = ReferenceAbs(FRAME_S)
+    elif abs_:
         ctl = controller(ReferenceAbs(FRAME_S))
         if frame_times is not None:
             last = [time.perf_counter()]
@@ -98,6 +104,7 @@ def baseline(params, setup, budget_s: float) -> tuple[float, int]:
         jacobian(yy, u, c, typical, s.fd_rel_step, out)
         return out
 
+    solve_ivp(f, (0.0, FRAME_S), y, method="Radau", jac=jac, args=(0.0,), rtol=s.rtol, atol=s.atol())  # warm
     start = time.perf_counter()
     frames = 0
     while time.perf_counter() - start < budget_s and frames < 500:
@@ -129,12 +136,15 @@ def main() -> None:
     setups = _setups()
     for name in setups:  # compile / load everything first
         _stop(params, setups[name], name != "r13")
-    figures = {}
+        _stop(params, setups[name], name != "r13", through_python=True)
+    figures, python_walls = {}, {}
     for name, setup in setups.items():
         walls, trace = [], None
         for _ in range(RUNS if name != "ice_abs" else 1):
             trace, wall = _stop(params, setup, name != "r13")
             walls.append(wall)
+            if name != "r13":  # alternated: the same stop with the controller called through Python
+                python_walls.setdefault(name, []).append(_stop(params, setup, True, through_python=True)[1])
         sim = trace.t[-1]
         figures[name] = (
             sim,
@@ -153,6 +163,10 @@ def main() -> None:
         sim, wall, steps, rows = figures[name]
         print(f"  {label}: {sim:.2f} s simulated in {wall * 1e3:.1f} ms = {sim / wall:.0f}x real time; "
               f"{steps} solver steps over {rows - 1} frames ({steps / (rows - 1):.1f} a frame)")  # fmt: skip
+        if name in python_walls:
+            py = float(np.median(python_walls[name]))
+            print(f"    (the ABS closed in compiled code; called through Python between frames, as the "
+                  f"scenario runner does: {py * 1e3:.1f} ms = {sim / py:.0f}x)")  # fmt: skip
     print(f"  per frame with ABS cycling (model + controller): p50 {np.median(per_frame_ms):.3f} ms, "
           f"p99 {np.percentile(per_frame_ms, 99):.3f} ms, max {per_frame_ms.max():.3f} ms")  # fmt: skip
     r13_rate = figures["r13"][0] / figures["r13"][1]

@@ -24,9 +24,13 @@ def compiled_model() -> None:
     """The integrator compiled, into the cache the tests' own ``emulator`` processes inherit, before
     the first test: on a fresh clone that takes a minute or two, which must not count against a
     subprocess's timeout (it once did: CI went red on a 0.5 s run that was compiling)."""
+    from emulator.runner import abs_loop
+    from emulator.runner.offline import RADIUS_AT
     from emulator.solver.integrator import make_integrator
 
-    make_integrator(parameters.load(), frame_s=default_frame_s()).warm_up()
+    integrator = make_integrator(parameters.load(), frame_s=default_frame_s())
+    integrator.warm_up()
+    abs_loop.warm_up(integrator, RADIUS_AT)
 
 
 def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.ndarray:

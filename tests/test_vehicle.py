@@ -17,7 +17,7 @@ from emulator.model import coefficients, parameters
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, WHEELS, S
 from emulator.pipeline.integrate import set_valve_inputs
-from emulator.runner.offline import simulate
+from emulator.runner.offline import CHUNK_FRAMES, simulate
 from emulator.solver.integrator import SolverSettings, valve_input_row
 from emulator.testers.abs import DUMP, HOLD, ReferenceAbs, controller
 from emulator.vehicle import parameters as vp
@@ -128,6 +128,31 @@ def test_wet_unloaded_with_the_reference_abs_no_wheel_locks_and_it_stops_no_long
     assert max(stops.locked_spans(with_abs.t, with_abs.y, with_abs.coefficients, 15.0)) <= 0.1
     assert (with_abs.valve_inputs[:, :4] == DUMP).any(), "the ABS cycled"
     assert _stop(with_abs).distance_m <= _stop(locked).distance_m
+
+
+@pytest.mark.parametrize(("surface", "v0_kmh"), [("wet", 80.0), ("split", 60.0)])
+def test_the_abs_closed_in_compiled_code_runs_the_same_stop_bit_for_bit(surface, v0_kmh):
+    """`simulate --abs reference` closes the loop in compiled code (emulator.runner.abs_loop): every
+    state, every frame's inputs and step counts equal the Python loop's, with the same controller as an
+    in-process client; split-mu runs the wheels' commands apart, and across the runner's chunks."""
+    road = vp.road("dry", "ice") if surface == "split" else vp.road(surface)
+    setup = VehicleSetup(vp.load_vehicle("truck-4x2-unloaded"), road, v0_kmh=v0_kmh)
+    python = _run(setup, APPLY, 20.0, abs_=True)
+    yh = pedal_rows(BRAKE, APPLY, 20.0)
+    compiled = simulate(BRAKE, yh, coeffs=setup.coefficients(BRAKE), v0_mps=setup.v0_mps,
+                        reference_abs=ReferenceAbs(0.01), until=lambda y: y[S.vx] <= 0.0)  # fmt: skip
+    assert len(python.t) > 2 * CHUNK_FRAMES and (python.valve_inputs[:, :4] == DUMP).any()
+    assert len({tuple(row[:4]) for row in python.valve_inputs}) > 4  # wheels commanded apart
+    np.testing.assert_array_equal(compiled.y, python.y)
+    np.testing.assert_array_equal(compiled.valve_inputs, python.valve_inputs)
+    np.testing.assert_array_equal(compiled.accepted, python.accepted)
+    np.testing.assert_array_equal(compiled.rejected, python.rejected)
+
+
+def test_the_compiled_abs_takes_no_other_valve_source():
+    with pytest.raises(ValueError, match="reference_abs commands the valves itself"):
+        ctl = controller(ReferenceAbs(0.01))
+        simulate(BRAKE, np.zeros(3), reference_abs=ReferenceAbs(0.01), controller=ctl)
 
 
 @pytest.mark.parametrize("v0_kmh", [77.5, 78.25, 79.0])

@@ -20,7 +20,6 @@ from emulator.output import csv_trace
 from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace, default_frame_s, stream
 from emulator.testers.abs import ReferenceAbs
-from emulator.testers.abs import controller as abs_controller
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
 
@@ -105,7 +104,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             if args.valves or args.pressure_demand:
                 raise ValueError("--abs reference commands the valves itself: leave out --valves and "
                                  "--pressure-demand")  # fmt: skip
-            extra["controller"] = abs_controller(ReferenceAbs(frame_s))
+            extra["reference_abs"] = ReferenceAbs(frame_s)  # closed in compiled code (runner.abs_loop)
         elif args.valves or args.pressure_demand:
             line = valve_timeline.timeline(args.valves, args.pressure_demand)
             extra["valve_rows"] = lambda a, b: line.rows(a, b, frame_s)

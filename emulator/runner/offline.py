@@ -14,7 +14,9 @@ import numpy as np
 
 from emulator.bus import dbc
 from emulator.model import states
+from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.parameters import ParameterSet
+from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
     INPUTS_AT,
     N_INPUTS,
@@ -23,9 +25,12 @@ from emulator.solver.integrator import (
     valve_input_row,
     write_inputs,
 )
+from emulator.testers.abs import ReferenceAbs
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
+#: The wheel radius in the coefficients (the wheel-speed sensors read w r).
+RADIUS_AT = vehicle_slot(KV.R)
 
 
 @dataclass
@@ -72,6 +77,7 @@ def stream(
     v0_mps: float = 0.0,
     valve_rows: Callable[[int, int], np.ndarray] | None = None,
     controller: Controller | None = None,
+    reference_abs: ReferenceAbs | None = None,
     until: Callable[[np.ndarray], bool] | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
@@ -82,6 +88,8 @@ def stream(
     The modulators' inputs come from ``valve_rows(a, b)`` (rows of :func:`valve_input_row`), or
     from ``controller``, which sees each frame's end state as the sensors read it and returns the
     next frame's inputs (the bus's one frame of latency); with neither, they are de-energised.
+    ``reference_abs``: the reference ABS as that client, run with the model in compiled code
+    (:mod:`.abs_loop`: the same frames bit for bit as ``controller=controller(reference_abs)``, faster).
     ``until(y)``: the run ends early, at the first row whose state makes it true.
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
@@ -90,13 +98,18 @@ def stream(
     c = integrator.coefficients
     inputs: tuple = ((0, 0, 0, 0), (None, None, None, None))
     start = 0
-    with_inputs = valve_rows is not None or controller is not None
+    if reference_abs is not None and (controller is not None or valve_rows is not None):
+        raise ValueError("reference_abs commands the valves itself: no controller or valve_rows with it")
+    loop = None if reference_abs is None else ClosedLoop(integrator, reference_abs, RADIUS_AT)
+    with_inputs = valve_rows is not None or controller is not None or loop is not None
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
         y = np.empty((stop - start, states.N_STATES))
         y[0] = integrator.y
-        if controller is None:
+        if loop is not None:
+            y_end, steps, rows = loop.run(yh)
+        elif controller is None:
             rows = None if valve_rows is None else np.asarray(valve_rows(start, stop), dtype=np.float64)
             y_end, steps = integrator.advance_many(yh, rows)
         else:
@@ -129,7 +142,12 @@ def stream(
     zeros = np.zeros(1, dtype=np.int64)
     tail = None
     if with_inputs:
-        tail = np.asarray(valve_rows(start, start + 1)) if controller is None else valve_input_row(*inputs)
+        if loop is not None:
+            inputs = (loop.pending, (None, None, None, None))
+        if valve_rows is not None:
+            tail = np.asarray(valve_rows(start, start + 1))
+        else:
+            tail = valve_input_row(*inputs)
         tail = tail.reshape(1, -1)
     yield Trace(frame_s, y_last[None, :], last, zeros, zeros.copy(), c, params, start, tail)
 

@@ -242,6 +242,16 @@ class Integrator:
         self.frame_index += len(yh)
         return y_out, steps[:, :2]
 
+    def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
+        """(record, frame [s], coefficients, Jacobian and LU index lists): the arguments of
+        :func:`.rodas.advance`, for compiled code that runs frames itself (:mod:`emulator.runner.abs_loop`).
+        Such code counts the frames it ran into ``frame_index`` and raises :meth:`failure`."""
+        return self._state, self.frame_s, self.coefficients, self._jac_idx, self._lu_idx
+
+    def failure(self, status: int, yh_m: float) -> SolverError:
+        """The error of a frame that ended with ``status`` (not OK) at ``frame_index``."""
+        return self._failure(status, yh_m)
+
     def _failure(self, status: int, yh_m: float) -> SolverError:
         reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
         where = f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh_m * 1e3:.3f} mm)"

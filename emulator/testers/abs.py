@@ -34,7 +34,10 @@ Per wheel, each frame:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field
+
+import numpy as np
+from numba import njit
 
 from emulator.model.units import KMH_PER_MPS
 
@@ -63,85 +66,153 @@ class AbsSettings:
     rest_s: float = 1.0  # every wheel at 0 for this long: the stop is over [s]
     stale_s: float = 0.3  # every wheel held or dumped for longer: the estimate is too high [s]
 
+    def as_array(self) -> np.ndarray:
+        """The thresholds in field order, as the compiled step reads them (the ST_* slots)."""
+        return np.array(astuple(self), dtype=np.float64)
+
+
+# The settings' slots in AbsSettings.as_array (its field order).
+(ST_DUMP_SLIP, ST_HOLD_SLIP, ST_DUMP_DECEL, ST_ACTIVE_KMH, ST_MAX_DECEL, ST_MIN_DECEL, ST_MARGIN,
+ ST_MARGIN_MPS2, ST_REACCEL, ST_LEARN_S, ST_IMPLAUSIBLE, ST_REST_S, ST_STALE_S) = range(13)  # fmt: skip
+
+# The controller's state across frames, one float array (compiled code has no None):
+#: 1 once the stop has an estimate and a slope (before: none, as after a reset)
+X_STARTED = 0
+#: the vehicle-speed estimate [m/s]
+X_V_REF = 1
+#: the slope the estimate falls at when no wheel holds it up [m/s^2] ...
+X_DECEL = 2
+#: ... and the last frame (index, estimate [m/s]) at which a wheel did
+X_ANCHOR_FRAME, X_ANCHOR_V = 3, 4
+#: frames of this stop; frames in a row with every wheel reading 0; with every wheel held or dumped
+X_FRAMES, X_STANDING, X_HELD = 5, 6, 7
+#: 1 once a reading has been seen; the last readings [m/s] (4); the wheels taken as failed (4, 0 or 1)
+X_HAS_LAST, X_LAST, X_FAILED = 8, 9, 13
+N_STATE = 17
+
+
+@njit(cache=True)
+def _reset(x) -> None:
+    """Forget the stop: the estimate, the learned slope, the failed sensors."""
+    for i in range(x.shape[0]):
+        x[i] = 0.0
+
+
+@njit(cache=True)
+def positive_part(v: float) -> float:
+    """max(0, v), as Python's max(0.0, v) takes it (0 for -0.0 and NaN)."""
+    return v if v > 0.0 else 0.0
+
+
+@njit(cache=True)
+def abs_step(x, s, frame_s: float, wheel_kmh, out) -> None:
+    """One frame of the reference ABS: the commands (fl, fr, rl, rr) into ``out`` for this frame's
+    wheel-speed readings ``wheel_kmh`` [km/h]; ``x`` its state (X_* slots), ``s`` its settings
+    (ST_* slots), ``frame_s`` the frame [s]. The rules are the module's."""
+    top = wheel_kmh[0]
+    for i in range(1, 4):
+        if wheel_kmh[i] > top:
+            top = wheel_kmh[i]
+    x[X_STANDING] = x[X_STANDING] + 1.0 if top <= 0.0 else 0.0
+    if x[X_STANDING] * frame_s >= s[ST_REST_S]:
+        _reset(x)
+    w = np.empty(4)
+    last = np.empty(4)
+    for i in range(4):
+        w[i] = positive_part(wheel_kmh[i]) * KMH
+        last[i] = x[X_LAST + i] if x[X_HAS_LAST] != 0.0 else w[i]
+    for i in range(4):
+        if (last[i] - w[i]) / frame_s > s[ST_IMPLAUSIBLE]:
+            x[X_FAILED + i] = 1.0
+        x[X_LAST + i] = w[i]
+    x[X_HAS_LAST] = 1.0
+    fastest = 0.0
+    any_good = False
+    for i in range(4):
+        if x[X_FAILED + i] == 0.0 and (not any_good or w[i] > fastest):
+            fastest = w[i]
+            any_good = True
+    x[X_FRAMES] += 1.0
+    if x[X_STARTED] == 0.0:
+        x[X_STARTED], x[X_V_REF], x[X_DECEL] = 1.0, fastest, s[ST_MAX_DECEL]
+        x[X_ANCHOR_FRAME], x[X_ANCHOR_V] = x[X_FRAMES], fastest
+    if x[X_HELD] * frame_s > s[ST_STALE_S]:  # the estimate ran away: back onto the wheels
+        x[X_V_REF], x[X_DECEL], x[X_HELD] = fastest, s[ST_MAX_DECEL], 0.0
+        x[X_ANCHOR_FRAME], x[X_ANCHOR_V] = x[X_FRAMES], fastest
+    falling = x[X_V_REF] - x[X_DECEL] * frame_s
+    if fastest >= falling:  # a wheel holds the estimate up
+        span_s = (x[X_FRAMES] - x[X_ANCHOR_FRAME]) * frame_s
+        if span_s > s[ST_LEARN_S]:  # the wheels came back after an extrapolation: learn its slope
+            seen = positive_part((x[X_ANCHOR_V] - fastest) / span_s)
+            learned = s[ST_MARGIN] * seen + s[ST_MARGIN_MPS2]
+            x[X_DECEL] = min(s[ST_MAX_DECEL], max(s[ST_MIN_DECEL], learned))
+        x[X_ANCHOR_FRAME], x[X_ANCHOR_V] = x[X_FRAMES], fastest
+        x[X_V_REF] = fastest
+    else:
+        x[X_V_REF] = falling
+    v = x[X_V_REF]
+    if v < s[ST_ACTIVE_KMH] * KMH:
+        x[X_HELD] = 0.0
+        for i in range(4):
+            out[i] = PASS
+        return
+    braked = 0
+    all_on = True
+    for i in range(4):
+        if x[X_FAILED + i] != 0.0:
+            out[i] = PASS
+            continue
+        lam = (v - w[i]) / v
+        decel = (last[i] - w[i]) / frame_s
+        recovering = -decel > s[ST_REACCEL]
+        if lam > s[ST_DUMP_SLIP] or decel > s[ST_DUMP_DECEL]:
+            out[i] = HOLD if recovering else DUMP
+        elif lam > s[ST_HOLD_SLIP] or recovering:
+            out[i] = HOLD
+        else:
+            out[i] = PASS
+        braked += 1
+        all_on = all_on and out[i] != PASS
+    x[X_HELD] = x[X_HELD] + 1.0 if braked > 0 and all_on else 0.0
+
 
 @dataclass
 class ReferenceAbs:
-    """The controller's state across frames; :meth:`step` once per frame of ``frame_s``."""
+    """The controller's state across frames; :meth:`step` once per frame of ``frame_s``. The step
+    itself is compiled (:func:`abs_step`), so that the offline runner can close the loop without
+    leaving compiled code (:mod:`emulator.runner.abs_loop`); this object and the bus client use
+    the same function."""
 
     frame_s: float
     settings: AbsSettings = field(default_factory=AbsSettings)
-    v_ref_mps: float | None = None
-    last_mps: list[float] | None = None
-    failed: list[bool] = field(default_factory=lambda: [False] * 4)
-    #: The slope the estimate falls at when no wheel holds it up [m/s^2] ...
-    decel_mps2: float | None = None
-    #: ... and the last frame (index, estimate) at which a wheel did.
-    anchor: tuple[int, float] = (0, 0.0)
-    frames: int = 0
-    #: Frames in a row with every wheel reading 0.
-    standing: int = 0
-    #: Frames in a row with every wheel held or dumped.
-    held: int = 0
+    #: The state of :func:`abs_step` (X_* slots).
+    state: np.ndarray = field(default_factory=lambda: np.zeros(N_STATE), init=False)
+
+    def __post_init__(self) -> None:
+        self._settings = self.settings.as_array()
+        self._readings = np.zeros(4)
+        self._out = np.zeros(4, dtype=np.int64)
+
+    @property
+    def settings_array(self) -> np.ndarray:
+        return self._settings
+
+    @property
+    def failed(self) -> tuple[bool, bool, bool, bool]:
+        """The wheels whose sensor is taken as failed (fl, fr, rl, rr)."""
+        f = self.state[X_FAILED : X_FAILED + 4] != 0.0
+        return bool(f[0]), bool(f[1]), bool(f[2]), bool(f[3])
 
     def reset(self) -> None:
         """Forget the stop: the estimate, the learned slope, the failed sensors."""
-        self.v_ref_mps = self.last_mps = self.decel_mps2 = None
-        self.failed = [False] * 4
-        self.anchor, self.frames, self.standing, self.held = (0, 0.0), 0, 0, 0
+        self.state[:] = 0.0
 
     def step(self, wheel_kmh: tuple[float, ...]) -> tuple[int, int, int, int]:
         """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h]."""
-        s = self.settings
-        self.standing = self.standing + 1 if max(wheel_kmh) <= 0.0 else 0
-        if self.standing * self.frame_s >= s.rest_s:
-            self.reset()
-        w = [max(0.0, x) * KMH for x in wheel_kmh]
-        last = self.last_mps or w
-        for i in range(4):
-            if (last[i] - w[i]) / self.frame_s > s.implausible_mps2:
-                self.failed[i] = True
-        self.last_mps = w
-        good = [w[i] for i in range(4) if not self.failed[i]]
-        fastest = max(good) if good else 0.0
-        self.frames += 1
-        if self.v_ref_mps is None or self.decel_mps2 is None:
-            self.v_ref_mps, self.decel_mps2 = fastest, s.max_decel_mps2
-            self.anchor = (self.frames, fastest)
-        if self.held * self.frame_s > s.stale_s:  # the estimate ran away: back onto the wheels
-            self.v_ref_mps, self.decel_mps2, self.held = fastest, s.max_decel_mps2, 0
-            self.anchor = (self.frames, fastest)
-        falling = self.v_ref_mps - self.decel_mps2 * self.frame_s
-        if fastest >= falling:  # a wheel holds the estimate up
-            span_s = (self.frames - self.anchor[0]) * self.frame_s
-            if span_s > s.learn_after_s:  # the wheels came back after an extrapolation: learn its slope
-                seen = max(0.0, (self.anchor[1] - fastest) / span_s)
-                learned = s.decel_margin * seen + s.decel_margin_mps2
-                self.decel_mps2 = min(s.max_decel_mps2, max(s.min_decel_mps2, learned))
-            self.anchor = (self.frames, fastest)
-            self.v_ref_mps = fastest
-        else:
-            self.v_ref_mps = falling
-        v = self.v_ref_mps
-        if v < s.active_above_kmh * KMH:
-            self.held = 0
-            return PASS, PASS, PASS, PASS
-        out = []
-        for i in range(4):
-            if self.failed[i]:
-                out.append(PASS)
-                continue
-            lam = (v - w[i]) / v
-            decel = (last[i] - w[i]) / self.frame_s
-            recovering = -decel > s.reaccel_mps2
-            if lam > s.dump_slip or decel > s.dump_decel_mps2:
-                out.append(HOLD if recovering else DUMP)
-            elif lam > s.hold_slip or recovering:
-                out.append(HOLD)
-            else:
-                out.append(PASS)
-        braked = [out[i] for i in range(4) if not self.failed[i]]
-        self.held = self.held + 1 if braked and all(c != PASS for c in braked) else 0
-        return out[0], out[1], out[2], out[3]
+        self._readings[:] = wheel_kmh
+        abs_step(self.state, self._settings, self.frame_s, self._readings, self._out)
+        o = self._out
+        return int(o[0]), int(o[1]), int(o[2]), int(o[3])
 
 
 def controller(abs_: ReferenceAbs):

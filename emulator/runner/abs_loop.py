@@ -1,0 +1,106 @@
+"""The reference ABS closed around the model in compiled code: the offline runner's fast path.
+
+Frame by frame, exactly as :func:`emulator.runner.offline.stream` runs the ABS as an in-process
+client (bit for bit: ``tests/test_vehicle.py`` checks it): the wheel-speed sensors read the state
+at the end of a frame, the ABS answers, and its commands are the modulators' inputs over the next
+frame (the bus's one frame of latency). Without returning to Python between frames, a wet ABS
+stop runs about 1.5x faster (docs/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from emulator.model.states import S
+from emulator.model.units import KMH_PER_MPS
+from emulator.solver import rodas
+from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
+from emulator.testers.abs import ReferenceAbs, abs_step, positive_part
+
+#: The wheel states the wheel-speed sensors read (fl, fr, rl, rr), as emulator.bus.sensors.WHEEL_SENSORS.
+WHEEL_STATES = np.array([S.w1, S.w2, S.w3, S.w4], dtype=np.int64)
+
+
+@njit(cache=True)
+def _wheel_kmh(y, c, radius_at: int, wheels, out) -> None:
+    """The wheel-speed sensors, as :func:`emulator.bus.sensors.wheel_speeds_kmh`: max(0, w r) [km/h]."""
+    r = c[radius_at] * KMH_PER_MPS
+    for i in range(4):
+        out[i] = positive_part(y[wheels[i]] * r)
+
+
+@njit(cache=True)
+def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, radius_at, wheels, pending, first,
+            y_out, steps_out, rows_out) -> int:  # fmt: skip
+    """Run the frames of ``yh_frames`` with the ABS closing the loop; frame k's end state, its
+    (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
+    ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
+    first from the current state when ``first``; on return, those for the frame after the last.
+    Returns OK or the failed frame's status (its steps_out row flagged)."""
+    y = state[0].y
+    readings = np.empty(4)
+    if first:
+        _wheel_kmh(y, c, radius_at, wheels, readings)
+        abs_step(abs_x, abs_s, frame_s, readings, pending)
+    for k in range(yh_frames.shape[0]):
+        for i in range(N_INPUTS):
+            c[INPUTS_AT + i] = 0.0  # pass the setpoints: the bits rule
+        for i in range(4):
+            c[INPUTS_AT + i] = pending[i]
+        for i in range(N_INPUTS):
+            rows_out[k, i] = c[INPUTS_AT + i]
+        status = rodas.advance(state, yh_frames[k], frame_s, c, ji, li)
+        r = state[0]
+        steps_out[k, 0] = r.accepted
+        steps_out[k, 1] = r.rejected
+        if status != rodas.OK:
+            steps_out[k, 2] = 1
+            return status
+        for i in range(y.shape[0]):
+            y_out[k, i] = y[i]
+        _wheel_kmh(y, c, radius_at, wheels, readings)
+        abs_step(abs_x, abs_s, frame_s, readings, pending)
+    return rodas.OK
+
+
+class ClosedLoop:
+    """The reference ABS ``abs_`` around ``integrator``'s model, run a block of frames at a time."""
+
+    def __init__(self, integrator: Integrator, abs_: ReferenceAbs, radius_at: int) -> None:
+        self.integrator, self.abs = integrator, abs_
+        self._radius_at = radius_at
+        self._pending = np.zeros(4, dtype=np.int64)
+        self._first = True
+
+    def run(self, yh_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One frame per entry of ``yh_m`` [m]: (end states, (accepted, rejected) steps, the inputs
+        each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`)."""
+        it = self.integrator
+        state, frame_s, c, ji, li = it.kernel_args()
+        yh = np.ascontiguousarray(yh_m, dtype=np.float64)
+        y_out = np.empty((len(yh), len(it.y)))
+        steps = np.zeros((len(yh), 3), dtype=np.int64)
+        rows = np.empty((len(yh), N_INPUTS))
+        a = self.abs
+        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._radius_at,
+                         WHEEL_STATES, self._pending, self._first, y_out, steps, rows)  # fmt: skip
+        self._first = False
+        if status != rodas.OK:
+            failed = int(np.flatnonzero(steps[:, 2])[0])
+            it.frame_index += failed
+            raise it.failure(status, float(yh[failed]))
+        it.frame_index += len(yh)
+        return y_out, steps[:, :2], rows
+
+    @property
+    def pending(self) -> tuple[int, int, int, int]:
+        """The commands for the frame after the last one run."""
+        p = self._pending
+        return int(p[0]), int(p[1]), int(p[2]), int(p[3])
+
+
+def warm_up(integrator: Integrator, radius_at: int) -> None:
+    """Compile (or load from the cache) the closed loop, one frame on a copy of ``integrator``."""
+    probe = Integrator(integrator.coefficients, integrator.y, integrator.frame_s, integrator.settings)
+    ClosedLoop(probe, ReferenceAbs(integrator.frame_s), radius_at).run(np.zeros(1))
