@@ -101,6 +101,8 @@ class ClosedLoop:
 
 
 def warm_up(integrator: Integrator, radius_at: int) -> None:
-    """Compile (or load from the cache) the closed loop, one frame on a copy of ``integrator``."""
+    """Compile (or load from the cache) the closed loop, one frame on a copy of ``integrator``, and the
+    ABS's step as the bus client and the scenario runner call it."""
     probe = Integrator(integrator.coefficients, integrator.y, integrator.frame_s, integrator.settings)
     ClosedLoop(probe, ReferenceAbs(integrator.frame_s), radius_at).run(np.zeros(1))
+    ReferenceAbs(integrator.frame_s).step((0.0, 0.0, 0.0, 0.0))
