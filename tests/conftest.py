@@ -25,12 +25,11 @@ def compiled_model() -> None:
     the first test: on a fresh clone that takes a minute or two, which must not count against a
     subprocess's timeout (it once did: CI went red on a 0.5 s run that was compiling)."""
     from emulator.runner import abs_loop
-    from emulator.runner.offline import RADIUS_AT
     from emulator.solver.integrator import make_integrator
 
     integrator = make_integrator(parameters.load(), frame_s=default_frame_s())
     integrator.warm_up()
-    abs_loop.warm_up(integrator, RADIUS_AT)
+    abs_loop.warm_up(integrator)
 
 
 def pedal_rows(params: ParameterSet, breakpoints: str, duration_s: float) -> np.ndarray:

@@ -195,11 +195,10 @@ def _precompile(out: Path) -> None:
     code = (  # the ECU's integrator, and the reference ABS's step (the abs-reference client's)
         "from emulator.model import parameters\n"
         "from emulator.runner import abs_loop\n"
-        "from emulator.runner.offline import RADIUS_AT\n"
         "from emulator.solver.integrator import make_integrator\n"
         "integrator = make_integrator(parameters.load(), frame_s=0.01)\n"
         "integrator.warm_up()\n"
-        "abs_loop.warm_up(integrator, RADIUS_AT)\n"
+        "abs_loop.warm_up(integrator)\n"
     )
     subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)
 

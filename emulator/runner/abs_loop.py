@@ -12,14 +12,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from emulator.model.states import S
+from emulator.bus.sensors import RADIUS, WHEEL_SENSORS
 from emulator.model.units import KMH_PER_MPS
 from emulator.solver import rodas
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
 from emulator.testers.abs import ReferenceAbs, abs_step, positive_part
 
-#: The wheel states the wheel-speed sensors read (fl, fr, rl, rr), as emulator.bus.sensors.WHEEL_SENSORS.
-WHEEL_STATES = np.array([S.w1, S.w2, S.w3, S.w4], dtype=np.int64)
+#: The wheel states the wheel-speed sensors read (fl, fr, rl, rr).
+WHEEL_STATES = np.array(list(WHEEL_SENSORS.values()), dtype=np.int64)
 
 
 @njit(cache=True)
@@ -67,9 +67,8 @@ def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, radius_at, wheel
 class ClosedLoop:
     """The reference ABS ``abs_`` around ``integrator``'s model, run a block of frames at a time."""
 
-    def __init__(self, integrator: Integrator, abs_: ReferenceAbs, radius_at: int) -> None:
+    def __init__(self, integrator: Integrator, abs_: ReferenceAbs) -> None:
         self.integrator, self.abs = integrator, abs_
-        self._radius_at = radius_at
         self._pending = np.zeros(4, dtype=np.int64)
         self._first = True
 
@@ -83,8 +82,8 @@ class ClosedLoop:
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         rows = np.empty((len(yh), N_INPUTS))
         a = self.abs
-        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._radius_at,
-                         WHEEL_STATES, self._pending, self._first, y_out, steps, rows)  # fmt: skip
+        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, RADIUS, WHEEL_STATES,
+                         self._pending, self._first, y_out, steps, rows)  # fmt: skip
         self._first = False
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])
@@ -100,9 +99,9 @@ class ClosedLoop:
         return int(p[0]), int(p[1]), int(p[2]), int(p[3])
 
 
-def warm_up(integrator: Integrator, radius_at: int) -> None:
+def warm_up(integrator: Integrator) -> None:
     """Compile (or load from the cache) the closed loop, one frame on a copy of ``integrator``, and the
     ABS's step as the bus client and the scenario runner call it."""
     probe = Integrator(integrator.coefficients, integrator.y, integrator.frame_s, integrator.settings)
-    ClosedLoop(probe, ReferenceAbs(integrator.frame_s), radius_at).run(np.zeros(1))
+    ClosedLoop(probe, ReferenceAbs(integrator.frame_s)).run(np.zeros(1))
     ReferenceAbs(integrator.frame_s).step((0.0, 0.0, 0.0, 0.0))

@@ -14,7 +14,6 @@ import numpy as np
 
 from emulator.bus import dbc
 from emulator.model import states
-from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.parameters import ParameterSet
 from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
@@ -29,8 +28,6 @@ from emulator.testers.abs import ReferenceAbs
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
-#: The wheel radius in the coefficients (the wheel-speed sensors read w r).
-RADIUS_AT = vehicle_slot(KV.R)
 
 
 @dataclass
@@ -100,7 +97,7 @@ def stream(
     start = 0
     if reference_abs is not None and (controller is not None or valve_rows is not None):
         raise ValueError("reference_abs commands the valves itself: no controller or valve_rows with it")
-    loop = None if reference_abs is None else ClosedLoop(integrator, reference_abs, RADIUS_AT)
+    loop = None if reference_abs is None else ClosedLoop(integrator, reference_abs)
     with_inputs = valve_rows is not None or controller is not None or loop is not None
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
