@@ -4,7 +4,7 @@ Frame by frame, exactly as :func:`emulator.runner.offline.stream` runs the ABS a
 client (bit for bit: ``tests/test_vehicle.py`` checks it): the wheel-speed sensors read the state
 at the end of a frame, the ABS answers, and its commands are the modulators' inputs over the next
 frame (the bus's one frame of latency). Without returning to Python between frames, a wet ABS
-stop runs about 1.5x faster (docs/benchmarks.md).
+stop runs about 1.4x faster (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -102,6 +102,6 @@ class ClosedLoop:
 def warm_up(integrator: Integrator) -> None:
     """Compile (or load from the cache) the closed loop, one frame on a copy of ``integrator``, and the
     ABS's step as the bus client and the scenario runner call it."""
-    probe = Integrator(integrator.coefficients, integrator.y, integrator.frame_s, integrator.settings)
+    probe = Integrator(integrator.coefficients.copy(), integrator.y, integrator.frame_s, integrator.settings)
     ClosedLoop(probe, ReferenceAbs(integrator.frame_s)).run(np.zeros(1))
     ReferenceAbs(integrator.frame_s).step((0.0, 0.0, 0.0, 0.0))
