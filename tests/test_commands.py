@@ -174,6 +174,27 @@ def test_every_rejection_reason_of_each_command_stream(stream, prefix):
 # -- the pneumatic fallback -----------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("silent_from", range(100, 110))
+def test_the_status_reports_the_command_state_and_the_electronic_wheels_of_one_frame(silent_from):
+    """EMULATOR_STATUS describes the frame that starts when it is sent: ValveCommandState and the
+    wheels under electronic control there, both. The wheels were those of the frame just computed, so
+    the one status that fell on the frame of the timeout said "timed out" with every wheel still
+    electronic (seen on vcan0 once, in a software-emulated guest). Every phase of the timeout against
+    the status's 100 ms is tried."""
+    ecu, demand, sender = _ecu(), DemandSender(DB), CommandSender(DB)
+    seen = []
+    for n in range(silent_from + 40):
+        rx = [demand.frame(60.0)] + ([sender.valves((DUMP,) * 4)] if n < silent_from else [])
+        out = _decoded(tick(ecu, rx))
+        if "EMULATOR_STATUS" in out and n >= 10:
+            s = out["EMULATOR_STATUS"]
+            wheels = tuple(s[f"Electronic{w}"] for w in ("FL", "FR", "RL", "RR"))
+            seen.append((s["ValveCommandState"], wheels))
+    assert {state for state, _ in seen} == {StreamState.VALID, StreamState.TIMED_OUT}
+    for state, wheels in seen:
+        assert wheels == ((1, 1, 1, 1) if state == StreamState.VALID else (0, 0, 0, 0)), seen
+
+
 def test_a_command_timeout_falls_back_to_the_pneumatic_brake():
     """Pedal 60 % held; the EBS dumps every wheel for 1 s, then goes silent. After the timeout
     (100 ms) every solenoid is de-energised: EMULATOR_STATUS says the commands timed out and no wheel is

@@ -20,6 +20,7 @@ from emulator.bus.transmit import STATUS_MESSAGES, Transmitter
 from emulator.pipeline.context import Frame
 from emulator.pipeline.control import ControlReceiver
 from emulator.pipeline.j1939_stage import J1939Stage
+from emulator.pipeline.valve_inputs import ValveSource
 
 #: EMULATOR_REJECTS' signal of each rejection reason.
 REJECT_SIGNALS: dict[Reason, str] = {
@@ -42,6 +43,8 @@ class StatusStage:
     #: Read only: which messages are due, and whether a request may ask for one.
     tx: Transmitter
     network: J1939Stage
+    #: Where the modulators' inputs come from (the receive stage's: ``commands``, or an offline source).
+    valves: ValveSource
 
     def __post_init__(self) -> None:
         age = dbc.message(self.db, "EMULATOR_STATUS").get_signal_by_name("DemandAge")
@@ -74,7 +77,9 @@ class StatusStage:
         cmd = self.commands
         status["ValveCommandState"] = int(cmd.valves.state(n))
         status["PressureDemandState"] = int(cmd.pressure.state(n))
-        for wheel, on in zip(WHEELS, electronic(frame.valves, frame.setpoints_kpa), strict=True):
+        # The wheels under electronic control over frame n, the frame the states above describe (not
+        # frame.valves, those of the frame just computed: at a timeout the two said opposite things).
+        for wheel, on in zip(WHEELS, electronic(*self.valves.at(n)), strict=True):
             status[f"Electronic{wheel}"] = int(on)
         _stream_counts(status, "Valves", cmd.valves)
         _stream_counts(status, "Pressure", cmd.pressure)

@@ -169,7 +169,8 @@ def build(
                            commands_rx, valves=valves)  # fmt: skip
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)
-    status = StatusStage(demand_rx, control_rx, commands_rx, db, tx.period_ms, tx, network)
+    status = StatusStage(demand_rx, control_rx, commands_rx, db, tx.period_ms, tx, network,
+                         commands_rx if valves is None else valves)  # fmt: skip
     transmit = TransmitStage(tx, network)
     inputs: list[Stage] = [receive, model]
     outputs: list[Stage] = [sensors, status, transmit]
