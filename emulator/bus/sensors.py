@@ -9,6 +9,7 @@ the DBC says. Sensor faults (the fault issue) act on these readings.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import N_STATES, S
@@ -32,6 +33,8 @@ ACCELERATION = "ax"
 #: Every sensor of the sensor stage, in the order the recording, the signals and the faults use.
 NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION, *WHEEL_SENSORS, ACCELERATION)
 RADIUS = vehicle_slot(KV.R)
+#: The wheel states of WHEEL_SENSORS, in its order, for compiled code.
+WHEEL_STATES = np.array([int(s) for s in WHEEL_SENSORS.values()], dtype=np.int64)
 SIN_GRADE = vehicle_slot(KV.SIN_GRADE)
 GRAVITY = vehicle_slot(KV.G)
 
@@ -57,10 +60,20 @@ def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
     return {"VehicleSpeed": v * KMH_PER_MPS, "Distance": float(y[S.dist]), "Stopped": stopped}
 
 
+@njit(cache=True)
+def positive_part(v: float) -> float:
+    """max(0, v), as Python's max(0.0, v) takes it (0 for -0.0 and NaN)."""
+    return v if v > 0.0 else 0.0
+
+
+@njit(cache=True)
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
-    """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth)."""
+    """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth).
+    Compiled: the sensor stage and the offline closed loop (emulator.runner.abs_loop) share it."""
     r = c[RADIUS] * KMH_PER_MPS
-    return (max(0.0, y[S.w1] * r), max(0.0, y[S.w2] * r), max(0.0, y[S.w3] * r), max(0.0, y[S.w4] * r))
+    w = WHEEL_STATES
+    return (positive_part(y[w[0]] * r), positive_part(y[w[1]] * r), positive_part(y[w[2]] * r),
+            positive_part(y[w[3]] * r))  # fmt: skip
 
 
 def acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:

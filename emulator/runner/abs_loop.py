@@ -12,36 +12,32 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from emulator.bus.sensors import RADIUS, WHEEL_SENSORS
-from emulator.model.units import KMH_PER_MPS
+from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.solver import rodas
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
-from emulator.testers.abs import ReferenceAbs, abs_step, positive_part
-
-#: The wheel states the wheel-speed sensors read (fl, fr, rl, rr).
-WHEEL_STATES = np.array(list(WHEEL_SENSORS.values()), dtype=np.int64)
+from emulator.testers.abs import ReferenceAbs, abs_step
 
 
 @njit(cache=True)
-def _wheel_kmh(y, c, radius_at: int, wheels, out) -> None:
-    """The wheel-speed sensors, as :func:`emulator.bus.sensors.wheel_speeds_kmh`: max(0, w r) [km/h]."""
-    r = c[radius_at] * KMH_PER_MPS
+def _read_wheels(y, c, out) -> None:
+    """The wheel-speed sensors' readings [km/h] into ``out`` (fl, fr, rl, rr)."""
+    w = wheel_speeds_kmh(y, c)
     for i in range(4):
-        out[i] = positive_part(y[wheels[i]] * r)
+        out[i] = w[i]
 
 
 @njit(cache=True)
-def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, radius_at, wheels, pending, first,
-            y_out, steps_out, rows_out) -> int:  # fmt: skip
+def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, pending, first, y_out, steps_out,
+            rows_out) -> int:  # fmt: skip
     """Run the frames of ``yh_frames`` with the ABS closing the loop; frame k's end state, its
     (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
     Returns OK or the failed frame's status (its steps_out row flagged)."""
-    y = state[0].y
+    y = state[0].y[:]  # a plain view, as rodas.advance takes it
     readings = np.empty(4)
     if first:
-        _wheel_kmh(y, c, radius_at, wheels, readings)
+        _read_wheels(y, c, readings)
         abs_step(abs_x, abs_s, frame_s, readings, pending)
     for k in range(yh_frames.shape[0]):
         for i in range(N_INPUTS):
@@ -59,7 +55,7 @@ def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, radius_at, wheel
             return status
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
-        _wheel_kmh(y, c, radius_at, wheels, readings)
+        _read_wheels(y, c, readings)
         abs_step(abs_x, abs_s, frame_s, readings, pending)
     return rodas.OK
 
@@ -82,8 +78,8 @@ class ClosedLoop:
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         rows = np.empty((len(yh), N_INPUTS))
         a = self.abs
-        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, RADIUS, WHEEL_STATES,
-                         self._pending, self._first, y_out, steps, rows)  # fmt: skip
+        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._pending, self._first,
+                         y_out, steps, rows)  # fmt: skip
         self._first = False
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])

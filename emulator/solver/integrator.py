@@ -201,7 +201,7 @@ class Integrator:
         status = rodas.advance(self._state, float(yh_m), self.frame_s, self.coefficients, self._jac_idx,
                                self._lu_idx)  # fmt: skip
         if status != rodas.OK:
-            raise self._failure(status, float(yh_m))
+            raise self.failure(status, float(yh_m))
         self.frame_index += 1
         return FrameStats(*self._stats[0].tolist())
 
@@ -238,7 +238,7 @@ class Integrator:
         if status != rodas.OK:
             failed = int(np.flatnonzero(steps[:, 2])[0])
             self.frame_index += failed
-            raise self._failure(status, float(yh[failed]))
+            raise self.failure(status, float(yh[failed]))
         self.frame_index += len(yh)
         return y_out, steps[:, :2]
 
@@ -250,9 +250,6 @@ class Integrator:
 
     def failure(self, status: int, yh_m: float) -> SolverError:
         """The error of a frame that ended with ``status`` (not OK) at ``frame_index``."""
-        return self._failure(status, yh_m)
-
-    def _failure(self, status: int, yh_m: float) -> SolverError:
         reason = "step size underflow" if status == rodas.STEP_TOO_SMALL else "too many steps"
         where = f"frame {self.frame_index} (t = {self.t:.3f} s, yh = {yh_m * 1e3:.3f} mm)"
         return SolverError(f"{where}: {reason}")

@@ -39,6 +39,7 @@ from dataclasses import astuple, dataclass, field
 import numpy as np
 from numba import njit
 
+from emulator.bus.sensors import positive_part, wheel_speeds_kmh
 from emulator.model.units import KMH_PER_MPS
 
 KMH = 1.0 / KMH_PER_MPS  # [m/s per km/h]
@@ -96,12 +97,6 @@ def _reset(x) -> None:
     """Forget the stop: the estimate, the learned slope, the failed sensors."""
     for i in range(x.shape[0]):
         x[i] = 0.0
-
-
-@njit(cache=True)
-def positive_part(v: float) -> float:
-    """max(0, v), as Python's max(0.0, v) takes it (0 for -0.0 and NaN)."""
-    return v if v > 0.0 else 0.0
 
 
 @njit(cache=True)
@@ -197,12 +192,6 @@ class ReferenceAbs:
     def settings_array(self) -> np.ndarray:
         return self._settings
 
-    @property
-    def failed(self) -> tuple[bool, bool, bool, bool]:
-        """The wheels whose sensor is taken as failed (fl, fr, rl, rr)."""
-        f = self.state[X_FAILED : X_FAILED + 4] != 0.0
-        return bool(f[0]), bool(f[1]), bool(f[2]), bool(f[3])
-
     def reset(self) -> None:
         """Forget the stop: the estimate, the learned slope, the failed sensors."""
         self.state[:] = 0.0
@@ -218,8 +207,6 @@ class ReferenceAbs:
 def controller(abs_: ReferenceAbs):
     """The reference ABS as an offline runner's in-process client (:func:`emulator.runner.offline.stream`):
     it reads the wheel-speed sensors of the state, nothing else, and returns the next frame's inputs."""
-    from emulator.bus.sensors import wheel_speeds_kmh
-
     none = (None, None, None, None)
 
     def step(y, c):
