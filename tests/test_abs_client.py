@@ -3,6 +3,10 @@ lets through its receive filter, and how it treats a frame that fails its E2E ch
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import can
 
 from emulator.bus import dbc, e2e, j1939
@@ -64,3 +68,24 @@ def test_a_frame_with_a_bad_crc_or_a_counter_gap_is_not_used_and_the_last_comman
     finally:
         tx.shutdown()
         rx.shutdown()
+
+
+def test_the_client_has_its_controller_compiled_before_its_first_frame():
+    """Compiling (or loading from the cache) the ABS's step takes 0.3 s to over 1 s, longer than the
+    command timeout: a client that did it on its first frame would leave the first part of the stop
+    without ABS. In a fresh interpreter, constructing the client must leave nothing for the first
+    step to compile."""
+    probe = (
+        "import can\n"
+        "from emulator.bus import dbc\n"
+        "from emulator.testers.abs import abs_step\n"
+        "from emulator.testers.abs_client import AbsClient\n"
+        "client = AbsClient(can.Bus(interface='virtual', channel='warm-up'), dbc.load())\n"
+        "before = len(abs_step.overloads)\n"
+        "client.abs.step((80.0, 80.0, 80.0, 80.0))\n"
+        "print(before, len(abs_step.overloads))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parents[1]).stdout.split()  # fmt: skip
+    before, after = map(int, out)
+    assert before >= 1 and after == before, (before, after)

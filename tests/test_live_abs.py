@@ -107,9 +107,12 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
                      controller=controller(ReferenceAbs(0.01)), until=lambda y: y[S.vx] <= 0.0)  # fmt: skip
     offline = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs)
     assert offline.distance_m is not None
-    assert live_m == pytest.approx(offline.distance_m, rel=TOLERANCE), (live_m, offline.distance_m)
-    print(f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline {offline.distance_m:.2f} m; "
-          + abs_out.strip().splitlines()[-1] + "; ECU: " + ecu_out.strip().splitlines()[-2])  # fmt: skip
+    summary = (f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline {offline.distance_m:.2f} m; "
+               + abs_out.strip().splitlines()[-1] + "; ECU: " + ecu_out)  # fmt: skip
+    assert live_m == pytest.approx(offline.distance_m, rel=TOLERANCE), summary
+    commands = next(line for line in ecu_out.splitlines() if line.startswith("commands: VALVE_COMMANDS "))
+    assert int(commands.split()[2]) > stopped[0], commands  # the ABS answered through the stop
+    print(summary)
     # the ABS did cycle, and no wheel was locked (lambda > 0.9) for more than 0.1 s above 15 km/h
     assert " 0 wheel-frames dumped" not in abs_out, abs_out
     locked_frames = np.zeros(4, dtype=int)

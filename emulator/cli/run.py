@@ -11,6 +11,7 @@ from emulator.bus import dbc
 from emulator.bus.commands import CommandConfig
 from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
+from emulator.bus.protected import ProtectedReceiver
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
@@ -217,6 +218,13 @@ def _print_log(line: str) -> None:
     print(line, flush=True)
 
 
+def _stream_summary(stream: ProtectedReceiver) -> str:
+    """A command stream's counts, as EMULATOR_REJECTS reports them."""
+    rejected = ", ".join(f"{r.value} {n}" for r, n in stream.rejected.items())
+    return (f"{stream.message.name} {stream.accepted} accepted, rejected {rejected}, "
+            f"{stream.machine.timeouts} timeouts")  # fmt: skip
+
+
 def _do_run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
@@ -271,6 +279,7 @@ def _do_run(args: argparse.Namespace) -> int:
         f"EMULATOR_CONTROL {ecu.control.accepted} accepted, {ecu.control.refused} refused",
         flush=True,
     )
+    print("commands: " + "; ".join(_stream_summary(s) for s in ecu.commands.streams), flush=True)
     if args.log:
         print(f"wrote {args.log}", flush=True)
     sys.stdout.flush()

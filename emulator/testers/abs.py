@@ -196,6 +196,12 @@ class ReferenceAbs:
         """Forget the stop: the estimate, the learned slope, the failed sensors."""
         self.state[:] = 0.0
 
+    def warm_up(self) -> None:
+        """Compile (or load from the cache) :meth:`step`'s code, on a scratch state. A process's first
+        step would otherwise take it: 0.3 s from the cache, over 1 s cold, longer than the command
+        timeout, during which a bus client's commands would stop."""
+        abs_step(np.zeros(N_STATE), self._settings, self.frame_s, np.zeros(4), np.zeros(4, dtype=np.int64))
+
     def step(self, wheel_kmh: tuple[float, ...]) -> tuple[int, int, int, int]:
         """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h]."""
         self._readings[:] = wheel_kmh

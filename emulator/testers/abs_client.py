@@ -73,6 +73,7 @@ class AbsClient:
         self.bus.set_filters(self.receive_filters())
         self._signals = tuple(f"WheelSpeed{w}" for w in WHEELS)
         self.abs = ReferenceAbs(dbc.frame_ms(self.db) / 1e3, self.settings)
+        self.abs.warm_up()  # before the first frame, not on it
         self.sender = CommandSender(self.db, self.source_address)
         self.commands: tuple[int, int, int, int] = (0, 0, 0, 0)
         self._last_counter: int | None = None
