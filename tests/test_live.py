@@ -311,3 +311,54 @@ def test_the_loop_yields_after_its_sends_however_long_they_took(params, db):
     per_tick = stats.sent / stats.ticks
     assert per_tick * _SlowBus.SEND_NS > loop.yield_ns  # the sends outlast the yield
     assert stats.ticks == 30 and stats.yields >= stats.ticks - stats.overruns
+
+
+class _PolicyBus(can.BusABC):
+    """A virtual bus that notes the scheduling policy of the thread that sends and of the one that
+    receives."""
+
+    def __init__(self, channel: str) -> None:
+        self._inner = can.Bus(interface="virtual", channel=channel)
+        self.send_policies: set[int] = set()
+        self.recv_policies: set[int] = set()
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        self.recv_policies.add(os.sched_getscheduler(0))
+        return self._inner.recv(timeout), False
+
+    def send(self, msg, timeout=None):
+        self.send_policies.add(os.sched_getscheduler(0))
+        self._inner.send(msg, timeout)
+
+    def shutdown(self):
+        self._inner.shutdown()
+        super().shutdown()
+
+
+@pytest.mark.parametrize("scope", ["loop", "timing"])
+def test_the_fifo_scope_keeps_the_priority_for_the_sends_and_drops_it_for_the_compute(params, db, scope):
+    """`--rt-scope timing`: SCHED_FIFO for the wait and the sends only; the drain and the tick at normal
+    priority, so that a receiver woken on the loop's CPU is not held behind the compute. The loop runs
+    in a thread of its own under SCHED_FIFO (the policy is per thread on Linux)."""
+    bus, ecu = _PolicyBus(f"test-{uuid.uuid4()}"), build(params, db)
+    loop = RealTimeLoop(ecu, bus, duration_s=0.1, spin_ns=0, rt_scope=scope)
+    failure: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        except PermissionError as exc:
+            failure.append(exc)
+            return
+        loop.run()
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    thread.join(timeout=30)
+    bus.shutdown()
+    if failure:
+        pytest.skip(f"SCHED_FIFO not permitted here: {failure[0]}")
+    assert loop.stats is not None and loop.stats.ticks == 10
+    assert bus.send_policies == {os.SCHED_FIFO}
+    assert bus.recv_policies == ({os.SCHED_OTHER} if scope == "timing" else {os.SCHED_FIFO})

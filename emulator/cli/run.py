@@ -142,6 +142,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run the loop under SCHED_FIFO priority N; auto (default): 10 where permitted; none",
     )
+    p.add_argument("--rt-scope", choices=("loop", "timing"), default="loop",
+                   help="under SCHED_FIFO: loop (default), the whole loop; timing, only the wait for each "
+                   "deadline and the sends, the drain and the compute at normal priority")  # fmt: skip
     p.add_argument(
         "--log",
         metavar="PATH",
@@ -257,7 +260,7 @@ def _do_run(args: argparse.Namespace) -> int:
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
         loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
                             yield_ns=args.yield_us * 1000, lead_ns=args.compute_lead_us * 1000,
-                            spin_ns=args.spin_us * 1000)  # fmt: skip
+                            spin_ns=args.spin_us * 1000, rt_scope=args.rt_scope)  # fmt: skip
         stats = loop.run()
     finally:
         for s, handler in previous.items():

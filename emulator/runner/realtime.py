@@ -138,6 +138,9 @@ class RealTimeLoop:
     #: inputs that arrive meanwhile, a closed-loop client's answers to the frames just sent, act over
     #: this frame (one frame of latency; docs/bus.md).
     lead_ns: int = 0
+    #: Under SCHED_FIFO, "loop" keeps the whole loop at its priority; "timing" keeps it only for the
+    #: wait and the sends, and drains and computes at normal priority (docs/bus.md, "The loop").
+    rt_scope: str = "loop"
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
 
@@ -222,6 +225,7 @@ class RealTimeLoop:
 
     def _loop(self, stats: LoopStats, pending: list[can.Message], limit: int | None, period_ns: int) -> None:
         ecu = self.ecu
+        fifo = _fifo_param() if self.rt_scope == "timing" else None
         due = time.perf_counter_ns() + period_ns
         while not self.stop.is_set() and (limit is None or stats.ticks < limit):
             _wait_until(due, self.spin_ns)
@@ -234,10 +238,14 @@ class RealTimeLoop:
             elif self.yield_ns > 0 and time.perf_counter_ns() + self.yield_ns < due + period_ns // 2:
                 time.sleep(self.yield_ns / NS)  # (not catching up: that yield would end in the 2nd half)
                 stats.yields += 1
+            if fifo is not None:
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             rx = self._drain()
             stats.received += len(rx)
             pending = tick(ecu, rx, stats.overruns)
             stats.ticks += 1
+            if fifo is not None:
+                os.sched_setscheduler(0, os.SCHED_FIFO, fifo)
             if self.on_tick is not None:
                 self.on_tick(ecu)
             if ecu.j1939.node.silent:  # lost the address: send the Cannot Claim, then stop
@@ -266,6 +274,13 @@ class RealTimeLoop:
             if self.on_frame is not None:
                 self.on_frame(msg)
         return rx
+
+
+def _fifo_param() -> os.sched_param | None:
+    """This process's SCHED_FIFO priority, or None if it runs under another policy."""
+    if os.sched_getscheduler(0) != os.SCHED_FIFO:
+        return None
+    return os.sched_getparam(0)
 
 
 def pin_cpu(spec: str) -> int | None:
