@@ -44,8 +44,7 @@ def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None, thr
     """One stop; with ``abs_`` the reference ABS closes the loop in compiled code, as `simulate --abs
     reference` runs it, or ``through_python`` (and always with ``frame_times``) as an in-process client
     called between frames, as the scenario runner does."""
-    from emulator.model.states import S
-    from emulator.runner.offline import simulate
+    from emulator.runner.offline import AT_REST, simulate
     from emulator.testers.abs import ReferenceAbs, controller
 
     n = 6000
@@ -54,7 +53,7 @@ def _stop(params, setup, abs_: bool, frame_times: list[float] | None = None, thr
     kw: dict = {
         "coeffs": setup.coefficients(params),
         "v0_mps": setup.v0_mps,
-        "until": lambda y: y[S.vx] <= 0.0,
+        "until": AT_REST,
     }
     if abs_ and not through_python and frame_times is None:
         kw["reference_abs"] = ReferenceAbs(FRAME_S)

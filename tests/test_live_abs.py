@@ -19,8 +19,7 @@ from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
 from emulator.inputs.profile import plunger_m
 from emulator.model import parameters
-from emulator.model.states import S
-from emulator.runner.offline import simulate
+from emulator.runner.offline import AT_REST, simulate
 from emulator.testers.abs import ReferenceAbs, controller
 from emulator.vehicle import stops
 from emulator.vehicle.parameters import load_vehicle, road
@@ -104,7 +103,7 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     frames = round(8.0 / 0.01)
     yh = np.full(frames, plunger_m(100.0, brake.si("input.yh_full")))
     trace = simulate(brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps,
-                     controller=controller(ReferenceAbs(0.01)), until=lambda y: y[S.vx] <= 0.0)  # fmt: skip
+                     controller=controller(ReferenceAbs(0.01)), until=AT_REST)  # fmt: skip
     offline = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs)
     assert offline.distance_m is not None
     summary = (f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline {offline.distance_m:.2f} m; "

@@ -17,7 +17,7 @@ from emulator.model import coefficients, parameters
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, WHEELS, S
 from emulator.pipeline.integrate import set_valve_inputs
-from emulator.runner.offline import CHUNK_FRAMES, simulate
+from emulator.runner.offline import AT_REST, CHUNK_FRAMES, simulate
 from emulator.solver.integrator import SolverSettings, valve_input_row
 from emulator.testers.abs import DUMP, HOLD, ReferenceAbs, controller
 from emulator.vehicle import parameters as vp
@@ -44,7 +44,7 @@ def _run(
     if valves is not None:
         kw["valve_rows"] = lambda a, b: np.array([valve_input_row(*valves(n)) for n in range(a, b)])
     if until_stop and setup.v0_kmh > 0:
-        kw["until"] = lambda y: y[S.vx] <= 0.0
+        kw["until"] = AT_REST
     return simulate(BRAKE, yh, **kw)
 
 
@@ -140,13 +140,58 @@ def test_the_abs_closed_in_compiled_code_runs_the_same_stop_bit_for_bit(surface,
     python = _run(setup, APPLY, 20.0, abs_=True)
     yh = pedal_rows(BRAKE, APPLY, 20.0)
     compiled = simulate(BRAKE, yh, coeffs=setup.coefficients(BRAKE), v0_mps=setup.v0_mps,
-                        reference_abs=ReferenceAbs(0.01), until=lambda y: y[S.vx] <= 0.0)  # fmt: skip
+                        reference_abs=ReferenceAbs(0.01), until=AT_REST)  # fmt: skip
     assert len(python.t) > 2 * CHUNK_FRAMES and (python.valve_inputs[:, :4] == DUMP).any()
     assert len({tuple(row[:4]) for row in python.valve_inputs}) > 4  # wheels commanded apart
     np.testing.assert_array_equal(compiled.y, python.y)
     np.testing.assert_array_equal(compiled.valve_inputs, python.valve_inputs)
     np.testing.assert_array_equal(compiled.accepted, python.accepted)
     np.testing.assert_array_equal(compiled.rejected, python.rejected)
+
+
+@pytest.mark.parametrize("path", ["plain", "controller", "reference_abs"])
+def test_a_run_until_at_rest_computes_no_frame_past_the_stop(path):
+    """With until=AT_REST every path (the model alone, an in-process controller, the ABS in compiled
+    code) ends at the frame where the vehicle stops, not at the end of the runner's chunk of
+    CHUNK_FRAMES: the model is advanced, and the controller asked, for no frame after it."""
+    from emulator.runner import offline
+    from emulator.runner.abs_loop import ClosedLoop
+    from emulator.solver.integrator import Integrator
+
+    setup = VehicleSetup(vp.load_vehicle("truck-4x2-unloaded"), vp.road("dry"), v0_kmh=30.0)
+    yh = pedal_rows(BRAKE, APPLY, 20.0)
+    run_frames: list[int] = []  # frames each call into compiled code ran
+    asked = [0]  # the controller's calls
+    base = controller(ReferenceAbs(0.01))
+
+    def counted(y, c):
+        asked[0] += 1
+        return base(y, c)
+
+    def counting(method):
+        def wrapper(*args, **kwargs):
+            out = method(*args, **kwargs)
+            run_frames.append(len(out[0]))
+            return out
+
+        return wrapper
+
+    kw: dict = {"reference_abs": ReferenceAbs(0.01)} if path == "reference_abs" else {}
+    if path == "controller":
+        kw["controller"] = counted
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Integrator, "advance_many", counting(Integrator.advance_many))
+        mp.setattr(ClosedLoop, "run", counting(ClosedLoop.run))
+        coeffs = setup.coefficients(BRAKE)
+        chunks = list(offline.stream(BRAKE, lambda a, b: yh[a:b], len(yh) - 1, until=AT_REST, coeffs=coeffs,
+                                     v0_mps=setup.v0_mps, **kw))  # fmt: skip
+    rows = sum(len(k.y) for k in chunks[:-1])  # a row per frame run; the last chunk is the end state
+    assert chunks[-1].y[0, S.vx] <= 0.0 < chunks[-2].y[-1, S.vx]
+    assert chunks[-1].first_row == rows and rows % CHUNK_FRAMES != 0  # the stop falls inside a chunk
+    if path == "controller":
+        assert not run_frames and asked[0] == rows + 1  # its answer to the first state, then to each frame
+    else:
+        assert sum(run_frames) == rows
 
 
 def test_the_compiled_abs_takes_no_other_valve_source():
@@ -379,7 +424,7 @@ def _with_fault(setup: VehicleSetup, fault, pedal: str, duration: float, valves=
     if valves is not None:
         kw["valve_rows"] = lambda a, b: np.array([valve_input_row(*valves) for _ in range(a, b)])
     if setup.v0_kmh > 0:
-        kw["until"] = lambda y: y[S.vx] <= 0.0
+        kw["until"] = AT_REST
     return simulate(BRAKE, pedal_rows(BRAKE, pedal, duration), **kw)
 
 

@@ -28,12 +28,13 @@ def _read_wheels(y, c, out) -> None:
 
 @njit(cache=True)
 def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, pending, first, y_out, steps_out,
-            rows_out) -> int:  # fmt: skip
+            rows_out, stop_index, stop_at) -> tuple[int, int]:  # fmt: skip
     """Run the frames of ``yh_frames`` with the ABS closing the loop; frame k's end state, its
     (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
-    Returns OK or the failed frame's status (its steps_out row flagged)."""
+    ``stop_index`` >= 0: end after the first frame whose end state has ``y[stop_index] <= stop_at``.
+    Returns (OK or the failed frame's status, frames run)."""
     y = state[0].y[:]  # a plain view, as rodas.advance takes it
     readings = np.empty(4)
     if first:
@@ -52,12 +53,14 @@ def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, pending, first, 
         steps_out[k, 1] = r.rejected
         if status != rodas.OK:
             steps_out[k, 2] = 1
-            return status
+            return status, k
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
         _read_wheels(y, c, readings)
         abs_step(abs_x, abs_s, frame_s, readings, pending)
-    return rodas.OK
+        if stop_index >= 0 and y[stop_index] <= stop_at:
+            return rodas.OK, k + 1
+    return rodas.OK, yh_frames.shape[0]
 
 
 class ClosedLoop:
@@ -68,9 +71,12 @@ class ClosedLoop:
         self._pending = np.zeros(4, dtype=np.int64)
         self._first = True
 
-    def run(self, yh_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def run(
+        self, yh_m: np.ndarray, stop: tuple[int, float] | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One frame per entry of ``yh_m`` [m]: (end states, (accepted, rejected) steps, the inputs
-        each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`)."""
+        each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`).
+        ``stop``: as :meth:`Integrator.advance_many`'s (fewer rows returned)."""
         it = self.integrator
         state, frame_s, c, ji, li = it.kernel_args()
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
@@ -78,15 +84,14 @@ class ClosedLoop:
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         rows = np.empty((len(yh), N_INPUTS))
         a = self.abs
-        status = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._pending, self._first,
-                         y_out, steps, rows)  # fmt: skip
+        stop_index, stop_at = (-1, 0.0) if stop is None else (int(stop[0]), float(stop[1]))
+        status, frames = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._pending,
+                                 self._first, y_out, steps, rows, stop_index, stop_at)  # fmt: skip
         self._first = False
+        it.frame_index += frames
         if status != rodas.OK:
-            failed = int(np.flatnonzero(steps[:, 2])[0])
-            it.frame_index += failed
-            raise it.failure(status, float(yh[failed]))
-        it.frame_index += len(yh)
-        return y_out, steps[:, :2], rows
+            raise it.failure(status, float(yh[frames]))
+        return y_out[:frames], steps[:frames, :2], rows[:frames]
 
     @property
     def pending(self) -> tuple[int, int, int, int]:

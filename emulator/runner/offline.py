@@ -19,6 +19,7 @@ from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
     INPUTS_AT,
     N_INPUTS,
+    Integrator,
     SolverSettings,
     make_integrator,
     valve_input_row,
@@ -75,7 +76,7 @@ def stream(
     valve_rows: Callable[[int, int], np.ndarray] | None = None,
     controller: Controller | None = None,
     reference_abs: ReferenceAbs | None = None,
-    until: Callable[[np.ndarray], bool] | None = None,
+    until: Below | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
@@ -87,7 +88,8 @@ def stream(
     next frame's inputs (the bus's one frame of latency); with neither, they are de-energised.
     ``reference_abs``: the reference ABS as that client, run with the model in compiled code
     (:mod:`.abs_loop`: the same frames bit for bit as ``controller=controller(reference_abs)``, faster).
-    ``until(y)``: the run ends early, at the first row whose state makes it true.
+    ``until`` (:data:`AT_REST`: the vehicle has stopped): the run ends early, at the first row
+    whose state meets it; no frame after it is computed.
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
     integrator = make_integrator(params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs,
@@ -99,30 +101,22 @@ def stream(
         raise ValueError("reference_abs commands the valves itself: no controller or valve_rows with it")
     loop = None if reference_abs is None else ClosedLoop(integrator, reference_abs)
     with_inputs = valve_rows is not None or controller is not None or loop is not None
+    compiled_stop = None if until is None else (until.index, until.value)
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
-        y = np.empty((stop - start, states.N_STATES))
-        y[0] = integrator.y
+        y0 = integrator.y.copy()
         if loop is not None:
-            y_end, steps, rows = loop.run(yh)
+            y_end, steps, rows = loop.run(yh, compiled_stop)
         elif controller is None:
             rows = None if valve_rows is None else np.asarray(valve_rows(start, stop), dtype=np.float64)
-            y_end, steps = integrator.advance_many(yh, rows)
+            y_end, steps = integrator.advance_many(yh, rows, compiled_stop)
         else:
-            rows = np.empty((stop - start, N_INPUTS))
-            y_end = np.empty_like(y)
-            steps = np.zeros((stop - start, 2), dtype=np.int64)
-            held = c[INPUTS_AT : INPUTS_AT + N_INPUTS]  # a view: writing it sets the model's inputs
-            for k in range(stop - start):
-                if start + k == 0:
-                    inputs = controller(integrator.y, c)
-                write_inputs(held, *inputs)
-                rows[k] = held
-                st = integrator.advance(float(yh[k]))
-                steps[k] = st.accepted, st.rejected
-                y_end[k] = integrator.y
-                inputs = controller(integrator.y, c)
+            y_end, steps, rows, inputs = _controlled(integrator, controller, yh, start == 0, inputs, until)
+        frames = len(y_end)
+        yh, rows = yh[:frames], None if rows is None else rows[:frames]
+        y = np.empty((frames, states.N_STATES))
+        y[0] = y0
         y[1:] = y_end[:-1]
         ended = _first(until, y_end) if until is not None else None
         keep = len(y) if ended is None else ended + 1
@@ -154,7 +148,57 @@ def stream(
 Controller = Callable[[np.ndarray, np.ndarray], tuple[tuple[int, ...], tuple[float | None, ...]]]
 
 
-def _first(until: Callable[[np.ndarray], bool], y_end: np.ndarray) -> int | None:
+@dataclass(frozen=True)
+class Below:
+    """The condition ``y[index] <= value`` on a frame's end state, which compiled code checks after
+    each frame, so that a run ending on it computes no frame past it."""
+
+    index: int
+    value: float
+
+    def __call__(self, y: np.ndarray) -> bool:
+        return bool(y[self.index] <= self.value)
+
+
+#: The vehicle has stopped: its speed [m/s] has come down to 0 (the frame of the stop may end it a
+#: few hundredths of a mm/s below, within the solver's tolerance).
+AT_REST = Below(states.S.vx, 0.0)
+
+
+def _controlled(
+    integrator: Integrator,
+    controller: Controller,
+    yh: np.ndarray,
+    first: bool,
+    inputs: tuple,
+    until: Below | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    """The frames of ``yh`` with ``controller`` closing the loop from Python: each frame runs with the
+    inputs the controller answered to the previous frame's end state (``inputs`` for the first, or,
+    if ``first``, its answer to the current state). Returns the end states, the (accepted, rejected)
+    steps and the input rows of the frames run (up to the one that meets ``until``), and the
+    controller's answer to the last of them."""
+    c = integrator.coefficients
+    n = len(yh)
+    rows = np.empty((n, N_INPUTS))
+    y_end = np.empty((n, states.N_STATES))
+    steps = np.zeros((n, 2), dtype=np.int64)
+    held = c[INPUTS_AT : INPUTS_AT + N_INPUTS]  # a view: writing it sets the model's inputs
+    if first:
+        inputs = controller(integrator.y, c)
+    for k in range(n):
+        write_inputs(held, *inputs)
+        rows[k] = held
+        st = integrator.advance(float(yh[k]))
+        steps[k] = st.accepted, st.rejected
+        y_end[k] = integrator.y
+        inputs = controller(integrator.y, c)
+        if until is not None and until(y_end[k]):
+            return y_end[: k + 1], steps[: k + 1], rows[: k + 1], inputs
+    return y_end, steps, rows, inputs
+
+
+def _first(until: Below, y_end: np.ndarray) -> int | None:
     for k in range(len(y_end)):
         if until(y_end[k]):
             return k

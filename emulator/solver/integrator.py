@@ -217,15 +217,16 @@ class Integrator:
         self.frame_index += 1
 
     def advance_many(
-        self, yh_m: np.ndarray, valve_inputs: np.ndarray | None = None
+        self, yh_m: np.ndarray, valve_inputs: np.ndarray | None = None, stop: tuple[int, float] | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Integrate one frame per entry of ``yh_m`` [m] in one call into compiled code.
 
         The same steps as calling :meth:`advance` for each (bit-identical); for
         offline runs, where the inputs are known ahead. ``valve_inputs``: a row
         per frame of the modulators' inputs (:func:`valve_input_row`), or None to
-        keep the coefficients' own. Returns the end state of every frame and its
-        (accepted, rejected) steps.
+        keep the coefficients' own. ``stop``: (state index, value): end after the
+        first frame whose end state is at or below the value (fewer rows returned).
+        Returns the end state of every frame run and its (accepted, rejected) steps.
         """
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
         rows = NO_INPUTS if valve_inputs is None else np.ascontiguousarray(valve_inputs, dtype=np.float64)
@@ -233,14 +234,14 @@ class Integrator:
             raise ValueError(f"{len(rows)} rows of valve inputs for {len(yh)} frames")
         y_out = np.empty((len(yh), len(self.y)))
         steps = np.zeros((len(yh), 3), dtype=np.int64)
-        status = rodas.advance_frames(self._state, yh, self.frame_s, self.coefficients, self._jac_idx,
-                                      self._lu_idx, y_out, steps, rows, INPUTS_AT)  # fmt: skip
+        stop_index, stop_at = (-1, 0.0) if stop is None else (int(stop[0]), float(stop[1]))
+        status, frames = rodas.advance_frames(self._state, yh, self.frame_s, self.coefficients, self._jac_idx,
+                                              self._lu_idx, y_out, steps, rows, INPUTS_AT, stop_index,
+                                              stop_at)  # fmt: skip
+        self.frame_index += frames
         if status != rodas.OK:
-            failed = int(np.flatnonzero(steps[:, 2])[0])
-            self.frame_index += failed
-            raise self.failure(status, float(yh[failed]))
-        self.frame_index += len(yh)
-        return y_out, steps[:, :2]
+            raise self.failure(status, float(yh[frames]))
+        return y_out[:frames], steps[:frames, :2]
 
     def kernel_args(self) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
         """(record, frame [s], coefficients, Jacobian and LU index lists): the arguments of

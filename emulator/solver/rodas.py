@@ -363,14 +363,17 @@ def advance(state, yh, duration, c, ji, li) -> int:
 
 
 @njit(cache=True)
-def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at) -> int:
+def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at, stop_index,
+                   stop_at) -> tuple[int, int]:  # fmt: skip
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.
 
     Frame k's end state goes to ``y_out[k]``, its accepted and rejected steps to
-    ``steps_out[k]``. Returns OK, or the status of the frame that failed; the
-    frames before it are complete (the record's ``n_acc`` and the outputs say how far).
+    ``steps_out[k]``. Returns (status, frames run): OK, or the status of the frame that
+    failed; the frames before it are complete (the record's ``n_acc`` and the outputs say how far).
     ``inputs``: when it has a row per frame, row k is written into ``c[inputs_at:]`` before
     frame k (the modulators' commands, modes and setpoints); with no rows, ``c`` stays.
+    ``stop_index`` >= 0: the run ends after the first frame whose end state has
+    ``y[stop_index] <= stop_at`` (the vehicle at rest), not at the end of ``yh_frames``.
     """
     r = state[0]
     y = r.y
@@ -384,7 +387,9 @@ def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inpu
         steps_out[k, 1] = r.rejected
         if status != OK:
             steps_out[k, 2] = 1
-            return status
+            return status, k
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
-    return OK
+        if stop_index >= 0 and y[stop_index] <= stop_at:
+            return OK, k + 1
+    return OK, yh_frames.shape[0]
