@@ -362,3 +362,12 @@ def test_the_fifo_scope_keeps_the_priority_for_the_sends_and_drops_it_for_the_co
     assert loop.stats is not None and loop.stats.ticks == 10
     assert bus.send_policies == {os.SCHED_FIFO}
     assert bus.recv_policies == ({os.SCHED_OTHER} if scope == "timing" else {os.SCHED_FIFO})
+
+
+def test_an_unknown_fifo_scope_is_refused_by_name(params, db):
+    bus = can.Bus(interface="virtual", channel=f"test-{uuid.uuid4()}")
+    try:
+        with pytest.raises(ValueError, match="rt_scope 'sends': expected one of loop, timing"):
+            RealTimeLoop(build(params, db), bus, rt_scope="sends")
+    finally:
+        bus.shutdown()

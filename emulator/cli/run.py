@@ -19,7 +19,7 @@ from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namesp
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
-from emulator.runner.realtime import SPIN_NS, YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
+from emulator.runner.realtime import RT_SCOPES, SPIN_NS, YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
 #: Exit status when another node won our J1939 address (and we are not arbitrary-address capable).
@@ -142,7 +142,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run the loop under SCHED_FIFO priority N; auto (default): 10 where permitted; none",
     )
-    p.add_argument("--rt-scope", choices=("loop", "timing"), default="loop",
+    p.add_argument("--rt-scope", choices=RT_SCOPES, default="loop",
                    help="under SCHED_FIFO: loop (default), the whole loop; timing, only the wait for each "
                    "deadline and the sends, the drain and the compute at normal priority")  # fmt: skip
     p.add_argument(

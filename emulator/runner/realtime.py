@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import queue
+import resource
 import threading
 import time
 from collections import deque
@@ -42,6 +43,8 @@ YIELD_NS = 300_000
 #: Received frames drained per tick at most (the rest wait for the next tick): a flood of frames
 #: cannot cost more than a few milliseconds of a 10 ms frame. A busy real bus carries ~80 per frame.
 MAX_DRAIN = 400
+#: What SCHED_FIFO covers: the whole loop, or only the wait for each deadline and the sends.
+RT_SCOPES = ("loop", "timing")
 #: Frames remembered as just sent, to recognise their echo (udp_multicast delivers own frames back).
 ECHO_MEMORY = 64
 
@@ -143,6 +146,10 @@ class RealTimeLoop:
     rt_scope: str = "loop"
     stats: LoopStats | None = field(default=None, init=False)
     _sent: deque[tuple[int, bytes]] = field(default_factory=lambda: deque(maxlen=ECHO_MEMORY), init=False)
+
+    def __post_init__(self) -> None:
+        if self.rt_scope not in RT_SCOPES:
+            raise ValueError(f"rt_scope {self.rt_scope!r}: expected one of {', '.join(RT_SCOPES)}")
 
     def run(self) -> LoopStats:
         ecu = self.ecu
@@ -277,10 +284,15 @@ class RealTimeLoop:
 
 
 def _fifo_param() -> os.sched_param | None:
-    """This process's SCHED_FIFO priority, or None if it runs under another policy."""
+    """This thread's SCHED_FIFO priority, if it may drop it and take it back: None if it runs under
+    another policy, or if it got FIFO from elsewhere (chrt) without the right to set it itself
+    (root, or RLIMIT_RTPRIO at least the priority), and would be stuck at normal priority."""
     if os.sched_getscheduler(0) != os.SCHED_FIFO:
         return None
-    return os.sched_getparam(0)
+    param = os.sched_getparam(0)
+    soft, _hard = resource.getrlimit(resource.RLIMIT_RTPRIO)
+    allowed = os.geteuid() == 0 or soft == resource.RLIM_INFINITY or soft >= param.sched_priority
+    return param if allowed else None
 
 
 def pin_cpu(spec: str) -> int | None:
