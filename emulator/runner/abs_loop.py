@@ -105,4 +105,4 @@ def warm_up(integrator: Integrator) -> None:
     ABS's step as the bus client and the scenario runner call it."""
     probe = Integrator(integrator.coefficients.copy(), integrator.y, integrator.frame_s, integrator.settings)
     ClosedLoop(probe, ReferenceAbs(integrator.frame_s)).run(np.zeros(1))
-    ReferenceAbs(integrator.frame_s).step((0.0, 0.0, 0.0, 0.0))
+    ReferenceAbs(integrator.frame_s).warm_up()
