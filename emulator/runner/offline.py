@@ -118,7 +118,8 @@ def stream(
         y = np.empty((frames, states.N_STATES))
         y[0] = y0
         y[1:] = y_end[:-1]
-        ended = _first(until, y_end) if until is not None else None
+        # Every path ends its frames at the first that meets ``until``: only the last can.
+        ended = frames - 1 if until is not None and until(y_end[-1]) else None
         keep = len(y) if ended is None else ended + 1
         kept_rows = None if rows is None else rows[:keep]
         yield Trace(frame_s, y[:keep], yh[:keep], steps[:keep, 0].copy(), steps[:keep, 1].copy(), c, params,
@@ -196,13 +197,6 @@ def _controlled(
         if until is not None and until(y_end[k]):
             return y_end[: k + 1], steps[: k + 1], rows[: k + 1], inputs
     return y_end, steps, rows, inputs
-
-
-def _first(until: Below, y_end: np.ndarray) -> int | None:
-    for k in range(len(y_end)):
-        if until(y_end[k]):
-            return k
-    return None
 
 
 def simulate(
