@@ -9,7 +9,10 @@ truck with the reference ABS cycling (and, for the step counts, the ice stop wit
   - per-frame compute time of the ABS stop (model and controller) p50, p99, max;
   - a naive baseline on the R13 stop: scipy's solve_ivp (Radau, the compiled right-hand side and
     Jacobian) restarted every frame, and the ratio;
-  - the start-up with a warm compile cache (a fresh process, to the first frame).
+  - the start-up with a warm compile cache (a fresh process, to the first frame);
+  - where the wet ABS stop's steps go: the frames whose valve commands changed against the others,
+    and what one step costs, part by part (right-hand side, Jacobian, LU, solve), at a state of the
+    stop: the figures that say why that stop is short of its target.
 Targets (issue 13): >= 1000x real time on the R13 stop, >= 500x on the wet ABS stop; per frame
 with ABS cycling p99 <= 0.5 ms, max <= 2 ms; warm start-up < 1 s.
 
@@ -114,6 +117,72 @@ def baseline(params, setup, budget_s: float) -> tuple[float, int]:
     return frames * FRAME_S / (time.perf_counter() - start), frames
 
 
+def step_sites(trace) -> tuple[int, int, int, int, int, int]:
+    """(frames, steps, rejected) of the frames whose valve commands changed from the frame before
+    (the first frame counts as changed), then the same of the other frames."""
+    inputs = np.asarray(trace.valve_inputs)
+    changed = np.r_[True, np.any(inputs[1:] != inputs[:-1], axis=1)]
+    steps = np.asarray(trace.accepted) + np.asarray(trace.rejected)
+    rejected = np.asarray(trace.rejected)
+    return (int(changed.sum()), int(steps[changed].sum()), int(rejected[changed].sum()),
+            int((~changed).sum()), int(steps[~changed].sum()), int(rejected[~changed].sum()))  # fmt: skip
+
+
+def part_costs(params, setup, trace, calls: int = 20000) -> dict[str, float]:
+    """Seconds per call of what a RODAS4 step is made of, at the state of the stop's middle frame
+    with that frame's inputs: the right-hand side, the analytic Jacobian, the LU of E = I/(h gamma) - J
+    (the generated straight-line code) and one solve with it. Timed in compiled loops (best of 5)."""
+    from numba import njit
+
+    from emulator.model.derivatives import jacobian
+    from emulator.model.rhs import rhs
+    from emulator.solver import lu_unrolled
+    from emulator.solver.integrator import INPUTS_AT, SolverSettings
+
+    k = len(trace.t) // 2
+    y = np.ascontiguousarray(trace.y[k])
+    c = setup.coefficients(params).copy()
+    c[INPUTS_AT : INPUTS_AT + trace.valve_inputs.shape[1]] = trace.valve_inputs[k]
+    yh = float(trace.yh_m[k])
+    s = SolverSettings()
+    typical = s.atol() * s.typical_over_atol
+    n = len(y)
+    out, jac, e_lu = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
+    fac = 1.0 / (1e-3 * 0.25)  # a 1 ms step
+
+    @njit
+    def f_rhs(m, y, yh, c, typical, step, fac, out, jac, e_lu):
+        for _ in range(m):
+            rhs(y, yh, c, out)
+
+    @njit
+    def f_jac(m, y, yh, c, typical, step, fac, out, jac, e_lu):
+        for _ in range(m):
+            jacobian(y, yh, c, typical, step, jac)
+
+    @njit
+    def f_lu(m, y, yh, c, typical, step, fac, out, jac, e_lu):
+        for _ in range(m):
+            lu_unrolled.load_factor(jac, fac, e_lu)
+
+    @njit
+    def f_solve(m, y, yh, c, typical, step, fac, out, jac, e_lu):
+        for _ in range(m):
+            lu_unrolled.solve(e_lu, out)
+
+    args = (y, yh, c, typical, s.fd_rel_step, fac, out, jac, e_lu)
+    costs = {}
+    for name, f in (("rhs", f_rhs), ("jacobian", f_jac), ("lu", f_lu), ("solve", f_solve)):
+        f(1, *args)
+        best = np.inf
+        for _ in range(5):
+            start = time.perf_counter()
+            f(calls, *args)
+            best = min(best, time.perf_counter() - start)
+        costs[name] = best / calls
+    return costs
+
+
 def startup_s() -> float:
     code = "; ".join([
         "import time", "t = time.perf_counter()", "from emulator.model import parameters",
@@ -173,6 +242,25 @@ def main() -> None:
           f"{base_frames} frames: {base_rate:.1f}x real time; the integrator is "
           f"{r13_rate / base_rate:.0f}x faster")  # fmt: skip
     print(f"  start-up with a warm cache (fresh process, to the first frame): {startup_s():.2f} s")
+    trace = _stop(params, setups["wet_abs"], True)[0]
+    fc, sc, rc, fo, so, ro = step_sites(trace)
+    print(f"  wet ABS stop, where the steps go: {fc} frames whose valve commands changed took {sc} steps "
+          f"({sc / fc:.1f} a frame, {rc} rejected); the other {fo} frames {so} ({so / fo:.1f} a frame, "
+          f"{ro} rejected)")  # fmt: skip
+    cost = part_costs(params, setups["wet_abs"], trace)
+    acc, att = int(trace.accepted.sum()), int(trace.accepted.sum() + trace.rejected.sum())
+    # RODAS4 (emulator.solver.rodas): per attempt 5 right-hand sides, an LU and 6 solves; per accepted
+    # step the right-hand side at its start and the Jacobian.
+    per_attempt = 5 * cost["rhs"] + cost["lu"] + 6 * cost["solve"]
+    model_s = att * per_attempt + acc * (cost["rhs"] + cost["jacobian"])
+    sim, wall = figures["wet_abs"][0], figures["wet_abs"][1]
+    print(f"  one step's parts, compiled, at the stop's middle frame: right-hand side "
+          f"{cost['rhs'] * 1e6:.2f} us (6 a step), Jacobian {cost['jacobian'] * 1e6:.2f} us, "
+          f"LU {cost['lu'] * 1e6:.2f} us, solve "
+          f"{cost['solve'] * 1e6:.2f} us (6 a step); for this stop's {att} attempts ({acc} accepted) they "
+          f"add up to {model_s * 1e3:.1f} ms of its {wall * 1e3:.1f} ms; 500x would need "
+          f"{sim / 500 / att * 1e6:.2f} us a step at these steps, against "
+          f"{wall / att * 1e6:.2f} us")  # fmt: skip
 
 
 if __name__ == "__main__":
