@@ -30,6 +30,8 @@ import numpy as np
 
 FRAME_S = 0.01
 RUNS = 7
+#: The step [s] whose LU part_costs times (a typical step of the ABS stop's transients).
+STEP_S = 1e-3
 
 
 def _setups():
@@ -131,12 +133,14 @@ def step_sites(trace) -> tuple[int, int, int, int, int, int]:
 def part_costs(params, setup, trace, calls: int = 20000) -> dict[str, float]:
     """Seconds per call of what a RODAS4 step is made of, at the state of the stop's middle frame
     with that frame's inputs: the right-hand side, the analytic Jacobian, the LU of E = I/(h gamma) - J
-    (the generated straight-line code) and one solve with it. Timed in compiled loops (best of 5)."""
+    (the generated straight-line code) for a STEP_S step and one solve with it (its right-hand side copied
+    in first, as a stage writes it: solving in place again and again would shrink it to denormals).
+    Timed in compiled loops (best of 5)."""
     from numba import njit
 
     from emulator.model.derivatives import jacobian
     from emulator.model.rhs import rhs
-    from emulator.solver import lu_unrolled
+    from emulator.solver import lu_unrolled, rodas
     from emulator.solver.integrator import INPUTS_AT, SolverSettings
 
     k = len(trace.t) // 2
@@ -147,37 +151,30 @@ def part_costs(params, setup, trace, calls: int = 20000) -> dict[str, float]:
     s = SolverSettings()
     typical = s.atol() * s.typical_over_atol
     n = len(y)
-    out, jac, e_lu = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
-    fac = 1.0 / (1e-3 * 0.25)  # a 1 ms step
+    out, b, jac, e_lu = np.zeros(n), np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
+    fac = 1.0 / (STEP_S * rodas.GAMMA)
 
     @njit
-    def f_rhs(m, y, yh, c, typical, step, fac, out, jac, e_lu):
+    def repeat(part, m, y, yh, c, typical, step, fac, out, b, jac, e_lu):
         for _ in range(m):
-            rhs(y, yh, c, out)
+            if part == 0:
+                rhs(y, yh, c, out)
+            elif part == 1:
+                jacobian(y, yh, c, typical, step, jac)
+            elif part == 2:
+                lu_unrolled.load_factor(jac, fac, e_lu)
+            else:
+                b[:] = out
+                lu_unrolled.solve(e_lu, b)
 
-    @njit
-    def f_jac(m, y, yh, c, typical, step, fac, out, jac, e_lu):
-        for _ in range(m):
-            jacobian(y, yh, c, typical, step, jac)
-
-    @njit
-    def f_lu(m, y, yh, c, typical, step, fac, out, jac, e_lu):
-        for _ in range(m):
-            lu_unrolled.load_factor(jac, fac, e_lu)
-
-    @njit
-    def f_solve(m, y, yh, c, typical, step, fac, out, jac, e_lu):
-        for _ in range(m):
-            lu_unrolled.solve(e_lu, out)
-
-    args = (y, yh, c, typical, s.fd_rel_step, fac, out, jac, e_lu)
+    args = (y, yh, c, typical, s.fd_rel_step, fac, out, b, jac, e_lu)
     costs = {}
-    for name, f in (("rhs", f_rhs), ("jacobian", f_jac), ("lu", f_lu), ("solve", f_solve)):
-        f(1, *args)
+    for part, name in enumerate(("rhs", "jacobian", "lu", "solve")):  # in this order: each uses the last
+        repeat(part, 1, *args)
         best = np.inf
         for _ in range(5):
             start = time.perf_counter()
-            f(calls, *args)
+            repeat(part, calls, *args)
             best = min(best, time.perf_counter() - start)
         costs[name] = best / calls
     return costs
