@@ -8,11 +8,17 @@ In one run, on one udp_multicast group and port of its own:
   - a receiver that only receives and timestamps.
 Prints period deviation |period - 10 ms| p50/p99/p99.9/max and missed frames for both senders, at
 the receiver (when recv() returned each frame) and at its socket (the kernel's stamps, as candump's);
-then each frame's lag from the one to the other, split by the CPU the receiver took it on (the
+then the phase of send_periodic's and the driver's frames after the emulator's in each period, and
+each frame's lag from the socket to the receiver, split by the CPU the receiver took it on (the
 emulator's own or another: a receiver queued behind the emulator waits for it to sleep).
 Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --seconds 600).
 
-    python benchmarks/bench_live.py [--seconds 60]
+All senders keep absolute deadlines of one clock, so their phases stay as they started for the whole
+run, and the comparison with send_periodic depends on them: its frames fare well in a quiet part of
+the period and badly just after the emulator's. ``--periodic-phase-ms`` starts send_periodic at a
+chosen phase after the emulator's frames, to compare them on the same footing.
+
+    python benchmarks/bench_live.py [--seconds 60] [--periodic-phase-ms 0.3]
 """
 
 from __future__ import annotations
@@ -32,6 +38,10 @@ import numpy as np
 
 GROUP = "239.74.163.2"
 STATIC_ID = 0x18FF9980  # not in the DBC: python-can's cyclic task's frame
+MARKER_ID = STATIC_ID + 1  # sent once a phased send_periodic task is on its phase: count from here
+PHASE_TRIES = 20
+PHASE_TOLERANCE_MS = 0.2
+PERIOD_S = 0.01
 REPO = Path(__file__).resolve().parents[1]
 EMU = ["-m", "emulator"]  # how to start the emulator
 PEDAL = "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0,8:0"  # repeated every 8 s
@@ -43,7 +53,7 @@ def _bus(port: int):
     return can.Bus(interface="udp_multicast", channel=GROUP, port=port)
 
 
-def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
+def receiver(port: int, seconds: float, cpu: int | None = None, wait_marker: bool = False) -> None:
     from emulator.bus import dbc
 
     if cpu is not None:
@@ -51,12 +61,13 @@ def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
 
     db = dbc.load()
     chamber_id = db.get_message_by_name("CHAMBER_PRESSURES").frame_id
+    demand_id = db.get_message_by_name("BRAKE_DEMAND").frame_id
     bus = _bus(port)
     # Two stamps of each frame: when recv() returned it to this process (its wake-up, what an EBS's
     # loop sees) and when the kernel queued it on the socket (SO_TIMESTAMPNS, as candump stamps).
     on_cpu = ctypes.CDLL(None).sched_getcpu  # the CPU this receiver took each frame on (glibc)
     names = ("chamber", "counter", "static", "chamber_k", "static_k", "chamber_lag", "static_lag",
-             "chamber_cpu", "static_cpu")  # fmt: skip
+             "chamber_cpu", "static_cpu", "demand_k")  # fmt: skip
     arrivals: dict[str, list] = {name: [] for name in names}
     end = time.perf_counter() + seconds
     while (left := end - time.perf_counter()) > 0:
@@ -70,11 +81,15 @@ def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
             arrivals["chamber_lag"].append(wall - msg.timestamp)
             arrivals["chamber_cpu"].append(on_cpu())
             arrivals["counter"].append(msg.data[6] & 0x0F)
-        elif msg.arbitration_id == STATIC_ID:
+        elif msg.arbitration_id == MARKER_ID:  # a phased send_periodic is on its phase: count from here
+            wait_marker = False
+        elif msg.arbitration_id == STATIC_ID and not wait_marker:
             arrivals["static"].append(now)
             arrivals["static_k"].append(msg.timestamp)
             arrivals["static_lag"].append(wall - msg.timestamp)
             arrivals["static_cpu"].append(on_cpu())
+        elif msg.arbitration_id == demand_id:
+            arrivals["demand_k"].append(msg.timestamp)
     bus.shutdown()
     print(json.dumps(arrivals))
 
@@ -90,14 +105,90 @@ def driver(port: int, seconds: float) -> None:
     bus.shutdown()
 
 
-def periodic(port: int, seconds: float) -> None:
+def _start_at(bus, frame, chamber_id: int, phase_ms: float):
+    """send_periodic of ``frame``, started so that its first frame goes out ``phase_ms`` after one of the
+    CHAMBER_PRESSURES frames this bus receives (by their kernel stamps)."""
+    end = time.monotonic() + 5.0
+    while (msg := bus.recv(timeout=max(0.0, end - time.monotonic()))) is not None:
+        if msg.arbitration_id == chamber_id:
+            break
+    if msg is None:
+        raise SystemExit("periodic: no CHAMBER_PRESSURES frame to take the phase from within 5 s")
+    # whole periods after that frame (at least 50 ms ahead), then the phase
+    periods = np.ceil((time.time() + 0.05 - msg.timestamp) / PERIOD_S)
+    start = msg.timestamp + periods * PERIOD_S + phase_ms / 1e3
+    time.sleep(max(0.0, start - time.time() - 0.002))
+    while time.time() < start:
+        pass
+    return bus.send_periodic(frame, PERIOD_S)
+
+
+def _own_phase(bus, chamber_id: int, frame_id: int, seconds: float) -> float:
+    """The phase [ms] of this bus's own frames ``frame_id`` (their echoes) after CHAMBER_PRESSURES."""
+    stamps: dict[int, list[float]] = {chamber_id: [], frame_id: []}
+    end = time.monotonic() + seconds
+    while (left := end - time.monotonic()) > 0:
+        msg = bus.recv(timeout=left)
+        if msg is not None and msg.arbitration_id in stamps:
+            stamps[msg.arbitration_id].append(msg.timestamp)
+    return phase_ms(stamps[frame_id], stamps[chamber_id])
+
+
+def periodic(port: int, seconds: float, phase_ms: float | None = None) -> None:
+    """python-can's send_periodic of a static frame every 10 ms for ``seconds``.
+
+    With ``phase_ms``, its frames go out that long after the emulator's CHAMBER_PRESSURES in every period
+    (the task keeps absolute deadlines from its first frame), rather than wherever this process happened
+    to start it. A task's first frame leaves 0.6 ms or more after it was asked for (its thread's start),
+    so each try is checked on the task's own frames (their echoes) and, if more than PHASE_TOLERANCE_MS
+    off, stopped and tried again that much earlier; then a MARKER_ID frame tells the receiver to count
+    the static frames from there. While it tries, this process is pinned to the lowest CPU, away from the
+    emulator's (a thread started while the emulator spins or computes on its CPU starts later still);
+    the task that kept its phase is then let run on any CPU again, as an unphased one does."""
     import can
 
-    bus = _bus(port)
-    task = bus.send_periodic(can.Message(arbitration_id=STATIC_ID, is_extended_id=True, data=bytes(8)), 0.01)
+    frame = can.Message(arbitration_id=STATIC_ID, is_extended_id=True, data=bytes(8))
+    if phase_ms is None:
+        bus = _bus(port)
+        task = bus.send_periodic(frame, PERIOD_S)
+    else:
+        from emulator.bus import dbc
+
+        cpus = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {min(cpus)})
+        chamber_id = dbc.load().get_message_by_name("CHAMBER_PRESSURES").frame_id
+        bus = _bus(port)
+        period_ms = PERIOD_S * 1e3
+        asked = phase_ms
+        for _ in range(PHASE_TRIES):
+            task = _start_at(bus, frame, chamber_id, asked)
+            got = _own_phase(bus, chamber_id, STATIC_ID, 0.2)
+            off = (got - phase_ms + period_ms / 2) % period_ms - period_ms / 2
+            if abs(off) <= PHASE_TOLERANCE_MS:
+                break
+            task.stop()
+            asked = (asked - off) % period_ms  # ask that much earlier next time
+            time.sleep(2 * PERIOD_S)  # its thread ends at its next deadline
+        else:
+            raise SystemExit(f"periodic: no send_periodic task within {PHASE_TOLERANCE_MS} ms of the phase "
+                             f"{phase_ms} ms in {PHASE_TRIES} tries")  # fmt: skip
+        os.sched_setaffinity(task.thread.native_id, cpus)  # on its phase: free to run anywhere again
+        bus.send(can.Message(arbitration_id=MARKER_ID, is_extended_id=True, data=bytes(8)))
     time.sleep(seconds)
     task.stop()
     bus.shutdown()
+
+
+def phase_ms(t: list[float], ref: list[float], period_s: float = 0.01) -> float:
+    """Where the frames stamped ``t`` fall in the period after those stamped ``ref`` [ms, 0 to the
+    period]: the circular mean of their offsets. Senders on absolute deadlines of one clock keep their
+    phase for a whole run, so it is set by when each started; at a receiver that takes frames one at a
+    time, a sender whose frames come just after another's wait behind them in every period."""
+    if not t or not ref:
+        return float("nan")
+    angle = 2 * np.pi * ((np.asarray(t) - ref[0]) % period_s) / period_s
+    mean = np.angle(np.mean(np.exp(1j * angle)))
+    return float((mean % (2 * np.pi)) / (2 * np.pi) * period_s * 1e3)
 
 
 def _figures(t: list[float]) -> tuple[float, float, float, float]:
@@ -144,14 +235,20 @@ def main() -> None:
                     help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
     ap.add_argument("--receiver-cpu", type=int, metavar="N",
                     help="pin the receiver to CPU N (the emulator pins itself to the highest)")  # fmt: skip
+    ap.add_argument("--periodic-phase-ms", type=float, metavar="MS",
+                    help="start send_periodic MS after a CHAMBER_PRESSURES frame, so that its frames keep "
+                         "that phase to the emulator's (default: wherever its process starts; the run prints "
+                         "the phase it got)")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.role:
         if args.role == "receiver":
-            receiver(args.port, args.seconds, args.receiver_cpu)
+            receiver(args.port, args.seconds, args.receiver_cpu, args.periodic_phase_ms is not None)
+        elif args.role == "periodic":
+            periodic(args.port, args.seconds, args.periodic_phase_ms)
         else:
-            {"driver": driver, "periodic": periodic}[args.role](args.port, args.seconds)
+            driver(args.port, args.seconds)
         return
     if args.soak:
         args.seconds = args.soak
@@ -170,11 +267,13 @@ def main() -> None:
     sampler.start()
     margin = 1.0
     pin = [] if args.receiver_cpu is None else ["--receiver-cpu", str(args.receiver_cpu)]
-    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin],
+    phase = [] if args.periodic_phase_ms is None else ["--periodic-phase-ms", str(args.periodic_phase_ms)]
+    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin, *phase],
                           stdout=subprocess.PIPE, text=True)  # fmt: skip
     time.sleep(0.3)
-    helpers = [subprocess.Popen([*me, "--role", role, "--seconds", str(args.seconds)]) for role in
-               ("driver", "periodic")]  # fmt: skip
+    helpers = [subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds)]),
+               subprocess.Popen([*me, "--role", "periodic", "--seconds", str(args.seconds),
+                                 *phase])]  # fmt: skip
     arrivals = json.loads(rx.communicate()[0])
     for h in helpers:
         h.wait()
@@ -209,6 +308,11 @@ def main() -> None:
         f"at the receiver's socket (kernel stamps, as candump's): emulator p50 {ek[0]:.3f} ms, p99 "
         f"{ek[1]:.3f} ms, max {ek[3]:.3f} ms; send_periodic p50 {sk[0]:.3f} ms, p99 {sk[1]:.3f} ms, "
         f"max {sk[3]:.3f} ms; ratio of the p99s {ek[1] / sk[1]:.2f}"
+    )
+    print(
+        f"phase at the socket, after CHAMBER_PRESSURES in each 10 ms period: send_periodic "
+        f"{phase_ms(arrivals['static_k'], arrivals['chamber_k']):.2f} ms, the demand driver "
+        f"{phase_ms(arrivals['demand_k'], arrivals['chamber_k']):.2f} ms"
     )
     lag = {k: np.asarray(arrivals[f"{k}_lag"]) * 1e3 for k in ("chamber", "static")}
     print(
