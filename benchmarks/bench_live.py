@@ -179,7 +179,7 @@ def periodic(port: int, seconds: float, phase_ms: float | None = None) -> None:
     bus.shutdown()
 
 
-def phase_ms(t: list[float], ref: list[float], period_s: float = 0.01) -> float:
+def phase_ms(t: list[float], ref: list[float], period_s: float = PERIOD_S) -> float:
     """Where the frames stamped ``t`` fall in the period after those stamped ``ref`` [ms, 0 to the
     period]: the circular mean of their offsets. Senders on absolute deadlines of one clock keep their
     phase for a whole run, so it is set by when each started; at a receiver that takes frames one at a
