@@ -144,15 +144,33 @@ def test_where_it_ran(session):
         assert f"vcan0 up: {version}" in notes
 
 
-def test_pressure_frames_at_their_rate(run_a):
+def status_periods_skipped(sim_times: np.ndarray) -> int:
+    """The 100 ms periods with no EMULATOR_STATUS between consecutive ones at these SimTimes [s]; an
+    AssertionError if they are off the 100 ms grid of simulated time."""
+    steps = np.diff(sim_times) / 0.1
+    whole = np.round(steps)
+    assert np.allclose(steps, whole) and (whole >= 1).all() and np.median(whole) == 1, (
+        f"EMULATOR_STATUS is sent every 100 ms of simulated time: steps {sorted({float(x) for x in steps})}"
+    )
+    return int((whole - 1).sum())
+
+
+def test_pressure_frames_at_their_rate(session, run_a):
+    """The 10 ms messages at their rate, and EMULATOR_STATUS on the 100 ms grid of simulated time, with
+    no period skipped but as far as the session knows of frames lost (as for the counters below: a slow
+    guest's kernel drops frames when its backlog overflows)."""
     for name in TEN_MS:
         frames = run_a.named(name)
         span = frames[-1][0].timestamp - frames[0][0].timestamp
         rate = (len(frames) - 1) / span
         assert rate >= 100.0 * RATE_FLOOR[PLACE.kind], f"{name}: {rate:.1f} Hz over {span:.1f} s"
     status = run_a.named("EMULATOR_STATUS")
-    sim = np.array([s["SimTime"] for _, s in status])
-    assert np.allclose(np.diff(sim), 0.1), "EMULATOR_STATUS is sent every 100 ms of simulated time"
+    skipped = status_periods_skipped(np.array([s["SimTime"] for _, s in status]))
+    send_errors, kernel_drops = harness.reported_losses(session, "a")
+    assert skipped <= send_errors + kernel_drops, (
+        f"EMULATOR_STATUS skipped {skipped} periods, but the emulator reported {send_errors} send errors "
+        f"and the kernel {kernel_drops} drops"
+    )
     ratio = len(run_a.named("CHAMBER_PRESSURES")) / len(status)
     assert 9.0 <= ratio <= 11.0
 
