@@ -193,7 +193,7 @@ def phase_ms(t: list[float], ref: list[float], period_s: float = PERIOD_S) -> fl
 
 def _figures(t: list[float]) -> tuple[float, float, float, float]:
     """Period deviation |period - 10 ms| [ms]: p50, p99, p99.9 and max."""
-    dev = np.abs(np.diff(np.asarray(t)) - 0.01) * 1e3
+    dev = np.abs(np.diff(np.asarray(t)) - PERIOD_S) * 1e3
     return (float(np.median(dev)), float(np.percentile(dev, 99)), float(np.percentile(dev, 99.9)),
             float(dev.max()))  # fmt: skip
 
@@ -282,7 +282,7 @@ def main() -> None:
     chamber, static = arrivals["chamber"], arrivals["static"]
     counters = np.asarray(arrivals["counter"])
     missed_chamber = int(np.sum((np.diff(counters) - 1) % 16))
-    expected_static = round((static[-1] - static[0]) / 0.01) + 1 if static else 0
+    expected_static = round((static[-1] - static[0]) / PERIOD_S) + 1 if static else 0
     e, s = _figures(chamber), _figures(static)
     print(f"live run of {args.seconds:g} s on udp_multicast, receiver in its own process")
     print(

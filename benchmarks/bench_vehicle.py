@@ -184,7 +184,8 @@ def startup_s() -> float:
     code = "; ".join([
         "import time", "t = time.perf_counter()", "from emulator.model import parameters",
         "from emulator.solver.integrator import make_integrator",
-        "make_integrator(parameters.load(), frame_s=0.01).advance(0.0)", "print(time.perf_counter() - t)",
+        f"make_integrator(parameters.load(), frame_s={FRAME_S}).advance(0.0)",
+        "print(time.perf_counter() - t)",
     ])  # fmt: skip
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # the cache warm
     done = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
@@ -202,7 +203,7 @@ def main() -> None:
     for name in setups:  # compile / load everything first
         _stop(params, setups[name], name != "r13")
         _stop(params, setups[name], name != "r13", through_python=True)
-    figures, python_walls = {}, {}
+    figures, python_walls, traces = {}, {}, {}
     for name, setup in setups.items():
         walls, trace = [], None
         for _ in range(RUNS if name != "ice_abs" else 1):
@@ -211,6 +212,7 @@ def main() -> None:
             if name != "r13":  # alternated: the same stop with the controller called through Python
                 python_walls.setdefault(name, []).append(_stop(params, setup, True, through_python=True)[1])
         sim = trace.t[-1]
+        traces[name] = trace
         figures[name] = (
             sim,
             float(np.median(walls)),
@@ -239,7 +241,7 @@ def main() -> None:
           f"{base_frames} frames: {base_rate:.1f}x real time; the integrator is "
           f"{r13_rate / base_rate:.0f}x faster")  # fmt: skip
     print(f"  start-up with a warm cache (fresh process, to the first frame): {startup_s():.2f} s")
-    trace = _stop(params, setups["wet_abs"], True)[0]
+    trace = traces["wet_abs"]  # its last timed run: the stops are deterministic
     fc, sc, rc, fo, so, ro = step_sites(trace)
     print(f"  wet ABS stop, where the steps go: {fc} frames whose valve commands changed took {sc} steps "
           f"({sc / fc:.1f} a frame, {rc} rejected); the other {fo} frames {so} ({so / fo:.1f} a frame, "
