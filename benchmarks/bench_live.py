@@ -16,9 +16,15 @@ Goals for the emulator: p99 <= 1 ms, max <= 2 ms, 0 missed (over 10 minutes: --s
 All senders keep absolute deadlines of one clock, so their phases stay as they started for the whole
 run, and the comparison with send_periodic depends on them: its frames fare well in a quiet part of
 the period and badly just after the emulator's. ``--periodic-phase-ms`` starts send_periodic at a
-chosen phase after the emulator's frames, to compare them on the same footing.
+chosen phase after the emulator's frames, to compare them on the same footing, and
+``--driver-phase-ms`` puts the demand driver's work (~0.3 ms a period) where it falls on neither.
 
-    python benchmarks/bench_live.py [--seconds 60] [--periodic-phase-ms 0.3]
+Both senders are counted over the same window: from the moment both helpers run (each sends a
+marker frame). Until session 13 the emulator's frames were counted from the receiver's start, so
+that the helpers' own start-up (two Python processes importing numpy and cantools) fell on them
+alone; the run prints that figure too.
+
+    python benchmarks/bench_live.py [--seconds 60] [--periodic-phase-ms 5 --driver-phase-ms 2.5]
 """
 
 from __future__ import annotations
@@ -38,7 +44,8 @@ import numpy as np
 
 GROUP = "239.74.163.2"
 STATIC_ID = 0x18FF9980  # not in the DBC: python-can's cyclic task's frame
-MARKER_ID = STATIC_ID + 1  # sent once a phased send_periodic task is on its phase: count from here
+MARKER_ID = STATIC_ID + 1  # sent once send_periodic's task runs (on its phase, if phased)
+DRIVER_MARKER_ID = STATIC_ID + 2  # sent by the demand driver as it starts driving (on its phase, if phased)
 PHASE_TRIES = 20
 PHASE_TOLERANCE_MS = 0.2
 PERIOD_S = 0.01
@@ -53,7 +60,10 @@ def _bus(port: int):
     return can.Bus(interface="udp_multicast", channel=GROUP, port=port)
 
 
-def receiver(port: int, seconds: float, cpu: int | None = None, wait_marker: bool = False) -> None:
+def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
+    """Stamp every frame of both senders; the figures count from the moment both helpers run (their
+    markers), so that both senders are measured over the same window. Frames before it are kept apart:
+    the helpers' start-up (two Python processes importing numpy) falls on the emulator's frames only."""
     from emulator.bus import dbc
 
     if cpu is not None:
@@ -67,59 +77,89 @@ def receiver(port: int, seconds: float, cpu: int | None = None, wait_marker: boo
     # loop sees) and when the kernel queued it on the socket (SO_TIMESTAMPNS, as candump stamps).
     on_cpu = ctypes.CDLL(None).sched_getcpu  # the CPU this receiver took each frame on (glibc)
     names = ("chamber", "counter", "static", "chamber_k", "static_k", "chamber_lag", "static_lag",
-             "chamber_cpu", "static_cpu", "demand_k")  # fmt: skip
+             "chamber_cpu", "static_cpu", "demand_k", "chamber_before")  # fmt: skip
     arrivals: dict[str, list] = {name: [] for name in names}
+    waiting = {MARKER_ID, DRIVER_MARKER_ID}
     end = time.perf_counter() + seconds
     while (left := end - time.perf_counter()) > 0:
         msg = bus.recv(timeout=min(left, 0.5))
         if msg is None:
             continue
         now, wall = time.perf_counter(), time.time()
+        if waiting:
+            waiting.discard(msg.arbitration_id)
+            if msg.arbitration_id == chamber_id:
+                arrivals["chamber_before"].append(now)
+            continue
         if msg.arbitration_id == chamber_id:
             arrivals["chamber"].append(now)
             arrivals["chamber_k"].append(msg.timestamp)
             arrivals["chamber_lag"].append(wall - msg.timestamp)
             arrivals["chamber_cpu"].append(on_cpu())
             arrivals["counter"].append(msg.data[6] & 0x0F)
-        elif msg.arbitration_id == MARKER_ID:  # a phased send_periodic is on its phase: count from here
-            wait_marker = False
-        elif msg.arbitration_id == STATIC_ID and not wait_marker:
+        elif msg.arbitration_id == STATIC_ID:
             arrivals["static"].append(now)
             arrivals["static_k"].append(msg.timestamp)
             arrivals["static_lag"].append(wall - msg.timestamp)
             arrivals["static_cpu"].append(on_cpu())
         elif msg.arbitration_id == demand_id:
             arrivals["demand_k"].append(msg.timestamp)
+    if waiting:
+        missing = ", ".join(f"{i:08X}" for i in sorted(waiting))
+        raise SystemExit(f"receiver: no marker {missing} within the run")
     bus.shutdown()
     print(json.dumps(arrivals))
 
 
-def driver(port: int, seconds: float) -> None:
+def driver(port: int, seconds: float, phase_ms: float | None = None) -> None:
+    """The demand driver; with ``phase_ms``, its period starts that long after the emulator's frames
+    (it computes each demand first, about 0.3 ms here, then sends it)."""
+    import can
+
     from emulator.bus import dbc
     from emulator.bus.tester import DemandSender, drive
     from emulator.inputs import profile
 
     prof = profile.parse(PEDAL, option="bench", low=0, high=100, unit="%")
     bus = _bus(port)
-    drive(bus, DemandSender(dbc.load()), seconds, lambda t: prof.at(t % prof.times[-1]))
+    db = dbc.load()
+    sender = DemandSender(db)
+    if phase_ms is not None:
+        _at_phase(bus, db.get_message_by_name("CHAMBER_PRESSURES").frame_id, phase_ms, "driver")
+    bus.send(can.Message(arbitration_id=DRIVER_MARKER_ID, is_extended_id=True, data=bytes(8)))
+    drive(bus, sender, seconds, lambda t: prof.at(t % prof.times[-1]))
     bus.shutdown()
 
 
-def _start_at(bus, frame, chamber_id: int, phase_ms: float):
-    """send_periodic of ``frame``, started so that its first frame goes out ``phase_ms`` after one of the
-    CHAMBER_PRESSURES frames this bus receives (by their kernel stamps)."""
+#: A wait for a phase that ends later than this after its moment is tried again a period on.
+PHASE_WAKE_S = 50e-6
+
+
+def _at_phase(bus, chamber_id: int, phase_ms: float, who: str) -> None:
+    """Return ``phase_ms`` after one of the CHAMBER_PRESSURES frames this bus receives (on the grid of
+    their kernel stamps), within PHASE_WAKE_S: a process woken later tries again at a later period."""
     end = time.monotonic() + 5.0
     while (msg := bus.recv(timeout=max(0.0, end - time.monotonic()))) is not None:
         if msg.arbitration_id == chamber_id:
             break
     if msg is None:
-        raise SystemExit("periodic: no CHAMBER_PRESSURES frame to take the phase from within 5 s")
-    # whole periods after that frame (at least 50 ms ahead), then the phase
-    periods = np.ceil((time.time() + 0.05 - msg.timestamp) / PERIOD_S)
-    start = msg.timestamp + periods * PERIOD_S + phase_ms / 1e3
-    time.sleep(max(0.0, start - time.time() - 0.002))
-    while time.time() < start:
-        pass
+        raise SystemExit(f"{who}: no CHAMBER_PRESSURES frame to take the phase from within 5 s")
+    for _ in range(PHASE_TRIES):
+        # whole periods after that frame (at least 20 ms ahead), then the phase
+        periods = np.ceil((time.time() + 0.02 - msg.timestamp) / PERIOD_S)
+        start = msg.timestamp + periods * PERIOD_S + phase_ms / 1e3
+        time.sleep(max(0.0, start - time.time() - 0.002))
+        while time.time() < start:
+            pass
+        if time.time() - start <= PHASE_WAKE_S:
+            return
+    raise SystemExit(f"{who}: woken too late for the phase {phase_ms} ms in {PHASE_TRIES} tries")
+
+
+def _start_at(bus, frame, chamber_id: int, phase_ms: float):
+    """send_periodic of ``frame``, started so that its first frame goes out ``phase_ms`` after one of the
+    CHAMBER_PRESSURES frames this bus receives (by their kernel stamps)."""
+    _at_phase(bus, chamber_id, phase_ms, "periodic")
     return bus.send_periodic(frame, PERIOD_S)
 
 
@@ -141,10 +181,10 @@ def periodic(port: int, seconds: float, phase_ms: float | None = None) -> None:
     (the task keeps absolute deadlines from its first frame), rather than wherever this process happened
     to start it. A task's first frame leaves 0.6 ms or more after it was asked for (its thread's start),
     so each try is checked on the task's own frames (their echoes) and, if more than PHASE_TOLERANCE_MS
-    off, stopped and tried again that much earlier; then a MARKER_ID frame tells the receiver to count
-    the static frames from there. While it tries, this process is pinned to the lowest CPU, away from the
-    emulator's (a thread started while the emulator spins or computes on its CPU starts later still);
-    the task that kept its phase is then let run on any CPU again, as an unphased one does."""
+    off, stopped and tried again that much earlier. While it tries, this process is pinned to the lowest
+    CPU, away from the emulator's (a thread started while the emulator spins or computes on its CPU
+    starts later still); the task that kept its phase is then let run on any CPU again, as an unphased
+    one does. Once the task runs, a MARKER_ID frame tells the receiver (phased or not)."""
     import can
 
     frame = can.Message(arbitration_id=STATIC_ID, is_extended_id=True, data=bytes(8))
@@ -173,7 +213,7 @@ def periodic(port: int, seconds: float, phase_ms: float | None = None) -> None:
             raise SystemExit(f"periodic: no send_periodic task within {PHASE_TOLERANCE_MS} ms of the phase "
                              f"{phase_ms} ms in {PHASE_TRIES} tries")  # fmt: skip
         os.sched_setaffinity(task.thread.native_id, cpus)  # on its phase: free to run anywhere again
-        bus.send(can.Message(arbitration_id=MARKER_ID, is_extended_id=True, data=bytes(8)))
+    bus.send(can.Message(arbitration_id=MARKER_ID, is_extended_id=True, data=bytes(8)))
     time.sleep(seconds)
     task.stop()
     bus.shutdown()
@@ -239,16 +279,22 @@ def main() -> None:
                     help="start send_periodic MS after a CHAMBER_PRESSURES frame, so that its frames keep "
                          "that phase to the emulator's (default: wherever its process starts; the run prints "
                          "the phase it got)")  # fmt: skip
+    ap.add_argument("--driver-phase-ms", type=float, metavar="MS",
+                    help="start the demand driver's period MS after a CHAMBER_PRESSURES frame (default: "
+                         "wherever it starts); its ~0.3 ms of work a period falls there")  # fmt: skip
+    ap.add_argument("--dump", type=Path, metavar="JSON",
+                    help="write every stamp the receiver took, and the pid of each process, to JSON "
+                         "(for benchmarks/trace_receiver.py)")  # fmt: skip
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.role:
         if args.role == "receiver":
-            receiver(args.port, args.seconds, args.receiver_cpu, args.periodic_phase_ms is not None)
+            receiver(args.port, args.seconds, args.receiver_cpu)
         elif args.role == "periodic":
             periodic(args.port, args.seconds, args.periodic_phase_ms)
         else:
-            driver(args.port, args.seconds)
+            driver(args.port, args.seconds, args.driver_phase_ms)
         return
     if args.soak:
         args.seconds = args.soak
@@ -271,12 +317,17 @@ def main() -> None:
     rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin, *phase],
                           stdout=subprocess.PIPE, text=True)  # fmt: skip
     time.sleep(0.3)
-    helpers = [subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds)]),
+    driver_phase = [] if args.driver_phase_ms is None else ["--driver-phase-ms", str(args.driver_phase_ms)]
+    helpers = [subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds), *driver_phase]),
                subprocess.Popen([*me, "--role", "periodic", "--seconds", str(args.seconds),
                                  *phase])]  # fmt: skip
     arrivals = json.loads(rx.communicate()[0])
     for h in helpers:
         h.wait()
+    if args.dump:
+        roles = dict(zip((emu.pid, rx.pid, *(h.pid for h in helpers), os.getpid()),
+                         ("emulator", "receiver", "driver", "periodic", "bench"), strict=True))  # fmt: skip
+        args.dump.write_text(json.dumps({**arrivals, "roles": roles}))
     emu.send_signal(2)
     emu_out = emu.communicate(timeout=30)[0].strip().splitlines()
     chamber, static = arrivals["chamber"], arrivals["static"]
@@ -303,6 +354,12 @@ def main() -> None:
               f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
     ok = e[1] <= 1.0 and e[3] <= 2.0 and missed_chamber == 0
     print(f"emulator p99 / send_periodic p99 at the receiver: {e[1] / s[1]:.2f}")
+    before = arrivals["chamber_before"]
+    if before:  # what this bench counted before session 13: from the receiver's start
+        b = _figures(before + chamber)
+        print(f"  counted from the receiver's start instead, with the {len(before)} CHAMBER_PRESSURES frames "
+              f"taken while the helpers started: emulator p99 {b[1]:.3f} ms, max {b[3]:.3f} ms, "
+              f"ratio {b[1] / s[1]:.2f}")  # fmt: skip
     ek, sk = _figures(arrivals["chamber_k"]), _figures(arrivals["static_k"])
     print(
         f"at the receiver's socket (kernel stamps, as candump's): emulator p50 {ek[0]:.3f} ms, p99 "
