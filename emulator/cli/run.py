@@ -19,6 +19,7 @@ from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namesp
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
+from emulator.runner import idle_latency
 from emulator.runner.realtime import RT_SCOPES, SPIN_NS, YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
 
 DEFAULT_SOURCE_ADDRESS = 0x80
@@ -142,6 +143,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="run the loop under SCHED_FIFO priority N; auto (default): 10 where permitted; none",
     )
+    p.add_argument("--cpu-dma-latency", default="none", metavar="US",
+                   help="while running, keep idle CPUs able to wake within US microseconds (Linux PM QoS, "
+                   "as cyclictest does): a receiver on another CPU wakes for the frames at once, but idle "
+                   "CPUs poll (on a VM, the host's); auto: 0 where /dev/cpu_dma_latency is writable; "
+                   "none (default): leave the idle states alone")  # fmt: skip
     p.add_argument("--rt-scope", choices=RT_SCOPES, default="loop",
                    help="under SCHED_FIFO: loop (default), the whole loop; timing, only the wait for each "
                    "deadline and the sends, the drain and the compute at normal priority")  # fmt: skip
@@ -240,7 +246,13 @@ def _do_run(args: argparse.Namespace) -> int:
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
     logger = BusLog(args.log, channel=str(args.channel)) if args.log else None  # before the bus: no leak
-    bus = open_bus(args)
+    idle = idle_latency.request(args.cpu_dma_latency)
+    try:
+        bus = open_bus(args)
+    except BaseException:
+        if idle is not None:
+            idle.close()
+        raise
     stop = threading.Event()
 
     def _stop(signum: int, _frame: object) -> None:
@@ -255,7 +267,8 @@ def _do_run(args: argparse.Namespace) -> int:
         print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0))} "
               f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
               f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
-              + ("" if prio is None else f", SCHED_FIFO {prio}"), flush=True)  # fmt: skip
+              + ("" if prio is None else f", SCHED_FIFO {prio}")
+              + ("" if idle is None else f", idle CPUs wake within {idle.us} µs"), flush=True)  # fmt: skip
         control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
         loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
@@ -267,6 +280,8 @@ def _do_run(args: argparse.Namespace) -> int:
             signal.signal(s, handler)
         if logger is not None:
             logger.close()
+        if idle is not None:
+            idle.close()
         bus.shutdown()
     if stats.address_lost:
         print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "
