@@ -80,6 +80,7 @@ def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
              "chamber_cpu", "static_cpu", "demand_k", "chamber_before")  # fmt: skip
     arrivals: dict[str, list] = {name: [] for name in names}
     waiting = {MARKER_ID, DRIVER_MARKER_ID}
+    print("ready", flush=True)  # the helpers start now, and their markers find this bus listening
     end = time.perf_counter() + seconds
     while (left := end - time.perf_counter()) > 0:
         msg = bus.recv(timeout=min(left, 0.5))
@@ -314,9 +315,10 @@ def main() -> None:
     margin = 1.0
     pin = [] if args.receiver_cpu is None else ["--receiver-cpu", str(args.receiver_cpu)]
     phase = [] if args.periodic_phase_ms is None else ["--periodic-phase-ms", str(args.periodic_phase_ms)]
-    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin, *phase],
+    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin],
                           stdout=subprocess.PIPE, text=True)  # fmt: skip
-    time.sleep(0.3)
+    if rx.stdout.readline().strip() != "ready":
+        raise SystemExit("the receiver did not start")
     driver_phase = [] if args.driver_phase_ms is None else ["--driver-phase-ms", str(args.driver_phase_ms)]
     helpers = [subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds), *driver_phase]),
                subprocess.Popen([*me, "--role", "periodic", "--seconds", str(args.seconds),
