@@ -9,7 +9,8 @@ receiver's socket to ``recv()`` returning it, into:
   - each process that held the receiver's CPU from its wake-up until it ran (the emulator, the
     demand driver, send_periodic's process, the bench itself, or another);
   - receiver: from its switch-in to recv() returning (its own Python, slower while the other CPU is
-    busy, and any preemption after it ran).
+    busy, and any preemption or stall of its vCPU after it ran).
+A receiver moved to another CPU before it ran is counted against the CPU it was woken on.
 It prints, for CHAMBER_PRESSURES and send_periodic's frame, how many frames were later than the
 threshold, by their largest part, and the parts summed over them. Needs root and tracefs.
 
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import bisect
+import itertools
 import json
 import re
 import subprocess
@@ -114,7 +116,7 @@ def attribute(trace: str, stamps: dict, tgid: dict[int, int], late_s: float) -> 
             parts: Counter[str] = Counter({"wake": woken - stamp})
             j = bisect.bisect_right(times[cpu], woken) - 1
             current, since, ran = (switches[cpu][j][1] if j >= 0 else 0), woken, returned
-            for t, nxt in switches[cpu][j + 1 :]:
+            for t, nxt in itertools.islice(switches[cpu], j + 1, None):
                 if t > returned:
                     break
                 parts[who(current)] += t - since
