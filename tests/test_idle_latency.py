@@ -65,10 +65,12 @@ def test_the_kernel_keeps_the_least_request_while_it_is_open():
     assert idle_latency.current() == before
 
 
-def test_the_cli_refuses_a_bad_value_in_one_line(capsys):
+def test_the_cli_refuses_a_bad_value_in_one_line_before_it_pins_or_raises_the_priority(capsys):
+    policy, cpus = os.sched_getscheduler(0), os.sched_getaffinity(0)
     assert main(["run", "--interface", "virtual", "--duration", "0.1", "--cpu-dma-latency", "soon"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: --cpu-dma-latency 'soon'") and "Traceback" not in err
+    assert (os.sched_getscheduler(0), os.sched_getaffinity(0)) == (policy, cpus)
 
 
 @needs_device

@@ -242,6 +242,7 @@ def _do_run(args: argparse.Namespace) -> int:
     if not 0 <= args.spin_us <= 5000:
         raise ValueError(f"--spin-us {args.spin_us}: expected 0 to 5000 (half a 10 ms frame)")
     check_lead(args.compute_lead_us)
+    idle_latency.parse(args.cpu_dma_latency)  # refused before this process is pinned or made FIFO
     ecu = ecu_from_namespace(args)
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)

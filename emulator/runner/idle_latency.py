@@ -43,18 +43,26 @@ class LatencyRequest:
             self.fd = -1
 
 
-def request(spec: str, device: Path = DEVICE) -> LatencyRequest | None:
-    """Hold the idle CPUs' exit latency: ``auto`` (0 µs where the device is writable, else nothing),
-    a number of microseconds (an error if it cannot be held), or ``none``. The caller closes it."""
+def parse(spec: str) -> int | None:
+    """The microseconds ``spec`` asks for (``auto``: AUTO_US), None for ``none``; ValueError if bad."""
     if spec == "none":
         return None
-    auto = spec == "auto"
     try:
-        us = AUTO_US if auto else int(spec)
+        us = AUTO_US if spec == "auto" else int(spec)
     except ValueError:
         raise ValueError(f"--cpu-dma-latency {spec!r}: expected auto, none or microseconds") from None
     if not 0 <= us <= _MAX_US:
         raise ValueError(f"--cpu-dma-latency {us}: expected 0 to {_MAX_US} microseconds")
+    return us
+
+
+def request(spec: str, device: Path = DEVICE) -> LatencyRequest | None:
+    """Hold the idle CPUs' exit latency: ``auto`` (0 µs where the device is writable, else nothing),
+    a number of microseconds (an error if it cannot be held), or ``none``. The caller closes it."""
+    us = parse(spec)
+    if us is None:
+        return None
+    auto = spec == "auto"
     try:
         fd = os.open(device, os.O_WRONLY)
     except OSError as exc:
