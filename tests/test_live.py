@@ -178,6 +178,29 @@ def test_other_commands_still_end_on_sigterm():
     assert proc.returncode == -signal.SIGTERM
 
 
+@pytest.mark.parametrize("args", [
+    ["--interface", "virtual", "--duration", "0.2"],  # a run that ends
+    ["--interface", "socketcan", "--channel", "vcannope7", "--duration", "1"],  # refused after pinning
+], ids=["ended", "refused"])  # fmt: skip
+def test_run_called_in_process_gives_the_caller_back_its_cpus_and_policy(args, capsys):
+    import resource
+
+    from emulator.cli.main import main
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one CPU: the run does not pin itself")
+    if os.geteuid() != 0 and resource.getrlimit(resource.RLIMIT_RTPRIO)[0] < 10:
+        pytest.skip("SCHED_FIFO not permitted here: the run stays an ordinary process")
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.sched_getaffinity(0))
+    code = main(["run", *args])
+    out = capsys.readouterr().out
+    if args[1] == "virtual":
+        assert code == 0 and "pinned to CPU" in out and "SCHED_FIFO" in out  # it did change them
+    else:
+        assert code == 2
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.sched_getaffinity(0)) == before
+
+
 def _kernel_has_can() -> bool:
     try:
         socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()

@@ -20,7 +20,15 @@ from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
 from emulator.runner import idle_latency
-from emulator.runner.realtime import RT_SCOPES, SPIN_NS, YIELD_NS, RealTimeLoop, pin_cpu, realtime_priority
+from emulator.runner.realtime import (
+    RT_SCOPES,
+    SPIN_NS,
+    YIELD_NS,
+    RealTimeLoop,
+    pin_cpu,
+    realtime_priority,
+    scheduling_kept,
+)
 
 DEFAULT_SOURCE_ADDRESS = 0x80
 #: Exit status when another node won our J1939 address (and we are not arbitrary-address capable).
@@ -244,6 +252,11 @@ def _do_run(args: argparse.Namespace) -> int:
     check_lead(args.compute_lead_us)
     idle_latency.parse(args.cpu_dma_latency)  # refused before this process is pinned or made FIFO
     ecu = ecu_from_namespace(args)
+    with scheduling_kept():  # a caller in-process (a test, a script) gets its CPUs and policy back
+        return _run_pinned(args, ecu)
+
+
+def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
     logger = BusLog(args.log, channel=str(args.channel)) if args.log else None  # before the bus: no leak

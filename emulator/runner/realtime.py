@@ -19,7 +19,8 @@ import resource
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import can
@@ -293,6 +294,24 @@ def _fifo_param() -> os.sched_param | None:
     soft, _hard = resource.getrlimit(resource.RLIMIT_RTPRIO)
     allowed = os.geteuid() == 0 or soft == resource.RLIM_INFINITY or soft >= param.sched_priority
     return param if allowed else None
+
+
+@contextmanager
+def scheduling_kept() -> Iterator[None]:
+    """Give the calling thread back its CPUs and its scheduling policy on the way out, whether the run
+    ended or was refused: pin_cpu and realtime_priority change the caller, and a caller that goes on
+    (a test suite calling ``main``) must not go on pinned and under SCHED_FIFO. Its children would
+    share that one CPU at that priority, and could starve it."""
+    cpus = os.sched_getaffinity(0)
+    policy, param = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        yield
+    finally:
+        try:
+            os.sched_setscheduler(0, policy, param)
+            os.sched_setaffinity(0, cpus)
+        except OSError:  # (a FIFO priority it had from chrt may not be ours to take back)
+            pass
 
 
 def pin_cpu(spec: str) -> int | None:
