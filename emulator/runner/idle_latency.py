@@ -9,7 +9,7 @@ open, and ends with it (or with the process).
 
 Measured on the VM of docs/benchmarks.md ("Session 13"): a wake-up sent to the other CPU took p50
 0.32-0.74 ms with the idle states alone, 0.008-0.012 ms with a request of 0. But there the polling
-vCPUs cost the VM more of the host's time (steal 66-87 ticks against 11-61 in 15 s runs) and the
+vCPUs cost the VM more of the host's time (steal 66-87 ticks against 11-61 in 12 s runs) and the
 loop overran 4 and 17 times against 0 and 1, so it is not the default (``--cpu-dma-latency``). On
 a machine of its own, as a test rig is, it is what real-time tools do by default.
 """
