@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import random
+import resource
 import signal
 import socket
 import subprocess
@@ -21,6 +22,7 @@ import pytest
 
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import DemandSender, decode, drive
+from emulator.cli.main import main
 from emulator.pipeline.tick import build
 from emulator.runner.realtime import RealTimeLoop
 
@@ -183,10 +185,6 @@ def test_other_commands_still_end_on_sigterm():
     ["--interface", "socketcan", "--channel", "vcannope7", "--duration", "1"],  # refused after pinning
 ], ids=["ended", "refused"])  # fmt: skip
 def test_run_called_in_process_gives_the_caller_back_its_cpus_and_policy(args, capsys):
-    import resource
-
-    from emulator.cli.main import main
-
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("one CPU: the run does not pin itself")
     if os.geteuid() != 0 and resource.getrlimit(resource.RLIMIT_RTPRIO)[0] < 10:

@@ -260,13 +260,7 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
     logger = BusLog(args.log, channel=str(args.channel)) if args.log else None  # before the bus: no leak
-    idle = idle_latency.request(args.cpu_dma_latency)
-    try:
-        bus = open_bus(args)
-    except BaseException:
-        if idle is not None:
-            idle.close()
-        raise
+    bus = open_bus(args)
     stop = threading.Event()
 
     def _stop(signum: int, _frame: object) -> None:
@@ -275,7 +269,9 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
     if early_stop.received():  # SIGTERM while starting up: end as from the loop
         stop.set()
+    idle = None
     try:
+        idle = idle_latency.request(args.cpu_dma_latency)  # held until the finally below
         if not stop.is_set():
             ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
         print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0))} "
