@@ -16,16 +16,17 @@ from emulator.cli import (
     demo,
     early_stop,
     faults,
+    replay,
     run,
     scenario,
     simulate,  # fmt: skip
 )
 
-SUBCOMMANDS = (simulate, run, demo, demand, scenario, campaign, faults, control, abs_reference)
+SUBCOMMANDS = (simulate, run, replay, demo, demand, scenario, campaign, faults, control, abs_reference)
 #: Commands that end cleanly on SIGTERM themselves (exit 0, summary, complete log).
 STOPPABLE = ("run", "abs-reference")
 #: The commands that integrate the model, and so compile it on their first run.
-INTEGRATING = ("simulate", "run", "demo", "scenario", "campaign")
+INTEGRATING = ("simulate", "run", "replay", "demo", "scenario", "campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -113,6 +113,23 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     add_model_arguments(p)
 
 
+def add_control_arguments(p: argparse.ArgumentParser) -> None:
+    """EMULATOR_CONTROL's options (``run``, and ``replay``, which builds the ECU as the run did)."""
+    g = p.add_argument_group("fault injection at run time (EMULATOR_CONTROL, see `emulator faults`)")
+    g.add_argument(
+        "--allow-control",
+        action="store_true",
+        help="act on EMULATOR_CONTROL frames (default: refuse and count them)",
+    )
+    g.add_argument(
+        "--control-source",
+        type=source_address,
+        action="append",
+        metavar="SA",
+        help="accept EMULATOR_CONTROL only from this source address (repeatable; default 0x0B and 0xF9)",
+    )
+
+
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "run",
@@ -165,19 +182,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="log the bus traffic with python-can's writers, by suffix: candump .log (also with no "
         "suffix), .asc, .blf, .mf4 (ASAM MDF4), .csv, .trc; written whole when the run ends",
     )
-    g = p.add_argument_group("fault injection at run time (EMULATOR_CONTROL, see `emulator faults`)")
-    g.add_argument(
-        "--allow-control",
-        action="store_true",
-        help="act on EMULATOR_CONTROL frames (default: refuse and count them)",
-    )
-    g.add_argument(
-        "--control-source",
-        type=source_address,
-        action="append",
-        metavar="SA",
-        help="accept EMULATOR_CONTROL only from this source address (repeatable; default 0x0B and 0xF9)",
-    )
+    add_control_arguments(p)
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_run)
 

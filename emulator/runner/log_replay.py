@@ -1,0 +1,145 @@
+"""A live run's bus log replayed through the tick: the same inputs, tick by tick, give the same frames.
+
+The real-time loop logs every frame as it goes (``emulator run --log``): at each deadline the frames
+the last tick computed (direction T), then those it drained for the next one (R), in the order it took
+them. So the log says which frames each tick took, whatever the machine's timing did to them, and
+:func:`replay` runs them through :func:`~emulator.pipeline.tick.tick` of a fresh ECU built as the live
+one was. The tick is clock-free, so every frame the replay computes must equal the one logged, byte for
+byte: a live result can then be told apart from how late its inputs came (docs/testing.md).
+
+A tick's batch is told from the next by the order its frames go out in: the J1939 node's first, then
+the DBC's messages in the transmitter's order (docs/bus.md), so a frame that does not come after the one
+before it in that order starts the next batch; so do frames received in between. A frame whose send
+failed is missing from the log and shows as such. The frames before the first DBC message are the J1939
+address claim's: those received then are given to the J1939 stage, as the loop does while it waits, and
+the first batch is compared on its DBC messages.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from itertools import zip_longest
+
+import can
+
+from emulator.bus import dbc
+from emulator.pipeline.tick import Ecu, frames_now, tick
+
+#: The place of the J1939 node's frames in a batch: before the DBC's messages.
+NETWORK = -1
+#: EMULATOR_STATUS's overrun count is the loop's, not the tick's: the replay takes it from the frame
+#: logged, and compares the rest.
+STATUS_MESSAGE = "EMULATOR_STATUS"
+
+
+@dataclass
+class LoggedTick:
+    """The frames one tick took (``rx``, in the order drained) and those it sent at the next deadline."""
+
+    rx: list[can.Message]
+    sent: list[can.Message]
+
+
+@dataclass
+class Session:
+    """A live run, split as its loop ran: the claim's received frames, the first batch, then the ticks."""
+
+    claim_rx: list[can.Message]
+    first: list[can.Message]
+    ticks: list[LoggedTick] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """A frame the replay computed otherwise than the live run sent (or one only one of them has)."""
+
+    tick: int
+    arbitration_id: int
+    live: bytes | None
+    replayed: bytes | None
+
+    def __str__(self) -> str:
+        return f"tick {self.tick}: {self.arbitration_id:08X} {self.difference()}"
+
+    def difference(self) -> str:
+        live = "missing" if self.live is None else self.live.hex(" ").upper()
+        replayed = "missing" if self.replayed is None else self.replayed.hex(" ").upper()
+        return f"live {live}, replayed {replayed}"
+
+
+def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
+    """The log's frames by tick. ``order``: each DBC message's identifier, by its place in a batch."""
+    session = Session([], [])
+    batch: list[can.Message] | None = None  # the batch being read (None: still in the claim)
+    rx: list[can.Message] = []
+    last = NETWORK
+    for msg in messages:
+        if msg.is_rx:
+            (session.claim_rx if batch is None else rx).append(msg)
+            continue
+        place = order.get(msg.arbitration_id, NETWORK)
+        if batch is None:
+            if place == NETWORK:
+                continue  # the claim's own frames
+            batch = session.first
+        elif rx or place < last or (place == last and place != NETWORK):
+            batch = []
+            session.ticks.append(LoggedTick(rx, batch))
+            rx = []
+        batch.append(msg)
+        last = place
+    if batch is None:
+        raise ValueError("the log has no message of the DBC sent by the ECU: not a log of `emulator run`")
+    return session
+
+
+def batch_order(ecu: Ecu) -> dict[int, int]:
+    """Each DBC message's identifier, by its place in a tick's batch (all are due at frame 0)."""
+    return {ecu.tx.frame_id(name): i for i, name in enumerate(ecu.tx.due(0))}
+
+
+def _overruns(ecu: Ecu, sent: list[can.Message], previous: int) -> int:
+    status_id = ecu.tx.frame_id(STATUS_MESSAGE)
+    for msg in sent:
+        if msg.arbitration_id == status_id:
+            return int(dbc.message(ecu.status.db, STATUS_MESSAGE).decode(bytes(msg.data))["Overruns"])
+    return previous
+
+
+def _by_id(frames: Iterable[can.Message], keep: Callable[[int], bool]) -> dict[int, list[bytes]]:
+    out: dict[int, list[bytes]] = {}
+    for m in frames:
+        if keep(m.arbitration_id):
+            out.setdefault(m.arbitration_id, []).append(bytes(m.data))
+    return out
+
+
+def _compare(tick_index: int, live: list[can.Message], replayed: list[can.Message],
+             keep: Callable[[int], bool] = lambda _id: True) -> list[Mismatch]:  # fmt: skip
+    got, want = _by_id(live, keep), _by_id(replayed, keep)
+    out = []
+    for i in sorted(got.keys() | want.keys()):
+        a, b = got.get(i, []), want.get(i, [])
+        out += [Mismatch(tick_index, i, x, y) for x, y in zip_longest(a, b) if x != y]
+    return out
+
+
+def replay(ecu: Ecu, session: Session) -> list[Mismatch]:
+    """Run ``session``'s inputs through ``ecu`` (built as the live one, not yet run); every difference.
+
+    A frame the live loop failed to send (a send error) shows as missing on the live side.
+    """
+    stage = ecu.j1939
+    for msg in session.claim_rx:
+        if stage.handles(msg):
+            stage.receive(msg)
+            stage.take_frames()
+    stage.node.settle()
+    order = batch_order(ecu)
+    mismatches = _compare(0, session.first, frames_now(ecu), order.__contains__)
+    overruns = 0
+    for n, logged in enumerate(session.ticks, start=1):
+        overruns = _overruns(ecu, logged.sent, overruns)
+        mismatches += _compare(n, logged.sent, tick(ecu, logged.rx, overruns))
+    return mismatches

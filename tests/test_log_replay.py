@@ -1,0 +1,151 @@
+"""A live run's log replayed through the tick gives every frame it sent, and the replay tells a change.
+
+The loop runs in a thread on python-can's virtual bus with a tester braking; its log is written as
+`emulator run --log` writes it (emulator/output/buslog.py)."""
+
+from __future__ import annotations
+
+import re
+import threading
+import uuid
+
+import can
+import pytest
+
+from emulator.bus import dbc
+from emulator.bus.tester import DemandSender, drive
+from emulator.cli.main import main
+from emulator.output.buslog import BusLog
+from emulator.pipeline.tick import build
+from emulator.runner import log_replay
+from emulator.runner.realtime import RealTimeLoop
+
+DURATION_S = 1.5
+#: The tester stops this long before the loop: those ticks take no frame, so nothing received between
+#: their batches tells one from the next.
+QUIET_S = 0.4
+
+
+@pytest.fixture(scope="module")
+def db():
+    return dbc.load()
+
+
+def _pedal(t: float) -> float:
+    return min(100.0, 200.0 * max(0.0, t - 0.2))  # a ramp: the pressures move every frame
+
+
+@pytest.fixture(scope="module")
+def live(params, db, tmp_path_factory):
+    """(the loop's stats, the log's path) of a live run, claimed on the bus as `emulator run` claims."""
+    path = tmp_path_factory.mktemp("replay") / "ecu.log"
+    channel = f"test-{uuid.uuid4()}"
+    ecu_bus, tester = (
+        can.Bus(interface="virtual", channel=channel),
+        can.Bus(interface="virtual", channel=channel),
+    )
+    log = BusLog(path, channel=channel)
+    loop = RealTimeLoop(build(params, db, claimed=False), ecu_bus, DURATION_S, on_frame=log, spin_ns=0)
+    result: dict = {}
+    thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
+    thread.start()
+    try:
+        drive(tester, DemandSender(db), DURATION_S - QUIET_S, _pedal)
+        thread.join(timeout=30)
+    finally:
+        log.close()
+        ecu_bus.shutdown()
+        tester.shutdown()
+    assert not thread.is_alive()
+    return result["stats"], path
+
+
+def _session(params, db, path) -> log_replay.Session:
+    return log_replay.split(can.LogReader(str(path)), log_replay.batch_order(build(params, db)))
+
+
+def test_the_log_splits_into_the_loops_ticks(params, db, live):
+    stats, path = live
+    session = _session(params, db, path)
+    # every tick's batch was sent but the last one's (the run ended after computing it)
+    assert len(session.ticks) == stats.ticks - 1
+    demand = db.get_message_by_name("BRAKE_DEMAND").frame_id
+    taken = sum(1 for t in session.ticks for m in t.rx if m.arbitration_id == demand)
+    assert 0 < taken <= stats.received
+    quiet = round(QUIET_S / 0.01) // 2
+    assert all(not t.rx for t in session.ticks[-quiet:])  # the split did not lean on received frames there
+
+
+def test_the_replayed_ticks_give_every_frame_the_loop_sent(params, db, live):
+    _, path = live
+    session = _session(params, db, path)
+    assert log_replay.replay(build(params, db, claimed=False), session) == []
+
+
+def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live):
+    _, path = live
+    session = _session(params, db, path)
+    demand = db.get_message_by_name("BRAKE_DEMAND")
+
+    def pedal_pct(t: log_replay.LoggedTick) -> list[float]:
+        return [demand.decode(m.data)["PedalPosition"] for m in t.rx if m.arbitration_id == demand.frame_id]
+
+    # a tick that took one demand frame, half way up the ramp: without it the ECU holds the last pedal
+    # position for a frame, and the pressures follow another course from then on
+    n = next(
+        i for i, t in enumerate(session.ticks) if len(pedal_pct(t)) == 1 and 40.0 < pedal_pct(t)[0] < 60.0
+    )
+    session.ticks[n].rx = [m for m in session.ticks[n].rx if m.arbitration_id != demand.frame_id]
+    mismatches = log_replay.replay(build(params, db, claimed=False), session)
+    assert mismatches and mismatches[0].tick == n + 1, mismatches[:3]
+
+
+def test_another_ecu_replayed_differs(params, db, live):
+    _, path = live
+    session = _session(params, db, path)
+    other = build(params, db, claimed=False, drained=("Z1",))
+    mismatches = log_replay.replay(other, session)
+    assert mismatches and mismatches[0].tick == 0
+    assert "live" in str(mismatches[0]) and "replayed" in str(mismatches[0])
+
+
+def test_a_log_without_the_ecus_frames_is_refused(params, db, tmp_path):
+    path = tmp_path / "tester.log"
+    with can.CanutilsLogWriter(path, channel="vcan0") as w:
+        w.on_message_received(can.Message(arbitration_id=0x0CFF100B, data=bytes(8), is_rx=True))
+    with pytest.raises(ValueError, match="not a log of `emulator run`"):
+        _session(params, db, path)
+
+
+def test_emulator_replay_checks_a_log_and_names_what_differs(db, live, capsys):
+    _, path = live
+    assert main(["replay", str(path)]) == 0
+    assert "every one as logged" in capsys.readouterr().out
+    # another demand timeout: the tester's silence at the end times out earlier in the replay
+    assert main(["replay", str(path), "--timeout-ms", "50", "--show", "1"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert "differ" in out[0] and len(out) == 2, out
+    names = "|".join(m.name for m in db.messages)
+    assert re.fullmatch(
+        rf"  tick \d+, sent at \d+\.\d\d s: ({names}) \([0-9A-F]{{8}}\) live [0-9A-F ]+, replayed [0-9A-F ]+",
+        out[1],
+    )
+
+
+def test_emulator_replay_refuses_a_log_it_cannot_read(tmp_path, capsys):
+    assert main(["replay", str(tmp_path / "run.txt")]) == 2
+    assert "run.txt: .txt: expected a log with each frame's direction" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "missing.log")]) == 2
+    assert "missing.log: cannot read: No such file or directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
+    """They keep each frame's direction, as `run --log` writes them (the same writers)."""
+    _, path = live
+    log = BusLog(tmp_path / f"ecu{suffix}", channel="vcan0")
+    for msg in can.CanutilsLogReader(str(path)):
+        log(msg)
+    log.close()
+    assert main(["replay", str(tmp_path / f"ecu{suffix}")]) == 0
+    assert "every one as logged" in capsys.readouterr().out
