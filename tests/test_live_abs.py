@@ -2,7 +2,8 @@
 
 The driver (this test) brakes fully; the ABS client (`emulator abs-reference`) reads WHEEL_SPEEDS and
 answers with VALVE_COMMANDS; EMULATOR_TRUTH gives the verdict. Timing is not asserted (shared
-machines); the stop is, against the offline run of the same stop."""
+machines). The ECU's log, replayed through the tick, must give every frame it sent, byte for byte, however
+late its inputs came; and where the ABS's answers kept up, the stop must be the offline run's."""
 
 from __future__ import annotations
 
@@ -17,8 +18,11 @@ import pytest
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
+from emulator.cli.main import build_parser
+from emulator.cli.run import ecu_from_namespace
 from emulator.inputs.profile import plunger_m
 from emulator.model import parameters
+from emulator.runner import log_replay
 from emulator.runner.offline import AT_REST, simulate
 from emulator.testers.abs import ReferenceAbs, controller
 from emulator.vehicle import stops
@@ -31,6 +35,9 @@ VEHICLE, SURFACE, V0_KMH = "truck-4x2-unloaded", "wet", 80.0
 #: The ECU computes each frame 3 ms before its deadline, so that the ABS's answer to the frames just
 #: sent acts over this frame: one frame of latency, as offline.
 LEAD_US = 3000
+#: Ticks either side over which some answer came in time (the least delay there is 0): most answers
+#: come within a few ms, and a loaded machine's late ones in runs of a few frames.
+ANSWER_WINDOW = 25
 #: Live and offline differ by the bus's quantisation of the wheel speeds (1/16 km/h) and by answers
 #: that miss a frame on a loaded machine (docs/bus.md, "Closing the loop").
 TOLERANCE = 0.03
@@ -47,8 +54,7 @@ def _start(args: list[str], expect: str) -> subprocess.Popen:
 def _from_braking(db, got: list[can.Message]) -> list[dict]:
     """Each frame's EMULATOR_TRUTH with its WHEEL_SPEEDS and CHAMBER_PRESSURES (a tick's messages go out
     together, in the DBC's order: the pressures and speeds before the truth), from the frame over which
-    the demand first acted: the one before the first chamber pressure above 0. The first tick seen may be
-    cut (the receiver joined the bus in the middle of its batch) and is left out."""
+    the demand first acted: the one before the first chamber pressure above 0."""
     frames: list[dict] = []
     batch: dict = {}
     for msg in got:
@@ -59,56 +65,117 @@ def _from_braking(db, got: list[can.Message]) -> list[dict]:
         if name in ("WHEEL_SPEEDS", "CHAMBER_PRESSURES"):
             batch.update({k: v for k, v in s.items() if k.startswith(("WheelSpeed", "Pressure"))})
         elif name == "EMULATOR_TRUTH":
-            whole = "PressureFL" in batch and "WheelSpeedFL" in batch
-            # The receiver may join in the middle of a tick's batch: frames start from the first whole one.
-            assert whole or not frames, "a CHAMBER_PRESSURES or WHEEL_SPEEDS frame was lost on the way"
-            if whole:
-                frames.append({**batch, **s})
+            assert "PressureFL" in batch and "WheelSpeedFL" in batch, (
+                "a CHAMBER_PRESSURES or WHEEL_SPEEDS frame was not sent"
+            )
+            frames.append({**batch, **s})
             batch = {}
     counters = np.array([f["Counter"] for f in frames])
-    assert np.all(np.diff(counters) % 16 == 1), "an EMULATOR_TRUTH frame was lost on the way"
+    assert np.all(np.diff(counters) % 16 == 1), "an EMULATOR_TRUTH frame was not sent"
     braked = [i for i, f in enumerate(frames) if f["PressureFL"] > 0.0]
     assert braked and braked[0] > 0, "no braking seen, or braking from the first frame seen"
     return frames[braked[0] - 1 :]
+
+
+def _ecu(bus_args: list[str], ecu_args: list[str]):
+    """A fresh ECU built from `emulator run`'s arguments, as the live one was."""
+    return ecu_from_namespace(build_parser().parse_args(["run", *bus_args, *ecu_args]))
+
+
+def _decoded(message, frames: list[can.Message]) -> dict | None:
+    """``message``'s signals (raw values for choices) from the first of ``frames`` that is it."""
+    return next((message.decode(m.data, decode_choices=False) for m in frames
+                 if m.arbitration_id == message.frame_id), None)  # fmt: skip
+
+
+def _answer_delays(session: log_replay.Session, db, first: dict, frames: int) -> np.ndarray:
+    """For each of the ``frames`` ticks of the stop (from the batch with the EMULATOR_TRUTH ``first``), how
+    many frames older than the offline loop's the ABS answer in force was: 0 where the tick took the
+    answer to the frames just sent (one frame of latency), 1 where that answer came too late for it, ...
+
+    The ABS answers each WHEEL_SPEEDS frame it gets once, in order. So where the tick that sent batch b
+    had taken N answers in all, the latest answers batch j + N - 1, j the batch of the ABS's first answer,
+    and the delay is (b - N) - j. A wheel-speed frame the ABS lost (its summary counts the gaps) moves j
+    on by one; so j is taken, tick by tick, as the least b - N of the ticks around: some of them had
+    their answer in time."""
+    valves = db.get_message_by_name("VALVE_COMMANDS").frame_id
+    taken = np.cumsum([sum(1 for m in t.rx if m.arbitration_id == valves) for t in session.ticks])
+    behind = np.arange(1, len(session.ticks) + 1) - taken  # session.ticks[i] sent batch i + 1 (the first: 0)
+    truth = db.get_message_by_name("EMULATOR_TRUTH")
+    sent = [_decoded(truth, t.sent) for t in session.ticks]
+    start = 1 + next(i for i, s in enumerate(sent) if s is not None and all(s[k] == first[k] for k in s))
+    around = np.pad(behind, ANSWER_WINDOW, mode="edge")
+    first_answered = np.lib.stride_tricks.sliding_window_view(around, 2 * ANSWER_WINDOW + 1).min(axis=1)
+    return (behind - first_answered)[start : start + frames]
+
+
+def _delayed(step, delays: np.ndarray):
+    """``step`` (an offline controller) with its answer for frame i applied ``delays[i]`` frames late."""
+    answers: list = []
+
+    def late(y, c):
+        answers.append(step(y, c))
+        i = len(answers) - 1
+        return answers[max(0, i - int(delays[i]))] if i < len(delays) else answers[-1]
+
+    return late
 
 
 def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     db = dbc.load()
     port = random.randint(40000, 59999)
     bus_args = ["--interface", "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}"]
-    ecu = _start(["run", *bus_args, "--vehicle", VEHICLE, "--road", SURFACE, "--v0-kmh", str(V0_KMH),
-                  "--compute-lead-us", str(LEAD_US), "--duration", "14"],
-                 "emulator on udp_multicast")  # fmt: skip
+    log = tmp_path / "ecu.log"
+    ecu_args = ["--vehicle", VEHICLE, "--road", SURFACE, "--v0-kmh", str(V0_KMH), "--compute-lead-us",
+                str(LEAD_US), "--duration", "14", "--log", str(log)]  # fmt: skip
+    ecu = _start(["run", *bus_args, *ecu_args], "emulator on udp_multicast")
     abs_client = _start(["abs-reference", *bus_args, "--duration", "13"], "reference ABS on")
     bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
-    got: list[can.Message] = []
     try:
-        drive(bus, DemandSender(db), 9.0, lambda _t: 100.0, on_receive=lambda _t, m: got.append(m))
+        drive(bus, DemandSender(db), 9.0, lambda _t: 100.0)
     finally:
         bus.shutdown()
     ecu_out, err = ecu.communicate(timeout=60)
     assert ecu.returncode == 0, err
     abs_out, abs_err = abs_client.communicate(timeout=60)
     assert abs_client.returncode == 0, abs_err
-    truth = _from_braking(db, got)
+    # The stop as the ECU sent it (its log: a receiver here, starved on a loaded machine, may lose frames).
+    session = log_replay.split(can.LogReader(str(log)), log_replay.batch_order(_ecu(bus_args, ecu_args)))
+    truth = _from_braking(
+        db, [m for batch in (session.first, *(t.sent for t in session.ticks)) for m in batch]
+    )
     stopped = [i for i, t in enumerate(truth) if t["Stopped"] == 1]
     assert stopped, "the live stop did not end within the drive"
     live_m = truth[stopped[0]]["Distance"] - truth[0]["Distance"]
     v_brake_kmh = truth[0]["VehicleSpeed"]  # it coasted while the clients started
     assert 70.0 < v_brake_kmh <= V0_KMH
 
-    # The same stop offline: the tick's model with the ABS in process, one frame of latency.
+    # The plant, whatever the timing: the ticks replayed on the frames each one took give the same frames.
+    mismatches = log_replay.replay(_ecu(bus_args, ecu_args), session)
+    assert not mismatches, f"{len(mismatches)} frames differ, the first: {mismatches[0]}"
+
+    # The same stop offline: the tick's model with the ABS in process, each answer acting as late as the
+    # live one did (offline's one frame of latency, plus a frame for each the live answer missed).
+    delays = _answer_delays(session, db, truth[0], stopped[0] + 1)
+    assert delays.min() >= 0, delays
     brake = parameters.load()
     setup = VehicleSetup(load_vehicle(VEHICLE), road(SURFACE, SURFACE), v0_kmh=v_brake_kmh)
-    frames = round(8.0 / 0.01)
-    yh = np.full(frames, plunger_m(100.0, brake.si("input.yh_full")))
-    trace = simulate(brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps,
-                     controller=controller(ReferenceAbs(0.01)), until=AT_REST)  # fmt: skip
-    offline = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs)
-    assert offline.distance_m is not None
-    summary = (f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline {offline.distance_m:.2f} m; "
+    yh = np.full(round(8.0 / 0.01), plunger_m(100.0, brake.si("input.yh_full")))
+
+    def offline_stop(delays: np.ndarray) -> float:
+        step = _delayed(controller(ReferenceAbs(0.01)), delays)
+        trace = simulate(brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps, controller=step,
+                         until=AT_REST)  # fmt: skip
+        distance = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs).distance_m
+        assert distance is not None
+        return distance
+
+    offline_m, ideal_m = offline_stop(delays), offline_stop(np.zeros(0, dtype=int))
+    summary = (f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline with its answers' delays "
+               f"{offline_m:.2f} m, with every answer in time {ideal_m:.2f} m; {np.count_nonzero(delays)} of "
+               f"{len(delays)} answers late, by up to {delays.max()} frames; "
                + abs_out.strip().splitlines()[-1] + "; ECU: " + ecu_out)  # fmt: skip
-    assert live_m == pytest.approx(offline.distance_m, rel=TOLERANCE), summary
+    assert live_m == pytest.approx(offline_m, rel=TOLERANCE), summary
     commands = next(line for line in ecu_out.splitlines() if line.startswith("commands: VALVE_COMMANDS "))
     assert int(commands.split()[2]) > stopped[0], commands  # the ABS answered through the stop
     print(summary)
