@@ -126,6 +126,25 @@ def test_live_across_processes_on_udp_multicast(db, tmp_path):
     _check_cadence(frames)
 
 
+def test_a_reader_of_stdout_that_goes_away_ends_the_run_quietly_with_its_log_whole(tmp_path):
+    """`emulator run | head -2`: the reader leaves; the run's next line (the J1939 claim, written by the
+    log printer's thread) meets a broken pipe. The run then ends as a Unix tool does, at once, exit 0,
+    no traceback, its log complete; before, the printer's thread died with a traceback and the run went
+    on for its whole duration."""
+    log = tmp_path / "run.log"
+    proc = _emulator("--duration", "120", log=log, port=_port())
+    try:
+        assert proc.stdout.readline().startswith("EMULATOR_CONTROL: ")
+        proc.stdout.close()  # as `head -2` exits
+        assert proc.wait(timeout=60) == 0
+    finally:
+        proc.kill()  # (a run that went on must not stay, pinned and under SCHED_FIFO)
+    err = proc.stderr.read()
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    frames = list(can.LogReader(str(log)))
+    assert frames and frames[-1].timestamp - frames[0].timestamp < 60
+
+
 def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
     log = tmp_path / "run.log"
     port = _port()

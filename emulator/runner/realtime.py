@@ -99,12 +99,15 @@ def _wait_until(due_ns: int, spin_ns: int) -> None:
 
 class _Printer:
     """Hands the ECU's log lines to ``write`` from a thread of its own: the loop never waits for a
-    slow reader of stdout. Lines beyond a full queue are dropped and counted."""
+    slow reader of stdout. Lines beyond a full queue are dropped and counted. A reader that went away
+    (``emulator run | head``) is told to ``on_gone``, once, and the lines after are dropped."""
 
-    def __init__(self, write: Callable[[str], None], size: int = 1000) -> None:
-        self._write = write
+    def __init__(self, write: Callable[[str], None], size: int = 1000,
+                 on_gone: Callable[[], None] | None = None) -> None:  # fmt: skip
+        self._write, self._on_gone = write, on_gone
         self._queue: queue.Queue[str | None] = queue.Queue(maxsize=size)
         self.dropped = 0
+        self.gone = False
         self._thread = threading.Thread(target=self._run, name="ecu-log", daemon=True)
         self._thread.start()
 
@@ -116,7 +119,14 @@ class _Printer:
 
     def _run(self) -> None:
         while (line := self._queue.get()) is not None:
-            self._write(line)
+            if self.gone:
+                continue
+            try:
+                self._write(line)
+            except BrokenPipeError:
+                self.gone = True
+                if self._on_gone is not None:
+                    self._on_gone()
 
     def close(self) -> None:
         self._queue.put(None)
@@ -162,7 +172,8 @@ class RealTimeLoop:
             return stats
         ecu.integrator.warm_up()
         heap.settle()
-        printer = _Printer(self.on_log) if self.on_log is not None else None
+        # a reader of the log that went away ends the run, as it ends a Unix tool (the log file stays whole)
+        printer = _Printer(self.on_log, on_gone=self.stop.set) if self.on_log is not None else None
         if printer is not None:
             ecu.log.sink = printer.put
         try:
