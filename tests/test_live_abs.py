@@ -295,7 +295,9 @@ def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_
         assert all(v.passed and v.name in live for v in verdicts), [v.name for v in verdicts]
         late = "no ABS"
         if scn.valves is not None and scn.valves.abs:
-            delays = _scenario_delays(tmp_path / f"{scn.name}.log", db, 0.01)
+            log = tmp_path / f"{scn.name}.log"
+            assert log.read_text().split(maxsplit=2)[1] == GROUP  # the log names the bus it ran on
+            delays = _scenario_delays(log, db, 0.01)
             assert delays.min() >= 0, delays
             with monkeypatch.context() as m:
                 m.setattr(runner, "valve_source", lambda _scn, d=delays: _DelayedCommands(d))

@@ -56,6 +56,14 @@ def test_bundled_scenarios_all_pass(bundled_run):
     assert f"{n} of {n} verdicts passed in {len(BUNDLED)} scenario(s)" in result.stdout
 
 
+def test_an_offline_log_names_vcan0_as_canplayer_expects(bundled_run):
+    """Offline there is no bus: the channel column is vcan0 (a live run's names its channel,
+    tests/test_live_abs.py)."""
+    out, _ = bundled_run
+    channels = {line.split()[1] for line in (out / "chamber-leak.log").read_text().splitlines()}
+    assert channels == {report.LOG_CHANNEL} == {"vcan0"}
+
+
 def test_junit_has_one_testcase_per_expectation(bundled_run):
     out, _ = bundled_run
     root = ET.parse(out / "out.xml").getroot()

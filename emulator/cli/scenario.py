@@ -155,7 +155,9 @@ def _do_scenario(args: argparse.Namespace) -> int:
             n_frames = round(scn.duration_s / FRAME_S)
             with tqdm(total=n_frames, unit="frame", delay=1.0, desc=scn.name, leave=False) as bar:
                 result = run_offline(scn, db, progress=bar.update)
-        report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log)
+        channel = str(args.channel) if args.live else report.LOG_CHANNEL  # the log names the bus it ran on
+        report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log,
+                             channel=channel)  # fmt: skip
         result.recording.close()  # its temporary file goes now; the verdicts stay
         results.append(result)
         state = "pass" if result.passed else "FAIL"

@@ -11,6 +11,7 @@ import csv
 import textwrap
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from emulator.scenario import record
 from emulator.scenario.runner import Result
 from emulator.scenario.verdicts import Outcome
 
+#: The channel column of an offline run's log (a live run's names the channel it ran on).
 LOG_CHANNEL = "vcan0"
 
 
@@ -28,10 +30,10 @@ def candump_line(t_s: float, msg, channel: str = LOG_CHANNEL) -> str:
     return f"({t_s:.6f}) {channel} {ident}#{bytes(msg.data).hex().upper()}\n"
 
 
-def write_log(result: Result, path: Path) -> None:
+def write_log(result: Result, path: Path, channel: str = LOG_CHANNEL) -> None:
     with atomic_write(path) as f:
         for t, m in result.recording.bus:
-            f.write(candump_line(t, m))
+            f.write(candump_line(t, m, channel))
 
 
 def write_csv(result: Result, path: Path) -> None:
@@ -164,11 +166,13 @@ LOG_BYTES_PER_FRAME = 45
 
 
 def write_outputs(result: Result, out: Path, *, plot: bool = True, trace: bool = True,
-                  log: bool = True) -> list[Path]:  # fmt: skip
-    """``<name>.csv`` (``trace``), ``<name>.log`` (``log``) and ``<name>.png`` (``plot``) in ``out``."""
+                  log: bool = True, channel: str = LOG_CHANNEL) -> list[Path]:  # fmt: skip
+    """``<name>.csv`` (``trace``), ``<name>.log`` (``log``, its channel column ``channel``) and
+    ``<name>.png`` (``plot``) in ``out``."""
     base = out / result.scenario.name.replace("/", "_")  # a campaign case's name may hold a path
     paths = []
-    wanted = ((trace, ".csv", write_csv), (log, ".log", write_log), (plot, ".png", write_plot))
+    wanted = ((trace, ".csv", write_csv), (log, ".log", partial(write_log, channel=channel)),
+              (plot, ".png", write_plot))  # fmt: skip
     for asked, suffix, write in wanted:
         if asked:
             paths.append(base.with_suffix(suffix))
