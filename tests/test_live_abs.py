@@ -152,8 +152,8 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     assert 70.0 < v_brake_kmh <= V0_KMH
 
     # The plant, whatever the timing: the ticks replayed on the frames each one took give the same frames.
-    mismatches = log_replay.replay(_ecu(bus_args, ecu_args), session)
-    assert not mismatches, f"{len(mismatches)} frames differ, the first: {mismatches[0]}"
+    found = log_replay.replay(_ecu(bus_args, ecu_args), session, keep=1)
+    assert not found.differ, f"{found.differ} frames differ, the first: {found.mismatches[0]}"
 
     # The same stop offline: the tick's model with the ABS in process, each answer acting as late as the
     # live one did (offline's one frame of latency, plus a frame for each the live answer missed).

@@ -79,7 +79,11 @@ def test_the_log_splits_into_the_loops_ticks(params, db, live):
 def test_the_replayed_ticks_give_every_frame_the_loop_sent(params, db, live):
     _, path = live
     session = _session(params, db, path)
-    assert log_replay.replay(build(params, db, claimed=False), session) == []
+    found = log_replay.replay(build(params, db, claimed=False), session)
+    assert found.differ == 0 and found.mismatches == []
+    assert found.ticks == len(session.ticks) and found.frames == len(session.first) + sum(
+        len(t.sent) for t in session.ticks
+    )
 
 
 def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live):
@@ -96,7 +100,7 @@ def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live)
         i for i, t in enumerate(session.ticks) if len(pedal_pct(t)) == 1 and 40.0 < pedal_pct(t)[0] < 60.0
     )
     session.ticks[n].rx = [m for m in session.ticks[n].rx if m.arbitration_id != demand.frame_id]
-    mismatches = log_replay.replay(build(params, db, claimed=False), session)
+    mismatches = log_replay.replay(build(params, db, claimed=False), session).mismatches
     assert mismatches and mismatches[0].tick == n + 1, mismatches[:3]
 
 
@@ -104,8 +108,9 @@ def test_another_ecu_replayed_differs(params, db, live):
     _, path = live
     session = _session(params, db, path)
     other = build(params, db, claimed=False, drained=("Z1",))
-    mismatches = log_replay.replay(other, session)
-    assert mismatches and mismatches[0].tick == 0
+    found = log_replay.replay(other, session, keep=3)
+    mismatches = found.mismatches
+    assert len(mismatches) == 3 < found.differ and mismatches[0].tick == 0
     assert "live" in str(mismatches[0]) and "replayed" in str(mismatches[0])
 
 
@@ -145,7 +150,39 @@ def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
     _, path = live
     log = BusLog(tmp_path / f"ecu{suffix}", channel="vcan0")
     for msg in can.CanutilsLogReader(str(path)):
+        msg.channel = "vcan0"  # (BLF numbers channels from a name's digits: the fixture's uuid has too many)
         log(msg)
     log.close()
     assert main(["replay", str(tmp_path / f"ecu{suffix}")]) == 0
     assert "every one as logged" in capsys.readouterr().out
+
+
+def test_the_log_is_read_as_it_goes(params, db, live):
+    """A long run's log is never held whole: the first ticks come before the file is half read."""
+    _, path = live
+    total = sum(1 for _ in can.CanutilsLogReader(str(path)))
+    read = 0
+
+    def frames():
+        nonlocal read
+        for msg in can.CanutilsLogReader(str(path)):
+            read += 1
+            yield msg
+
+    ticks = log_replay.read_ticks(frames(), log_replay.batch_order(build(params, db)))
+    first = [next(ticks) for _ in range(10)]
+    assert len(first) == 10 and read < total / 2
+
+
+def test_a_log_broken_half_way_is_refused_by_name_and_reason(live, tmp_path, capsys):
+    _, path = live
+    lines = path.read_text().splitlines(keepends=True)
+    broken = tmp_path / "broken.log"
+    broken.write_text(
+        "".join(lines[: len(lines) // 2]) + "(12.5) vcan0 not-a-frame\n" + "".join(lines[len(lines) // 2 :])
+    )
+    assert main(["replay", str(broken)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(
+        f"error: {broken}: cannot read as a .log log after its frame {len(lines) // 2}: "
+    ), err

@@ -7,9 +7,11 @@ the loop took it, is in the log; the rest is the clock-free tick (:mod:`emulator
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
 from pathlib import Path
 
 import can
+from tqdm import tqdm
 
 from emulator.bus.tester import message_of
 from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
@@ -37,19 +39,29 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_do_replay)
 
 
-def _messages(path: Path) -> list[can.Message]:
+def _messages(path: Path) -> Iterator[can.Message]:
+    """The log's frames as they are read; a log that cannot be read is named in one line."""
     suffix = path.suffix.lower() or ".log"
     if suffix not in READABLE:
         raise ValueError(f"{path}: {suffix}: expected a log with each frame's direction "
                          f"({', '.join(READABLE)}, or no suffix for candump)")  # fmt: skip
     try:
-        if suffix == ".log":
-            return list(can.CanutilsLogReader(str(path)))
-        return list(can.LogReader(str(path)))
+        reader = can.CanutilsLogReader(str(path)) if suffix == ".log" else can.LogReader(str(path))
     except OSError as exc:
         raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
-    except Exception as exc:  # the readers raise what their parsers do: name the file instead
-        raise ValueError(f"{path}: cannot read as a {suffix} log: {exc}") from None
+    with reader:
+        frames, n = iter(reader), 0
+        while True:
+            try:
+                msg = next(frames)
+            except StopIteration:
+                return
+            except Exception as exc:  # the readers raise what their parsers do: name the file and place
+                raise ValueError(
+                    f"{path}: cannot read as a {suffix} log after its frame {n}: {exc}"
+                ) from None
+            n += 1
+            yield msg
 
 
 def _do_replay(args: argparse.Namespace) -> int:
@@ -57,22 +69,29 @@ def _do_replay(args: argparse.Namespace) -> int:
         raise ValueError(f"--show {args.show}: must be 0 or more")
     messages = _messages(args.log)
     ecu = ecu_from_namespace(args)
-    try:
-        session = log_replay.split(messages, log_replay.batch_order(ecu))
-    except ValueError as exc:
-        raise ValueError(f"{args.log}: {exc}") from None
-    mismatches = log_replay.replay(ecu, session)
-    ticks = len(session.ticks)
-    sent = len(session.first) + sum(len(t.sent) for t in session.ticks)
-    if not mismatches:
-        print(f"{args.log}: {ticks} ticks replayed, {sent} frames sent: every one as logged")
+    ticks = log_replay.read_ticks(messages, log_replay.batch_order(ecu))
+    with tqdm(unit="tick", delay=1.0, desc=args.log.name, leave=False) as bar:
+        try:
+            found = log_replay.replay(ecu, _counted(ticks, bar), keep=args.show)
+        except ValueError as exc:
+            message = str(exc)
+            raise ValueError(
+                message if message.startswith(str(args.log)) else f"{args.log}: {message}"
+            ) from None
+    head = f"{args.log}: {found.ticks} ticks replayed, {found.frames} frames sent"
+    if not found.differ:
+        print(f"{head}: every one as logged")
         return 0
-    ticks_off = len({m.tick for m in mismatches})
-    print(f"{args.log}: {ticks} ticks replayed, {sent} frames sent: {len(mismatches)} differ, in {ticks_off} "
-          f"ticks (were the ECU's options those of the run?)")  # fmt: skip
+    print(f"{head}: {found.differ} differ (were the ECU's options those of the run?)")
     frame_s = ecu.frame_ms / 1e3
-    for m in mismatches[: args.show]:
+    for m in found.mismatches:
         message = message_of(ecu.status.db, m.arbitration_id, True)
         name = f"{m.arbitration_id:08X}" if message is None else f"{message.name} ({m.arbitration_id:08X})"
         print(f"  tick {m.tick}, sent at {m.tick * frame_s:.2f} s: {name} {m.difference()}")
     return 1
+
+
+def _counted(ticks: Iterator[log_replay.LoggedTick], bar: tqdm) -> Iterator[log_replay.LoggedTick]:
+    for t in ticks:
+        yield t
+        bar.update()

@@ -17,7 +17,7 @@ the first batch is compared on its DBC messages.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from itertools import zip_longest
 
@@ -49,6 +49,11 @@ class Session:
     first: list[can.Message]
     ticks: list[LoggedTick] = field(default_factory=list)
 
+    def __iter__(self) -> Iterator[LoggedTick]:
+        """As :func:`read_ticks` yields them: the claim's frames with the first batch, then the ticks."""
+        yield LoggedTick(self.claim_rx, self.first)
+        yield from self.ticks
+
 
 @dataclass(frozen=True)
 class Mismatch:
@@ -68,30 +73,37 @@ class Mismatch:
         return f"live {live}, replayed {replayed}"
 
 
-def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
-    """The log's frames by tick. ``order``: each DBC message's identifier, by its place in a batch."""
-    session = Session([], [])
-    batch: list[can.Message] | None = None  # the batch being read (None: still in the claim)
+def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterator[LoggedTick]:
+    """The log's frames by tick, as they are read (a long run's log is never held whole): first the
+    frames received during the address claim with the first batch, then each tick's. ``order``: each
+    DBC message's identifier, by its place in a batch (:func:`batch_order`)."""
+    current: LoggedTick | None = None  # the tick whose batch is being read (None: still in the claim)
     rx: list[can.Message] = []
     last = NETWORK
     for msg in messages:
         if msg.is_rx:
-            (session.claim_rx if batch is None else rx).append(msg)
+            rx.append(msg)
             continue
         place = order.get(msg.arbitration_id, NETWORK)
-        if batch is None:
+        if current is None:
             if place == NETWORK:
                 continue  # the claim's own frames
-            batch = session.first
+            current, rx = LoggedTick(rx, []), []
         elif rx or place < last or (place == last and place != NETWORK):
-            batch = []
-            session.ticks.append(LoggedTick(rx, batch))
-            rx = []
-        batch.append(msg)
+            yield current
+            current, rx = LoggedTick(rx, []), []
+        current.sent.append(msg)
         last = place
-    if batch is None:
+    if current is None:
         raise ValueError("the log has no message of the DBC sent by the ECU: not a log of `emulator run`")
-    return session
+    yield current  # (what was drained after it went to a tick whose frames were never sent)
+
+
+def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
+    """:func:`read_ticks`, held whole (a test's, a short run's)."""
+    it = read_ticks(messages, order)
+    first = next(it)
+    return Session(first.rx, first.sent, list(it))
 
 
 def batch_order(ecu: Ecu) -> dict[int, int]:
@@ -125,21 +137,42 @@ def _compare(tick_index: int, live: list[can.Message], replayed: list[can.Messag
     return out
 
 
-def replay(ecu: Ecu, session: Session) -> list[Mismatch]:
-    """Run ``session``'s inputs through ``ecu`` (built as the live one, not yet run); every difference.
+@dataclass
+class Replayed:
+    """What a replay found: ticks and frames compared, how many frames differ, the first of them."""
+
+    ticks: int = 0
+    frames: int = 0
+    differ: int = 0
+    mismatches: list[Mismatch] = field(default_factory=list)
+
+
+def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> Replayed:
+    """Run the logged ticks (:func:`read_ticks`, or a :class:`Session`) through ``ecu``, built as the
+    live one was and not yet run, and compare each frame. ``keep``: the differences kept (default all).
 
     A frame the live loop failed to send (a send error) shows as missing on the live side.
     """
+    out = Replayed()
+    ticks = iter(logged)
+    claim = next(ticks)
     stage = ecu.j1939
-    for msg in session.claim_rx:
+    for msg in claim.rx:
         if stage.handles(msg):
             stage.receive(msg)
             stage.take_frames()
     stage.node.settle()
-    order = batch_order(ecu)
-    mismatches = _compare(0, session.first, frames_now(ecu), order.__contains__)
+
+    def note(found: list[Mismatch], sent: list[can.Message]) -> None:
+        out.frames += len(sent)
+        out.differ += len(found)
+        room = len(found) if keep is None else max(0, keep - len(out.mismatches))
+        out.mismatches += found[:room]
+
+    note(_compare(0, claim.sent, frames_now(ecu), batch_order(ecu).__contains__), claim.sent)
     overruns = 0
-    for n, logged in enumerate(session.ticks, start=1):
-        overruns = _overruns(ecu, logged.sent, overruns)
-        mismatches += _compare(n, logged.sent, tick(ecu, logged.rx, overruns))
-    return mismatches
+    for n, t in enumerate(ticks, start=1):
+        overruns = _overruns(ecu, t.sent, overruns)
+        note(_compare(n, t.sent, tick(ecu, t.rx, overruns)), t.sent)
+        out.ticks = n
+    return out
