@@ -44,6 +44,20 @@ def test_each_writer_reads_back(tmp_path, suffix):
     assert not list(log.parent.glob(".*.part*"))  # the temporary file took the name
 
 
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".trc", ".mf4"])
+@pytest.mark.parametrize("channel", ["239.74.163.2", "vcan0", "bench123456789"])
+def test_sent_and_received_frames_are_on_one_channel(tmp_path, suffix, channel):
+    """The bus names a received frame's channel, a sent frame has none: the numbered formats put them
+    on two channels (ASC 1 and 3 for 239.74.163.2), and BLF could not write a name's number above 65534."""
+    log = BusLog(tmp_path / f"run{suffix}", channel=channel)
+    log(can.Message(arbitration_id=0x18FEF180, data=bytes(8), is_rx=False))
+    log(can.Message(arbitration_id=0x0CFF100B, data=bytes(8), channel=channel))
+    log.close()
+    frames = list(can.LogReader(tmp_path / f"run{suffix}"))
+    assert [m.arbitration_id for m in frames] == [0x18FEF180, 0x0CFF100B]
+    assert frames[0].channel == frames[1].channel
+
+
 def test_no_suffix_is_candump_with_the_channel_used(tmp_path):
     log = tmp_path / "mylog"
     r = _run(log)

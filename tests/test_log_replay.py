@@ -150,7 +150,6 @@ def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
     _, path = live
     log = BusLog(tmp_path / f"ecu{suffix}", channel="vcan0")
     for msg in can.CanutilsLogReader(str(path)):
-        msg.channel = "vcan0"  # (BLF numbers channels from a name's digits: the fixture's uuid has too many)
         log(msg)
     log.close()
     assert main(["replay", str(tmp_path / f"ecu{suffix}")]) == 0

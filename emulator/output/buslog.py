@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 import can
+from can.util import channel2int
 
 #: Suffix -> python-can writer.
 WRITERS: dict[str, type[can.Listener]] = {
@@ -26,6 +27,18 @@ WRITERS: dict[str, type[can.Listener]] = {
     ".trc": can.TRCWriter,
 }
 DEFAULT_SUFFIX = ".log"
+
+
+#: BLF keeps a channel number in 16 bits, counted from 1.
+MAX_CHANNEL_NUMBER = 0xFFFE
+
+
+def channel_number(channel: str) -> int | None:
+    """The channel number python-can's numbered formats (ASC, BLF, ...) take from a channel's name
+    (its trailing digits: vcan0 0, 239.74.163.2 2); None, their default channel, if it has none or
+    one too large to keep."""
+    n = channel2int(channel)
+    return n if n is not None and 0 <= n < MAX_CHANNEL_NUMBER else None
 
 
 class BusLogError(ValueError):
@@ -51,6 +64,9 @@ class BusLog:
                               f"{exc.strerror}") from None  # fmt: skip
         self._tmp = self.path.with_name(f".{self.path.name}.part{suffix}")
         kwargs = {"channel": channel} if writer is can.CanutilsLogWriter else {}
+        # Every frame goes in on one channel: the bus sets a received frame's to its own (a name),
+        # a sent frame has none, and the numbered formats would put the two on channels apart.
+        self._channel = channel if writer is can.CanutilsLogWriter else channel_number(channel)
         try:
             self._writer = writer(self._tmp, **kwargs)
         except OSError as exc:
@@ -58,6 +74,7 @@ class BusLog:
         self.frames = 0
 
     def __call__(self, msg: can.Message) -> None:
+        msg.channel = self._channel
         self._writer.on_message_received(msg)
         self.frames += 1
 
