@@ -89,25 +89,30 @@ def _decoded(message, frames: list[can.Message]) -> dict | None:
                  if m.arbitration_id == message.frame_id), None)  # fmt: skip
 
 
-def _answer_delays(session: log_replay.Session, db, first: dict, frames: int) -> np.ndarray:
-    """For each of the ``frames`` ticks of the stop (from the batch with the EMULATOR_TRUTH ``first``), how
-    many frames older than the offline loop's the ABS answer in force was: 0 where the tick took the
-    answer to the frames just sent (one frame of latency), 1 where that answer came too late for it, ...
+def _delays(taken: np.ndarray) -> np.ndarray:
+    """Per tick, how many frames older than the offline loop's the ABS answer in force was, from the
+    answers taken up to each tick (``taken``): 0 where the tick took the answer to the frames sent at its
+    start (one frame of latency), 1 where that answer came too late for it, ...
 
     The ABS answers each WHEEL_SPEEDS frame it gets once, in order. So where the tick that sent batch b
     had taken N answers in all, the latest answers batch j + N - 1, j the batch of the ABS's first answer,
     and the delay is (b - N) - j. A wheel-speed frame the ABS lost (its summary counts the gaps) moves j
     on by one; so j is taken, tick by tick, as the least b - N of the ticks around: some of them had
     their answer in time."""
+    behind = np.arange(1, len(taken) + 1) - taken  # tick i sent batch i + 1 (the first batch: 0)
+    around = np.pad(behind, ANSWER_WINDOW, mode="edge")
+    return behind - np.lib.stride_tricks.sliding_window_view(around, 2 * ANSWER_WINDOW + 1).min(axis=1)
+
+
+def _answer_delays(session: log_replay.Session, db, first: dict, frames: int) -> np.ndarray:
+    """:func:`_delays` for the ``frames`` ticks of the stop, from the batch with the EMULATOR_TRUTH
+    ``first``, from the ECU's log."""
     valves = db.get_message_by_name("VALVE_COMMANDS").frame_id
     taken = np.cumsum([sum(1 for m in t.rx if m.arbitration_id == valves) for t in session.ticks])
-    behind = np.arange(1, len(session.ticks) + 1) - taken  # session.ticks[i] sent batch i + 1 (the first: 0)
     truth = db.get_message_by_name("EMULATOR_TRUTH")
     sent = [_decoded(truth, t.sent) for t in session.ticks]
     start = 1 + next(i for i, s in enumerate(sent) if s is not None and all(s[k] == first[k] for k in s))
-    around = np.pad(behind, ANSWER_WINDOW, mode="edge")
-    first_answered = np.lib.stride_tricks.sliding_window_view(around, 2 * ANSWER_WINDOW + 1).min(axis=1)
-    return (behind - first_answered)[start : start + frames]
+    return _delays(taken)[start : start + frames]
 
 
 def _delayed(step, delays: np.ndarray):
@@ -232,17 +237,14 @@ class _DelayedCommands(HeldCommands):
 
 
 def _scenario_delays(log: Path, db, frame_s: float) -> np.ndarray:
-    """Per frame n of a live scenario, how late the ABS answer it acted on was (as :func:`_answer_delays`),
-    from the scenario's log: the frames received for tick n are logged at its start, t = n frame_s."""
+    """:func:`_delays` for each frame n of a live scenario, from the scenario's log: the frames received
+    for tick n are logged at its start, t = n frame_s."""
     valves = db.get_message_by_name("VALVE_COMMANDS").frame_id
     per_frame: dict[int, int] = {}
     for m in can.CanutilsLogReader(str(log)):
         n = round(m.timestamp / frame_s)
         per_frame[n] = per_frame.get(n, 0) + (m.arbitration_id == valves)
-    taken = np.cumsum([per_frame.get(n, 0) for n in range(max(per_frame) + 1)])
-    behind = np.arange(1, len(taken) + 1) - taken  # tick n's latest answer, in time, answers batch n
-    around = np.pad(behind, ANSWER_WINDOW, mode="edge")
-    return behind - np.lib.stride_tricks.sliding_window_view(around, 2 * ANSWER_WINDOW + 1).min(axis=1)
+    return _delays(np.cumsum([per_frame.get(n, 0) for n in range(max(per_frame) + 1)]))
 
 
 def _figure(measured: str) -> float:
