@@ -39,16 +39,20 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_do_replay)
 
 
+class UnreadableLog(ValueError):
+    """A log that cannot be read; the message names it (and where its parser stopped)."""
+
+
 def _messages(path: Path) -> Iterator[can.Message]:
     """The log's frames as they are read; a log that cannot be read is named in one line."""
     suffix = path.suffix.lower() or ".log"
     if suffix not in READABLE:
-        raise ValueError(f"{path}: {suffix}: expected a log with each frame's direction "
-                         f"({', '.join(READABLE)}, or no suffix for candump)")  # fmt: skip
+        raise UnreadableLog(f"{path}: {suffix}: expected a log with each frame's direction "
+                            f"({', '.join(READABLE)}, or no suffix for candump)")  # fmt: skip
     try:
         reader = can.CanutilsLogReader(str(path)) if suffix == ".log" else can.LogReader(str(path))
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
+        raise UnreadableLog(f"{path}: cannot read: {exc.strerror}") from None
     with reader:
         frames, n = iter(reader), 0
         while True:
@@ -57,7 +61,7 @@ def _messages(path: Path) -> Iterator[can.Message]:
             except StopIteration:
                 return
             except Exception as exc:  # the readers raise what their parsers do: name the file and place
-                raise ValueError(
+                raise UnreadableLog(
                     f"{path}: cannot read as a {suffix} log after its frame {n}: {exc}"
                 ) from None
             n += 1
@@ -70,14 +74,13 @@ def _do_replay(args: argparse.Namespace) -> int:
     messages = _messages(args.log)
     ecu = ecu_from_namespace(args)
     ticks = log_replay.read_ticks(messages, log_replay.batch_order(ecu))
-    with tqdm(unit="tick", delay=1.0, desc=args.log.name, leave=False) as bar:
-        try:
-            found = log_replay.replay(ecu, _counted(ticks, bar), keep=args.show)
-        except ValueError as exc:
-            message = str(exc)
-            raise ValueError(
-                message if message.startswith(str(args.log)) else f"{args.log}: {message}"
-            ) from None
+    try:
+        with tqdm(ticks, unit="tick", delay=1.0, desc=args.log.name, leave=False) as counted:
+            found = log_replay.replay(ecu, counted, keep=args.show)
+    except UnreadableLog:
+        raise
+    except ValueError as exc:  # (the log read, but it is not a run's)
+        raise ValueError(f"{args.log}: {exc}") from None
     head = f"{args.log}: {found.ticks} ticks replayed, {found.frames} frames sent"
     if not found.differ:
         print(f"{head}: every one as logged")
@@ -89,9 +92,3 @@ def _do_replay(args: argparse.Namespace) -> int:
         name = f"{m.arbitration_id:08X}" if message is None else f"{message.name} ({m.arbitration_id:08X})"
         print(f"  tick {m.tick}, sent at {m.tick * frame_s:.2f} s: {name} {m.difference()}")
     return 1
-
-
-def _counted(ticks: Iterator[log_replay.LoggedTick], bar: tqdm) -> Iterator[log_replay.LoggedTick]:
-    for t in ticks:
-        yield t
-        bar.update()
