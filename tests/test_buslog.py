@@ -12,6 +12,8 @@ import pytest
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
+from emulator.cli.bus_args import log_channel
+from emulator.cli.main import build_parser
 from emulator.output.buslog import BusLog, BusLogError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -65,6 +67,29 @@ def test_no_suffix_is_candump_with_the_channel_used(tmp_path):
     first = log.read_text().splitlines()[0]
     assert first.split()[1] == "logtest"  # candump -L: (time) channel id#data
     _check(list(can.CanutilsLogReader(log)))
+
+
+def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
+    """`run --log` without -c: the channel is the default's, resolved before the log opens (it once
+    stopped with an AttributeError traceback, the channel not yet resolved)."""
+    log = tmp_path / "run.log"
+    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--duration", "0.5",
+           "--log", str(log)]  # fmt: skip
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert {line.split()[1] for line in log.read_text().splitlines()} == {"virtual"}  # a bus with no channel
+    _check(list(can.CanutilsLogReader(log)))
+
+
+@pytest.mark.parametrize(("options", "name"), [
+    ([], "vcan0"),  # the emulator's default bus
+    (["--interface", "virtual"], "virtual"),
+    (["--interface", "udp_multicast", "--channel", "239.74.163.2"], "239.74.163.2"),
+], ids=["default", "virtual", "udp_multicast"])  # fmt: skip
+def test_the_log_names_the_bus_the_options_open(options, name, monkeypatch):
+    for variable in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_CONFIG"):  # python-can's, which would win
+        monkeypatch.delenv(variable, raising=False)
+    assert log_channel(build_parser().parse_args(["run", *options])) == name
 
 
 def test_bad_log_paths_are_refused_naming_the_option(tmp_path):

@@ -27,8 +27,9 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _resolve(ns: argparse.Namespace) -> None:
-    """Fill interface/channel from python-can's config files and CAN_* variables, else the defaults."""
+def resolve(ns: argparse.Namespace) -> None:
+    """Fill interface/channel from python-can's config files and CAN_* variables, else the defaults
+    (the same again on a namespace already resolved)."""
     given = {k: getattr(ns, k) for k in ("interface", "channel") if getattr(ns, k, None) is not None}
     try:
         config = can.util.load_config(config=given)
@@ -51,7 +52,7 @@ class _HalfOpen(logging.Filter):
 
 def open_bus(ns: argparse.Namespace, **kwargs: object) -> can.BusABC:
     """The bus the options describe; a missing vcan0 gives one line saying what to do."""
-    _resolve(ns)
+    resolve(ns)
     # A bus whose constructor fails dies half-built, with its traceback; it never opened, so its
     # "not properly shut down" is noise beside the one line that says what went wrong.
     quiet = _HalfOpen()
@@ -103,6 +104,13 @@ def whole_number(low: int, high: int, what: str, example: str) -> Callable[[str]
 
 #: argparse type of a J1939 source address (0xFE and 0xFF are the null and global addresses).
 source_address = whole_number(0, 0xFD, "a J1939 source address", "0x80 or 128")
+
+
+def log_channel(ns: argparse.Namespace) -> str:
+    """The name a bus log gives the bus the options describe: its channel (vcan0 when none is given
+    or configured, as :func:`open_bus` opens), or the interface's for a bus that has none (virtual)."""
+    resolve(ns)
+    return ns.interface if ns.channel is None else str(ns.channel)
 
 
 def describe(ns: argparse.Namespace) -> str:

@@ -13,7 +13,7 @@ from emulator.bus.demand import DemandConfig, Policy, Source
 from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.bus.protected import ProtectedReceiver
 from emulator.cli import early_stop
-from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
+from emulator.cli.bus_args import add_bus_arguments, describe, log_channel, open_bus, source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namespace
 from emulator.output.buslog import BusLog
@@ -264,7 +264,7 @@ def _do_run(args: argparse.Namespace) -> int:
 def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
-    logger = BusLog(args.log, channel=str(args.channel)) if args.log else None  # before the bus: no leak
+    logger = BusLog(args.log, channel=log_channel(args)) if args.log else None  # before the bus: no leak
     bus = open_bus(args)
     stop = threading.Event()
 
