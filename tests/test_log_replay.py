@@ -104,6 +104,61 @@ def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live)
     assert mismatches and mismatches[0].tick == n + 1, mismatches[:3]
 
 
+def _cut_after_frame(session: log_replay.Session, n: int, keep: int) -> None:
+    """Tick ``n``'s sends end after its first ``keep`` frames."""
+    assert 0 < keep < len(session.ticks[n].sent)
+    session.ticks[n].sent = session.ticks[n].sent[:keep]
+
+
+def test_a_log_that_ends_part_way_through_a_tick_compares_what_it_has(params, db, live):
+    _, path = live
+    session = _session(params, db, path)
+    n = len(session.ticks) // 2
+    session.ticks = session.ticks[: n + 1]  # the log ends in tick n's sends
+    sent = session.ticks[n].sent
+    keep = len(sent) // 2
+    cut_ids = [m.arbitration_id for m in sent[keep:]]
+    _cut_after_frame(session, n, keep)
+    found = log_replay.replay(build(params, db, claimed=False), session)
+    assert found.differ == 0 and found.ticks == n + 1
+    assert [i for i, _ in found.cut] == cut_ids  # the frames it would have sent next, in order
+
+
+def test_a_frame_missing_at_the_end_of_a_tick_that_did_not_end_the_log_is_a_difference(params, db, live):
+    """Only the log's last tick may end short: in any other, a frame missing (a failed send) shows."""
+    _, path = live
+    session = _session(params, db, path)
+    n = len(session.ticks) // 2
+    missing = session.ticks[n].sent[-1]
+    _cut_after_frame(session, n, len(session.ticks[n].sent) - 1)
+    found = log_replay.replay(build(params, db, claimed=False), session)
+    assert found.cut == [] and found.differ == 1
+    assert found.mismatches == [log_replay.Mismatch(n + 1, missing.arbitration_id, None, bytes(missing.data))]
+
+
+def test_a_log_that_does_not_begin_with_the_runs_start_is_refused(live, tmp_path, capsys):
+    _, path = live
+    lines = path.read_text().splitlines(keepends=True)
+    cut = tmp_path / "cut.log"
+    cut.write_text("".join(lines[len(lines) // 3 :]))
+    assert main(["replay", str(cut)]) == 2
+    err = capsys.readouterr().err
+    assert "not its J1939 address claim: a replay needs the run's log from its start" in err, err
+
+
+def test_emulator_replay_names_where_a_short_log_ends(db, live, tmp_path, capsys):
+    _, path = live
+    lines = path.read_text().splitlines(keepends=True)
+    short = tmp_path / "short.log"
+    chambers = f"{db.get_message_by_name('CHAMBER_PRESSURES').frame_id:08X}#"
+    # up to a CHAMBER_PRESSURES frame half way: the first of a tick's messages, so the rest are cut
+    end = next(i for i in range(len(lines) // 2, len(lines)) if chambers in lines[i] and " T" in lines[i])
+    short.write_text("".join(lines[: end + 1]))
+    assert main(["replay", str(short)]) == 0
+    out = capsys.readouterr().out
+    assert "frames, from CIRCUIT_PRESSURES_1 (" in out and "every one as logged" in out, out
+
+
 def test_another_ecu_replayed_differs(params, db, live):
     _, path = live
     session = _session(params, db, path)

@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from emulator.bus.tester import message_of
 from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
+from emulator.pipeline.tick import Ecu
 from emulator.runner import log_replay
 
 #: Log suffixes python-can reads with the frames' direction (sent or received).
@@ -82,13 +83,22 @@ def _do_replay(args: argparse.Namespace) -> int:
     except ValueError as exc:  # (the log read, but it is not a run's)
         raise ValueError(f"{args.log}: {exc}") from None
     head = f"{args.log}: {found.ticks} ticks replayed, {found.frames} frames sent"
+    if found.cut:
+        first = _name(ecu, found.cut[0][0])
+        head += (f" (the log ends part way through tick {found.ticks}: its last {len(found.cut)} frames, "
+                 f"from {first} on, are not in it)")  # fmt: skip
     if not found.differ:
         print(f"{head}: every one as logged")
         return 0
     print(f"{head}: {found.differ} differ (were the ECU's options those of the run?)")
     frame_s = ecu.frame_ms / 1e3
     for m in found.mismatches:
-        message = message_of(ecu.status.db, m.arbitration_id, True)
-        name = f"{m.arbitration_id:08X}" if message is None else f"{message.name} ({m.arbitration_id:08X})"
+        name = _name(ecu, m.arbitration_id)
         print(f"  tick {m.tick}, sent at {m.tick * frame_s:.2f} s: {name} {m.difference()}")
     return 1
+
+
+def _name(ecu: Ecu, frame_id: int) -> str:
+    """A frame's message name and identifier, or the identifier alone for one the DBC does not have."""
+    message = message_of(ecu.status.db, frame_id, True)
+    return f"{frame_id:08X}" if message is None else f"{message.name} ({frame_id:08X})"

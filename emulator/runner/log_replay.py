@@ -13,6 +13,10 @@ before it in that order starts the next batch; so do frames received in between.
 failed is missing from the log and shows as such. The frames before the first DBC message are the J1939
 address claim's: those received then are given to the J1939 stage, as the loop does while it waits, and
 the first batch is compared on its DBC messages.
+
+A log must begin where the run began, with its address claim: a tick's frames depend on every tick
+before it. It may end part way through a tick's sends (a log cut short): that tick is compared on the
+frames it has, and the rest is counted as not in the log.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ from itertools import zip_longest
 import can
 
 from emulator.bus import dbc
+from emulator.bus.j1939.ids import pgn
+from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
 from emulator.pipeline.tick import Ecu, frames_now, tick
 
 #: The place of the J1939 node's frames in a batch: before the DBC's messages.
@@ -78,6 +84,7 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
     frames received during the address claim with the first batch, then each tick's. ``order``: each
     DBC message's identifier, by its place in a batch (:func:`batch_order`)."""
     current: LoggedTick | None = None  # the tick whose batch is being read (None: still in the claim)
+    claimed = False
     rx: list[can.Message] = []
     last = NETWORK
     for msg in messages:
@@ -85,6 +92,13 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
             rx.append(msg)
             continue
         place = order.get(msg.arbitration_id, NETWORK)
+        if current is None and not claimed:
+            if pgn(msg.arbitration_id) != PGN_ADDRESS_CLAIMED:
+                raise ValueError(
+                    f"the first frame the ECU sent is {msg.arbitration_id:08X}, not its J1939 "
+                    "address claim: a replay needs the run's log from its start (was it cut?)"
+                )
+            claimed = True
         if current is None:
             if place == NETWORK:
                 continue  # the claim's own frames
@@ -145,6 +159,9 @@ class Replayed:
     frames: int = 0
     differ: int = 0
     mismatches: list[Mismatch] = field(default_factory=list)
+    #: The log ends part way through the last tick's sends: the frames (identifier, data) it computed
+    #: after the last one logged, not compared (empty for a whole log).
+    cut: list[tuple[int, bytes]] = field(default_factory=list)
 
 
 def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> Replayed:
@@ -169,10 +186,23 @@ def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> R
         room = len(found) if keep is None else max(0, keep - len(out.mismatches))
         out.mismatches += found[:room]
 
-    note(_compare(0, claim.sent, frames_now(ecu), batch_order(ecu).__contains__), claim.sent)
+    order = batch_order(ecu)
+    note(_compare(0, claim.sent, frames_now(ecu), order.__contains__), claim.sent)
     overruns = 0
     for n, t in enumerate(ticks, start=1):
+        if out.cut:  # the tick before did not end the log: the frames missing from it are missing
+            note([Mismatch(n - 1, i, None, data) for i, data in out.cut], [])
         overruns = _overruns(ecu, t.sent, overruns)
-        note(_compare(n, t.sent, tick(ecu, t.rx, overruns)), t.sent)
+        computed = tick(ecu, t.rx, overruns)
+        late = _after(order, t.sent, computed)  # not compared unless another tick follows
+        out.cut = [(m.arbitration_id, bytes(m.data)) for m in computed[len(computed) - late :]]
+        note(_compare(n, t.sent, computed[: len(computed) - late]), t.sent)
         out.ticks = n
     return out
+
+
+def _after(order: dict[int, int], sent: list[can.Message], computed: list[can.Message]) -> int:
+    """How many of the ``computed`` frames, at their end, come after the last of ``sent`` in the
+    batch's order (0 if ``sent`` ends where ``computed`` does)."""
+    last = order.get(sent[-1].arbitration_id, NETWORK)
+    return sum(1 for m in computed if order.get(m.arbitration_id, NETWORK) > last)
