@@ -50,12 +50,12 @@ def _samples(params, drained: tuple[str, ...] = ()):
     return [(trace.y[k], float(trace.yh_m[k])) for k in range(0, len(trace.y), 3)]
 
 
-def _compare(y, yh, c) -> tuple[int, int]:
-    """(entries checked, entries skipped on a kink); asserts each checked entry."""
+def _compare(y, yh, c, columns=range(N_STATES)) -> tuple[int, int]:
+    """(entries checked, entries skipped on a kink); asserts each checked entry of ``columns``."""
     ja = np.zeros((N_STATES, N_STATES))
     jacobian(y, yh, c, *STEPS, ja)
     checked = skipped = 0
-    for j in range(N_STATES):
+    for j in columns:
         h = REL_STEP * max(abs(y[j]), TYPICAL[j])
         yp, ym = y.copy(), y.copy()
         yp[j] += h

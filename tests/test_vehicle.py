@@ -10,12 +10,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import pedal_rows, run_pedal
-from test_derivatives import _compare
+from test_derivatives import STEPS, _compare
 
 from emulator.faults import pneumatic
 from emulator.model import coefficients, parameters
 from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.derivatives import jacobian
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, WHEELS, S
+from emulator.model.wheels import held_at_rest
 from emulator.pipeline.integrate import set_valve_inputs
 from emulator.runner.offline import AT_REST, CHUNK_FRAMES, simulate
 from emulator.solver.integrator import SolverSettings, valve_input_row
@@ -368,6 +370,86 @@ def test_solenoid_openings_follow_their_commands_with_the_lag():
         start = 1.0 if target == 0.0 else 0.0
         expected = target + (start - target) * np.exp(-t / tau)
         assert np.abs(trace.y[:, list(states)] - expected[:, None]).max() < 1e-3
+
+
+# -- at rest on a grade ([V-10]) -------------------------------------------------------------------
+
+DOWNHILL_PCT = -10.0
+
+
+def _grade_pull(setup: VehicleSetup) -> float:
+    """What the grade pulls the truck forward beyond its rolling resistance [N] (V6 at v = 0)."""
+    veh = setup.vehicle.si
+    m, g = veh("vehicle.m"), veh("vehicle.g")
+    return m * g * (-np.sin(np.arctan(setup.grade_pct / 100.0)) - veh("vehicle.f_r"))
+
+
+def test_braked_on_a_downhill_the_truck_comes_to_rest_and_stays_there():
+    """Before [V-10] it crept down at the speed where the regularised sign (V3) and slip (V4) balance
+    the grade: 6.5 mm/s on 10 %, stopped never."""
+    setup = VehicleSetup(v0_kmh=30.0, grade_pct=DOWNHILL_PCT)
+    trace = _run(setup, APPLY, 6.0, until_stop=False)
+    v, x = trace.y[:, S.vx], trace.y[:, S.dist]
+    rest = np.flatnonzero(v == 0.0)
+    assert len(rest) and rest[0] < len(v) - 100  # at rest a second before the end at the latest
+    still = slice(rest[0], None)
+    assert (v[still] == 0.0).all() and (trace.y[still][:, list(WHEELS)] == 0.0).all()
+    assert (x[still] == x[rest[0]]).all()
+    # the grade takes g sin(theta) off the level stop's deceleration, with the same brake pressures
+    level = _stop(_run(VehicleSetup(v0_kmh=30.0), APPLY, 6.0))
+    down = _stop(trace)
+    g = setup.vehicle.si("vehicle.g")
+    assert level.mfdd_mps2 - down.mfdd_mps2 == pytest.approx(g * np.sin(np.arctan(0.1)), rel=0.03)
+    assert down.stopped_at_s is not None and down.distance_m > level.distance_m
+
+
+def test_released_on_the_downhill_it_rolls_away_with_the_grades_pull():
+    setup = VehicleSetup(v0_kmh=30.0, grade_pct=DOWNHILL_PCT)
+    trace = _run(setup, "0:100,3:100,3.1:0", 6.0, until_stop=False)
+    v, t = trace.y[:, S.vx], trace.t
+    assert (v[(t > 2.5) & (t < 3.0)] == 0.0).all()  # held while braked
+    veh = setup.vehicle.si
+    inertia = 2 * veh("wheels.J_front") + 2 * veh("wheels.J_rear")
+    free = (t >= 4.5) & (t <= 5.5)  # the brakes released, the speed low: the drag is below 0.1 %
+    measured = np.polyfit(t[free], v[free], 1)[0]
+    expected = _grade_pull(setup) / (veh("vehicle.m") + inertia / veh("wheels.r") ** 2)
+    assert measured == pytest.approx(expected, rel=0.01)
+
+
+def test_on_ice_the_brakes_cannot_hold_the_truck_on_the_downhill():
+    """The tyres at rest pull at most the peak of their Burckhardt curve: on ice 0.04 of the load,
+    less than a 10 % grade pulls. Standing there, the truck rolls off before the brakes apply, and
+    slides on once they have locked the wheels."""
+    setup = VehicleSetup(grade_pct=DOWNHILL_PCT, road=vp.road("ice"))
+    ice = vp.surface("ice")
+    veh = setup.vehicle.si
+    grid = np.linspace(1e-4, 1.0, 10001)
+    mu_peak = veh("tyre.k_mu") * (ice.c1 * (1 - np.exp(-ice.c2 * grid)) - ice.c3 * grid).max()
+    assert mu_peak * veh("vehicle.m") * veh("vehicle.g") < _grade_pull(setup)
+    trace = _run(setup, APPLY, 6.0, until_stop=False)
+    v = trace.y[:, S.vx]
+    assert (v[1:] > 0.0).all() and v[-1] > v[-100]  # speeding up, never at rest
+    assert (stops.slips(trace.y, trace.coefficients)[-100:] > stops.LOCK_SLIP).all()
+
+
+def test_the_analytic_jacobian_matches_central_differences_held_at_rest_on_a_grade():
+    """Held, the rates of v and w are 0 and stay 0 for any change of the other states (the pressures,
+    the pitch lag): those columns are checked. The speeds' own columns are not derivatives on the
+    branch: held means v and every w exactly 0, and any step off 0 leaves it."""
+    c = coefficients.build(BRAKE, grade_pct=DOWNHILL_PCT)
+    y = _branch_state(vx=0.0, w1=0.0, w2=0.0, w3=0.0, w4=0.0, af=0.5)
+    assert held_at_rest(y, c)
+    speeds = [int(S.vx), *WHEELS]
+    for i in speeds:
+        off = y.copy()
+        off[i] = 1e-9
+        assert not held_at_rest(off, c)
+    others = [j for j in range(len(y)) if j not in speeds]
+    checked, skipped = _compare(y, FULL, c, others)
+    assert checked > 0 and skipped <= 0.02 * checked
+    ja = np.zeros((len(y), len(y)))
+    jacobian(y, FULL, c, *STEPS, ja)
+    assert (ja[speeds][:, speeds] == 0.0).all()  # as the held rates' own: zeros
 
 
 # -- the analytic Jacobian on the vehicle's branches ----------------------------------------------

@@ -133,6 +133,7 @@ class KV(IntEnum):
     FR = 5  # rolling resistance coefficient [1]
     DRAG = 6  # 1/2 rho c_d A [kg/m]
     SIN_GRADE = 7  # sin of the road's grade (uphill positive) [1]
+    V_STICK = 8  # below it a vehicle its brakes can hold on a grade is held at rest [m/s]
     TAU_P = 9  # pitch lag [s]
     R = 10  # rolling radius [m]
     EPS_W = 11  # width of the regularised sign [rad/s]
@@ -195,6 +196,7 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
         (KV.DRAG, 0.5 * v("vehicle.rho") * v("vehicle.c_dA")),
         (KV.SIN_GRADE, math.sin(theta)), (KV.TAU_P, v("vehicle.tau_pitch")),
         (KV.R, v("wheels.r")), (KV.EPS_W, v("wheels.eps_omega")), (KV.V_EPS, v("wheels.v_eps")),
+        (KV.V_STICK, v("wheels.v_stick")),
         (KV.KMU, v("tyre.k_mu")), (KV.P_THR, v("brakes.p_thr")),
         (KV.PSI_I, leak_psi(c, v("modulator.d_inlet"))), (KV.PSI_E, leak_psi(c, v("modulator.d_exhaust"))),
         (KV.TAU_V, v("modulator.tau_v")), (KV.DELTA, v("modulator.delta")),

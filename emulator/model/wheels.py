@@ -80,11 +80,90 @@ def wheel_terms(y, c, j: int):
     return tb, dtb, lam, dl_dv, dl_dw, mu, dmu, sg, dsg
 
 
+@njit(cache=True, inline="always")
+def static_friction(c1: float, c2: float, c3: float, k_mu: float) -> float:
+    """The most a tyre at rest can pull, as a friction coefficient: the peak of (V5) over
+    0 < lambda <= 1, at lambda* = ln(c1 c2 / c3) / c2 (or 1 where mu still rises there), [V-10]."""
+    lam = 1.0
+    if c3 > 0.0 and c1 * c2 > c3:
+        lam = min(1.0, math.log(c1 * c2 / c3) / c2)
+    return k_mu * (c1 * (1.0 - math.exp(-c2 * lam)) - c3 * lam)
+
+
+@njit(cache=True, inline="always")
+def downhill_force(c) -> float:
+    """What the grade pulls the vehicle at rest forward beyond its rolling resistance [N]:
+    -(f_r m g + m g sin(theta)), eq. (V6) at v = 0; positive only on a downhill steeper than f_r."""
+    return -resistance(0.0, c)
+
+
+@njit(cache=True)
+def holds(y, c) -> bool:
+    """True if the brakes and tyres can hold the vehicle at rest against the grade, eq. (V9) [V-10]:
+    the downhill force is at most sum_i min(T_b,i / r, mu_s,i F_z,i), each wheel's brake or its tyre,
+    whichever gives first."""
+    b = VEHICLE0
+    need = downhill_force(c)
+    fz_front, fz_rear = normal_loads(y, c)
+    r = c[b + KV.R]
+    can = 0.0
+    for j in range(4):
+        tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+        mu_s = static_friction(c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
+        can += min(tb / r, mu_s * (fz_front if j < 2 else fz_rear))
+    return can >= need
+
+
+@njit(cache=True, inline="always")
+def held_at_rest(y, c) -> bool:
+    """The vehicle is held at rest on a downhill (exact stick, [V-10]): it and every wheel stand
+    exactly still (as :func:`settle` leaves them), the grade pulls, and the brakes can hold it."""
+    if y[S.vx] != 0.0 or downhill_force(c) <= 0.0:
+        return False
+    for j in range(4):
+        if y[S.w1 + j] != 0.0:
+            return False
+    return holds(y, c)
+
+
+@njit(cache=True)
+def settle(y, c) -> bool:
+    """At a frame's start: a vehicle slower than v_stick on a downhill, with every wheel slower, that
+    its brakes can hold comes to rest, v and every w set to 0 in place, [V-10]; True if it did.
+
+    The regularised brake sign (V3) and slip (V4) alone would leave it creeping down at the speed
+    where their viscous forces balance the grade (millimetres a second), never at rest."""
+    b = VEHICLE0
+    v_stick = c[b + KV.V_STICK]
+    if downhill_force(c) <= 0.0 or y[S.vx] > v_stick:
+        return False
+    moving = y[S.vx] != 0.0
+    for j in range(4):
+        w_r = y[S.w1 + j] * c[b + KV.R]
+        if w_r > v_stick:
+            return False
+        moving = moving or w_r != 0.0
+    if not moving or not holds(y, c):
+        return False
+    y[S.vx] = 0.0
+    for j in range(4):
+        y[S.w1 + j] = 0.0
+    return True
+
+
 @njit(cache=True)
 def vehicle_rates(y, c, out) -> None:
-    """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8)."""
+    """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8);
+    held at rest on a grade ([V-10]), the wheels and the speed stand still."""
     b = VEHICLE0
     v, a_f, r = y[S.vx], y[S.af], c[b + KV.R]
+    if held_at_rest(y, c):
+        for j in range(4):
+            out[S.w1 + j] = 0.0
+        out[S.vx] = 0.0
+        out[S.dist] = 0.0
+        out[S.af] = -a_f / c[b + KV.TAU_P]
+        return
     fz_front, fz_rear = normal_loads(y, c)
     forces = 0.0
     for j in range(4):
@@ -115,6 +194,9 @@ def vehicle_jacobian(y, c, jac) -> None:
     b = VEHICLE0
     m, r = c[b + KV.M], c[b + KV.R]
     v = y[S.vx]
+    if held_at_rest(y, c):  # [V-10]: every rate but the pitch lag's is 0 where it holds
+        _held_jacobian(c, jac)
+        return
     fz_front, fz_rear = normal_loads(y, c)
     dfz = 0.5 * m * c[b + KV.H] / c[b + KV.L]  # d F_z / d a_f of a front wheel (a rear one: -)
     forces = 0.0
@@ -150,6 +232,26 @@ def vehicle_jacobian(y, c, jac) -> None:
     jac[S.dist, S.dist] = 0.0
     jac[S.af, S.vx] = -dv_dv * inv_tau
     jac[S.af, S.af] = (-dv_daf - 1.0) * inv_tau
+
+
+@njit(cache=True)
+def _held_jacobian(c, jac) -> None:
+    """:func:`vehicle_jacobian` while :func:`held_at_rest`: dv/dt = dw/dt = 0, dx/dt = v,
+    da_f/dt = -a_f / tau_p."""
+    for j in range(4):
+        wi = S.w1 + j
+        jac[wi, CHAMBER_OF_WHEEL[j]] = 0.0
+        jac[wi, wi] = 0.0
+        jac[wi, S.vx] = 0.0
+        jac[wi, S.af] = 0.0
+        jac[S.vx, wi] = 0.0
+        jac[S.af, wi] = 0.0
+    jac[S.vx, S.vx] = 0.0
+    jac[S.vx, S.af] = 0.0
+    jac[S.dist, S.vx] = 1.0
+    jac[S.dist, S.dist] = 0.0
+    jac[S.af, S.vx] = 0.0
+    jac[S.af, S.af] = -1.0 / c[VEHICLE0 + KV.TAU_P]
 
 
 @njit(cache=True)

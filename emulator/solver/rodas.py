@@ -24,7 +24,7 @@ from emulator.model.coefficients import KC, KC_STRIDE, KV, VEHICLE0, K
 from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
-from emulator.model.wheels import vehicle_idle
+from emulator.model.wheels import settle, vehicle_idle
 from emulator.solver import lu_unrolled, sparse_lu
 from emulator.solver.frame_state import (
     W_DELTA,
@@ -281,6 +281,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
     rtol, rel_step, h_floor, h_min, h_event = r.rtol, r.fd_step, r.h_floor, r.h_min, r.h_event
     fd_jac = r.fd_jacobian != 0
     max_steps, n_pressures = r.max_steps, r.n_pressures
+    settle(y, c)  # a vehicle creeping down a grade its brakes hold comes to rest ([V-10])
     regions = rod_regions(y, c)
     c[IDLE_SLOT] = vehicle_idle(y, c)  # the vehicle's rows are skipped over a frame it stands idle
     group_ptr, group_cols = part(ji, JI_GROUP_PTR), part(ji, JI_GROUP_COLS)

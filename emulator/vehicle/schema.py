@@ -30,6 +30,7 @@ VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
         "J_rear": Spec("inertia", 0.0, 1000.0, "inertia of one rear wheel end"),
         "eps_omega": Spec("angular_velocity", 0.0, 10.0, "width of the brake's regularised sign"),
         "v_eps": Spec("velocity", 0.0, 10.0, "speed below which the slip is taken relative to v_eps"),
+        "v_stick": Spec("velocity", 0.0, 1.0, "below it, a vehicle its brakes can hold on a grade is held"),
     },
     "tyre": {
         "k_mu": Spec("1", 0.0, 2.0, "factor of the tyre's friction on the Burckhardt surfaces"),
