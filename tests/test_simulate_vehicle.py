@@ -67,6 +67,20 @@ def test_a_pressure_demand_moves_only_its_wheel(tmp_path):
     assert data["pk3_kpa"].max() < 1
 
 
+def test_valves_or_setpoints_alone_need_no_pedal(tmp_path):
+    """An electronic apply with no pedal, as an AEBS asks: the run is the one with the pedal at 0."""
+    alone, released = tmp_path / "alone.csv", tmp_path / "released.csv"
+    demand = ("--duration", "0.5", "--pressure-demand", "all=0.1:300")
+    assert _simulate(*demand, "--csv", str(alone)).returncode == 0
+    assert _simulate("--pedal", "0:0", *demand, "--csv", str(released)).returncode == 0
+    assert alone.read_bytes() == released.read_bytes()
+    assert _read(alone)["pk3_kpa"][-1] > 250  # it did apply
+    r = _simulate("--duration", "0.5", "--v0-kmh", "30")  # no demand of any kind
+    assert r.returncode == 2
+    assert r.stderr == ("error: give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
+                        "which command the modulators with no pedal)\n")  # fmt: skip
+
+
 def test_a_valves_file_dumps_under_a_held_pedal(tmp_path):
     valves = tmp_path / "v.csv"
     valves.write_text("t_s,fl,fr,rl,rr\n0,0,0,0,0\n1,5,0,0,0\n")

@@ -31,11 +31,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         description="Integrate the air-brake model frame by frame (input held over each frame) "
         "and write a CSV with one row per frame boundary and/or a PNG figure.",
     )
-    demand = p.add_mutually_exclusive_group(required=True)
+    demand = p.add_mutually_exclusive_group()
     demand.add_argument(
         "--pedal",
         metavar="T:PCT,...",
-        help="pedal breakpoints 'seconds:percent', linear between; 100 %% = yh_full",
+        help="pedal breakpoints 'seconds:percent', linear between; 100 %% = yh_full (with --valves or "
+        "--pressure-demand it may be left out: no pedal)",
     )
     demand.add_argument("--plunger-mm", metavar="T:MM,...", help="plunger travel yh breakpoints 'seconds:mm'")
     p.add_argument("--duration", type=float, required=True, metavar="S", help="simulated time [s]")
@@ -60,6 +61,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_do_simulate)
 
 
+#: The pedal of a run commanded by its valves or setpoints alone: released throughout.
+NO_PEDAL = "0:0"
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
 
@@ -75,6 +78,11 @@ def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
 def _do_simulate(args: argparse.Namespace) -> int:
     params = params_from_namespace(args)
     yh_full = params.si("input.yh_full")
+    if args.pedal is None and args.plunger_mm is None:
+        if not (args.valves or args.pressure_demand):
+            raise ValueError("give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
+                             "which command the modulators with no pedal)")  # fmt: skip
+        args.pedal = NO_PEDAL
     if args.pedal is not None:
         prof = profile.parse(args.pedal, option="--pedal", low=0.0, high=PEDAL_FULL_PCT, unit="%")
         prof = prof.scaled(profile.plunger_m(1.0, yh_full))
