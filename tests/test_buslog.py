@@ -78,6 +78,7 @@ def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert {line.split()[1] for line in log.read_text().splitlines()} == {"virtual"}  # a bus with no channel
+    assert r.stdout.startswith("emulator on virtual: ")  # the banner names it so too (not "virtual None")
     _check(list(can.CanutilsLogReader(log)))
 
 

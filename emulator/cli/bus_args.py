@@ -114,4 +114,7 @@ def log_channel(ns: argparse.Namespace) -> str:
 
 
 def describe(ns: argparse.Namespace) -> str:
-    return f"{ns.interface} {ns.channel}"
+    """The bus the options describe, as the banners name it: interface and channel (the interface
+    alone for a bus that has no channel)."""
+    resolve(ns)
+    return ns.interface if ns.channel is None else f"{ns.interface} {ns.channel}"
