@@ -60,6 +60,55 @@ def live(params, db, tmp_path_factory):
     return result["stats"], path
 
 
+class _LocalHostBus(can.BusABC):
+    """A virtual bus that marks every frame it receives as SocketCAN does on vcan, where every sender
+    is a process of the same host: ``is_rx`` False (MSG_DONTROUTE, "created on the local host")."""
+
+    def __init__(self, channel: str) -> None:
+        self._inner = can.Bus(interface="virtual", channel=channel)
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        msg = self._inner.recv(timeout)
+        if msg is not None:
+            msg.is_rx = False
+        return msg, False
+
+    def send(self, msg, timeout=None):
+        self._inner.send(msg, timeout)
+
+    def shutdown(self):
+        self._inner.shutdown()
+        super().shutdown()
+
+
+def test_a_run_on_a_bus_that_marks_local_frames_as_sent_logs_them_as_received(params, db, tmp_path):
+    """On vcan every frame comes from a process of the same host, and python-can's SocketCAN bus
+    reports each with is_rx False. The log's direction is the ECU's: what it took is R, so the log
+    still replays (before, every frame it took was logged as sent, and the replay had no inputs)."""
+    path = tmp_path / "vcan.log"
+    channel = f"test-{uuid.uuid4()}"
+    ecu_bus, tester = _LocalHostBus(channel), can.Bus(interface="virtual", channel=channel)
+    log = BusLog(path, channel="vcan0")
+    loop = RealTimeLoop(build(params, db, claimed=False), ecu_bus, 0.8, on_frame=log, spin_ns=0)
+    result: dict = {}
+    thread = threading.Thread(target=lambda: result.setdefault("stats", loop.run()))
+    thread.start()
+    try:
+        drive(tester, DemandSender(db), 0.6, _pedal)
+        thread.join(timeout=30)
+    finally:
+        log.close()
+        ecu_bus.shutdown()
+        tester.shutdown()
+    demand = db.get_message_by_name("BRAKE_DEMAND").frame_id
+    frames = list(can.CanutilsLogReader(str(path)))
+    assert {m.is_rx for m in frames if m.arbitration_id == demand} == {True}
+    assert {m.is_rx for m in frames if m.arbitration_id != demand} == {False}
+    found = log_replay.replay(build(params, db, claimed=False), _session(params, db, path))
+    assert found.differ == 0 and found.ticks > 50
+
+
 def _session(params, db, path) -> log_replay.Session:
     return log_replay.split(can.LogReader(str(path)), log_replay.batch_order(build(params, db)))
 

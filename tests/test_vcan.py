@@ -276,6 +276,28 @@ def test_canplayer_replay_gives_the_same_pressures(run_a, run_b):
     assert np.abs(pa[ra[0] + RESPONSE_FRAMES] - pb[rb[0] + RESPONSE_FRAMES]).max() <= 1.0
 
 
+def test_a_run_on_the_default_bus_logs_vcan0_and_replays_byte_for_byte(session, db, run_b):
+    """Run B was started as the README starts it, with no bus options, and ``--log``: its log names
+    vcan0 (as candump would) and holds every frame the capture saw it send, in order; and ``emulator
+    replay`` of it, on the same machine, gave each frame it sent again, byte for byte."""
+    path = session / "b_run.log"
+    assert {line.split()[1] for line in path.read_text().splitlines()} == {"vcan0"}
+    logged = list(can.CanutilsLogReader(path))
+    sent = [(m.arbitration_id, bytes(m.data)) for m in logged if not m.is_rx]
+    captured = [(m.arbitration_id, bytes(m.data)) for m in run_b.messages
+                if j1939.source_address(m.arbitration_id) == EMULATOR_SA]  # fmt: skip
+    _, kernel_drops = harness.reported_losses(session, "b")
+    rest = iter(sent)  # the capture in the log's order; what it lacks, the kernel dropped
+    assert all(frame in rest for frame in captured)
+    assert len(sent) - len(captured) <= kernel_drops
+    replay = (session / "b_replay.txt").read_text()
+    assert (session / "b_replay_rc.txt").read_text().strip() == "0", replay
+    chambers = db.get_message_by_name("CHAMBER_PRESSURES").frame_id
+    ticks = sum(1 for i, _ in sent if i == chambers) - 1  # the first batch, then one a tick
+    found = re.search(rf": {ticks} ticks replayed, \d+ frames sent: every one as logged$", replay.strip())
+    assert found, replay
+
+
 LINE = re.compile(r"\s([0-9A-F]{3,8})#([0-9A-F]*)\s.*::\s*(\w+)\(")
 
 

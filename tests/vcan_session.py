@@ -18,8 +18,10 @@ one EMULATOR_CONTROL frame injects a sensor fault, and the run ends once the
 emulator reports it. ``candump -L -d`` records it all (``-d`` writes a
 DROPCOUNT line for any frame the capture lost: the session refuses those),
 and ``candump -L | python -m cantools decode`` decodes it live.
-Run B: a fresh emulator; the BRAKE_DEMAND frames of run A replayed with
-``canplayer -I``; the run ends once the timeout's release shows.
+Run B: a fresh emulator, started with no bus options (socketcan on vcan0, as the
+README has it) and ``--log``; the BRAKE_DEMAND frames of run A replayed with
+``canplayer -I``; the run ends once the timeout's release shows, and
+``emulator replay`` reruns its log.
 Run C: the loop closed on vcan0. The emulator with a vehicle coasting, and
 ``emulator abs-reference`` as a process of its own, answering every
 WHEEL_SPEEDS frame with VALVE_COMMANDS; a full pedal by cansend; the run
@@ -60,6 +62,8 @@ DB = dbc.load()
 SETTLE_FRAMES = CONFIG["settle_frames"]
 #: The longest any one step may wait [s]: generous, a software-emulated guest on a busy host is slow.
 STEP_LIMIT_S = CONFIG["step_limit_s"]
+#: The ECU's options of every run (`emulator replay` takes them too).
+ECU_OPTIONS = ["--allow-control", "--timeout-ms", str(CONFIG["timeout_ms"]), "--timeout-policy", "release"]
 #: How often a wait reads the capture again [s].
 POLL_S = 0.2
 #: candump drops frames when it falls behind (the socket buffer fills): give it room.
@@ -299,11 +303,13 @@ class Session:
         self.procs.append(proc)
         return proc
 
-    def start_emulator(self, run: str, capture: Capture, *extra: str) -> subprocess.Popen:
+    def start_emulator(self, run: str, capture: Capture, *extra: str,
+                       default_bus: bool = False) -> subprocess.Popen:  # fmt: skip
+        """``emulator run`` on vcan0: named by its options, or (``default_bus``) by none, as the README
+        starts it."""
         log = self.file(OUT / f"{run}_emulator.txt")
-        cmd = [PYTHON, "-m", "emulator", "run", "--interface", "socketcan", "--channel", "vcan0",
-               "--allow-control", "--timeout-ms", str(CONFIG["timeout_ms"]),
-               "--timeout-policy", "release", *extra]  # fmt: skip
+        bus = [] if default_bus else ["--interface", "socketcan", "--channel", "vcan0"]
+        cmd = [PYTHON, "-m", "emulator", "run", *bus, *ECU_OPTIONS, *extra]
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
         self.procs.append(proc)
         wait(f"run {run}: the emulator's first frame", capture, emulator_sending, proc)
@@ -388,7 +394,8 @@ class Session:
         capture = Capture(self.work / "b_all.log")
         dump = self.candump("b_all.log")
         time.sleep(0.5)
-        emu = self.start_emulator("b", capture)
+        run_log = self.work / "b_run.log"
+        emu = self.start_emulator("b", capture, "--log", str(run_log), default_bus=True)
         note("replaying")
         subprocess.run(["canplayer", "-I", str(self.work / "a_demand.log")], check=True)
         note("replayed")
@@ -398,6 +405,12 @@ class Session:
         self.finish(dump, capture, None, "run B")
         record_losses("b", drops)
         note(f"run B: {len(capture.frames)} frames captured")
+        # the run's own log through the tick again, on this machine (pytest judges the result)
+        with open(OUT / "b_replay.txt", "w") as out:
+            replay = [PYTHON, "-m", "emulator", "replay", str(run_log), *ECU_OPTIONS, "--show", "3"]
+            rc = subprocess.run(replay, stdout=out, stderr=subprocess.STDOUT, timeout=STEP_LIMIT_S).returncode
+        (OUT / "b_replay_rc.txt").write_text(f"{rc}\n")
+        note(f"run B: its log replayed, exit {rc}")
 
     def run_c(self) -> None:
         drops = softnet_drops()

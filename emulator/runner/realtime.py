@@ -223,6 +223,7 @@ class RealTimeLoop:
             if msg is None or (msg.arbitration_id, bytes(msg.data)) in self._sent:
                 continue
             stats.received += 1
+            msg.is_rx = True  # received, whoever made it (see _drain)
             if self.on_frame is not None:
                 self.on_frame(msg)
             if stage.handles(msg):
@@ -289,6 +290,9 @@ class RealTimeLoop:
             if (msg.arbitration_id, bytes(msg.data)) in self._sent:
                 self.stats.echoes += 1  # our own frame, delivered back by the bus
                 continue
+            # Received by the ECU: SocketCAN marks a frame another process of this host sent (all of them,
+            # on vcan) as not received (MSG_DONTROUTE), and the log's direction is the ECU's.
+            msg.is_rx = True
             rx.append(msg)
             if self.on_frame is not None:
                 self.on_frame(msg)
