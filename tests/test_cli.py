@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import subprocess
 import sys
 
@@ -156,3 +157,27 @@ def test_a_first_run_says_it_is_compiling_and_a_warm_one_does_not(tmp_path, monk
     assert main(args) == 0  # (this process has the model compiled already)
     err = capsys.readouterr().err
     assert err.startswith("compiling the model for this machine") and str(tmp_path / "empty") in err
+
+
+#: A run whose frames take seconds of wall time (600 000 frames): far past the progress bar's delay.
+LONG_RUN = ["simulate", "--pedal", "0:50", "--duration", "120", "--frame-ms", "0.2"]
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_is_for_a_terminal_only():
+    from emulator.output import progress
+
+    with progress.bar(range(3), file=io.StringIO()) as off, progress.bar(range(3), file=_Terminal()) as on:
+        assert off.disable and not on.disable
+
+
+def test_a_long_run_into_a_pipe_writes_no_progress_updates():
+    """A CI log or a pipe gets none of the bar's carriage-return updates (before: 2.7 kB of them for
+    this run)."""
+    piped = subprocess.run([sys.executable, "-m", "emulator", *LONG_RUN], capture_output=True, text=True,
+                           timeout=600)  # fmt: skip
+    assert piped.returncode == 0 and piped.stderr == ""

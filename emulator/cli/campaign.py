@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
+from emulator.output import progress
 from emulator.scenario import report
 from emulator.scenario.campaign import load_campaign, run_dask, run_local
 from emulator.scenario.document import ScenarioError
@@ -45,7 +43,7 @@ def _do_campaign(args: argparse.Namespace) -> int:
     where = f"Dask at {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
     print(f"campaign {campaign.name}: {len(campaign.cases)} case(s) on {where}", flush=True)
     t0 = time.perf_counter()
-    with tqdm(total=len(campaign.cases), unit="case", file=sys.stderr) as bar:
+    with progress.bar(total=len(campaign.cases), unit="case", delay=0.0, leave=True) as bar:
         keep = args.out is not None
         if args.dask:
             results = run_dask(campaign.cases, args.dask, bar.update, keep_recording=keep)

@@ -11,10 +11,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import can
-from tqdm import tqdm
 
 from emulator.bus.tester import message_of
 from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
+from emulator.output import progress
 from emulator.pipeline.tick import Ecu
 from emulator.runner import log_replay
 
@@ -76,7 +76,7 @@ def _do_replay(args: argparse.Namespace) -> int:
     ecu = ecu_from_namespace(args)
     ticks = log_replay.read_ticks(messages, log_replay.batch_order(ecu))
     try:
-        with tqdm(ticks, unit="tick", delay=1.0, desc=args.log.name, leave=False) as counted:
+        with progress.bar(ticks, unit="tick", desc=args.log.name) as counted:
             found = log_replay.replay(ecu, counted, keep=args.show)
     except UnreadableLog:
         raise

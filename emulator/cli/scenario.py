@@ -9,10 +9,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from tqdm import tqdm
-
 from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, log_channel, open_bus
+from emulator.output import progress
 from emulator.scenario import report
 from emulator.scenario.document import ScenarioError
 from emulator.scenario.live import START_TIMEOUT_S
@@ -153,7 +152,7 @@ def _do_scenario(args: argparse.Namespace) -> int:
                 bus.shutdown()
         else:
             n_frames = round(scn.duration_s / FRAME_S)
-            with tqdm(total=n_frames, unit="frame", delay=1.0, desc=scn.name, leave=False) as bar:
+            with progress.bar(total=n_frames, unit="frame", desc=scn.name) as bar:
                 result = run_offline(scn, db, progress=bar.update)
         channel = log_channel(args) if args.live else report.LOG_CHANNEL  # the log names the bus it ran on
         report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log,

@@ -7,7 +7,6 @@ import contextlib
 import math
 
 import numpy as np
-from tqdm import tqdm
 
 from emulator.cli import vehicle_args
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
@@ -16,7 +15,7 @@ from emulator.inputs import profile, valve_timeline
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
 from emulator.model.states import CHAMBERS, S
-from emulator.output import csv_trace
+from emulator.output import csv_trace, progress
 from emulator.output.plot_format import plot_format
 from emulator.runner.offline import Trace, default_frame_s, stream
 from emulator.testers.abs import ReferenceAbs
@@ -124,7 +123,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             if args.csv
             else None
         )
-        bar = stack.enter_context(tqdm(total=n_frames, unit="frame", delay=1.0, desc="simulate", leave=False))
+        bar = stack.enter_context(progress.bar(total=n_frames, unit="frame", desc="simulate"))
         for chunk in chunks:
             if out is not None:
                 out.write(chunk)
