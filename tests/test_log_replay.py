@@ -222,7 +222,7 @@ def test_a_log_without_the_ecus_frames_is_refused(params, db, tmp_path):
     path = tmp_path / "tester.log"
     with can.CanutilsLogWriter(path, channel="vcan0") as w:
         w.on_message_received(can.Message(arbitration_id=0x0CFF100B, data=bytes(8), is_rx=True))
-    with pytest.raises(ValueError, match="not a log of `emulator run`"):
+    with pytest.raises(ValueError, match="not a log of `emulator run --log`"):
         _session(params, db, path)
 
 
