@@ -237,20 +237,9 @@ def vehicle_jacobian(y, c, jac) -> None:
 @njit(cache=True)
 def _held_jacobian(c, jac) -> None:
     """:func:`vehicle_jacobian` while :func:`held_at_rest`: dv/dt = dw/dt = 0, dx/dt = v,
-    da_f/dt = -a_f / tau_p."""
-    for j in range(4):
-        wi = S.w1 + j
-        jac[wi, CHAMBER_OF_WHEEL[j]] = 0.0
-        jac[wi, wi] = 0.0
-        jac[wi, S.vx] = 0.0
-        jac[wi, S.af] = 0.0
-        jac[S.vx, wi] = 0.0
-        jac[S.af, wi] = 0.0
-    jac[S.vx, S.vx] = 0.0
-    jac[S.vx, S.af] = 0.0
+    da_f/dt = -a_f / tau_p; the idle vehicle's zeros but for those two."""
+    zero_vehicle_rows(None, jac)
     jac[S.dist, S.vx] = 1.0
-    jac[S.dist, S.dist] = 0.0
-    jac[S.af, S.vx] = 0.0
     jac[S.af, S.af] = -1.0 / c[VEHICLE0 + KV.TAU_P]
 
 
