@@ -86,7 +86,8 @@ def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
     ([], "vcan0"),  # the emulator's default bus
     (["--interface", "virtual"], "virtual"),
     (["--interface", "udp_multicast", "--channel", "239.74.163.2"], "239.74.163.2"),
-], ids=["default", "virtual", "udp_multicast"])  # fmt: skip
+    (["--interface", "udp_multicast"], can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv6),
+], ids=["default", "virtual", "udp_multicast", "udp_multicast's own group"])  # fmt: skip
 def test_the_log_names_the_bus_the_options_open(options, name, monkeypatch):
     for variable in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_CONFIG"):  # python-can's, which would win
         monkeypatch.delenv(variable, raising=False)

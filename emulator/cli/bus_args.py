@@ -10,10 +10,17 @@ from collections.abc import Callable
 
 import can
 import can.cli
+from can.interfaces.udp_multicast import UdpMulticastBus
 
 DEFAULT_INTERFACE = "socketcan"
 DEFAULT_CHANNEL = "vcan0"
 UDP_GROUP = "239.74.163.2"
+#: The channel a bus opens when none is given: ours for SocketCAN, python-can's own group for
+#: udp_multicast (named, so that banners and logs say where the frames went).
+DEFAULT_CHANNELS = {
+    DEFAULT_INTERFACE: DEFAULT_CHANNEL,
+    "udp_multicast": UdpMulticastBus.DEFAULT_GROUP_IPv6,
+}
 
 
 class BusError(RuntimeError):
@@ -36,11 +43,7 @@ def resolve(ns: argparse.Namespace) -> None:
     except can.CanInterfaceNotImplementedError:
         config = {}
     ns.interface = config.get("interface") or given.get("interface") or DEFAULT_INTERFACE
-    ns.channel = (
-        config.get("channel")
-        or given.get("channel")
-        or (DEFAULT_CHANNEL if ns.interface == DEFAULT_INTERFACE else None)
-    )
+    ns.channel = config.get("channel") or given.get("channel") or DEFAULT_CHANNELS.get(ns.interface)
 
 
 class _HalfOpen(logging.Filter):

@@ -109,8 +109,10 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
         current.sent.append(msg)
         last = place
     if current is None:
-        raise ValueError("the log has no message of the DBC marked as sent by the ECU (T): not a log of "
-                         "`emulator run --log` (a candump capture or a scenario's log has no directions)")
+        raise ValueError(
+            "the log has no message of the DBC marked as sent by the ECU (T): not a log of "
+            "`emulator run --log` (a candump capture or a scenario's log has no directions)"
+        )
     yield current  # (what was drained after it went to a tick whose frames were never sent)
 
 
