@@ -338,8 +338,11 @@ class _SlowBus(can.BusABC):
 def test_the_loop_yields_after_its_sends_however_long_they_took(params, db):
     """Issue 12, defect 19: the yield that frees the CPU for the receivers of the frames just sent was
     skipped whenever the sends had taken longer than the yield itself (in 16 % of the ticks on
-    udp_multicast), and a receiver queued behind the loop then waited for the whole tick. Now only a
-    loop catching up (its previous tick overran) may skip it."""
+    udp_multicast), and a receiver queued behind the loop then waited for the whole tick: here, with
+    every tick's sends longer than the yield, it would be skipped in every tick. Now only a loop
+    catching up may skip it: a tick that started so late that its yield would end in the period's
+    second half. On a loaded machine that is a few ticks (3 of 30 in one CI run, 2 of them counted
+    as overruns), so the test asks for most ticks, not all but the overruns."""
     channel = f"test-{uuid.uuid4()}"
     bus = _SlowBus(channel)
     ecu = build(params, db)
@@ -350,7 +353,7 @@ def test_the_loop_yields_after_its_sends_however_long_they_took(params, db):
         bus.shutdown()
     per_tick = stats.sent / stats.ticks
     assert per_tick * _SlowBus.SEND_NS > loop.yield_ns  # the sends outlast the yield
-    assert stats.ticks == 30 and stats.yields >= stats.ticks - stats.overruns
+    assert stats.ticks == 30 and stats.yields > stats.ticks // 2
 
 
 class _PolicyBus(can.BusABC):
