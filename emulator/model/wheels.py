@@ -127,28 +127,23 @@ def held_at_rest(y, c) -> bool:
 
 
 @njit(cache=True)
-def settle(y, c) -> bool:
+def settle(y, c) -> None:
     """At a frame's start: a vehicle slower than v_stick on a downhill, with every wheel slower, that
-    its brakes can hold comes to rest, v and every w set to 0 in place, [V-10]; True if it did.
+    its brakes can hold comes to rest, v and every w set to 0 in place, [V-10].
 
     The regularised brake sign (V3) and slip (V4) alone would leave it creeping down at the speed
     where their viscous forces balance the grade (millimetres a second), never at rest."""
     b = VEHICLE0
     v_stick = c[b + KV.V_STICK]
     if downhill_force(c) <= 0.0 or y[S.vx] > v_stick:
-        return False
-    moving = y[S.vx] != 0.0
+        return
     for j in range(4):
-        w_r = y[S.w1 + j] * c[b + KV.R]
-        if w_r > v_stick:
-            return False
-        moving = moving or w_r != 0.0
-    if not moving or not holds(y, c):
-        return False
-    y[S.vx] = 0.0
-    for j in range(4):
-        y[S.w1 + j] = 0.0
-    return True
+        if y[S.w1 + j] * c[b + KV.R] > v_stick:
+            return
+    if holds(y, c):  # (at rest already, it stays so: the same zeros)
+        y[S.vx] = 0.0
+        for j in range(4):
+            y[S.w1 + j] = 0.0
 
 
 @njit(cache=True)
