@@ -60,13 +60,13 @@ def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
     return {"VehicleSpeed": v * KMH_PER_MPS, "Distance": float(y[S.dist]), "Stopped": stopped}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def positive_part(v: float) -> float:
     """max(0, v), as Python's max(0.0, v) takes it (0 for -0.0 and NaN)."""
     return v if v > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
     """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth).
     Compiled: the sensor stage and the offline closed loop (emulator.runner.abs_loop) share it."""

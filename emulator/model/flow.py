@@ -7,7 +7,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def g(p: float, pj: float, shape: float) -> float:
     """Modified Myatlyuk-Avtushko flow function, eq. (45) [Pa].
 
@@ -23,7 +23,7 @@ def g(p: float, pj: float, shape: float) -> float:
     return pj * (p - pj) / (shape * pj - p)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dg(p: float, pj: float, shape: float) -> tuple[float, float]:
     """Partial derivatives (dg/dp, dg/dpj) of eq. (45) [-].
 

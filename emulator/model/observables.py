@@ -31,7 +31,7 @@ def valve_displacements_mm(y: np.ndarray, yh_m: float, c: np.ndarray) -> dict[st
     return {"y1_mm": y1 * 1e3, "y2_mm": y2 * 1e3, "yr_mm": yr * 1e3}
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def valve_displacements_rows(y: np.ndarray, yh_m: np.ndarray, c: np.ndarray) -> np.ndarray:
     """y1, y2, yr [m] of every row of states ``y`` (rows, 36) with inputs ``yh_m`` [m] (rows,)."""
     out = np.empty((y.shape[0], 3))

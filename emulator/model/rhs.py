@@ -36,7 +36,7 @@ CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
 INLET_SUPPLY = np.array([S.pz2, S.pz2, S.pz3, S.pz3], dtype=np.int64)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def modulator_flows(y, c, j: int, q_pipe: float) -> tuple[float, float, float]:
     """Flows of wheel ``j``'s modulator [Pa m^3/s], eq. (M4): through B (``q_pipe``, the last
     pipe's flow, scaled by B's opening), in through I from the reservoir, out through E."""
@@ -52,7 +52,7 @@ def modulator_flows(y, c, j: int, q_pipe: float) -> tuple[float, float, float]:
     return q_b, q_i, q_e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, float]:
     """Flows through the variable channels [Pa m^3/s]: (q_d1, q_o1, q_d2, q_o2, q_di, q_oi).
 
@@ -76,7 +76,7 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
     return q_d1, q_o1, q_d2, q_o2, q_di, q_oi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, psi: float, volume: float,
               sh: float) -> float:  # fmt: skip
     """A long pipe's three chambers ``l1``, ``l2``, ``l3`` fed by ``q_in`` [Pa m^3/s]: their dp/dt into
@@ -90,7 +90,7 @@ def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, p
     return q_out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(y, yh: float, c, out) -> None:
     """Write dy/dt into ``out``: eqs. (1)-(28) for the pressures, (29)-(30) for the rods, (M2) for
     the valve openings, (V1)-(V8) for the wheels and the vehicle."""

@@ -13,7 +13,7 @@ from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def displacements(
     yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
 ) -> tuple[float, float]:
@@ -71,7 +71,7 @@ def displacements(
     return y1, y2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
     """y1, y2 [m] when a piston is stuck (a fault, not in the paper).
 
@@ -90,7 +90,7 @@ def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
     return y1, clip(max(y2, y1 - a3), 0.0, c[K.Q2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def displacement_gradients(
     yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
 ):
@@ -157,7 +157,7 @@ def displacement_gradients(
     return y1, y2, g1, g2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_gradients(y1: float, y2: float, g1, g2, c):
     """y1, y2 [m] and their gradients when a piston is stuck (a fault, not in the paper).
 

@@ -126,7 +126,7 @@ class Structure:
         self.row_idx = np.concatenate(cols_rows).astype(np.int64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def fd_jacobian(
     y,
     yh,

@@ -86,7 +86,7 @@ def _functions(sym: Symbolic, suffix: str, what: str) -> list[str]:
     out += [
         "",
         "",
-        "@njit(cache=True)",
+        '@njit(cache=True, error_model="numpy")',
         f"def solve{suffix}(e, b) -> None:",
         f'    """b <- E^-1 b in place (b in state order) with the factors of load_factor{suffix}."""',
     ]

@@ -1009,7 +1009,7 @@ def load_factor(jac, fac, e) -> bool:
     return not bad
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve(e, b) -> None:
     """b <- E^-1 b in place (b in state order) with the factors of load_factor."""
     x0 = b[41]
@@ -1794,7 +1794,7 @@ def load_factor_brake(jac, fac, e) -> bool:
     return not bad
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve_brake(e, b) -> None:
     """b <- E^-1 b in place (b in state order) with the factors of load_factor_brake."""
     x0 = b[35]

@@ -31,7 +31,7 @@ def pack(lists: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def part(packed, k):
     """List ``k`` of ``packed`` (a view)."""
     return packed[packed[1 + k] : packed[2 + k]]

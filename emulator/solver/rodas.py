@@ -92,7 +92,7 @@ TOO_MANY_STEPS = 2
 REGION_BAND_M = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rod_regions(y, c) -> int:
     """The region of each rod (below 0, free, on the cover beyond s) as one number, eq. (30).
 
@@ -120,7 +120,7 @@ LI_UNROLLED = 13
 SINGULAR, SPARSE, DENSE, UNROLLED, BRAKE = 0, 1, 2, 3, 4
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     """Factor E = fac I - J, rows and columns in the order part(li, LI_PERM).
 
@@ -147,7 +147,7 @@ def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     return DENSE if lu_factor(e_lu, piv) else SINGULAR
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _solve(e_lu, piv, li, mode, b, tmp) -> None:
     """b <- E^-1 b with the factors of :func:`_factor`."""
     if mode == UNROLLED:
@@ -169,7 +169,7 @@ def _solve(e_lu, piv, li, mode, b, tmp) -> None:
         b[perm[ip]] = tmp[ip]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
     """k = E^-1 (dy + acc / h) over the first ``m`` states; ``acc`` is sum_j c_ij k_j."""
     for i in range(m):
@@ -177,7 +177,7 @@ def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
     _solve(e_lu, piv, li, mode, kout, tmp)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
     """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm.
 
@@ -253,7 +253,7 @@ def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
     return err
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(state, yh, duration, c, ji, li) -> int:
     """Advance the record's ``y`` in place by ``duration`` [s] with the input ``yh`` held.
 
@@ -363,7 +363,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at, stop_index,
                    stop_at) -> tuple[int, int]:  # fmt: skip
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.

@@ -86,7 +86,7 @@ def symbolic(pattern: np.ndarray) -> Symbolic:
     return Symbolic(perm, a, *entries, *below, *right, *lower, *upper, *dense, multiply_adds=work)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def load(jac, fac, perm, entries_ptr, entries, e) -> None:
     """e <- fac I - J on the entries listed per row (the factors' pattern, or every column),
     rows and columns in the order ``perm``."""
@@ -99,7 +99,7 @@ def load(jac, fac, perm, entries_ptr, entries, e) -> None:
         e[ip, ip] += fac
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
     """Pivot-free LU of ``e`` in place on the symbolic pattern; False if a pivot was cancelled.
 
@@ -124,7 +124,7 @@ def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve(e, lower_ptr, lower, upper_ptr, upper, b) -> None:
     """Solve with the factors of :func:`factor` (reciprocal pivots), in place, ``b`` in the factor order."""
     n = e.shape[0]
