@@ -132,18 +132,20 @@ def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     exact zero and the brake's part solves the brake block alone (unrolled
     code only). Returns BRAKE, UNROLLED, SPARSE, DENSE or SINGULAR.
     """
-    perm = part(li, LI_PERM)
-    if part(li, LI_UNROLLED)[0] == 1:
+    # Read without cutting views (each view is a reference count taken and dropped): the flag's
+    # list has one entry, and the permutation serves only the index loops' branches.
+    if li[li[1 + LI_UNROLLED]] == 1:
         if idle and lu_unrolled.load_factor_brake(jac, fac, e_lu):
             return BRAKE
         if not idle and lu_unrolled.load_factor(jac, fac, e_lu):
             return UNROLLED
     else:
+        perm = part(li, LI_PERM)
         sparse_lu.load(jac, fac, perm, part(li, LI_ENTRIES_PTR), part(li, LI_ENTRIES), e_lu)
         below_ptr, below = part(li, LI_BELOW_PTR), part(li, LI_BELOW)
         if sparse_lu.factor(e_lu, below_ptr, below, part(li, LI_RIGHT_PTR), part(li, LI_RIGHT), diag0):
             return SPARSE
-    sparse_lu.load(jac, fac, perm, part(li, LI_DENSE_PTR), part(li, LI_DENSE), e_lu)
+    sparse_lu.load(jac, fac, part(li, LI_PERM), part(li, LI_DENSE_PTR), part(li, LI_DENSE), e_lu)
     return DENSE if lu_factor(e_lu, piv) else SINGULAR
 
 
@@ -177,23 +179,16 @@ def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
     _solve(e_lu, piv, li, mode, kout, tmp)
 
 
-@njit(cache=True, error_model="numpy")
-def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, wv, atol, rtol) -> float:
-    """One RODAS4 step of size ``h`` from ``y``; the result in wv[W_YNEW]. Returns the error norm.
+@njit(cache=True, error_model="numpy", inline="always")
+def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, atol, rtol, wv) -> float:
+    """One RODAS4 step of size ``h`` from ``y``; the result in ``ynew``. Returns the error norm.
 
-    ``r``: the frame record (its dense-LU count)."""
+    ``r``: the frame record (its dense-LU count). ``wv``: the rows of the record's work matrix
+    (:mod:`.frame_state`) as views, cut once a frame by :func:`advance`: a view cut here would take
+    and drop a reference count at every step (an atomic operation each)."""
+    f0, k1, k2, k3, k4, k5, k6, yt, dy, acc, ynew, tmp, delta = wv
     n = y.shape[0]
-    f0, k1, k2, k3, k4, k5, k6 = (
-        wv[W_F0],
-        wv[W_K1],
-        wv[W_K2],
-        wv[W_K3],
-        wv[W_K4],
-        wv[W_K5],
-        wv[W_K6],
-    )
-    yt, dy, acc, ynew, tmp = wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM]
-    mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, wv[W_DELTA], c[IDLE_SLOT] != 0.0)
+    mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, delta, c[IDLE_SLOT] != 0.0)
     if mode == SINGULAR:
         return math.inf
     if mode == DENSE:
@@ -277,7 +272,9 @@ def advance(state, yh, duration, c, ji, li) -> int:
     # are then compiled for one array type, not for the record's nested array as well (twice the
     # compile time of rhs, the largest).
     y, atol, typical, jac, e_lu, piv, wv = r.y[:], r.atol, r.typical, r.jac, r.e_lu, r.piv, r.wv
-    f0, ynew = wv[W_F0], wv[W_YNEW]
+    rows = (wv[W_F0], wv[W_K1], wv[W_K2], wv[W_K3], wv[W_K4], wv[W_K5], wv[W_K6],
+            wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM], wv[W_DELTA])  # fmt: skip
+    f0, ynew = rows[0], rows[10]
     rtol, rel_step, h_floor, h_min, h_event = r.rtol, r.fd_step, r.h_floor, r.h_min, r.h_event
     fd_jac = r.fd_jacobian != 0
     max_steps, n_pressures = r.max_steps, r.n_pressures
@@ -320,7 +317,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
                 jacobian(y, yh, c, typical, rel_step, jac)
             r.jac_evals += 1
             need_jac = False
-        err = _attempt(r, y, yh, c, h_step, jac, e_lu, piv, li, wv, atol, rtol)
+        err = _attempt(r, y, yh, c, h_step, jac, e_lu, piv, li, atol, rtol, rows)
         r.rhs_evals += 5
         for i in range(n_pressures):
             if ynew[i] <= 0.0:
