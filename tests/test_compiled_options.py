@@ -2,7 +2,7 @@
 
 numba's default ("python") error model checks every floating-point division for a zero divisor
 and raises ZeroDivisionError from compiled code. In the model's right-hand side, its Jacobian and
-the solver, those checks cost about a seventh of a wet ABS stop (docs/benchmarks.md, session 16),
+the solver, those checks cost about a tenth of a wet ABS stop's time (docs/benchmarks.md, session 16),
 and they never fire: the parameters are validated positive, and a non-finite step is refused by
 the step control (rodas.advance) like any other failed step. One function compiled with the default
 would bring the cost back unnoticed, so every one is checked here.
