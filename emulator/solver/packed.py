@@ -35,3 +35,10 @@ def pack(lists: Sequence[np.ndarray]) -> np.ndarray:
 def part(packed, k):
     """List ``k`` of ``packed`` (a view)."""
     return packed[packed[1 + k] : packed[2 + k]]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def first(packed, k):
+    """The first entry of list ``k`` of ``packed``, read without cutting a view (a view takes and
+    drops a reference count: in a per-step path, an atomic operation each time)."""
+    return packed[packed[1 + k]]

@@ -44,7 +44,7 @@ from emulator.solver.frame_state import (
 )  # fmt: skip
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
-from emulator.solver.packed import part
+from emulator.solver.packed import first, part
 
 GAMMA = 0.25
 A21 = 1.544
@@ -132,9 +132,7 @@ def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     exact zero and the brake's part solves the brake block alone (unrolled
     code only). Returns BRAKE, UNROLLED, SPARSE, DENSE or SINGULAR.
     """
-    # Read without cutting views (each view is a reference count taken and dropped): the flag's
-    # list has one entry, and the permutation serves only the index loops' branches.
-    if li[li[1 + LI_UNROLLED]] == 1:
+    if first(li, LI_UNROLLED) == 1:  # (the permutation is cut below only where it serves)
         if idle and lu_unrolled.load_factor_brake(jac, fac, e_lu):
             return BRAKE
         if not idle and lu_unrolled.load_factor(jac, fac, e_lu):
@@ -180,13 +178,20 @@ def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, atol, rtol, wv) -> float:
-    """One RODAS4 step of size ``h`` from ``y``; the result in ``ynew``. Returns the error norm.
+def step_rows(wv):
+    """The rows of the work matrix ``wv`` (:mod:`.frame_state`) a step uses, as views in the order
+    :func:`_attempt` takes them. :func:`advance` cuts them once a frame: a view cut at every step
+    would take and drop a reference count each time (an atomic operation)."""
+    return (wv[W_F0], wv[W_K1], wv[W_K2], wv[W_K3], wv[W_K4], wv[W_K5], wv[W_K6],
+            wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM], wv[W_DELTA])  # fmt: skip
 
-    ``r``: the frame record (its dense-LU count). ``wv``: the rows of the record's work matrix
-    (:mod:`.frame_state`) as views, cut once a frame by :func:`advance`: a view cut here would take
-    and drop a reference count at every step (an atomic operation each)."""
-    f0, k1, k2, k3, k4, k5, k6, yt, dy, acc, ynew, tmp, delta = wv
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, atol, rtol, rows) -> float:
+    """One RODAS4 step of size ``h`` from ``y``; the result in the W_YNEW row. Returns the error norm.
+
+    ``r``: the frame record (its dense-LU count); ``rows``: :func:`step_rows` of its work matrix."""
+    f0, k1, k2, k3, k4, k5, k6, yt, dy, acc, ynew, tmp, delta = rows
     n = y.shape[0]
     mode = _factor(jac, 1.0 / (h * GAMMA), li, e_lu, piv, delta, c[IDLE_SLOT] != 0.0)
     if mode == SINGULAR:
@@ -272,9 +277,8 @@ def advance(state, yh, duration, c, ji, li) -> int:
     # are then compiled for one array type, not for the record's nested array as well (twice the
     # compile time of rhs, the largest).
     y, atol, typical, jac, e_lu, piv, wv = r.y[:], r.atol, r.typical, r.jac, r.e_lu, r.piv, r.wv
-    rows = (wv[W_F0], wv[W_K1], wv[W_K2], wv[W_K3], wv[W_K4], wv[W_K5], wv[W_K6],
-            wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM], wv[W_DELTA])  # fmt: skip
-    f0, ynew = rows[0], rows[10]
+    rows = step_rows(wv)
+    f0, ynew = wv[W_F0], wv[W_YNEW]
     rtol, rel_step, h_floor, h_min, h_event = r.rtol, r.fd_step, r.h_floor, r.h_min, r.h_event
     fd_jac = r.fd_jacobian != 0
     max_steps, n_pressures = r.max_steps, r.n_pressures
