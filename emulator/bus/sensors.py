@@ -9,12 +9,12 @@ the DBC says. Sensor faults (the fault issue) act on these readings.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import N_STATES, S
 from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import vehicle_rates
+from emulator.solver.compiled import kernel
 
 #: Pressure sensors: name -> state.
 PRESSURE_SENSORS: dict[str, S] = {
@@ -60,13 +60,13 @@ def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
     return {"VehicleSpeed": v * KMH_PER_MPS, "Distance": float(y[S.dist]), "Stopped": stopped}
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def positive_part(v: float) -> float:
     """max(0, v), as Python's max(0.0, v) takes it (0 for -0.0 and NaN)."""
     return v if v > 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
     """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth).
     Compiled: the sensor stage and the offline closed loop (emulator.runner.abs_loop) share it."""

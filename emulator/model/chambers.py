@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
-from numba import njit
-
 from emulator.model.coefficients import KC, KC_STRIDE, K
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def volume(x: float, c, j: int) -> float:
     """Chamber volume V0 + F_e x [m^3] of chamber j (0..3) at rod stroke ``x`` [m]."""
     b = K.CHAMBER0 + j * KC_STRIDE
     return c[b + KC.V0] + c[b + KC.FE] * x
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def pressure_rate(inflow: float, pk: float, x: float, v: float, c, j: int) -> float:
     """dpk/dt [Pa/s] of chamber j, eqs. (18), (19), (27), (28).
 
@@ -26,7 +25,7 @@ def pressure_rate(inflow: float, pk: float, x: float, v: float, c, j: int) -> fl
     return (inflow - pk * fe * v) / (c[b + KC.V0] + fe * x)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rod_acceleration(pk: float, x: float, v: float, pa: float, c, j: int) -> float:
     """dv/dt [m/s^2] of rod j, eq. (30).
 

@@ -27,7 +27,6 @@ central differences of the right-hand side, healthy and with each fault slot.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.model import brake_valve, relay_valve
 from emulator.model.coefficients import (
@@ -44,6 +43,7 @@ from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_j
 from emulator.model.rhs import CHAMBER_INDEX, INLET_SUPPLY
 from emulator.model.states import N_PRESSURES, S
 from emulator.model.wheels import vehicle_jacobian, zero_vehicle_rows
+from emulator.solver.compiled import kernel
 
 #: The brake-valve pressures of the gradients' 5-tuples, in their order (a global array: a constant to numba).
 VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)
@@ -51,14 +51,14 @@ VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)
 CHAMBER_SUPPLY = np.array([S.pw, S.pw, S.p2, S.p2], dtype=np.int64)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _throttle(y, a: int, b: int, psi: float, shape: float) -> tuple[float, float]:
     """Partials of q = psi g(y[a], y[b]) with respect to y[a] and y[b] [m^3/s]."""
     da, db = dg(y[a], y[b], shape)
     return psi * da, psi * db
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _pipe(y, c, jac, up: int, l1: int, l2: int, l3: int, down: int, psi: float, volume: float):
     """Rows of a long pipe's three inner chambers, eqs. (3)-(8), (14)-(16), (20)-(22).
 
@@ -83,12 +83,12 @@ def _pipe(y, c, jac, up: int, l1: int, l2: int, l3: int, down: int, psi: float, 
     return i_up, i_1, o_3, o_dn
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _at(k: int, a: int, b: int, va: float, vb: float) -> float:
     return (va if k == a else 0.0) + (vb if k == b else 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _channel(psi: float, f: float, df, ga: float, gb: float, flow: float, a: int, b: int):
     """Gradient over VALVE_PRESSURES of q = psi f g(p_a, p_b) for a brake-valve channel [m^3/s].
 
@@ -105,7 +105,7 @@ def _channel(psi: float, f: float, df, ga: float, gb: float, flow: float, a: int
     )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def difference_step(y, i: int, typical, rel_step: float) -> float:
     """The finite-difference step of state i: rel_step max(|y_i|, typical_i), rounded so that
     y_i + step is exact [the unit of state i]. The secants here and the colored finite
@@ -113,7 +113,7 @@ def difference_step(y, i: int, typical, rel_step: float) -> float:
     return (y[i] + rel_step * max(abs(y[i]), typical[i])) - y[i]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     """Write d(rhs)/dy at ``y`` with plunger travel ``yh`` into ``jac`` (pattern entries only).
 

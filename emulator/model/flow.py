@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def g(p: float, pj: float, shape: float) -> float:
     """Modified Myatlyuk-Avtushko flow function, eq. (45) [Pa].
 
@@ -23,7 +23,7 @@ def g(p: float, pj: float, shape: float) -> float:
     return pj * (p - pj) / (shape * pj - p)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def dg(p: float, pj: float, shape: float) -> tuple[float, float]:
     """Partial derivatives (dg/dp, dg/dpj) of eq. (45) [-].
 

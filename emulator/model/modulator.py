@@ -10,10 +10,10 @@ Wheels j = 0..3 are fl, fr, rl, rr; valves v = 0 B, 1 I, 2 E.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.model.coefficients import KV, VALVE_FREE, VEHICLE0, K
 from emulator.model.states import CHAMBERS, S
+from emulator.solver.compiled import kernel
 
 #: State index of each wheel's chamber (a global array: a constant to numba).
 CHAMBER_OF_WHEEL = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
@@ -23,12 +23,12 @@ BIT_B, BIT_I, BIT_E = 1, 2, 4
 VALVE_B, VALVE_I, VALVE_E = 0, 1, 2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _clip01(x: float) -> float:
     return min(1.0, max(0.0, x))
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def target(c, j: int, valve: int, p_gauge: float) -> tuple[float, float]:
     """The opening valve ``valve`` of wheel ``j`` moves to, and its derivative with respect to the
     chamber's gauge pressure ``p_gauge`` [1/Pa] (nonzero only in the pressure-demand mode's band).
@@ -58,7 +58,7 @@ def target(c, j: int, valve: int, p_gauge: float) -> tuple[float, float]:
     return (1.0 if bits & BIT_E else 0.0), 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def opening(y, c, j: int, valve: int, p_gauge: float) -> tuple[float, float, float]:
     """The valve's opening in the flow law, and its derivatives with respect to its own state
     and to the chamber's gauge pressure: the state when tau_v > 0, else the target itself.
@@ -71,7 +71,7 @@ def opening(y, c, j: int, valve: int, p_gauge: float) -> tuple[float, float, flo
     return t, 0.0, dt
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def valve_rates(y, c, out) -> None:
     """ds/dt = (target - s)/tau_v of the twelve openings, eq. (M2); 0 when tau_v = 0."""
     tau = c[VEHICLE0 + KV.TAU_V]
@@ -87,7 +87,7 @@ def valve_rates(y, c, out) -> None:
                 out[i] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def valve_jacobian(y, c, jac) -> None:
     """Rows of the twelve openings in d(rhs)/dy (their own column and their chamber's)."""
     tau = c[VEHICLE0 + KV.TAU_V]

@@ -7,12 +7,12 @@ Pressures leave the model absolute [Pa]; here they become gauge [kPa]
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import K
 from emulator.model.rhs import valve_flows
 from emulator.model.states import CHAMBERS, PRESSURES, STROKES, S
+from emulator.solver.compiled import kernel
 
 #: Exhaust channels to atmosphere: brake-valve sections 1 and 2, relay valve.
 EXHAUSTS = ("o1", "o2", "oi")
@@ -31,7 +31,7 @@ def valve_displacements_mm(y: np.ndarray, yh_m: float, c: np.ndarray) -> dict[st
     return {"y1_mm": y1 * 1e3, "y2_mm": y2 * 1e3, "yr_mm": yr * 1e3}
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def valve_displacements_rows(y: np.ndarray, yh_m: np.ndarray, c: np.ndarray) -> np.ndarray:
     """y1, y2, yr [m] of every row of states ``y`` (rows, 36) with inputs ``yh_m`` [m] (rows,)."""
     out = np.empty((y.shape[0], 3))

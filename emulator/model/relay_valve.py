@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from numba import njit
-
 from emulator.model.brake_valve import clip
 from emulator.model.coefficients import RELAY_STUCK_CLOSED, RELAY_STUCK_OPEN, K
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def displacement(p4: float, p2: float, c) -> float:
     """Relay piston displacement yr = pi D^2 (p4 - p2) / (4 cr) [m], eq. (46).
 
@@ -17,7 +16,7 @@ def displacement(p4: float, p2: float, c) -> float:
     return c[K.AR] * (p4 - p2) / c[K.CR]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def openings(yr: float, p4: float, p2: float, c) -> tuple[float, float]:
     """Open fractions (inlet f_di, exhaust f_oi) of f_rmax [-], eq. (46) and [A-7].
 
@@ -39,7 +38,7 @@ def openings(yr: float, p4: float, p2: float, c) -> tuple[float, float]:
     return inlet, exhaust
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def opening_secants(p4: float, p2: float, h4: float, h2: float, c) -> tuple[float, float, float, float]:
     """Secant slopes of :func:`openings` over steps ``h4`` of p4 and ``h2`` of p2 [1/Pa]:
     (d inlet/dp4, d exhaust/dp4, d inlet/dp2, d exhaust/dp2).

@@ -21,7 +21,6 @@ exact zero.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import KV, LEAK0, VEHICLE0, VOLUME0, K
@@ -29,6 +28,7 @@ from emulator.model.flow import g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_rates
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
 from emulator.model.wheels import vehicle_rates, zero_vehicle_rows
+from emulator.solver.compiled import kernel
 
 #: State index of chamber S1..S4's pressure (a global array: a constant to numba).
 CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
@@ -36,7 +36,7 @@ CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)
 INLET_SUPPLY = np.array([S.pz2, S.pz2, S.pz3, S.pz3], dtype=np.int64)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def modulator_flows(y, c, j: int, q_pipe: float) -> tuple[float, float, float]:
     """Flows of wheel ``j``'s modulator [Pa m^3/s], eq. (M4): through B (``q_pipe``, the last
     pipe's flow, scaled by B's opening), in through I from the reservoir, out through E."""
@@ -52,7 +52,7 @@ def modulator_flows(y, c, j: int, q_pipe: float) -> tuple[float, float, float]:
     return q_b, q_i, q_e
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, float]:
     """Flows through the variable channels [Pa m^3/s]: (q_d1, q_o1, q_d2, q_o2, q_di, q_oi).
 
@@ -76,7 +76,7 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
     return q_d1, q_o1, q_d2, q_o2, q_di, q_oi
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, psi: float, volume: float,
               sh: float) -> float:  # fmt: skip
     """A long pipe's three chambers ``l1``, ``l2``, ``l3`` fed by ``q_in`` [Pa m^3/s]: their dp/dt into
@@ -90,7 +90,7 @@ def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, p
     return q_out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rhs(y, yh: float, c, out) -> None:
     """Write dy/dt into ``out``: eqs. (1)-(28) for the pressures, (29)-(30) for the rods, (M2) for
     the valve openings, (V1)-(V8) for the wheels and the vehicle."""

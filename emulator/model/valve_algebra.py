@@ -9,18 +9,17 @@ coefficient vector of :mod:`emulator.model.coefficients`.
 
 from __future__ import annotations
 
-from numba import njit
-
 from emulator.model.coefficients import K
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clip(x: float, low: float, high: float) -> float:
     """``x`` limited to [low, high]."""
     return min(max(x, low), high)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def piston_forces(
     p11: float, p12: float, p13: float, p21: float, p22: float, c
 ) -> tuple[float, float, float, float]:
@@ -37,7 +36,7 @@ def piston_forces(
     return fs1, fs2, fs3, fs4
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def openings(y1: float, y2: float, c) -> tuple[float, float, float, float]:
     """Open fractions of the channels, eqs. (31)-(34) [-].
 
@@ -59,19 +58,19 @@ def openings(y1: float, y2: float, c) -> tuple[float, float, float, float]:
 ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def scaled(g, k: float):
     """The 5-tuple ``g`` times ``k``."""
     return (g[0] * k, g[1] * k, g[2] * k, g[3] * k, g[4] * k)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def summed(g, h):
     """The 5-tuples ``g`` + ``h``."""
     return (g[0] + h[0], g[1] + h[1], g[2] + h[2], g[3] + h[3], g[4] + h[4])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def clipped(x: float, gx, low: float, high: float):
     """clip(x, low, high) and its gradient: zero where a bound holds."""
     if x < low:
@@ -81,7 +80,7 @@ def clipped(x: float, gx, low: float, high: float):
     return x, gx
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def force_gradients(c):
     """Gradients of Fs1..Fs4 of :func:`piston_forces` over (p11, p12, p13, p21, p22) [m^2]."""
     return (
@@ -92,7 +91,7 @@ def force_gradients(c):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def opening_slopes(y1: float, y2: float, c) -> tuple[float, float, float, float]:
     """d/dy of the open fractions of :func:`openings` [1/m]: (dfo1/dy1, dfd1/dy1, dfo2/dy2, dfd2/dy2)."""
     a1, a2, q3, q4 = c[K.CA1], c[K.CA2], c[K.Q3], c[K.Q4]

@@ -7,13 +7,12 @@ The foot brake valve's case split (35)-(40), as values (``displacements``,
 
 from __future__ import annotations
 
-from numba import njit
-
 from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def displacements(
     yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
 ) -> tuple[float, float]:
@@ -71,7 +70,7 @@ def displacements(
     return y1, y2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
     """y1, y2 [m] when a piston is stuck (a fault, not in the paper).
 
@@ -90,7 +89,7 @@ def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
     return y1, clip(max(y2, y1 - a3), 0.0, c[K.Q2])
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def displacement_gradients(
     yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
 ):
@@ -157,7 +156,7 @@ def displacement_gradients(
     return y1, y2, g1, g2
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stuck_gradients(y1: float, y2: float, g1, g2, c):
     """y1, y2 [m] and their gradients when a piston is stuck (a fault, not in the paper).
 

@@ -26,10 +26,9 @@ The foot brake valve's case split (35)-(40), as values (``displacements``,
 
 from __future__ import annotations
 
-from numba import njit
-
 from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
+from emulator.solver.compiled import kernel
 '''
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 #: The template: the values' and the gradients' functions in one text.
 TREE = '''
-@njit(cache=True, error_model="numpy")
+@kernel
 def displacements(  #@v
 def displacement_gradients(  #@g
     yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
@@ -94,7 +94,7 @@ def displacement_gradients(  #@g
     return y1, y2, g1, g2  #@g
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:  #@v
 def stuck_gradients(y1: float, y2: float, g1, g2, c):  #@g
     """y1, y2 [m] when a piston is stuck (a fault, not in the paper).  #@v

@@ -9,14 +9,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.modulator import CHAMBER_OF_WHEEL
 from emulator.model.states import S
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def brake_torque(p_gauge: float, k_t: float, p_thr: float) -> tuple[float, float]:
     """T_b = k_T max(0, p - p_thr) [N m] of a chamber at gauge pressure ``p_gauge`` [Pa], eq. (V2);
     and dT_b/dp [N m/Pa] (the one-sided derivative at the push-out pressure: 0)."""
@@ -25,14 +25,14 @@ def brake_torque(p_gauge: float, k_t: float, p_thr: float) -> tuple[float, float
     return 0.0, 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def regularised_sign(w: float, eps: float) -> tuple[float, float]:
     """sgn_eps(w) = w / sqrt(w^2 + eps^2) and its derivative [s/rad], eq. (V3) [V-6]."""
     root = math.sqrt(w * w + eps * eps)
     return w / root, eps * eps / (root * root * root)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def slip(v: float, w: float, r: float, v_eps: float) -> tuple[float, float, float]:
     """Slip lambda = (v - w r) / max(v, v_eps), eq. (V4); and d lambda/dv [s/m], d lambda/dw [s/rad]."""
     if v > v_eps:
@@ -40,7 +40,7 @@ def slip(v: float, w: float, r: float, v_eps: float) -> tuple[float, float, floa
     return (v - w * r) / v_eps, 1.0 / v_eps, -r / v_eps
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def burckhardt(lam: float, c1: float, c2: float, c3: float, k_mu: float) -> tuple[float, float]:
     """Friction mu(lambda) = k_mu [c1 (1 - exp(-c2 lambda)) - c3 lambda] for lambda >= 0, odd in
     lambda (a driven wheel pushes), eq. (V5) [V-7]; and d mu/d lambda (even)."""
@@ -51,7 +51,7 @@ def burckhardt(lam: float, c1: float, c2: float, c3: float, k_mu: float) -> tupl
     return (mu if lam >= 0.0 else -mu), dmu
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def axle_loads(m: float, g: float, l_f: float, length: float, h: float, a_f: float) -> tuple[float, float]:
     """Normal load of one front and one rear wheel [N] with the load transfer of the (lagged)
     deceleration ``a_f`` [m/s^2], eq. (V7): half of each axle's."""
@@ -60,14 +60,14 @@ def axle_loads(m: float, g: float, l_f: float, length: float, h: float, a_f: flo
     return 0.5 * (m * g * lr / length + transfer), 0.5 * (m * g * l_f / length - transfer)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def normal_loads(y, c) -> tuple[float, float]:
     """(V7) at state ``y``: the normal load of one front and one rear wheel [N]."""
     b = VEHICLE0
     return axle_loads(c[b + KV.M], c[b + KV.G], c[b + KV.LF], c[b + KV.L], c[b + KV.H], y[S.af])
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def wheel_terms(y, c, j: int):
     """Wheel ``j``'s brake torque (V2), slip (V4), friction (V5) and brake sign (V3) at state ``y``,
     each with its derivative: (T_b, dT_b/dp, lambda, dlambda/dv, dlambda/dw, mu, dmu/dlambda, sgn,
@@ -80,7 +80,7 @@ def wheel_terms(y, c, j: int):
     return tb, dtb, lam, dl_dv, dl_dw, mu, dmu, sg, dsg
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def static_friction(c1: float, c2: float, c3: float, k_mu: float) -> float:
     """The most a tyre at rest can pull, as a friction coefficient: the peak of (V5) over
     0 < lambda <= 1, at lambda* = ln(c1 c2 / c3) / c2 (or 1 where mu still rises there), [V-10]."""
@@ -90,14 +90,14 @@ def static_friction(c1: float, c2: float, c3: float, k_mu: float) -> float:
     return k_mu * (c1 * (1.0 - math.exp(-c2 * lam)) - c3 * lam)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def downhill_force(c) -> float:
     """What the grade pulls the vehicle at rest forward beyond its rolling resistance [N]:
     -(f_r m g + m g sin(theta)), eq. (V6) at v = 0; positive only on a downhill steeper than f_r."""
     return -resistance(0.0, c)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def holds(y, c) -> bool:
     """True if the brakes and tyres can hold the vehicle at rest against the grade, eq. (V9) [V-10]:
     the downhill force is at most sum_i min(T_b,i / r, mu_s,i F_z,i), each wheel's brake or its tyre,
@@ -114,7 +114,7 @@ def holds(y, c) -> bool:
     return can >= need
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def held_at_rest(y, c) -> bool:
     """The vehicle is held at rest on a downhill (exact stick, [V-10]): it and every wheel stand
     exactly still (as :func:`settle` leaves them), the grade pulls, and the brakes can hold it."""
@@ -126,7 +126,7 @@ def held_at_rest(y, c) -> bool:
     return holds(y, c)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def settle(y, c) -> None:
     """At a frame's start: a vehicle slower than v_stick on a downhill, with every wheel slower, that
     its brakes can hold comes to rest, v and every w set to 0 in place, [V-10].
@@ -146,7 +146,7 @@ def settle(y, c) -> None:
             y[S.w1 + j] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def vehicle_rates(y, c, out) -> None:
     """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8);
     held at rest on a grade ([V-10]), the wheels and the speed stand still."""
@@ -174,7 +174,7 @@ def vehicle_rates(y, c, out) -> None:
     out[S.af] = (-dv - a_f) / c[b + KV.TAU_P]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def resistance(v: float, c) -> float:
     """Rolling, aerodynamic and grade resistance [N], eq. (V6):
     f_r m g + 1/2 rho c_d A v|v| + m g sin(theta)."""
@@ -183,7 +183,7 @@ def resistance(v: float, c) -> float:
     return c[b + KV.FR] * mg + c[b + KV.DRAG] * v * abs(v) + mg * c[b + KV.SIN_GRADE]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def vehicle_jacobian(y, c, jac) -> None:
     """Rows of the wheels, the vehicle's speed, distance and lagged deceleration in d(rhs)/dy."""
     b = VEHICLE0
@@ -229,7 +229,7 @@ def vehicle_jacobian(y, c, jac) -> None:
     jac[S.af, S.af] = (-dv_daf - 1.0) * inv_tau
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _held_jacobian(c, jac) -> None:
     """:func:`vehicle_jacobian` while :func:`held_at_rest`: dv/dt = dw/dt = 0, dx/dt = v,
     da_f/dt = -a_f / tau_p; the idle vehicle's zeros but for those two."""
@@ -238,7 +238,7 @@ def _held_jacobian(c, jac) -> None:
     jac[S.af, S.af] = -1.0 / c[VEHICLE0 + KV.TAU_P]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def truth_rows(y, c):
     """Per row of states ``y`` (rows x states), per wheel: slip lambda, friction mu and brake torque
     T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr); column
@@ -254,7 +254,7 @@ def truth_rows(y, c):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def vehicle_idle(y, c) -> float:
     """1.0 if the vehicle stands (v = 0, every wheel at 0, no grade to roll it) with every solenoid
     de-energised, free and at rest (B open, I and E closed): then every rate of the vehicle's states
@@ -273,7 +273,7 @@ def vehicle_idle(y, c) -> float:
     return 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def zero_vehicle_rows(out, jac) -> None:
     """The vehicle's rates (into ``out``, or None) and Jacobian rows (into ``jac``, or None) while it
     is idle: zeros, and the valves' own lag on their diagonals' behalf left to :func:`valve_jacobian`."""

@@ -10,15 +10,15 @@ stop runs about 1.4x faster (docs/benchmarks.md).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.solver import rodas
+from emulator.solver.compiled import kernel
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
 from emulator.testers.abs import ReferenceAbs, abs_step
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _read_wheels(y, c, out) -> None:
     """The wheel-speed sensors' readings [km/h] into ``out`` (fl, fr, rl, rr)."""
     w = wheel_speeds_kmh(y, c)
@@ -26,7 +26,7 @@ def _read_wheels(y, c, out) -> None:
         out[i] = w[i]
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, pending, first, y_out, steps_out,
             rows_out, stop_index, stop_at) -> tuple[int, int]:  # fmt: skip
     """Run the frames of ``yh_frames`` with the ABS closing the loop; frame k's end state, its

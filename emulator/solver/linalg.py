@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from numba import njit
+from emulator.solver.compiled import kernel
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def lu_factor(a, piv) -> bool:
     """Factor ``a`` (n x n) in place into L (unit lower) and U; ``piv`` gets the row swaps.
 
@@ -37,7 +37,7 @@ def lu_factor(a, piv) -> bool:
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def lu_solve(lu, piv, b) -> None:
     """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
     n = lu.shape[0]

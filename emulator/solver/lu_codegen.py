@@ -45,7 +45,7 @@ def _functions(sym: Symbolic, suffix: str, what: str) -> list[str]:
     out = [
         "",
         "",
-        '@njit(cache=True, error_model="numpy")',
+        "@kernel",
         f"def load_factor{suffix}(jac, fac, e) -> bool:",
         f'    """e <- LU of (fac I - J){what} in factor order, reciprocal pivots; False: a pivot cancels."""',
         "    bad = False",
@@ -86,7 +86,7 @@ def _functions(sym: Symbolic, suffix: str, what: str) -> list[str]:
     out += [
         "",
         "",
-        '@njit(cache=True, error_model="numpy")',
+        "@kernel",
         f"def solve{suffix}(e, b) -> None:",
         f'    """b <- E^-1 b in place (b in state order) with the factors of load_factor{suffix}."""',
     ]
@@ -119,8 +119,7 @@ def source(sym: Symbolic, brake: Symbolic) -> str:
         "",
         "# ruff: noqa",
         "# fmt: off",
-        "from numba import njit",
-        "",
+        "from emulator.solver.compiled import kernel",
         "from emulator.solver.sparse_lu import PIVOT_CANCELLATION",
         "",
         f'FINGERPRINT = "{fingerprint(sym)}"',

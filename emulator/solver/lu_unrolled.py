@@ -7,8 +7,7 @@ for every state; ``load_factor_brake`` and ``solve_brake`` for the brake's state
 
 # ruff: noqa
 # fmt: off
-from numba import njit
-
+from emulator.solver.compiled import kernel
 from emulator.solver.sparse_lu import PIVOT_CANCELLATION
 
 FINGERPRINT = "3d7c7cf386218ac6"
@@ -17,7 +16,7 @@ N = 55
 N_BRAKE = 36
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def load_factor(jac, fac, e) -> bool:
     """e <- LU of (fac I - J) in factor order, reciprocal pivots; False: a pivot cancels."""
     bad = False
@@ -1009,7 +1008,7 @@ def load_factor(jac, fac, e) -> bool:
     return not bad
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def solve(e, b) -> None:
     """b <- E^-1 b in place (b in state order) with the factors of load_factor."""
     x0 = b[41]
@@ -1219,7 +1218,7 @@ def solve(e, b) -> None:
     b[0] = x54
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def load_factor_brake(jac, fac, e) -> bool:
     """e <- LU of (fac I - J) of the brake's states in factor order, reciprocal pivots; False: a pivot cancels."""
     bad = False
@@ -1794,7 +1793,7 @@ def load_factor_brake(jac, fac, e) -> bool:
     return not bad
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def solve_brake(e, b) -> None:
     """b <- E^-1 b in place (b in state order) with the factors of load_factor_brake."""
     x0 = b[35]

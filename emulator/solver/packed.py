@@ -15,7 +15,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numba import njit
+
+from emulator.solver.compiled import kernel
 
 
 def pack(lists: Sequence[np.ndarray]) -> np.ndarray:
@@ -31,13 +32,13 @@ def pack(lists: Sequence[np.ndarray]) -> np.ndarray:
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def part(packed, k):
     """List ``k`` of ``packed`` (a view)."""
     return packed[packed[1 + k] : packed[2 + k]]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def first(packed, k):
     """The first entry of list ``k`` of ``packed``, read without cutting a view (a view takes and
     drops a reference count: in a per-step path, an atomic operation each time)."""

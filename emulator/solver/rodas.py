@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from emulator.model.coefficients import KC, KC_STRIDE, KV, VEHICLE0, K
 from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
 from emulator.model.wheels import settle, vehicle_idle
 from emulator.solver import lu_unrolled, sparse_lu
+from emulator.solver.compiled import kernel
 from emulator.solver.frame_state import (
     W_DELTA,
     W_DY,
@@ -92,7 +91,7 @@ TOO_MANY_STEPS = 2
 REGION_BAND_M = 1e-12
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def rod_regions(y, c) -> int:
     """The region of each rod (below 0, free, on the cover beyond s) as one number, eq. (30).
 
@@ -120,7 +119,7 @@ LI_UNROLLED = 13
 SINGULAR, SPARSE, DENSE, UNROLLED, BRAKE = 0, 1, 2, 3, 4
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     """Factor E = fac I - J, rows and columns in the order part(li, LI_PERM).
 
@@ -147,7 +146,7 @@ def _factor(jac, fac, li, e_lu, piv, diag0, idle=False) -> int:
     return DENSE if lu_factor(e_lu, piv) else SINGULAR
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _solve(e_lu, piv, li, mode, b, tmp) -> None:
     """b <- E^-1 b with the factors of :func:`_factor`."""
     if mode == UNROLLED:
@@ -169,7 +168,7 @@ def _solve(e_lu, piv, li, mode, b, tmp) -> None:
         b[perm[ip]] = tmp[ip]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
     """k = E^-1 (dy + acc / h) over the first ``m`` states; ``acc`` is sum_j c_ij k_j."""
     for i in range(m):
@@ -177,7 +176,7 @@ def _stage(e_lu, piv, li, mode, m, dy, acc, inv_h, kout, tmp) -> None:
     _solve(e_lu, piv, li, mode, kout, tmp)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def step_rows(wv):
     """The rows of the work matrix ``wv`` (:mod:`.frame_state`) a step uses, as views in the order
     :func:`_attempt` takes them. :func:`advance` cuts them once a frame: a view cut at every step
@@ -186,7 +185,7 @@ def step_rows(wv):
             wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM], wv[W_DELTA])  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@kernel(inline="always")
 def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, atol, rtol, rows) -> float:
     """One RODAS4 step of size ``h`` from ``y``; the result in the W_YNEW row. Returns the error norm.
 
@@ -253,7 +252,7 @@ def _attempt(r, y, yh, c, h, jac, e_lu, piv, li, atol, rtol, rows) -> float:
     return err
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def advance(state, yh, duration, c, ji, li) -> int:
     """Advance the record's ``y`` in place by ``duration`` [s] with the input ``yh`` held.
 
@@ -364,7 +363,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
     return OK
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at, stop_index,
                    stop_at) -> tuple[int, int]:  # fmt: skip
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.

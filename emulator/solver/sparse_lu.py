@@ -15,10 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from emulator.solver.compiled import kernel
 from emulator.solver.packed import pack
 
 #: Refuse the pivot-free LU if a pivot has shrunk below this fraction of its original diagonal entry.
@@ -86,7 +86,7 @@ def symbolic(pattern: np.ndarray) -> Symbolic:
     return Symbolic(perm, a, *entries, *below, *right, *lower, *upper, *dense, multiply_adds=work)
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def load(jac, fac, perm, entries_ptr, entries, e) -> None:
     """e <- fac I - J on the entries listed per row (the factors' pattern, or every column),
     rows and columns in the order ``perm``."""
@@ -99,7 +99,7 @@ def load(jac, fac, perm, entries_ptr, entries, e) -> None:
         e[ip, ip] += fac
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
     """Pivot-free LU of ``e`` in place on the symbolic pattern; False if a pivot was cancelled.
 
@@ -124,7 +124,7 @@ def factor(e, below_ptr, below, right_ptr, right, diag0) -> bool:
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def solve(e, lower_ptr, lower, upper_ptr, upper, b) -> None:
     """Solve with the factors of :func:`factor` (reciprocal pivots), in place, ``b`` in the factor order."""
     n = e.shape[0]

@@ -37,10 +37,10 @@ from __future__ import annotations
 from dataclasses import astuple, dataclass, field
 
 import numpy as np
-from numba import njit
 
 from emulator.bus.sensors import positive_part, wheel_speeds_kmh
 from emulator.model.units import KMH_PER_MPS
+from emulator.solver.compiled import kernel
 
 KMH = 1.0 / KMH_PER_MPS  # [m/s per km/h]
 
@@ -92,14 +92,14 @@ X_HAS_LAST, X_LAST, X_FAILED = 8, 9, 13
 N_STATE = 17
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def _reset(x) -> None:
     """Forget the stop: the estimate, the learned slope, the failed sensors."""
     for i in range(x.shape[0]):
         x[i] = 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@kernel
 def abs_step(x, s, frame_s: float, wheel_kmh, out) -> None:
     """One frame of the reference ABS: the commands (fl, fr, rl, rr) into ``out`` for this frame's
     wheel-speed readings ``wheel_kmh`` [km/h]; ``x`` its state (X_* slots), ``s`` its settings
