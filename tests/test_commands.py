@@ -97,6 +97,7 @@ def test_the_wheel_and_vehicle_messages_carry_the_sensors_and_the_truth():
                            ("RearAxle1LeftWheel", "wrl"), ("RearAxle1RightWheel", "wrr")):  # fmt: skip
                 rel = min(max(r[w] - front, -7.8125), 7.8125)  # J1939's range of a relative speed
                 assert e[f"RelativeSpeed{sig}"] == pytest.approx(rel, abs=1 / 32 + 1e-9), sig
+        if "CCVS1" in out:  # (the DBC starts it 10 ms after EBC2)
             ccvs = out["CCVS1"]
             assert ccvs["WheelBasedVehicleSpeed"] == pytest.approx(
                 (r["wrl"] + r["wrr"]) / 2, abs=1 / 512 + 1e-9
@@ -204,13 +205,15 @@ def test_a_command_timeout_falls_back_to_the_pneumatic_brake():
     demand, ref_demand, sender = DemandSender(DB), DemandSender(DB), CommandSender(DB)
     timeout_frames = round(CommandConfig().timeout_ms / 1e3 / FRAME_S)
     silent_from = 100
-    states = []
+    states, timeouts = [], []
     for n in range(300):
         rx = [demand.frame(60.0)] + ([sender.valves((DUMP,) * 4)] if n < silent_from else [])
         out = _decoded(tick(ecu, rx))
         tick(reference, [ref_demand.frame(60.0)])
         if "EMULATOR_STATUS" in out:
-            states.append((n, {**out["EMULATOR_STATUS"], **out["EMULATOR_REJECTS_VALVES"]}))
+            states.append((n, out["EMULATOR_STATUS"]))
+        if "EMULATOR_REJECTS_VALVES" in out:
+            timeouts.append(out["EMULATOR_REJECTS_VALVES"]["ValvesTimeouts"])
         if n == silent_from - 1:
             assert ecu.readings["pk1"] < 30.0 and reference.readings["pk1"] > 250.0  # dumped vs braked
     during = [s for n, s in states if 10 <= n < silent_from]
@@ -220,7 +223,7 @@ def test_a_command_timeout_falls_back_to_the_pneumatic_brake():
     assert after and all(s["ValveCommandState"] == StreamState.TIMED_OUT for s in after)
     assert all(s["ElectronicFL"] == s["ElectronicFR"] == s["ElectronicRL"] == s["ElectronicRR"] == 0
                for s in after)  # fmt: skip
-    assert after[-1]["ValvesTimeouts"] == 1
+    assert timeouts[-1] == 1
     for k in ("pk1", "pk2", "pk3", "pk4"):  # the pedal brakes again, as without the EBS
         assert ecu.readings[k] == pytest.approx(reference.readings[k], abs=5.0), k
     assert any("VALVE_COMMANDS timed out" in line for line in ecu.log)

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 import can
@@ -102,10 +103,14 @@ def test_a_timed_fault_ends_by_itself():
 )
 def test_refused_frames_are_counted_and_logged(enabled, frame, reason):
     ecu = build_ecu(enabled=enabled)
-    frames = _ticks(ecu, 10, [frame])
+    frames = _ticks(ecu, 1, [frame])
     assert ecu.active_faults == 0 and ecu.control.refused == 1 and ecu.control.accepted == 0
     assert any(reason in line for line in ecu.log), ecu.log
-    rejects = [decode(DB, m)[1] for m in frames if decode(DB, m) and decode(DB, m)[0] == "EMULATOR_REJECTS"]
+    for _ in range(10):  # up to its next EMULATOR_REJECTS (every 100 ms, at the DBC's start delay)
+        rejects = [d[1] for d in map(partial(decode, DB), frames) if d and d[0] == "EMULATOR_REJECTS"]
+        if rejects:
+            break
+        frames = tick(ecu, [])
     assert rejects[-1]["ControlRefused"] == 1
 
 

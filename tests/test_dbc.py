@@ -158,3 +158,38 @@ def test_value_tables_name_the_states_and_the_catalogue(db):
     commands = {str(v): int(k) for k, v in ctl.get_signal_by_name("Command").choices.items()}
     assert commands == {"clear": control.CLEAR, "inject": control.INJECT, "clear_all": control.CLEAR_ALL,
                         "restart": control.RESTART}  # fmt: skip
+
+
+def _with_start_delay(tmp_path, message: str, value: str):
+    """The bundled DBC with ``message``'s GenMsgStartDelayTime set to ``value`` (or removed: None)."""
+    text = dbc.DEFAULT_DBC.read_text()
+    frame_id = dbc.load().get_message_by_name(message).frame_id | 0x80000000  # the DBC's extended form
+    lines = [ln for ln in text.splitlines() if not (ln.startswith('BA_ "GenMsgStartDelayTime"') and
+                                                   f" {frame_id} " in ln)]  # fmt: skip
+    if value is not None:
+        lines.append(f'BA_ "GenMsgStartDelayTime" BO_ {frame_id} {value};')
+    path = tmp_path / "delay.dbc"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("value", ["15", "-10"])
+def test_a_start_delay_off_the_frame_grid_is_refused_by_name(tmp_path, value):
+    """A message can only go out in a frame: a start delay that is not a whole number of frames is
+    refused, naming the file, the message and the attribute."""
+    path = _with_start_delay(tmp_path, "EBC2", value)
+    db = dbc.load(path)
+    with pytest.raises(dbc.DbcError) as err:
+        Transmitter(db, 0x80)
+    period = min(int(m.cycle_time) for m in db.messages if m.cycle_time and "EMU" in m.senders)
+    assert str(err.value) == (f"{path}: EBC2: GenMsgStartDelayTime {int(value)}: expected a whole number "
+                              f"of {period} ms frames")  # fmt: skip
+
+
+def test_without_a_start_delay_a_message_starts_with_the_first_frame(tmp_path, db):
+    """A DBC that does not give a message GenMsgStartDelayTime (as one written for an older version
+    would not) sends it from frame 0, at its cycle: the attribute's default."""
+    tx = Transmitter(dbc.load(_with_start_delay(tmp_path, "EBC2", None)), 0x80)
+    every = int(db.get_message_by_name("EBC2").cycle_time) // tx.period_ms
+    assert [k for k in range(3 * every) if "EBC2" in tx.due(k)] == [0, every, 2 * every]
+    assert [k for k in range(3 * every) if "EBC2" in Transmitter(db, 0x80).due(k)] != [0, every, 2 * every]

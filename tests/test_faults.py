@@ -209,7 +209,8 @@ def test_demand_loss_triggers_the_timeout_policy():
 
 def test_corrupt_crc_of_the_demand_is_rejected_and_counted():
     rec = _run({"kind": "corrupt_crc", "message": "BRAKE_DEMAND"})
-    assert rec.column("status.RejectedCrc")[round(2.0 / 0.01)] == 100
+    # one demand frame a frame while it lasts; the last EMULATOR_REJECTS (every 100 ms) holds the count
+    assert rec.column("status.RejectedCrc")[-1] == round((END - START) / 0.01)
 
 
 def test_a_wheel_sensor_dropout_reads_zero_while_the_wheel_turns():

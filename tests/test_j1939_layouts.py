@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import can
 import canmatrix
 import cantools
 import pytest
@@ -30,13 +31,17 @@ def reference():
 
 @pytest.fixture(scope="module")
 def applied():
-    """An ECU holding a 60 % application, at t = 2 s (when B and AIR1 are due), and its frames."""
+    """An ECU holding a 60 % application: from t = 2 s, the first frame of each of its messages (B and
+    AIR1 go out once a second) with the sensor readings it was packed from."""
     db = dbc.load()
     ecu, tester = build(parameters.load(), db), DemandSender(db)
     for _ in range(199):
-        frames = tick(ecu, [tester.frame(60.0)])
-    frames = tick(ecu, [tester.frame(60.0)])
-    return ecu, frames
+        tick(ecu, [tester.frame(60.0)])
+    first: dict[int, tuple[dict, can.Message]] = {}
+    for _ in range(100):
+        for m in tick(ecu, [tester.frame(60.0)]):
+            first.setdefault(j1939.pgn(m.arbitration_id), (dict(ecu.readings), m))
+    return first
 
 
 def _spn(signal) -> int:
@@ -45,9 +50,8 @@ def _spn(signal) -> int:
 
 @pytest.mark.parametrize("name", ["EBC3", "B", "AIR1"])
 def test_every_byte_of_a_standard_message(reference, applied, name):
-    ecu, frames = applied
     ref = reference.get_message_by_name(name)
-    (frame,) = [m for m in frames if j1939.pgn(m.arbitration_id) == j1939.pgn(ref.frame_id)]
+    readings, frame = applied[j1939.pgn(ref.frame_id)]
     data = bytes(frame.data)
     raw = ref.decode(data, decode_choices=False, scaling=False)
     covered = 0
@@ -55,7 +59,7 @@ def test_every_byte_of_a_standard_message(reference, applied, name):
         covered |= ((1 << s.length) - 1) << s.start
         spn = _spn(s)
         if spn in RESOLUTION_KPA:
-            kpa = ecu.readings[SENSOR[spn]]
+            kpa = readings[SENSOR[spn]]
             assert kpa > 20, f"{name} SPN {spn}: pick a state where the sensor reads something"
             assert raw[s.name] == min(round(kpa / RESOLUTION_KPA[spn]), MAX_VALID), f"{name} SPN {spn}"
         else:
@@ -105,8 +109,8 @@ def test_the_wheel_speed_messages_match_the_standard(reference, ours, theirs):
     frame = None
     for _ in range(100):  # 1 s at 40 %: the wheels slip a little, so the relative speeds are not all 0
         frames = tick(ecu, [tester.frame(40.0)])
-        frame = next((m for m in frames if j1939.pgn(m.arbitration_id) == j1939.pgn(ref.frame_id)), frame)
-        if frame is not None and ecu.frame % 10 == 0:
+        frame = next((m for m in frames if j1939.pgn(m.arbitration_id) == j1939.pgn(ref.frame_id)), None)
+        if frame is not None and ecu.frame >= 10:  # sent in this tick, from these readings
             break
     r = ecu.readings
     assert r["wfl"] > 30.0

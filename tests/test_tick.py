@@ -60,12 +60,22 @@ def test_chamber_frames_equal_the_offline_trace_quantised(params, db):
 
 
 def test_cadence_counters_and_crcs(params, db):
-    _, out, raw = _run(params, db, PROFILE)
+    ecu, out, raw = _run(params, db, PROFILE)
     names = [[n for n, _ in frames] for frames in out]
     assert all(n.count("CHAMBER_PRESSURES") == 1 for n in names)  # every 10 ms frame
     status_frames = [k for k, n in enumerate(names) if "EMULATOR_STATUS" in n]
     assert status_frames == list(range(0, len(out), 10))  # every 100 ms
-    assert [k for k, n in enumerate(names) if "B" in n] == [0, 100, 200]  # every 1 s
+    frame_ms = ecu.tx.period_ms
+    for name in ecu.tx.names:  # each at its cycle from its start delay, read here from cantools' DBC
+        m = db.get_message_by_name(name)
+        delay = m.dbc.attributes.get("GenMsgStartDelayTime")
+        start = 0 if delay is None else delay.value
+        sent = [k for k, n in enumerate(names) if name in n]
+        assert sent == list(range(start // frame_ms, len(out), m.cycle_time // frame_ms)), name
+    # spread: a frame carries the 10 ms messages and at most one slower one (and DM1 once a second)
+    fast = [n for n in ecu.tx.names if db.get_message_by_name(n).cycle_time == frame_ms]
+    slow_per_frame = [sum(n in ecu.tx.names and n not in fast for n in frame) for frame in names]
+    assert max(slow_per_frame) == 1 and min(slow_per_frame) == 0
     counters = _series(out, "CHAMBER_PRESSURES", "Counter").astype(int)
     assert np.all(np.diff(counters) % 16 == 1)
     for frames in raw:
@@ -108,7 +118,7 @@ def test_hostile_frames_are_counted_and_ignored(params, db):
     for _ in range(5):
         tick(ecu, [*garbage, bad])
     frames = tick(ecu, [])
-    while ecu.frame % 10:  # up to the next 100 ms frame, which carries EMULATOR_REJECTS
+    while "EMULATOR_REJECTS" not in ecu.tx.due(ecu.frame):  # up to its next frame (every 100 ms)
         frames = tick(ecu, [])
     rejects = dict(decode(db, m) for m in frames)["EMULATOR_REJECTS"]
     assert rejects["RejectedCrc"] == 5 and ecu.demand.rejected["crc"] == 5

@@ -82,3 +82,36 @@ def test_indicator_mistakes_are_refused(tmp_path, expect, message):
     path.write_text(HEAD + f"expect:\n  - {expect}\n")
     with pytest.raises(ScenarioError, match=message):
         load_scenario(path)
+
+
+def test_a_message_the_dbc_starts_later_is_judged_from_its_start(tmp_path):
+    """EMULATOR_REJECTS and EBC2 start after the first frame (the DBC's GenMsgStartDelayTime): a
+    window from 0 judges them from their first frame, not as missing before it; a window wholly before
+    that has nothing to judge; and a message that never comes still fails from when it was due."""
+    result = _result(tmp_path, "", """\
+        expect:
+          - {id: whole, kind: within, signal: status.RejectedCrc, equals: 0}
+          - {id: wheels, kind: never_exceeds, signal: bus.EBC2.FrontAxleSpeed, max: 1}
+          - {id: early, kind: within, signal: status.RejectedCrc, equals: 0, at: 0}
+        """)  # fmt: skip
+    v = {x.id: x for x in result.verdicts}
+    assert v["whole"].passed and v["wheels"].passed
+    assert not v["early"].passed and "no value" in v["early"].measured
+    db, rec = result.recording.db, result.recording
+    for signal, message in (("status.RejectedCrc", "EMULATOR_REJECTS"), ("bus.EBC2.FrontAxleSpeed", "EBC2")):
+        start = db.get_message_by_name(message).dbc.attributes["GenMsgStartDelayTime"].value
+        assert start > 0  # (else this test shows nothing)
+        column = rec.column(signal)
+        first = round(start / 1e3 / rec.frame_s)
+        assert all(x != x for x in column[:first]) and column[first] == column[first]  # NaN, then a value
+
+    silent = _result(tmp_path, """\
+        faults:
+          - {id: quiet, kind: silent, start: 0.0}
+        """, """\
+        expect:
+          - {id: whole, kind: within, signal: status.RejectedCrc, equals: 0}
+        """)  # fmt: skip
+    (verdict,) = silent.verdicts
+    start = db.get_message_by_name("EMULATOR_REJECTS").dbc.attributes["GenMsgStartDelayTime"].value
+    assert not verdict.passed and f"first outside at {start / 1e3:g} s" in verdict.measured

@@ -74,6 +74,44 @@ class Raw:
         return raw * self.scale + self.offset
 
 
+#: Vector's interaction-layer attribute (CANoe, CANalyzer): the time from the start of sending to a
+#: cyclic message's first frame [ms]. Offsets spread a node's messages over the frames, so that the
+#: slower ones do not all go out in the same frame as the fast ones.
+START_DELAY_ATTRIBUTE = "GenMsgStartDelayTime"
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """When a cyclic message goes out: every ``cycle_ms`` from ``start_ms`` on (t = 0: the first frame)."""
+
+    cycle_ms: int
+    start_ms: int = 0
+
+    def due(self, t_ms: int) -> bool:
+        return t_ms >= self.start_ms and (t_ms - self.start_ms) % self.cycle_ms == 0
+
+
+def schedule(db: cantools.database.can.Database, msg: Message, frame_ms: int) -> Schedule:
+    """``msg``'s cycle (GenMsgCycleTime) and start delay (:data:`START_DELAY_ATTRIBUTE`, 0 if the DBC
+    does not define it), both multiples of the frame ``frame_ms``: a message can only go out in one."""
+    cycle = int(msg.cycle_time or 0)
+    where = f"{path_of(db)}: {msg.name}"
+    if cycle <= 0:
+        raise DbcError(f"{where}: no GenMsgCycleTime")
+    attribute = msg.dbc.attributes.get(START_DELAY_ATTRIBUTE) if msg.dbc is not None else None
+    definition = db.dbc.attribute_definitions.get(START_DELAY_ATTRIBUTE) if db.dbc is not None else None
+    if attribute is not None:
+        start = attribute.value
+    elif definition is not None and definition.default_value is not None:
+        start = definition.default_value
+    else:
+        start = 0
+    for what, ms in (("GenMsgCycleTime", cycle), (START_DELAY_ATTRIBUTE, start)):
+        if not isinstance(ms, int) or ms < 0 or ms % frame_ms:
+            raise DbcError(f"{where}: {what} {ms!r}: expected a whole number of {frame_ms} ms frames")
+    return Schedule(cycle, start)
+
+
 def frame_ms(db: cantools.database.can.Database | None = None) -> int:
     """The pipeline's frame [ms]: the shortest cycle time of the messages the emulator sends.
 

@@ -119,7 +119,7 @@ class _Outgoing:
     name: str
     frame_id: int
     length: int
-    cycle_ms: int
+    schedule: dbc.Schedule
     fields: dict[str, _Field]
     e2e: bool
     counter: int = 0
@@ -136,26 +136,33 @@ class Transmitter:
     def __init__(self, db: cantools.database.can.Database, source_address: int) -> None:
         self.source_address = source_address
         self._out: dict[str, _Outgoing] = {}
-        for name in (*LAYOUT, *TRUTH_MESSAGES, *STATUS_MESSAGES):
-            msg = dbc.message(db, name)
+        messages = [dbc.message(db, name) for name in (*LAYOUT, *TRUTH_MESSAGES, *STATUS_MESSAGES)]
+        for msg in messages:
             if not msg.cycle_time:
-                raise dbc.DbcError(f"the DBC gives {name} no GenMsgCycleTime")
+                raise dbc.DbcError(f"{dbc.path_of(db)}: {msg.name}: no GenMsgCycleTime")
+        self.period_ms = min(int(msg.cycle_time) for msg in messages)
+        for msg in messages:
+            name = msg.name
             fields = {s.name: _Field(s.start, s.length, dbc.Raw.of(s)) for s in msg.signals}
             has_e2e = "Counter" in fields and "CRC" in fields
             if has_e2e and (fields["CRC"].start != 8 * e2e.CRC_BYTE or fields["CRC"].bits != 8):
                 raise dbc.DbcError(f"{name}.CRC must be byte {e2e.CRC_BYTE}")
             self._out[name] = _Outgoing(name, j1939.with_source(msg.frame_id, source_address), msg.length,
-                                        int(msg.cycle_time), fields, has_e2e)  # fmt: skip
-        self.period_ms = min(o.cycle_ms for o in self._out.values())
+                                        dbc.schedule(db, msg, self.period_ms), fields, has_e2e)  # fmt: skip
         self._pgns = {j1939.pgn(o.frame_id): name for name, o in self._out.items()}
 
     def frame_id(self, name: str) -> int:
         return self._out[name].frame_id
 
+    @property
+    def names(self) -> list[str]:
+        """Every message, in the order a frame sends those due."""
+        return list(self._out)
+
     def due(self, frame: int) -> list[str]:
-        """Messages due at frame index ``frame`` (t = frame * period)."""
+        """Messages due at frame index ``frame`` (t = frame * period): by cycle and start delay."""
         t_ms = frame * self.period_ms
-        return [name for name, o in self._out.items() if t_ms % o.cycle_ms == 0]
+        return [name for name, o in self._out.items() if o.schedule.due(t_ms)]
 
     def pack(self, name: str, values: dict[str, float], *, raw: dict[str, int] | None = None) -> bytearray:
         """Payload of ``name`` from physical ``values`` (and ``raw`` overrides), counter and CRC set."""

@@ -279,7 +279,7 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
         idle = idle_latency.request(args.cpu_dma_latency)  # held until the finally below
         if not stop.is_set():
             ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
-        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.due(0))} "
+        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.names)} "
               f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
               f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
               + ("" if prio is None else f", SCHED_FIFO {prio}")

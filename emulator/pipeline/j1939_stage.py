@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import can
 
+from emulator.bus import dbc
 from emulator.bus.indication import Indication
 from emulator.bus.j1939 import diagnostics as dm
 from emulator.bus.j1939.diagnostics import Diagnostics, Dtc
@@ -28,8 +29,8 @@ from emulator.bus.transmit import Transmitter
 class J1939Stage:
     node: Node
     frame_ms: int
-    #: DM1's cycle (the DBC's; J1939-73: once a second).
-    dm1_period_ms: int
+    #: DM1's cycle and start delay (the DBC's; J1939-73: once a second).
+    dm1_schedule: dbc.Schedule
     diagnostics: Diagnostics = field(default_factory=Diagnostics)
     bam: BamSender = field(init=False)
     answered: int = 0  # requests answered with the PGN requested (or DM1, DM2, DM11's ACK)
@@ -76,7 +77,7 @@ class J1939Stage:
             tx.readdress(node.address)
             self.bam.cancel()
         self.diagnostics.update(dtcs)
-        if frame * self.frame_ms % self.dm1_period_ms == 0:
+        if self.dm1_schedule.due(frame * self.frame_ms):
             out += self._diagnostic(dm.PGN_DM1, self.diagnostics.dm1(), frame, None)
         out += self.bam.due(frame)
         for r in requests:

@@ -52,7 +52,7 @@ class StatusStage:
 
     def run(self, frame: Frame) -> None:
         if not self.network.has_requests and not any(n in STATUS_MESSAGES for n in self.tx.due(frame.n)):
-            return  # nothing will send them this frame (9 frames of 10)
+            return  # nothing will send them this frame (half the frames, with the bundled DBC)
         d, c, m = self.demand, self.control, self.demand.machine
         n = frame.n
         age = d.age_frames(n)

@@ -161,7 +161,7 @@ def build(
     for f in faults:
         fault_set.add(f)
     node = Node(name or Name(), source_address, state=State.NORMAL if claimed else State.CLAIMING)
-    network = J1939Stage(node, tx.period_ms, int(dbc.message(db, "DM1").cycle_time))
+    network = J1939Stage(node, tx.period_ms, dbc.schedule(db, dbc.message(db, "DM1"), tx.period_ms))
     demand_rx = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     control_rx = ControlReceiver(db, control or ControlConfig())
     commands_rx = BusCommands(db, commands or CommandConfig(), tx.period_ms)

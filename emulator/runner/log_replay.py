@@ -124,8 +124,8 @@ def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
 
 
 def batch_order(ecu: Ecu) -> dict[int, int]:
-    """Each DBC message's identifier, by its place in a tick's batch (all are due at frame 0)."""
-    return {ecu.tx.frame_id(name): i for i, name in enumerate(ecu.tx.due(0))}
+    """Each DBC message's identifier, by its place in a tick's batch (the transmitter's order)."""
+    return {ecu.tx.frame_id(name): i for i, name in enumerate(ecu.tx.names)}
 
 
 def _overruns(ecu: Ecu, sent: list[can.Message], previous: int) -> int:

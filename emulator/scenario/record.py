@@ -225,6 +225,20 @@ class Recording:
             return table["sensors"][:, j]
         raise KeyError(name)
 
+    def first_judged_row(self, name: str) -> int:
+        """The first row a verdict judges signal ``name`` on: 0, but for a ``bus.``/``status.`` signal of a
+        message the ECU starts sending later (the DBC's GenMsgStartDelayTime), the row of its first frame
+        if that came by its start, else the start: a value not yet due is not missing."""
+        if not name.startswith(("bus.", "status.")):
+            return 0
+        msg = self.db.get_message_by_name(signals.bus_of(name)[0])
+        if dbc.EMULATOR_NODE not in msg.senders or not msg.cycle_time:
+            return 0
+        start_ms = dbc.schedule(self.db, msg, round(self.frame_s * 1e3)).start_ms
+        start = round(start_ms / 1e3 / self.frame_s)
+        seen = np.flatnonzero(~np.isnan(self.column(name)) | (self.indication_codes(name) != 0))
+        return min(start, int(seen[0])) if seen.size else start
+
     def indication_codes(self, name: str) -> np.ndarray:
         """Per row, the code (an index of :data:`INDICATIONS`; 0: a value, or no frame yet) of the J1939
         indication a ``bus.``/``status.`` signal showed instead of a value; its :meth:`column` is NaN on

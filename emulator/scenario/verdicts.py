@@ -3,7 +3,9 @@
 Times are resolved to frame rows (10 ms); "reaches" interpolates between the
 two rows around the crossing. A signal without a value (NaN: a sensor sending
 a J1939 indication, not available, error or out of range, or a message not
-yet seen) fails any bound; ``indicator:`` asks for the indication itself.
+seen by the time it is due) fails any bound; ``indicator:`` asks for the
+indication itself. A message the DBC starts later (GenMsgStartDelayTime) is
+judged from its first frame, or from its start if none came by then.
 A failed verdict says when the values first left their bounds.
 """
 
@@ -62,6 +64,12 @@ def _rows(rec: Recording, args: dict) -> slice:
     return slice(0, rec.n_rows)
 
 
+def _judged(rec: Recording, name: str, rows: slice) -> slice:
+    """``rows``, from the first row ``name`` can be judged on (:meth:`Recording.first_judged_row`)."""
+    r0, r1, _ = rows.indices(rec.n_rows)
+    return slice(min(max(r0, rec.first_judged_row(name)), r1), r1)
+
+
 def _where(args: dict) -> str:
     if "at" in args:
         return f" at {args['at']:g} s"
@@ -118,8 +126,9 @@ def _within(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
         lo = hi = e.args["equals"]
     parts, ok, first = [], True, ""
     for name in e.args["signals"]:
-        v = rec.column(name)[rows]
-        shown = {i.value for i in _shown(rec, name, rows) if i is not None}
+        mine = _judged(rec, name, rows)
+        v = rec.column(name)[mine]
+        shown = {i.value for i in _shown(rec, name, mine) if i is not None}
         finite = v[~np.isnan(v)]
         vmin, vmax = (float(np.min(finite)), float(np.max(finite))) if finite.size else (math.nan, math.nan)
         good = v.size > 0 and finite.size == v.size and vmin >= lo - EPS and vmax <= hi + EPS
@@ -129,7 +138,7 @@ def _within(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
             text += f" and J1939 {' and '.join(sorted(shown))}"
         parts.append(text)
         if not good and not first:
-            first = _first_outside(rec, rows, v, lo, hi)
+            first = _first_outside(rec, mine, v, lo, hi)
     if "equals" in e.args:
         bound = f"= {e.args['equals']:g}"
     else:
@@ -142,7 +151,7 @@ def _shows(rec: Recording, e: Expectation, rows: slice) -> tuple[bool, str, str]
     want = e.args["indicator"]
     parts, ok = [], True
     for name in e.args["signals"]:
-        shown = _shown(rec, name, rows)
+        shown = _shown(rec, name, _judged(rec, name, rows))
         good = bool(shown) and all(i is not None and i.value == want for i in shown)
         ok &= good
         kinds = sorted("a value" if i is None else i.value for i in shown)
@@ -154,12 +163,13 @@ def _never_exceeds(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     rows = _rows(rec, e.args)
     worst, ok, who, first = -math.inf, True, "", ""
     for name in e.args["signals"]:
-        v = rec.column(name)[rows]
+        mine = _judged(rec, name, rows)
+        v = rec.column(name)[mine]
         m = float(np.max(v)) if v.size else math.nan
         ok &= not math.isnan(m) and m <= e.args["max"] + EPS
         if math.isnan(m) or m > worst:
             worst, who = m, name
-            first = _first_outside(rec, rows, v, -math.inf, e.args["max"])
+            first = _first_outside(rec, mine, v, -math.inf, e.args["max"])
     hi = e.args["max"]
     measured = f"max {_fmt(worst, -math.inf, hi)} ({who}){_where(e.args)}{first}"
     return ok, measured, f"<= {hi:g}{_where(e.args)}"
