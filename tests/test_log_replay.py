@@ -12,7 +12,8 @@ import uuid
 import can
 import pytest
 
-from emulator.bus import dbc
+from emulator.bus import dbc, j1939
+from emulator.bus.j1939.name import Name
 from emulator.bus.tester import DemandSender, drive
 from emulator.cli.main import main
 from emulator.output.buslog import BusLog
@@ -130,9 +131,26 @@ def test_the_replayed_ticks_give_every_frame_the_loop_sent(params, db, live):
     session = _session(params, db, path)
     found = log_replay.replay(build(params, db, claimed=False), session)
     assert found.differ == 0 and found.mismatches == []
-    assert found.ticks == len(session.ticks) and found.frames == len(session.first) + sum(
-        len(t.sent) for t in session.ticks
-    )
+    assert found.ticks == len(session.ticks) and found.frames == len(session.claim_sent) + len(
+        session.first
+    ) + sum(len(t.sent) for t in session.ticks)
+    # before the first DBC message: the Address Claimed, then the first batch's DM1 (compared as well)
+    names = [db.get_message_by_name(n).frame_id for n in ("ADDRESS_CLAIMED", "DM1")]
+    assert [j1939.pgn(m.arbitration_id) for m in session.claim_sent] == [j1939.pgn(i) for i in names]
+
+
+def test_an_ecu_with_another_name_differs_in_its_address_claim(params, db, live):
+    """The NAME is sent only in the claim: a replay by an ECU of another identity number differs there
+    (and nowhere else), at the Address Claimed frame, and says what each side sent."""
+    _, path = live
+    session = _session(params, db, path)
+    ours = session.claim_sent[0]
+    other = build(params, db, claimed=False, name=Name(identity_number=Name().identity_number + 1))
+    found = log_replay.replay(other, session)
+    assert found.differ == 1
+    (m,) = found.mismatches
+    assert (m.tick, m.arbitration_id, m.live) == (0, ours.arbitration_id, bytes(ours.data))
+    assert m.replayed == other.j1939.node.name.to_bytes() != m.live
 
 
 def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live):

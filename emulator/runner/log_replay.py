@@ -11,8 +11,9 @@ A tick's batch is told from the next by the order its frames go out in: the J193
 the DBC's messages in the transmitter's order (docs/bus.md), so a frame that does not come after the one
 before it in that order starts the next batch; so do frames received in between. A frame whose send
 failed is missing from the log and shows as such. The frames before the first DBC message are the J1939
-address claim's: those received then are given to the J1939 stage, as the loop does while it waits, and
-the first batch is compared on its DBC messages.
+address claim's: those received then are given to the J1939 stage, as the loop does while it waits; the
+J1939 frames the ECU sent before its first DBC message (its Address Claimed, any it sent in answer, then
+the first batch's DM1) are compared with the stage's, and the first batch's DBC messages with the tick's.
 
 A log must begin where the run began, with its address claim: a tick's frames depend on every tick
 before it. It may end part way through a tick's sends (a log cut short): that tick is compared on the
@@ -45,6 +46,9 @@ class LoggedTick:
 
     rx: list[can.Message]
     sent: list[can.Message]
+    #: The first tick's only: the J1939 frames the ECU sent before its first DBC message (its address
+    #: claim's, then the first batch's own, such as DM1).
+    claim: list[can.Message] = field(default_factory=list)
 
 
 @dataclass
@@ -54,10 +58,11 @@ class Session:
     claim_rx: list[can.Message]
     first: list[can.Message]
     ticks: list[LoggedTick] = field(default_factory=list)
+    claim_sent: list[can.Message] = field(default_factory=list)
 
     def __iter__(self) -> Iterator[LoggedTick]:
         """As :func:`read_ticks` yields them: the claim's frames with the first batch, then the ticks."""
-        yield LoggedTick(self.claim_rx, self.first)
+        yield LoggedTick(self.claim_rx, self.first, self.claim_sent)
         yield from self.ticks
 
 
@@ -86,6 +91,7 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
     current: LoggedTick | None = None  # the tick whose batch is being read (None: still in the claim)
     claimed = False
     rx: list[can.Message] = []
+    claim: list[can.Message] = []  # the claim's own frames
     last = NETWORK
     for msg in messages:
         if msg.is_rx:
@@ -101,8 +107,9 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
             claimed = True
         if current is None:
             if place == NETWORK:
-                continue  # the claim's own frames
-            current, rx = LoggedTick(rx, []), []
+                claim.append(msg)
+                continue
+            current, rx = LoggedTick(rx, [], claim), []
         elif rx or place < last or (place == last and place != NETWORK):
             yield current
             current, rx = LoggedTick(rx, []), []
@@ -120,7 +127,7 @@ def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
     """:func:`read_ticks`, held whole (a test's, a short run's)."""
     it = read_ticks(messages, order)
     first = next(it)
-    return Session(first.rx, first.sent, list(it))
+    return Session(first.rx, first.sent, list(it), first.claim)
 
 
 def batch_order(ecu: Ecu) -> dict[int, int]:
@@ -177,10 +184,11 @@ def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> R
     ticks = iter(logged)
     claim = next(ticks)
     stage = ecu.j1939
+    claimed = stage.node.claim()  # as the loop claims (RealTimeLoop._claim), in the log's order
     for msg in claim.rx:
         if stage.handles(msg):
             stage.receive(msg)
-            stage.take_frames()
+            claimed += stage.take_frames()
     stage.node.settle()
 
     def note(found: list[Mismatch], sent: list[can.Message]) -> None:
@@ -190,7 +198,9 @@ def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> R
         out.mismatches += found[:room]
 
     order = batch_order(ecu)
-    note(_compare(0, claim.sent, frames_now(ecu), order.__contains__), claim.sent)
+    first = frames_now(ecu)  # the J1939 node's frames (DM1) go before the DBC's: logged with the claim's
+    note(_compare(0, claim.claim, claimed + [m for m in first if m.arbitration_id not in order]), claim.claim)
+    note(_compare(0, claim.sent, first, order.__contains__), claim.sent)
     overruns = 0
     for n, t in enumerate(ticks, start=1):
         if out.cut:  # the tick before did not end the log: the frames missing from it are missing
