@@ -48,7 +48,7 @@ class LoggedTick:
     sent: list[can.Message]
     #: The first tick's only: the J1939 frames the ECU sent before its first DBC message (its address
     #: claim's, then the first batch's own, such as DM1).
-    claim: list[can.Message] = field(default_factory=list)
+    claim_sent: list[can.Message] = field(default_factory=list)
 
 
 @dataclass
@@ -127,7 +127,7 @@ def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:
     """:func:`read_ticks`, held whole (a test's, a short run's)."""
     it = read_ticks(messages, order)
     first = next(it)
-    return Session(first.rx, first.sent, list(it), first.claim)
+    return Session(first.rx, first.sent, list(it), first.claim_sent)
 
 
 def batch_order(ecu: Ecu) -> dict[int, int]:
@@ -199,7 +199,10 @@ def replay(ecu: Ecu, logged: Iterable[LoggedTick], keep: int | None = None) -> R
 
     order = batch_order(ecu)
     first = frames_now(ecu)  # the J1939 node's frames (DM1) go before the DBC's: logged with the claim's
-    note(_compare(0, claim.claim, claimed + [m for m in first if m.arbitration_id not in order]), claim.claim)
+    note(
+        _compare(0, claim.claim_sent, claimed + [m for m in first if m.arbitration_id not in order]),
+        claim.claim_sent,
+    )
     note(_compare(0, claim.sent, first, order.__contains__), claim.sent)
     overruns = 0
     for n, t in enumerate(ticks, start=1):
