@@ -97,6 +97,17 @@ class Run:
         """Chamber pressures [kPa], one row per CHAMBER_PRESSURES frame (= per 10 ms of simulated time)."""
         return np.array([[s[c] for c in CHAMBERS] for _, s in self.named("CHAMBER_PRESSURES")])
 
+    @cached_property
+    def chambers_by_frame(self) -> np.ndarray:
+        """:attr:`chambers` with a row of NaN for each frame the capture lacks (a slow guest's kernel drops
+        frames when its backlog overflows), told by the alive counter: one row per frame the ECU sent."""
+        frames = self.named("CHAMBER_PRESSURES")
+        counters = np.array([s["Counter"] for _, s in frames], dtype=int)
+        rows = np.concatenate([[0], np.cumsum((np.diff(counters) - 1) % e2e.COUNTER_MODULUS + 1)])
+        out = np.full((rows[-1] + 1, len(CHAMBERS)), np.nan)
+        out[rows] = self.chambers
+        return out
+
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory) -> Path:
@@ -242,6 +253,15 @@ def _responses(p: np.ndarray) -> list[int]:
     return [i for i in range(1, len(moving)) if moving[i] and not moving[max(0, i - STILL_FRAMES) : i].any()]
 
 
+def _held(p: np.ndarray) -> np.ndarray:
+    """``p`` with each row of NaN (a frame the capture lacks) holding the row before it."""
+    held = p.copy()
+    for i in range(1, len(held)):
+        if np.isnan(held[i]).any():
+            held[i] = held[i - 1]
+    return held
+
+
 def test_a_fault_injected_by_one_cansend(run_a):
     """`cansend vcan0 <EMULATOR_CONTROL frame>` into `emulator run --allow-control`: the Z3 sensor
     sticks at the value sent, EMULATOR_STATUS counts the fault, EMULATOR_REJECTS the frame."""
@@ -266,14 +286,19 @@ def test_canplayer_replay_gives_the_same_pressures(run_a, run_b):
     change lands in the emulator's simulated time depends on the bus timing, which a guest does
     not keep: the alignment is per response, not one offset for the run.)
     """
-    pa, pb = run_a.chambers, run_b.chambers
-    ra, rb = _responses(pa), _responses(pb)
+    # by frame sent, not by frame captured: a frame the capture lost would shift every later row
+    pa, pb = run_a.chambers_by_frame, run_b.chambers_by_frame
+    ra, rb = _responses(_held(pa)), _responses(_held(pb))
     assert len(ra) == len(rb) == 4, f"responses at rows {ra}, {rb}: expected apply, release, apply, release"
     for ia, ib in zip(ra, rb, strict=True):
         n = min(RESPONSE_FRAMES, len(pa) - ia, len(pb) - ib)
-        diff = np.abs(pa[ia : ia + n] - pb[ib : ib + n]).max()
-        assert diff <= 1.0, f"responses at rows {ia} (original) and {ib} (replay) differ by {diff:.2f} kPa"
-    assert np.abs(pa[ra[0] + RESPONSE_FRAMES] - pb[rb[0] + RESPONSE_FRAMES]).max() <= 1.0
+        diff = np.abs(pa[ia : ia + n] - pb[ib : ib + n])
+        both = ~np.isnan(diff).any(axis=1)  # the frames both captures have
+        assert both.sum() >= 0.9 * n, f"responses at rows {ia}, {ib}: only {both.sum()} of {n} frames in both"
+        worst = diff[both].max()
+        assert worst <= 1.0, f"responses at rows {ia} (original) and {ib} (replay) differ by {worst:.2f} kPa"
+    end_a, end_b = pa[ra[0] + RESPONSE_FRAMES], pb[rb[0] + RESPONSE_FRAMES]
+    assert np.nanmax(np.abs(end_a - end_b)) <= 1.0
 
 
 def test_a_run_on_the_default_bus_logs_vcan0_and_replays_byte_for_byte(session, db, run_b):
