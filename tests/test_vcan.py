@@ -101,12 +101,17 @@ class Run:
     def chambers_by_frame(self) -> np.ndarray:
         """:attr:`chambers` with a row of NaN for each frame the capture lacks (a slow guest's kernel drops
         frames when its backlog overflows), told by the alive counter: one row per frame the ECU sent."""
-        frames = self.named("CHAMBER_PRESSURES")
-        counters = np.array([s["Counter"] for _, s in frames], dtype=int)
-        rows = np.concatenate([[0], np.cumsum((np.diff(counters) - 1) % e2e.COUNTER_MODULUS + 1)])
+        rows = np.concatenate([[0], np.cumsum(counter_gaps(self.named("CHAMBER_PRESSURES")) + 1)])
         out = np.full((rows[-1] + 1, len(CHAMBERS)), np.nan)
         out[rows] = self.chambers
         return out
+
+
+def counter_gaps(frames: list[tuple[can.Message, dict]]) -> np.ndarray:
+    """Frames missing between each two neighbours of one message's ``frames``, told by their alive
+    counter (fewer than its modulus in a row)."""
+    counters = np.array([s["Counter"] for _, s in frames], dtype=int)
+    return (np.diff(counters) - 1) % e2e.COUNTER_MODULUS
 
 
 @pytest.fixture(scope="module")
@@ -197,8 +202,7 @@ def test_crcs_and_counters_of_every_emulator_frame(session, run_a, run_b):
             assert len(frames) > 100
             assert all(j1939.source_address(m.arbitration_id) == EMULATOR_SA for m, _ in frames)
             assert all(e2e.crc_ok(m.data) for m, _ in frames), f"{name}: a CRC does not match"
-            counters = np.array([s["Counter"] for _, s in frames], dtype=int)
-            gaps = (np.diff(counters) - 1) % e2e.COUNTER_MODULUS  # frames missing between neighbours
+            gaps = counter_gaps(frames)
             if gaps.any():
                 missing[name] = {int(i): int(gaps[i]) for i in np.flatnonzero(gaps)}
         send_errors, kernel_drops = harness.reported_losses(session, label)
