@@ -10,25 +10,17 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-#: Folders whose modules numba compiles (and inlines into one another).
-_COMPILED = ("model", "solver")
-
-
 def _numba_cache_dir() -> Path:
-    """A cache folder of numba's keyed on the source of every compiled module.
+    """A cache folder of numba's keyed on the source of every compiled module and of what they import.
 
     numba checks a cached function against its own file only: a function compiled
     before one of its callees in another file changed stays cached, stale (seen here:
-    the frame integrator ran a superseded brake valve). Keying the folder on all the
-    compiled sources makes any edit start from a clean cache.
+    the frame integrator ran a superseded brake valve). Keying the folder on those
+    sources (:func:`emulator.kernel.compiled_sources`) makes any such edit start from a
+    clean cache.
     """
     here = Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for folder in _COMPILED:
-        for path in sorted((here / folder).glob("*.py")):
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
-    key = f"numba-{digest.hexdigest()[:16]}"
+    key = cache_key(here)
     base = os.environ.get("NUMBA_CACHE_DIR")
     if base:
         inherited = Path(base)
@@ -46,6 +38,17 @@ def _numba_cache_dir() -> Path:
         if _writable(folder / key):
             return folder / key
     return candidates[-1] / key  # numba will say it cannot cache there
+
+
+def cache_key(root: Path) -> str:
+    """``numba-`` and 16 hex digits of the hash of the compiled sources under ``root`` (names and bytes)."""
+    from emulator.kernel import compiled_sources
+
+    digest = hashlib.sha256()
+    for path in compiled_sources(root):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return f"numba-{digest.hexdigest()[:16]}"
 
 
 def _writable(folder: Path) -> bool:

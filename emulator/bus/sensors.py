@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.states import N_STATES, S
 from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import vehicle_rates
-from emulator.solver.compiled import kernel
 
 #: Pressure sensors: name -> state.
 PRESSURE_SENSORS: dict[str, S] = {

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import KC, KC_STRIDE, K
-from emulator.solver.compiled import kernel
 
 
 @kernel

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model import brake_valve, relay_valve
 from emulator.model.coefficients import (
     KC,
@@ -43,7 +44,6 @@ from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_j
 from emulator.model.rhs import CHAMBER_INDEX, INLET_SUPPLY
 from emulator.model.states import N_PRESSURES, S
 from emulator.model.wheels import vehicle_jacobian, zero_vehicle_rows
-from emulator.solver.compiled import kernel
 
 #: The brake-valve pressures of the gradients' 5-tuples, in their order (a global array: a constant to numba).
 VALVE_PRESSURES = np.array([S.p11, S.p12, S.p13, S.p21, S.p22], dtype=np.int64)

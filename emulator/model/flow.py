@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 
 
 @kernel

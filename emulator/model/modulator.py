@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import KV, VALVE_FREE, VEHICLE0, K
 from emulator.model.states import CHAMBERS, S
-from emulator.solver.compiled import kernel
 
 #: State index of each wheel's chamber (a global array: a constant to numba).
 CHAMBER_OF_WHEEL = np.array([int(k) for k in CHAMBERS], dtype=np.int64)

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import K
 from emulator.model.rhs import valve_flows
 from emulator.model.states import CHAMBERS, PRESSURES, STROKES, S
-from emulator.solver.compiled import kernel
 
 #: Exhaust channels to atmosphere: brake-valve sections 1 and 2, relay valve.
 EXHAUSTS = ("o1", "o2", "oi")

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from emulator.kernel import kernel
 from emulator.model.brake_valve import clip
 from emulator.model.coefficients import RELAY_STUCK_CLOSED, RELAY_STUCK_OPEN, K
-from emulator.solver.compiled import kernel
 
 
 @kernel

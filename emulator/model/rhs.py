@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import KV, LEAK0, VEHICLE0, VOLUME0, K
 from emulator.model.flow import g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_rates
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
 from emulator.model.wheels import vehicle_rates, zero_vehicle_rows
-from emulator.solver.compiled import kernel
 
 #: State index of chamber S1..S4's pressure (a global array: a constant to numba).
 CHAMBER_INDEX = np.array([int(k) for k in CHAMBERS], dtype=np.int64)

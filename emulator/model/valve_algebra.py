@@ -9,8 +9,8 @@ coefficient vector of :mod:`emulator.model.coefficients`.
 
 from __future__ import annotations
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import K
-from emulator.solver.compiled import kernel
 
 
 @kernel

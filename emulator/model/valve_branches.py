@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 
 
 @kernel

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.modulator import CHAMBER_OF_WHEEL
 from emulator.model.states import S
-from emulator.solver.compiled import kernel
 
 
 @kernel(inline="always")

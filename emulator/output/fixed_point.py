@@ -12,7 +12,8 @@ so and the caller formats that chunk with Python instead.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from emulator.kernel import kernel
 
 DECIMALS = 6
 SCALE = 10**DECIMALS
@@ -21,7 +22,7 @@ LIMIT = 2.0**52 / SCALE
 EPS = 2.220446049250313e-16
 
 
-@njit(cache=True)
+@kernel
 def _digits(out, pos: int, n: int, width: int) -> int:
     """Write the ``width`` last decimal digits of ``n`` >= 0 (zero-padded when width > 0; all its digits
     when width == 0) at ``out[pos:]``; returns the new position."""
@@ -37,7 +38,7 @@ def _digits(out, pos: int, n: int, width: int) -> int:
     return pos + width
 
 
-@njit(cache=True)
+@kernel
 def rows(prefix, prefix_ptr, values, sep: int, out) -> int:
     """Row i as ``prefix[prefix_ptr[i]:prefix_ptr[i + 1]]`` (text already formatted, such as the time),
     then its ``values`` as ``%.6f``, each preceded by the byte ``sep``, then CR LF; into ``out``

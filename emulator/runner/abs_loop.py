@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from emulator.bus.sensors import wheel_speeds_kmh
+from emulator.kernel import kernel
 from emulator.solver import rodas
-from emulator.solver.compiled import kernel
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
 from emulator.testers.abs import ReferenceAbs, abs_step
 

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from emulator.kernel import kernel
 from emulator.model.derivatives import difference_step
 from emulator.model.rhs import rhs
 from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, N_STATES, STROKES, VELOCITIES, WHEELS, S
 from emulator.model.states import N_BRAKE_STATES as N_BRAKE
 from emulator.solver import sparse_lu
-from emulator.solver.compiled import kernel
 
 #: The five chambers whose pressures set the brake-valve pistons (41)-(44).
 _VALVE = (S.p11, S.p12, S.p13, S.p21, S.p22)

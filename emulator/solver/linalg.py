@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 
 
 @kernel

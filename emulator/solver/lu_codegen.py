@@ -119,7 +119,7 @@ def source(sym: Symbolic, brake: Symbolic) -> str:
         "",
         "# ruff: noqa",
         "# fmt: off",
-        "from emulator.solver.compiled import kernel",
+        "from emulator.kernel import kernel",
         "from emulator.solver.sparse_lu import PIVOT_CANCELLATION",
         "",
         f'FINGERPRINT = "{fingerprint(sym)}"',

@@ -7,7 +7,7 @@ for every state; ``load_factor_brake`` and ``solve_brake`` for the brake's state
 
 # ruff: noqa
 # fmt: off
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 from emulator.solver.sparse_lu import PIVOT_CANCELLATION
 
 FINGERPRINT = "3d7c7cf386218ac6"

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 
 
 def pack(lists: Sequence[np.ndarray]) -> np.ndarray:

@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import math
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import KC, KC_STRIDE, KV, VEHICLE0, K
 from emulator.model.derivatives import jacobian
 from emulator.model.rhs import rhs
 from emulator.model.states import S
 from emulator.model.wheels import settle, vehicle_idle
 from emulator.solver import lu_unrolled, sparse_lu
-from emulator.solver.compiled import kernel
 from emulator.solver.frame_state import (
     W_DELTA,
     W_DY,

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from emulator.solver.compiled import kernel
+from emulator.kernel import kernel
 from emulator.solver.packed import pack
 
 #: Refuse the pivot-free LU if a pivot has shrunk below this fraction of its original diagonal entry.

@@ -39,8 +39,8 @@ from dataclasses import astuple, dataclass, field
 import numpy as np
 
 from emulator.bus.sensors import positive_part, wheel_speeds_kmh
+from emulator.kernel import kernel
 from emulator.model.units import KMH_PER_MPS
-from emulator.solver.compiled import kernel
 
 KMH = 1.0 / KMH_PER_MPS  # [m/s per km/h]
 
