@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 OUT := out
 
-.PHONY: demo demo-offline test vcan-test lint bench clean
+.PHONY: demo demo-offline check test vcan-test lint generate bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,19 +24,37 @@ demo-offline: $(STAMP)
 	  --pedal "0:0,0.5:0,0.7:100,2.5:100,2.7:0,4:0,4.3:45,6:45,6.2:0" --duration 8 \
 	  --csv $(OUT)/simulate.csv --plot $(OUT)/simulate.png
 
-# Everything; the SocketCAN tests (marker vcan) last and by name: natively on vcan0, else in a
-# virtme-ng guest, else skipped with the reason.
+# The test tiers (docs/testing.md): markers realtime (waits on the wall clock), soak (long runs or
+# memory) and vcan (real SocketCAN, natively or in a VM). pytest-xdist spreads tests over the cores.
+PYTEST := $(BIN)/python -m pytest --durations=20
+
+# The fast tier, while you work: every test that needs no VM, no real-time wait and no soak, in parallel.
+check: $(STAMP)
+	$(PYTEST) -q -n auto -m "not vcan and not realtime and not soak"
+
+# Everything, as CI: all but the SocketCAN tests in parallel, the wall-clock ones one after another
+# on one worker (--dist loadgroup, tests/conftest.py); then the SocketCAN tests by name: natively on
+# vcan0, else in a virtme-ng guest, else skipped with the reason.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not vcan"
-	$(BIN)/python -m pytest -v -rs -m vcan
+	$(PYTEST) -q -n auto --dist loadgroup -m "not vcan"
+	$(PYTEST) -v -rs -m vcan
 
 # Only the SocketCAN tests.
 vcan-test: $(STAMP)
-	$(BIN)/python -m pytest -v -rs -m vcan
+	$(PYTEST) -v -rs -m vcan
 
+# The generated modules, written again from their generators.
+generate: $(STAMP)
+	$(BIN)/python -m emulator.solver.lu_codegen
+	$(BIN)/python -m emulator.model.valve_codegen
+
+# Style, format, the layers' contract (pyproject.toml, import-linter) and the generated modules current.
 lint: $(STAMP)
 	$(BIN)/ruff check emulator tests benchmarks
 	$(BIN)/ruff format --check emulator tests benchmarks
+	$(BIN)/lint-imports
+	$(BIN)/python -m emulator.solver.lu_codegen --check
+	$(BIN)/python -m emulator.model.valve_codegen --check
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_physics.py

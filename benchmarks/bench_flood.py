@@ -25,9 +25,11 @@ import numpy as np
 
 GROUP = "239.74.163.2"
 REPO = Path(__file__).resolve().parents[1]
-SUMMARY = re.compile(r"(\d+) ticks; period deviation p50 ([\d.]+) ms, p99 ([\d.]+) ms, "
-                     r"p99.9 [\d.]+ ms, max ([\d.]+) ms; "
-                     r"(\d+) overruns; (\d+) frames sent, (\d+) received")  # fmt: skip
+SUMMARY = re.compile(
+    r"(\d+) ticks; period deviation p50 ([\d.]+) ms, p99 ([\d.]+) ms, "
+    r"p99.9 [\d.]+ ms, max ([\d.]+) ms; "
+    r"(\d+) overruns; (\d+) frames sent, (\d+) received"
+)
 FLOOD = """
 import can, random, sys, time
 port, seconds, rate = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
@@ -61,16 +63,37 @@ def one_run(seconds: float, rate: int | None) -> dict:
 
     port = random.randint(40000, 59999)
     log = Path(tempfile.mkdtemp()) / "run.log"
-    emu = subprocess.Popen([sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast",
-                            "--channel", GROUP, "--bus-kwargs", f"port={port}", "--duration", str(seconds),
-                            "--log", str(log)], stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
+    emu = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "run",
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            GROUP,
+            "--bus-kwargs",
+            f"port={port}",
+            "--duration",
+            str(seconds),
+            "--log",
+            str(log),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     emu.stdout.readline()
     time.sleep(0.5)  # the address claim
     helpers = [subprocess.Popen([sys.executable, "-c", DRIVER.format(group=GROUP), str(port), str(seconds)])]
     flood = None
     if rate:
-        flood = subprocess.Popen([sys.executable, "-c", FLOOD.format(group=GROUP), str(port), str(seconds),
-                                  str(rate)], stdout=subprocess.PIPE, text=True)  # fmt: skip
+        flood = subprocess.Popen(
+            [sys.executable, "-c", FLOOD.format(group=GROUP), str(port), str(seconds), str(rate)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
     out = emu.communicate(timeout=seconds + 120)[0]
     flooded = int(flood.communicate()[0]) if flood else 0
     for h in helpers:
@@ -79,13 +102,23 @@ def one_run(seconds: float, rate: int | None) -> dict:
     if m is None:
         raise SystemExit(f"no summary from the emulator:\n{out}")
     key = j1939.pgn_key(dbc.load().get_message_by_name("CHAMBER_PRESSURES").frame_id)
-    counters = np.array([msg.data[6] & 0xF for msg in can.CanutilsLogReader(log)
-                         if msg.is_extended_id and j1939.pgn_key(msg.arbitration_id) == key])  # fmt: skip
+    counters = np.array(
+        [
+            msg.data[6] & 0xF
+            for msg in can.CanutilsLogReader(log)
+            if msg.is_extended_id and j1939.pgn_key(msg.arbitration_id) == key
+        ]
+    )
     return {
-        "ticks": int(m[1]), "p50": float(m[2]), "p99": float(m[3]), "max": float(m[4]),
-        "overruns": int(m[5]), "received": int(m[7]), "flooded": flooded,
+        "ticks": int(m[1]),
+        "p50": float(m[2]),
+        "p99": float(m[3]),
+        "max": float(m[4]),
+        "overruns": int(m[5]),
+        "received": int(m[7]),
+        "flooded": flooded,
         "missed": int(np.sum((np.diff(counters) - 1) % 16)),
-    }  # fmt: skip
+    }
 
 
 def main() -> None:
@@ -99,16 +132,21 @@ def main() -> None:
         for label in ("quiet", "flood") if k % 2 == 0 else ("flood", "quiet"):  # alternate the order
             r = one_run(args.seconds, args.rate if label == "flood" else None)
             rows[label].append(r)
-            print(f"pair {k + 1} {label:5}: period deviation p50 {r['p50']:.3f} ms, p99 {r['p99']:.3f} ms, "
-                  f"max {r['max']:.3f} ms; {r['overruns']} overruns; {r['missed']} missed; "
-                  f"{r['received']} frames received ({r['flooded']} flooded)", flush=True)  # fmt: skip
+            print(
+                f"pair {k + 1} {label:5}: period deviation p50 {r['p50']:.3f} ms, p99 {r['p99']:.3f} ms, "
+                f"max {r['max']:.3f} ms; {r['overruns']} overruns; {r['missed']} missed; "
+                f"{r['received']} frames received ({r['flooded']} flooded)",
+                flush=True,
+            )
     print(f"\n{args.pairs} alternating pairs of {args.seconds:g} s runs, flood {args.rate} frames/s")
     for label, runs in rows.items():
         p99 = [r["p99"] for r in runs]
         listed = ", ".join(f"{x:.3f}" for x in p99)
-        print(f"{label:5}: p99 median {np.median(p99):.3f} ms (runs {listed}); "
-              f"max {max(r['max'] for r in runs):.3f} ms; "
-              f"missed {sum(r['missed'] for r in runs)}")  # fmt: skip
+        print(
+            f"{label:5}: p99 median {np.median(p99):.3f} ms (runs {listed}); "
+            f"max {max(r['max'] for r in runs):.3f} ms; "
+            f"missed {sum(r['missed'] for r in runs)}"
+        )
     ratio = np.median([f["p99"] / q["p99"] for f, q in zip(rows["flood"], rows["quiet"], strict=True)])
     print(f"flood / quiet p99, median of the pairs: {ratio:.2f}")
 

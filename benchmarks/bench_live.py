@@ -76,8 +76,19 @@ def receiver(port: int, seconds: float, cpu: int | None = None) -> None:
     # Two stamps of each frame: when recv() returned it to this process (its wake-up, what an EBS's
     # loop sees) and when the kernel queued it on the socket (SO_TIMESTAMPNS, as candump stamps).
     on_cpu = ctypes.CDLL(None).sched_getcpu  # the CPU this receiver took each frame on (glibc)
-    names = ("chamber", "counter", "static", "chamber_k", "static_k", "chamber_lag", "static_lag",
-             "chamber_cpu", "static_cpu", "demand_k", "chamber_before")  # fmt: skip
+    names = (
+        "chamber",
+        "counter",
+        "static",
+        "chamber_k",
+        "static_k",
+        "chamber_lag",
+        "static_lag",
+        "chamber_cpu",
+        "static_cpu",
+        "demand_k",
+        "chamber_before",
+    )
     arrivals: dict[str, list] = {name: [] for name in names}
     waiting = {MARKER_ID, DRIVER_MARKER_ID}
     print("ready", flush=True)  # the helpers start now, and their markers find this bus listening
@@ -211,8 +222,10 @@ def periodic(port: int, seconds: float, phase_ms: float | None = None) -> None:
             asked = (asked - off) % period_ms  # ask that much earlier next time
             time.sleep(2 * PERIOD_S)  # its thread ends at its next deadline
         else:
-            raise SystemExit(f"periodic: no send_periodic task within {PHASE_TOLERANCE_MS} ms of the phase "
-                             f"{phase_ms} ms in {PHASE_TRIES} tries")  # fmt: skip
+            raise SystemExit(
+                f"periodic: no send_periodic task within {PHASE_TOLERANCE_MS} ms of the phase "
+                f"{phase_ms} ms in {PHASE_TRIES} tries"
+            )
         os.sched_setaffinity(task.thread.native_id, cpus)  # on its phase: free to run anywhere again
     bus.send(can.Message(arbitration_id=MARKER_ID, is_extended_id=True, data=bytes(8)))
     time.sleep(seconds)
@@ -235,8 +248,12 @@ def phase_ms(t: list[float], ref: list[float], period_s: float = PERIOD_S) -> fl
 def _figures(t: list[float]) -> tuple[float, float, float, float]:
     """Period deviation |period - 10 ms| [ms]: p50, p99, p99.9 and max."""
     dev = np.abs(np.diff(np.asarray(t)) - PERIOD_S) * 1e3
-    return (float(np.median(dev)), float(np.percentile(dev, 99)), float(np.percentile(dev, 99.9)),
-            float(dev.max()))  # fmt: skip
+    return (
+        float(np.median(dev)),
+        float(np.percentile(dev, 99)),
+        float(np.percentile(dev, 99.9)),
+        float(dev.max()),
+    )
 
 
 #: Seconds between two samples of the emulator's resident memory.
@@ -259,12 +276,15 @@ def _sample_rss(proc: subprocess.Popen, out: list[tuple[float, float]]) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=60.0)
-    ap.add_argument("--yield-us", type=int, metavar="US",
-                    help="the emulator's --yield-us (default: its own default)")  # fmt: skip
-    ap.add_argument("--lead-us", type=int, metavar="US",
-                    help="the emulator's --compute-lead-us (default: none)")  # fmt: skip
-    ap.add_argument("--spin-us", type=int, metavar="US",
-                    help="the emulator's --spin-us (default: its own default)")  # fmt: skip
+    ap.add_argument(
+        "--yield-us", type=int, metavar="US", help="the emulator's --yield-us (default: its own default)"
+    )
+    ap.add_argument(
+        "--lead-us", type=int, metavar="US", help="the emulator's --compute-lead-us (default: none)"
+    )
+    ap.add_argument(
+        "--spin-us", type=int, metavar="US", help="the emulator's --spin-us (default: its own default)"
+    )
     ap.add_argument(
         "--emu",
         action="append",
@@ -272,20 +292,40 @@ def main() -> None:
         metavar="ARG",
         help="one more argument of `emulator run` (repeat: --emu=--rt-priority --emu=none)",
     )
-    ap.add_argument("--soak", type=float, metavar="S",
-                    help="a soak run of S seconds: also samples the emulator's RSS every 10 s")  # fmt: skip
-    ap.add_argument("--receiver-cpu", type=int, metavar="N",
-                    help="pin the receiver to CPU N (the emulator pins itself to the highest)")  # fmt: skip
-    ap.add_argument("--periodic-phase-ms", type=float, metavar="MS",
-                    help="start send_periodic MS after a CHAMBER_PRESSURES frame, so that its frames keep "
-                         "that phase to the emulator's (default: wherever its process starts; the run prints "
-                         "the phase it got)")  # fmt: skip
-    ap.add_argument("--driver-phase-ms", type=float, metavar="MS",
-                    help="start the demand driver's period MS after a CHAMBER_PRESSURES frame (default: "
-                         "wherever it starts); its ~0.3 ms of work a period falls there")  # fmt: skip
-    ap.add_argument("--dump", type=Path, metavar="JSON",
-                    help="write every stamp the receiver took, and the pid of each process, to JSON "
-                         "(for benchmarks/trace_receiver.py)")  # fmt: skip
+    ap.add_argument(
+        "--soak",
+        type=float,
+        metavar="S",
+        help="a soak run of S seconds: also samples the emulator's RSS every 10 s",
+    )
+    ap.add_argument(
+        "--receiver-cpu",
+        type=int,
+        metavar="N",
+        help="pin the receiver to CPU N (the emulator pins itself to the highest)",
+    )
+    ap.add_argument(
+        "--periodic-phase-ms",
+        type=float,
+        metavar="MS",
+        help="start send_periodic MS after a CHAMBER_PRESSURES frame, so that its frames keep "
+        "that phase to the emulator's (default: wherever its process starts; the run prints "
+        "the phase it got)",
+    )
+    ap.add_argument(
+        "--driver-phase-ms",
+        type=float,
+        metavar="MS",
+        help="start the demand driver's period MS after a CHAMBER_PRESSURES frame (default: "
+        "wherever it starts); its ~0.3 ms of work a period falls there",
+    )
+    ap.add_argument(
+        "--dump",
+        type=Path,
+        metavar="JSON",
+        help="write every stamp the receiver took, and the pid of each process, to JSON "
+        "(for benchmarks/trace_receiver.py)",
+    )
     ap.add_argument("--role", choices=("receiver", "driver", "periodic"), help=argparse.SUPPRESS)
     ap.add_argument("--port", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -305,9 +345,23 @@ def main() -> None:
     extra += [] if args.lead_us is None else ["--compute-lead-us", str(args.lead_us)]
     extra += [] if args.spin_us is None else ["--spin-us", str(args.spin_us)]
     extra += args.emu
-    emu = subprocess.Popen([sys.executable, *EMU, "run", "--interface", "udp_multicast",
-                            "--channel", GROUP, "--bus-kwargs", f"port={port}", *extra],
-                           stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
+    emu = subprocess.Popen(
+        [
+            sys.executable,
+            *EMU,
+            "run",
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            GROUP,
+            "--bus-kwargs",
+            f"port={port}",
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     print(emu.stdout.readline().strip())  # compiled and on the bus
     rss: list[tuple[float, float]] = []
     sampler = threading.Thread(target=_sample_rss, args=(emu, rss), daemon=True)
@@ -315,20 +369,29 @@ def main() -> None:
     margin = 1.0
     pin = [] if args.receiver_cpu is None else ["--receiver-cpu", str(args.receiver_cpu)]
     phase = [] if args.periodic_phase_ms is None else ["--periodic-phase-ms", str(args.periodic_phase_ms)]
-    rx = subprocess.Popen([*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin],
-                          stdout=subprocess.PIPE, text=True)  # fmt: skip
+    rx = subprocess.Popen(
+        [*me, "--role", "receiver", "--seconds", str(args.seconds + margin), *pin],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     if rx.stdout.readline().strip() != "ready":
         raise SystemExit("the receiver did not start")
     driver_phase = [] if args.driver_phase_ms is None else ["--driver-phase-ms", str(args.driver_phase_ms)]
-    helpers = [subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds), *driver_phase]),
-               subprocess.Popen([*me, "--role", "periodic", "--seconds", str(args.seconds),
-                                 *phase])]  # fmt: skip
+    helpers = [
+        subprocess.Popen([*me, "--role", "driver", "--seconds", str(args.seconds), *driver_phase]),
+        subprocess.Popen([*me, "--role", "periodic", "--seconds", str(args.seconds), *phase]),
+    ]
     arrivals = json.loads(rx.communicate()[0])
     for h in helpers:
         h.wait()
     if args.dump:
-        roles = dict(zip((emu.pid, rx.pid, *(h.pid for h in helpers), os.getpid()),
-                         ("emulator", "receiver", "driver", "periodic", "bench"), strict=True))  # fmt: skip
+        roles = dict(
+            zip(
+                (emu.pid, rx.pid, *(h.pid for h in helpers), os.getpid()),
+                ("emulator", "receiver", "driver", "periodic", "bench"),
+                strict=True,
+            )
+        )
         args.dump.write_text(json.dumps({**arrivals, "roles": roles}))
     emu.send_signal(2)
     emu_out = emu.communicate(timeout=30)[0].strip().splitlines()
@@ -352,16 +415,20 @@ def main() -> None:
     if len(rss) >= 2:
         (t0, r0), (t1, r1) = rss[0], rss[-1]
         slope = (r1 - r0) / max(t1 - t0, 1e-9) * 3600
-        print(f"emulator RSS: {r0:.1f} MB after {t0:.0f} s, {r1:.1f} MB after {t1:.0f} s "
-              f"({slope:+.2f} MB/hour, {len(rss)} samples)")  # fmt: skip
+        print(
+            f"emulator RSS: {r0:.1f} MB after {t0:.0f} s, {r1:.1f} MB after {t1:.0f} s "
+            f"({slope:+.2f} MB/hour, {len(rss)} samples)"
+        )
     ok = e[1] <= 1.0 and e[3] <= 2.0 and missed_chamber == 0
     print(f"emulator p99 / send_periodic p99 at the receiver: {e[1] / s[1]:.2f}")
     before = arrivals["chamber_before"]
     if before:  # what this bench counted before session 13: from the receiver's start
         b = _figures(before + chamber)
-        print(f"  counted from the receiver's start instead, with the {len(before)} CHAMBER_PRESSURES frames "
-              f"taken while the helpers started: emulator p99 {b[1]:.3f} ms, max {b[3]:.3f} ms, "
-              f"ratio {b[1] / s[1]:.2f}")  # fmt: skip
+        print(
+            f"  counted from the receiver's start instead, with the {len(before)} CHAMBER_PRESSURES frames "
+            f"taken while the helpers started: emulator p99 {b[1]:.3f} ms, max {b[3]:.3f} ms, "
+            f"ratio {b[1] / s[1]:.2f}"
+        )
     ek, sk = _figures(arrivals["chamber_k"]), _figures(arrivals["static_k"])
     print(
         f"at the receiver's socket (kernel stamps, as candump's): emulator p50 {ek[0]:.3f} ms, p99 "
@@ -388,8 +455,10 @@ def main() -> None:
             late = lag[k][sel]
             if len(late):
                 p99 = np.percentile(late, 99)
-                print(f"  {who}'s frames taken {label}: {len(late)}, lag p99 {p99:.3f} ms, "
-                      f"{int(np.sum(late > 0.5))} later than 0.5 ms")  # fmt: skip
+                print(
+                    f"  {who}'s frames taken {label}: {len(late)}, lag p99 {p99:.3f} ms, "
+                    f"{int(np.sum(late > 0.5))} later than 0.5 ms"
+                )
     print(f"goals (p99 <= 1 ms, max <= 2 ms, 0 missed): {'met' if ok else 'NOT met'}")
 
 

@@ -35,8 +35,17 @@ import bench_live
 
 GROUP = bench_live.GROUP
 REPO = bench_live.REPO
-ECU_OPTIONS = ["--vehicle", "truck-4x2-unloaded", "--road", "wet", "--v0-kmh", "80",
-               "--compute-lead-us", "3000", "--allow-control"]  # fmt: skip
+ECU_OPTIONS = [
+    "--vehicle",
+    "truck-4x2-unloaded",
+    "--road",
+    "wet",
+    "--v0-kmh",
+    "80",
+    "--compute-lead-us",
+    "3000",
+    "--allow-control",
+]
 RESTART_KMH = 80.0
 STAND_S, RELEASE_S = 0.5, 1.0
 #: The noise floor of a p99 on this machine [ms]: a difference below it is not a difference.
@@ -47,7 +56,7 @@ def driver(port: int, seconds: float) -> None:
     """Brake fully; when the vehicle has stood STAND_S, release for RELEASE_S and restart it."""
     from emulator.bus import dbc
     from emulator.bus.tester import DemandSender, decode, drive
-    from emulator.pipeline import control
+    from emulator.faults import control
 
     db = dbc.load()
     bus = bench_live._bus(port)
@@ -74,8 +83,14 @@ def driver(port: int, seconds: float) -> None:
             state["stopped_at"] = t
             state["stops"] += 1
 
-    drive(bus, DemandSender(db), seconds, pedal, on_receive=received,
-          extra=lambda _t: [restarts.pop()] if restarts else [])  # fmt: skip
+    drive(
+        bus,
+        DemandSender(db),
+        seconds,
+        pedal,
+        on_receive=received,
+        extra=lambda _t: [restarts.pop()] if restarts else [],
+    )
     bus.shutdown()
     print(json.dumps({"stops": state["stops"]}))
 
@@ -96,15 +111,26 @@ def leg(with_abs: bool, seconds: float) -> dict:
     me = [sys.executable, __file__, "--port", str(port)]
     live = [sys.executable, str(Path(bench_live.__file__)), "--port", str(port)]
     bus = ["--interface", "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}"]
-    emu = subprocess.Popen([sys.executable, "-m", "emulator", "run", *bus, *ECU_OPTIONS],
-                           stdout=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
+    emu = subprocess.Popen(
+        [sys.executable, "-m", "emulator", "run", *bus, *ECU_OPTIONS],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     emu.stdout.readline()  # compiled and on the bus
     helpers = []
     if with_abs:
-        helpers.append(subprocess.Popen([sys.executable, "-m", "emulator", "abs-reference", *bus], cwd=REPO,
-                                        stdout=subprocess.PIPE, text=True))  # fmt: skip
-    rx = subprocess.Popen([*live, "--role", "receiver", "--seconds", str(seconds + 1.0)],
-                          stdout=subprocess.PIPE, text=True)  # fmt: skip
+        helpers.append(
+            subprocess.Popen(
+                [sys.executable, "-m", "emulator", "abs-reference", *bus],
+                cwd=REPO,
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+        )
+    rx = subprocess.Popen(
+        [*live, "--role", "receiver", "--seconds", str(seconds + 1.0)], stdout=subprocess.PIPE, text=True
+    )
     time.sleep(0.3)
     drv = subprocess.Popen(
         [*me, "--role", "driver", "--seconds", str(seconds)], stdout=subprocess.PIPE, text=True
@@ -124,12 +150,15 @@ def leg(with_abs: bool, seconds: float) -> dict:
     static = arrivals["static"]
     expected_static = round((static[-1] - static[0]) / 0.01) + 1 if static else 0
     return {
-        "abs": with_abs, "stops": stops, "own": _own(summary),
-        "receiver": bench_live._figures(arrivals["chamber"]), "periodic": bench_live._figures(static),
+        "abs": with_abs,
+        "stops": stops,
+        "own": _own(summary),
+        "receiver": bench_live._figures(arrivals["chamber"]),
+        "periodic": bench_live._figures(static),
         "missed": int(np.sum((np.diff(counters) - 1) % 16)),
         "missed_periodic": max(0, expected_static - len(static)),
         "abs_line": abs_line,
-    }  # fmt: skip
+    }
 
 
 def main() -> None:
@@ -149,12 +178,14 @@ def main() -> None:
             legs.append(r)
             o, rc, pe = r["own"], r["receiver"], r["periodic"]
             name = "ABS   " if with_abs else "no ABS"
-            print(f"{name}: {r['stops']} stops; emulator's own period deviation p50 "
-                  f"{o['p50']:.3f} p99 {o['p99']:.3f} p99.9 {o['p99.9']:.3f} max {o['max']:.3f} ms, "
-                  f"{o['overruns']:.0f} overruns; at the receiver p99 {rc[1]:.3f} max {rc[3]:.3f} ms, "
-                  f"missed {r['missed']}; send_periodic p99 {pe[1]:.3f} max {pe[3]:.3f} ms, missed "
-                  f"{r['missed_periodic']}" + (f"\n        {r['abs_line']}" if r["abs_line"] else ""),
-                  flush=True)  # fmt: skip
+            print(
+                f"{name}: {r['stops']} stops; emulator's own period deviation p50 "
+                f"{o['p50']:.3f} p99 {o['p99']:.3f} p99.9 {o['p99.9']:.3f} max {o['max']:.3f} ms, "
+                f"{o['overruns']:.0f} overruns; at the receiver p99 {rc[1]:.3f} max {rc[3]:.3f} ms, "
+                f"missed {r['missed']}; send_periodic p99 {pe[1]:.3f} max {pe[3]:.3f} ms, missed "
+                f"{r['missed_periodic']}" + (f"\n        {r['abs_line']}" if r["abs_line"] else ""),
+                flush=True,
+            )
 
     def med(with_abs: bool, f) -> float:
         return float(np.median([f(r) for r in legs if r["abs"] == with_abs]))
@@ -163,10 +194,12 @@ def main() -> None:
     rx_abs, rx_plain = med(True, lambda r: r["receiver"][1]), med(False, lambda r: r["receiver"][1])
     per = float(np.median([r["periodic"][1] for r in legs]))
     missed = sum(r["missed"] for r in legs)
-    print(f"medians over {args.pairs} pairs of {args.seconds:g} s: emulator's own p99 with ABS "
-          f"{own_abs:.3f} ms, "
-          f"without {own_plain:.3f} ms (ratio {own_abs / own_plain:.2f}); at the receiver {rx_abs:.3f} / "
-          f"{rx_plain:.3f} ms; send_periodic {per:.3f} ms; missed {missed} frames in all")  # fmt: skip
+    print(
+        f"medians over {args.pairs} pairs of {args.seconds:g} s: emulator's own p99 with ABS "
+        f"{own_abs:.3f} ms, "
+        f"without {own_plain:.3f} ms (ratio {own_abs / own_plain:.2f}); at the receiver {rx_abs:.3f} / "
+        f"{rx_plain:.3f} ms; send_periodic {per:.3f} ms; missed {missed} frames in all"
+    )
     ok = (own_abs <= 1.1 * own_plain or own_abs - own_plain <= NOISE_MS) and missed == 0
     verdict = "met" if ok else "NOT met"
     print(f"goal (own p99 with ABS within 10 % of without, or {NOISE_MS} ms; 0 missed): {verdict}")

@@ -79,8 +79,12 @@ def measure_compiled() -> dict:
             walls[name].append(time.perf_counter() - t_all)
             run_steps[name] = int(batch_steps.sum())
     assert run_steps["analytic"] == steps  # the same steps either way
-    return {"frames_ms": (per_frame * 1e3).tolist(), "walls_s": walls, "wall_by_frame_s": wall_by_frame,
-            "steps": run_steps}  # fmt: skip
+    return {
+        "frames_ms": (per_frame * 1e3).tolist(),
+        "walls_s": walls,
+        "wall_by_frame_s": wall_by_frame,
+        "steps": run_steps,
+    }
 
 
 #: The CSV benchmark: `emulator simulate --duration 61 --csv` of the cycle repeated.
@@ -129,10 +133,11 @@ def measure_baseline(budget_s: float) -> dict:
 
     from emulator.model import coefficients, parameters, states
     from emulator.model.rhs import rhs
+    from emulator.vehicle.setup import VehicleSetup
 
     params = parameters.load()
     rows = _rows(params)
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     y = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"))
 
     def f(_t, yy, u):

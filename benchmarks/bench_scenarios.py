@@ -44,8 +44,18 @@ def main() -> int:
     print(f"{'total':34s} {sim:11.1f} {wall:8.3f} {sim / wall:11.0f}")
     for extra in ((), ("--no-plot",)):
         with tempfile.TemporaryDirectory() as out:
-            cmd = [sys.executable, "-m", "emulator", "scenario", *map(str, paths), "--out", out, "--junit",
-                   f"{out}/s.xml", *extra]  # fmt: skip
+            cmd = [
+                sys.executable,
+                "-m",
+                "emulator",
+                "scenario",
+                *map(str, paths),
+                "--out",
+                out,
+                "--junit",
+                f"{out}/s.xml",
+                *extra,
+            ]
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
             dt = time.perf_counter() - t0

@@ -126,8 +126,14 @@ def step_sites(trace) -> tuple[int, int, int, int, int, int]:
     changed = np.r_[True, np.any(inputs[1:] != inputs[:-1], axis=1)]
     steps = np.asarray(trace.accepted) + np.asarray(trace.rejected)
     rejected = np.asarray(trace.rejected)
-    return (int(changed.sum()), int(steps[changed].sum()), int(rejected[changed].sum()),
-            int((~changed).sum()), int(steps[~changed].sum()), int(rejected[~changed].sum()))  # fmt: skip
+    return (
+        int(changed.sum()),
+        int(steps[changed].sum()),
+        int(rejected[changed].sum()),
+        int((~changed).sum()),
+        int(steps[~changed].sum()),
+        int(rejected[~changed].sum()),
+    )
 
 
 def part_costs(params, setup, trace, calls: int = 20000) -> dict[str, float]:
@@ -181,12 +187,16 @@ def part_costs(params, setup, trace, calls: int = 20000) -> dict[str, float]:
 
 
 def startup_s() -> float:
-    code = "; ".join([
-        "import time", "t = time.perf_counter()", "from emulator.model import parameters",
-        "from emulator.solver.integrator import make_integrator",
-        f"make_integrator(parameters.load(), frame_s={FRAME_S}).advance(0.0)",
-        "print(time.perf_counter() - t)",
-    ])  # fmt: skip
+    code = "; ".join(
+        [
+            "import time",
+            "t = time.perf_counter()",
+            "from emulator.model import parameters",
+            "from emulator.solver.integrator import make_integrator",
+            f"make_integrator(parameters.load(), frame_s={FRAME_S}).advance(0.0)",
+            "print(time.perf_counter() - t)",
+        ]
+    )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # the cache warm
     done = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     return float(done.stdout)
@@ -224,28 +234,40 @@ def main() -> None:
     per_frame_ms = np.array(times[1:]) * 1e3
     base_rate, base_frames = baseline(params, setups["r13"], args.baseline_seconds)
     print("vehicle benchmark (median of 7 runs each, this machine, side by side in one run)")
-    for name, label in (("r13", "ECE R13 stop, loaded, dry, 80 km/h, no ABS"),
-                        ("wet_abs", "wet stop, unloaded, 80 km/h, reference ABS cycling"),
-                        ("ice_abs", "ice stop, loaded, 40 km/h, reference ABS (one run)")):  # fmt: skip
+    for name, label in (
+        ("r13", "ECE R13 stop, loaded, dry, 80 km/h, no ABS"),
+        ("wet_abs", "wet stop, unloaded, 80 km/h, reference ABS cycling"),
+        ("ice_abs", "ice stop, loaded, 40 km/h, reference ABS (one run)"),
+    ):
         sim, wall, steps, rows = figures[name]
-        print(f"  {label}: {sim:.2f} s simulated in {wall * 1e3:.1f} ms = {sim / wall:.0f}x real time; "
-              f"{steps} solver steps over {rows - 1} frames ({steps / (rows - 1):.1f} a frame)")  # fmt: skip
+        print(
+            f"  {label}: {sim:.2f} s simulated in {wall * 1e3:.1f} ms = {sim / wall:.0f}x real time; "
+            f"{steps} solver steps over {rows - 1} frames ({steps / (rows - 1):.1f} a frame)"
+        )
         if name in python_walls:
             py = float(np.median(python_walls[name]))
-            print(f"    (the ABS closed in compiled code; called through Python between frames, as the "
-                  f"scenario runner does: {py * 1e3:.1f} ms = {sim / py:.0f}x)")  # fmt: skip
-    print(f"  per frame with ABS cycling (model + controller): p50 {np.median(per_frame_ms):.3f} ms, "
-          f"p99 {np.percentile(per_frame_ms, 99):.3f} ms, max {per_frame_ms.max():.3f} ms")  # fmt: skip
+            print(
+                f"    (the ABS closed in compiled code; called through Python between frames, as the "
+                f"scenario runner does: {py * 1e3:.1f} ms = {sim / py:.0f}x)"
+            )
+    print(
+        f"  per frame with ABS cycling (model + controller): p50 {np.median(per_frame_ms):.3f} ms, "
+        f"p99 {np.percentile(per_frame_ms, 99):.3f} ms, max {per_frame_ms.max():.3f} ms"
+    )
     r13_rate = figures["r13"][0] / figures["r13"][1]
-    print(f"  naive baseline (solve_ivp Radau per frame, compiled rhs and Jacobian), R13 stop, "
-          f"{base_frames} frames: {base_rate:.1f}x real time; the integrator is "
-          f"{r13_rate / base_rate:.0f}x faster")  # fmt: skip
+    print(
+        f"  naive baseline (solve_ivp Radau per frame, compiled rhs and Jacobian), R13 stop, "
+        f"{base_frames} frames: {base_rate:.1f}x real time; the integrator is "
+        f"{r13_rate / base_rate:.0f}x faster"
+    )
     print(f"  start-up with a warm cache (fresh process, to the first frame): {startup_s():.2f} s")
     trace = traces["wet_abs"]  # its last timed run: the stops are deterministic
     fc, sc, rc, fo, so, ro = step_sites(trace)
-    print(f"  wet ABS stop, where the steps go: {fc} frames whose valve commands changed took {sc} steps "
-          f"({sc / fc:.1f} a frame, {rc} rejected); the other {fo} frames {so} ({so / fo:.1f} a frame, "
-          f"{ro} rejected)")  # fmt: skip
+    print(
+        f"  wet ABS stop, where the steps go: {fc} frames whose valve commands changed took {sc} steps "
+        f"({sc / fc:.1f} a frame, {rc} rejected); the other {fo} frames {so} ({so / fo:.1f} a frame, "
+        f"{ro} rejected)"
+    )
     cost = part_costs(params, setups["wet_abs"], trace)
     acc, att = int(trace.accepted.sum()), int(trace.accepted.sum() + trace.rejected.sum())
     # RODAS4 (emulator.solver.rodas): per attempt 5 right-hand sides, an LU and 6 solves; per accepted
@@ -253,13 +275,15 @@ def main() -> None:
     per_attempt = 5 * cost["rhs"] + cost["lu"] + 6 * cost["solve"]
     model_s = att * per_attempt + acc * (cost["rhs"] + cost["jacobian"])
     sim, wall = figures["wet_abs"][0], figures["wet_abs"][1]
-    print(f"  one step's parts, compiled, at the stop's middle frame: right-hand side "
-          f"{cost['rhs'] * 1e6:.2f} us (6 a step), Jacobian {cost['jacobian'] * 1e6:.2f} us, "
-          f"LU {cost['lu'] * 1e6:.2f} us, solve "
-          f"{cost['solve'] * 1e6:.2f} us (6 a step); for this stop's {att} attempts ({acc} accepted) they "
-          f"add up to {model_s * 1e3:.1f} ms of its {wall * 1e3:.1f} ms; 500x would need "
-          f"{sim / 500 / att * 1e6:.2f} us a step at these steps, against "
-          f"{wall / att * 1e6:.2f} us")  # fmt: skip
+    print(
+        f"  one step's parts, compiled, at the stop's middle frame: right-hand side "
+        f"{cost['rhs'] * 1e6:.2f} us (6 a step), Jacobian {cost['jacobian'] * 1e6:.2f} us, "
+        f"LU {cost['lu'] * 1e6:.2f} us, solve "
+        f"{cost['solve'] * 1e6:.2f} us (6 a step); for this stop's {att} attempts ({acc} accepted) they "
+        f"add up to {model_s * 1e3:.1f} ms of its {wall * 1e3:.1f} ms; 500x would need "
+        f"{sim / 500 / att * 1e6:.2f} us a step at these steps, against "
+        f"{wall / att * 1e6:.2f} us"
+    )
 
 
 if __name__ == "__main__":

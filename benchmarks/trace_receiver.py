@@ -127,8 +127,10 @@ def attribute(trace: str, stamps: dict, tgid: dict[int, int], late_s: float) -> 
             parts["receiver"] += returned - ran
             by_cause[max(parts, key=parts.__getitem__)] += 1
             summed.update(parts)
-        print(f"{label}: {len(late)} of {len(stamps[key])} frames later than {late_s * 1e3:g} ms at the "
-              "receiver; by their largest part:")  # fmt: skip
+        print(
+            f"{label}: {len(late)} of {len(stamps[key])} frames later than {late_s * 1e3:g} ms at the "
+            "receiver; by their largest part:"
+        )
         for cause, n in by_cause.most_common():
             print(f"  {n:5d}  {cause}")
         if summed:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
+
 def _numba_cache_dir() -> Path:
     """A cache folder of numba's keyed on the source of every compiled module and of what they import.
 

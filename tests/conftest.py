@@ -5,18 +5,27 @@ from __future__ import annotations
 import functools
 
 import can
+import cantools
 import numpy as np
 import pytest
 
+from emulator.bus import dbc
 from emulator.inputs import profile
 from emulator.model import parameters
 from emulator.model.parameters import ParameterSet
-from emulator.runner.offline import Trace, default_frame_s, simulate
+from emulator.output.trace import Trace
+from emulator.runner.offline import default_frame_s, simulate
 
 
 @pytest.fixture(scope="session")
 def params() -> ParameterSet:
     return parameters.load()
+
+
+@pytest.fixture(scope="session")
+def db() -> cantools.database.Database:
+    """The bundled DBC, loaded once."""
+    return dbc.load()
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -87,3 +96,11 @@ def no_bus_leaks(monkeypatch):
     for bus in leaked:
         bus.shutdown()
     assert not leaked, f"the test left {len(leaked)} bus(es) open: {[type(b).__name__ for b in leaked]}"
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """The wall-clock tests in one xdist group: with ``--dist loadgroup`` (make test) they run one after
+    another on one worker, each with a core of its own, while the other workers take the rest."""
+    for item in items:
+        if item.get_closest_marker("realtime") is not None:
+            item.add_marker(pytest.mark.xdist_group("realtime"))

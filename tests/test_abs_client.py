@@ -85,7 +85,12 @@ def test_the_client_has_its_controller_compiled_before_its_first_frame():
         "client.abs.step((80.0, 80.0, 80.0, 80.0))\n"
         "print(before, len(abs_step.overloads))\n"
     )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
-                         cwd=Path(__file__).resolve().parents[1]).stdout.split()  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", probe],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parents[1],
+    ).stdout.split()
     before, after = map(int, out)
     assert before >= 1 and after == before, (before, after)

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from emulator.model import brake_valve, coefficients, relay_valve
+from emulator.model import brake_valve, relay_valve
 from emulator.model.coefficients import K
+from emulator.vehicle.setup import VehicleSetup
 
 
 @pytest.fixture(scope="module")
 def c(params):
-    return coefficients.build(params)
+    return VehicleSetup().coefficients(params)
 
 
 def test_at_rest_both_exhausts_open_inlets_closed(c):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import can
 import pytest
+from helpers import REPO
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
@@ -16,13 +17,25 @@ from emulator.cli.bus_args import log_channel
 from emulator.cli.main import build_parser
 from emulator.output.buslog import BusLog, BusLogError
 
-REPO = Path(__file__).resolve().parents[1]
 DB = dbc.load()
 
 
 def _run(log: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--channel", "logtest",
-           "--duration", "0.5", "--log", str(log), *extra]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "virtual",
+        "--channel",
+        "logtest",
+        "--duration",
+        "0.5",
+        "--log",
+        str(log),
+        *extra,
+    ]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=120)
 
 
@@ -36,6 +49,7 @@ def _check(frames: list[can.Message]) -> None:
     assert all((b - a) % 16 == 1 for a, b in itertools.pairwise(counters))
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("suffix", [".mf4", ".log", ".blf", ".asc"])
 def test_each_writer_reads_back(tmp_path, suffix):
     log = tmp_path / "sub" / f"run{suffix}"
@@ -60,6 +74,7 @@ def test_sent_and_received_frames_are_on_one_channel(tmp_path, suffix, channel):
     assert frames[0].channel == frames[1].channel
 
 
+@pytest.mark.realtime
 def test_no_suffix_is_candump_with_the_channel_used(tmp_path):
     log = tmp_path / "mylog"
     r = _run(log)
@@ -69,12 +84,23 @@ def test_no_suffix_is_candump_with_the_channel_used(tmp_path):
     _check(list(can.CanutilsLogReader(log)))
 
 
+@pytest.mark.realtime
 def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
     """`run --log` without -c: the channel is the default's, resolved before the log opens (it once
     stopped with an AttributeError traceback, the channel not yet resolved)."""
     log = tmp_path / "run.log"
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--duration", "0.5",
-           "--log", str(log)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "virtual",
+        "--duration",
+        "0.5",
+        "--log",
+        str(log),
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
     assert {line.split()[1] for line in log.read_text().splitlines()} == {"virtual"}  # a bus with no channel
@@ -82,12 +108,16 @@ def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
     _check(list(can.CanutilsLogReader(log)))
 
 
-@pytest.mark.parametrize(("options", "name"), [
-    ([], "vcan0"),  # the emulator's default bus
-    (["--interface", "virtual"], "virtual"),
-    (["--interface", "udp_multicast", "--channel", "239.74.163.2"], "239.74.163.2"),
-    (["--interface", "udp_multicast"], can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv6),
-], ids=["default", "virtual", "udp_multicast", "udp_multicast's own group"])  # fmt: skip
+@pytest.mark.parametrize(
+    ("options", "name"),
+    [
+        ([], "vcan0"),  # the emulator's default bus
+        (["--interface", "virtual"], "virtual"),
+        (["--interface", "udp_multicast", "--channel", "239.74.163.2"], "239.74.163.2"),
+        (["--interface", "udp_multicast"], can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv6),
+    ],
+    ids=["default", "virtual", "udp_multicast", "udp_multicast's own group"],
+)
 def test_the_log_names_the_bus_the_options_open(options, name, monkeypatch):
     for variable in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_CONFIG"):  # python-can's, which would win
         monkeypatch.delenv(variable, raising=False)
@@ -106,9 +136,24 @@ def test_bad_log_paths_are_refused_naming_the_option(tmp_path):
 
 
 def test_a_bad_channel_says_one_thing():
-    r = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel",
-                        "not-a-group", "--duration", "0.1"], capture_output=True, text=True, cwd=REPO,
-                       timeout=120)  # fmt: skip
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "run",
+            "--interface",
+            "udp_multicast",
+            "--channel",
+            "not-a-group",
+            "--duration",
+            "0.1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
     assert r.returncode == 2
     assert r.stderr.startswith("error: cannot open udp_multicast bus not-a-group")
     assert "not properly shut down" not in r.stderr and r.stderr.count("\n") == 1

@@ -3,7 +3,6 @@ cluster of its own processes give the same verdicts."""
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 import time
@@ -12,12 +11,12 @@ from pathlib import Path
 
 import distributed
 import pytest
+from helpers import REPO, free_port
 
 from emulator.scenario.campaign import load_campaign, run_dask, run_local, verdict_table
 from emulator.scenario.document import ScenarioError
 from emulator.scenario.loader import load_scenario
 
-REPO = Path(__file__).resolve().parents[1]
 SMALL = """\
 name: small
 scenarios:
@@ -92,19 +91,34 @@ def test_a_real_dask_cluster_gives_the_same_verdicts(local_results, tmp_path):
     """A scheduler and a worker as processes of their own, started in another folder, as a cluster is:
     the cases reach them self-contained (no scenario file is read there)."""
     c, local = local_results
-    port = random.randint(40000, 59999)
+    port = free_port()
     dask = Path(sys.executable).with_name("dask")
     far = tmp_path / "elsewhere"
     far.mkdir()
-    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                  "--no-dashboard"], cwd=far, stdout=subprocess.DEVNULL,
-                                 stderr=subprocess.DEVNULL)  # fmt: skip
+    scheduler = subprocess.Popen(
+        [str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+        cwd=far,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     worker = None
     try:
         _wait_for_port(port, scheduler)
-        worker = subprocess.Popen([str(dask), "worker", f"tcp://127.0.0.1:{port}", "--nworkers", "2",
-                                   "--nthreads", "1", "--no-dashboard"], cwd=far, stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL)  # fmt: skip
+        worker = subprocess.Popen(
+            [
+                str(dask),
+                "worker",
+                f"tcp://127.0.0.1:{port}",
+                "--nworkers",
+                "2",
+                "--nthreads",
+                "1",
+                "--no-dashboard",
+            ],
+            cwd=far,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         with distributed.Client(f"tcp://127.0.0.1:{port}", timeout=60) as client:
             client.wait_for_workers(2, timeout=120)
             on_dask = run_dask(c.cases, client)
@@ -128,9 +142,23 @@ def test_a_worker_with_other_sources_is_refused(local_results):
 
 def test_campaign_cli_table_junit_and_exit_status(tmp_path):
     path = _campaign(tmp_path, SMALL)
-    result = subprocess.run([sys.executable, "-m", "emulator", "campaign", str(path), "--junit",
-                             str(tmp_path / "c.xml"), "--workers", "2"], capture_output=True, text=True,
-                            cwd=REPO, timeout=600)  # fmt: skip
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "campaign",
+            str(path),
+            "--junit",
+            str(tmp_path / "c.xml"),
+            "--workers",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=600,
+    )
     assert result.returncode == 1  # the extra leak breaks chamber-leak's s4-holds
     assert "campaign small: 8 case(s) on 2 local worker(s)" in result.stdout
     assert "FAIL     chamber-leak[long_pipe_m=5,fault=leak-rl]/s4-holds" in result.stdout
@@ -141,9 +169,24 @@ def test_campaign_cli_table_junit_and_exit_status(tmp_path):
 def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
     path = _campaign(tmp_path, SMALL)
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "emulator", "campaign", str(path), "--workers", "2",
-                             "--out", str(out), "--no-plot"], capture_output=True, text=True, cwd=REPO,
-                            timeout=600)  # fmt: skip
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "campaign",
+            str(path),
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+            "--no-plot",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=600,
+    )
     assert result.returncode == 1 and f"outputs of 8 case(s) in {out}/" in result.stdout
     root = ET.parse(out / "junit.xml").getroot()
     names = [s.get("name") for s in root.findall("./testsuite")]
@@ -159,8 +202,10 @@ def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
 
 def test_a_bad_fault_of_the_campaign_names_the_campaign_file_and_line(tmp_path):
     camp = tmp_path / "camp.yaml"
-    camp.write_text(f"name: bad\nscenarios: [{REPO / 'scenarios' / 'chamber_leak.yaml'}]\nmatrix:\n"
-                    "  faults:\n    - none\n    - {kind: leak, at: pk7, diameter_mm: 2}\n")  # fmt: skip
+    camp.write_text(
+        f"name: bad\nscenarios: [{REPO / 'scenarios' / 'chamber_leak.yaml'}]\nmatrix:\n"
+        "  faults:\n    - none\n    - {kind: leak, at: pk7, diameter_mm: 2}\n"
+    )
     with pytest.raises(ScenarioError) as info:
         load_campaign(camp)
     assert f"{camp}:6: matrix.faults[1].at: 'pk7': expected one of" in str(info.value)

@@ -103,8 +103,23 @@ def test_bad_input_is_one_clear_line_and_exit_2(args, message):
 
 def test_long_pipe_accepted_with_force(tmp_path):
     out = tmp_path / "o.csv"
-    assert main(["simulate", "--pedal", "0:0", "--duration", "0.1", "--long-pipe-m", "12", "--force",
-                 "--csv", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "simulate",
+                "--pedal",
+                "0:0",
+                "--duration",
+                "0.1",
+                "--long-pipe-m",
+                "12",
+                "--force",
+                "--csv",
+                str(out),
+            ]
+        )
+        == 0
+    )
 
 
 def test_output_files_get_ordinary_permissions(tmp_path):
@@ -159,10 +174,6 @@ def test_a_first_run_says_it_is_compiling_and_a_warm_one_does_not(tmp_path, monk
     assert err.startswith("compiling the model for this machine") and str(tmp_path / "empty") in err
 
 
-#: A run whose frames take seconds of wall time (600 000 frames): far past the progress bar's delay.
-LONG_RUN = ["simulate", "--pedal", "0:50", "--duration", "120", "--frame-ms", "0.2"]
-
-
 class _Terminal(io.StringIO):
     def isatty(self) -> bool:
         return True
@@ -175,9 +186,20 @@ def test_the_progress_bar_is_for_a_terminal_only():
         assert off.disable and not on.disable
 
 
-def test_a_long_run_into_a_pipe_writes_no_progress_updates():
-    """A CI log or a pipe gets none of the bar's carriage-return updates (before: 2.7 kB of them for
-    this run)."""
-    piped = subprocess.run([sys.executable, "-m", "emulator", *LONG_RUN], capture_output=True, text=True,
-                           timeout=600)  # fmt: skip
-    assert piped.returncode == 0 and piped.stderr == ""
+def _simulate_stderr(monkeypatch, stderr: io.StringIO) -> str:
+    """``emulator simulate`` in process with the bar's delay at 0 (it would show at once), its
+    standard error ``stderr``: what the bar wrote there."""
+    from emulator.cli.main import main
+    from emulator.output import progress
+
+    monkeypatch.setattr(progress, "DELAY_S", 0.0)
+    monkeypatch.setattr(sys, "stderr", stderr)
+    assert main(["simulate", "--pedal", "0:50", "--duration", "2"]) == 0
+    return stderr.getvalue()
+
+
+def test_a_run_into_a_pipe_writes_no_progress_updates(monkeypatch, capsys):
+    """A CI log or a pipe gets none of the bar's carriage-return updates (before: 2.7 kB of them for a
+    120 s run), however long the run: here the bar would show from the first frame on a terminal."""
+    assert "\r" in _simulate_stderr(monkeypatch, _Terminal())  # the bar is there to be seen ...
+    assert _simulate_stderr(monkeypatch, io.StringIO()) == ""  # ... and not into a pipe

@@ -93,8 +93,12 @@ def test_the_wheel_and_vehicle_messages_carry_the_sensors_and_the_truth():
         if "EBC2" in out:
             e, front = out["EBC2"], (r["wfl"] + r["wfr"]) / 2
             assert e["FrontAxleSpeed"] == pytest.approx(front, abs=1 / 512 + 1e-9)
-            for sig, w in (("FrontAxleLeftWheel", "wfl"), ("FrontAxleRightWheel", "wfr"),
-                           ("RearAxle1LeftWheel", "wrl"), ("RearAxle1RightWheel", "wrr")):  # fmt: skip
+            for sig, w in (
+                ("FrontAxleLeftWheel", "wfl"),
+                ("FrontAxleRightWheel", "wfr"),
+                ("RearAxle1LeftWheel", "wrl"),
+                ("RearAxle1RightWheel", "wrr"),
+            ):
                 rel = min(max(r[w] - front, -7.8125), 7.8125)  # J1939's range of a relative speed
                 assert e[f"RelativeSpeed{sig}"] == pytest.approx(rel, abs=1 / 32 + 1e-9), sig
         if "CCVS1" in out:  # (the DBC starts it 10 ms after EBC2)
@@ -150,8 +154,14 @@ def test_every_rejection_reason_of_each_command_stream(stream, prefix):
     jumped = _good(sender, stream)
     other = CommandSender(DB, source_address=0x22)
     stranger = _good(other, stream)
-    expected = {Reason.CRC: 1, Reason.DLC: 1, Reason.REPEATED: 1, Reason.JUMPED: 1, Reason.RANGE: 1,
-                Reason.SENDER: 1}  # fmt: skip
+    expected = {
+        Reason.CRC: 1,
+        Reason.DLC: 1,
+        Reason.REPEATED: 1,
+        Reason.JUMPED: 1,
+        Reason.RANGE: 1,
+        Reason.SENDER: 1,
+    }
     for msg in (bad_crc, short, repeated, repeated_again, jumped, stranger):
         tick(ecu, [msg])
     for _ in range(4):  # back in sequence after the jump, then one out of range
@@ -163,8 +173,14 @@ def test_every_rejection_reason_of_each_command_stream(stream, prefix):
     while status is None:  # the next 100 ms status frames
         out = _decoded(tick(ecu, []))
         status = out.get(f"EMULATOR_REJECTS_{'VALVES' if prefix == 'Valves' else 'PRESSURE'}")
-    names = {Reason.DLC: "Dlc", Reason.CRC: "Crc", Reason.REPEATED: "Repeated", Reason.JUMPED: "Jumped",
-             Reason.RANGE: "Range", Reason.SENDER: "Sender"}  # fmt: skip
+    names = {
+        Reason.DLC: "Dlc",
+        Reason.CRC: "Crc",
+        Reason.REPEATED: "Repeated",
+        Reason.JUMPED: "Jumped",
+        Reason.RANGE: "Range",
+        Reason.SENDER: "Sender",
+    }
     for reason, name in names.items():
         assert status[f"{prefix}Rejected{name}"] == expected[reason], reason
     assert status[f"{prefix}SyncLosses"] == receiver.machine.sync_losses >= 1  # the jump beyond MaxDelta
@@ -221,8 +237,9 @@ def test_a_command_timeout_falls_back_to_the_pneumatic_brake():
     assert all(s["ElectronicFL"] == s["ElectronicRR"] == 1 for s in during)
     after = [s for n, s in states if n > silent_from + timeout_frames]
     assert after and all(s["ValveCommandState"] == StreamState.TIMED_OUT for s in after)
-    assert all(s["ElectronicFL"] == s["ElectronicFR"] == s["ElectronicRL"] == s["ElectronicRR"] == 0
-               for s in after)  # fmt: skip
+    assert all(
+        s["ElectronicFL"] == s["ElectronicFR"] == s["ElectronicRL"] == s["ElectronicRR"] == 0 for s in after
+    )
     assert timeouts[-1] == 1
     for k in ("pk1", "pk2", "pk3", "pk4"):  # the pedal brakes again, as without the EBS
         assert ecu.readings[k] == pytest.approx(reference.readings[k], abs=5.0), k
@@ -291,7 +308,7 @@ def test_emulator_control_restarts_the_vehicle_for_stop_after_stop():
     pedal already at 60 %: the vehicle is put back at the speed with the distance at 0, and the second
     stop is the first one again (the brake released and recharged in between, to within the
     reservoirs' small loss)."""
-    from emulator.pipeline import control
+    from emulator.faults import control
 
     ecu = _ecu(0.0, control=control.ControlConfig(enabled=True))
     demand = DemandSender(DB)

@@ -40,10 +40,16 @@ def _dispatchers() -> dict[str, CPUDispatcher]:
 
 def test_the_walk_finds_the_frame_loops_functions() -> None:
     found = _dispatchers()
-    frame = ("emulator.model.rhs.rhs", "emulator.model.derivatives.jacobian", "emulator.solver.rodas.advance",
-             "emulator.solver.lu_unrolled.solve", "emulator.runner.abs_loop._frames",
-             "emulator.bus.sensors.wheel_speeds_kmh", "emulator.testers.abs.abs_step",
-             "emulator.output.fixed_point.rows")  # fmt: skip
+    frame = (
+        "emulator.model.rhs.rhs",
+        "emulator.model.derivatives.jacobian",
+        "emulator.solver.rodas.advance",
+        "emulator.solver.lu_unrolled.solve",
+        "emulator.runner.abs_loop._frames",
+        "emulator.bus.sensors.wheel_speeds_kmh",
+        "emulator.testers.abs.abs_step",
+        "emulator.output.fixed_point.rows",
+    )
     assert [name for name in frame if name not in found] == []
 
 
@@ -65,7 +71,14 @@ def test_every_compiled_functions_file_is_in_the_cache_key() -> None:
 def test_the_key_covers_what_the_compiled_modules_import() -> None:
     keyed = {p.relative_to(kernel.PACKAGE).as_posix() for p in kernel.compiled_sources()}
     # abs_loop's _frames calls the sensors and the reference ABS; the sensors read the coefficients
-    assert {"runner/abs_loop.py", "bus/sensors.py", "testers/abs.py", "model/coefficients.py",
-            "bus/__init__.py", "__init__.py", "kernel.py"} <= keyed  # fmt: skip
+    assert {
+        "runner/abs_loop.py",
+        "bus/sensors.py",
+        "testers/abs.py",
+        "model/coefficients.py",
+        "bus/__init__.py",
+        "__init__.py",
+        "kernel.py",
+    } <= keyed
     # the command line compiles nothing and nothing compiled imports it: editing it keeps the cache
     assert not any(name.startswith("cli/") for name in keyed)

@@ -3,29 +3,26 @@ processes; refused and counted without --allow-control or from a source address 
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 import threading
 import time
 from functools import partial
-from pathlib import Path
 
 import can
 import pytest
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode
+from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
+from emulator.faults.control import ControlConfig
 from emulator.faults.params import FaultError
 from emulator.model import parameters
-from emulator.pipeline import control
-from emulator.pipeline.control import ControlConfig
 from emulator.pipeline.tick import build, tick
 
 DB = dbc.load()
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
 STUCK_KPA = 123.4
 
 
@@ -126,14 +123,17 @@ def test_encode_refuses_what_the_ecu_would_refuse():
     assert ecu.control.accepted == 1 and ecu.active_faults == 1
 
 
-@pytest.mark.parametrize(("args", "message"), [
-    (["inject"], "error: inject needs a fault kind: emulator control inject KIND"),
-    (["inject", "leak", "at=pk1"], "error: leak needs diameter_mm"),
-    (["inject", "leak", "at=pk1", "diameter_mm=200"], "error: diameter_mm: 200: expected a number"),
-    (["restart", "--v0-kmh", "300"], "error: restart at 300 km/h: expected 0 to 250 km/h"),
-    (["restart", "--v0-kmh", "80", "--slot", "2"], "error: restart takes no --slot"),
-    (["clear", "--v0-kmh", "80"], "error: --v0-kmh is for restart, not clear"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["inject"], "error: inject needs a fault kind: emulator control inject KIND"),
+        (["inject", "leak", "at=pk1"], "error: leak needs diameter_mm"),
+        (["inject", "leak", "at=pk1", "diameter_mm=200"], "error: diameter_mm: 200: expected a number"),
+        (["restart", "--v0-kmh", "300"], "error: restart at 300 km/h: expected 0 to 250 km/h"),
+        (["restart", "--v0-kmh", "80", "--slot", "2"], "error: restart takes no --slot"),
+        (["clear", "--v0-kmh", "80"], "error: --v0-kmh is for restart, not clear"),
+    ],
+)
 def test_the_control_command_says_what_is_wrong(capsys, args, message):
     from emulator.cli.main import main
 
@@ -150,8 +150,21 @@ def test_encode_refuses_what_the_frame_cannot_carry():
 
 
 def _run_emulator(port: int, *extra: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
-           "--bus-kwargs", f"port={port}", "--duration", "8", *extra]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+        "--duration",
+        "8",
+        *extra,
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     line = proc.stdout.readline()
     assert line.startswith("emulator on udp_multicast"), line + proc.stderr.read()
@@ -161,7 +174,7 @@ def _run_emulator(port: int, *extra: str) -> subprocess.Popen:
 def _inject_over_the_bus(allow: bool) -> tuple[list[dict], list[dict], str]:
     """Start `emulator run` in its own process, send the cansend line of `emulator control` from this
     one, and collect what the emulator then sends."""
-    port = random.randint(40000, 59999)
+    port = free_port()
     proc = _run_emulator(port, *(["--allow-control"] if allow else []))
     line = subprocess.run(
         [
@@ -200,6 +213,7 @@ def _inject_over_the_bus(allow: bool) -> tuple[list[dict], list[dict], str]:
     return chambers, status, out
 
 
+@pytest.mark.realtime
 def test_live_injection_from_another_process():
     chambers, status, out = _inject_over_the_bus(allow=True)
     assert chambers[-1]["PressureFL"] == pytest.approx(STUCK_KPA, abs=0.125)
@@ -209,6 +223,7 @@ def test_live_injection_from_another_process():
     assert "EMULATOR_CONTROL 1 accepted, 0 refused" in out
 
 
+@pytest.mark.realtime
 def test_live_injection_refused_without_allow_control():
     chambers, status, out = _inject_over_the_bus(allow=False)
     assert chambers[-1]["PressureFL"] == 0.0
@@ -218,7 +233,7 @@ def test_live_injection_refused_without_allow_control():
 
 
 def test_the_event_log_is_bounded_and_its_printer_never_blocks():
-    from emulator.pipeline.events import EventLog
+    from emulator.bus.events import EventLog
     from emulator.runner.realtime import _Printer
 
     log = EventLog(max_lines=10)

@@ -15,11 +15,6 @@ WHEEL_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH")
 FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", *COMMANDS)
 
 
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
-
-
 def test_loads_strictly_with_every_message(db):
     names = {m.name for m in db.messages}
     assert {
@@ -53,10 +48,11 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
         assert m.senders == [sender], m.name
         assert j1939.source_address(m.frame_id) == (0x0B if sender == "EBS" else 0x80)
     proprietary_b = [
-        m for m in db.messages
-        if m.name in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES, "EMULATOR_STATUS",
-                      "EMULATOR_CONTROL")
-    ]  # fmt: skip
+        m
+        for m in db.messages
+        if m.name
+        in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES, "EMULATOR_STATUS", "EMULATOR_CONTROL")
+    ]
     for m in proprietary_b:
         assert 0xFF00 <= j1939.pgn(m.frame_id) <= 0xFFFF, m.name
 
@@ -139,8 +135,8 @@ def test_source_address_is_configurable(db):
 
 def test_value_tables_name_the_states_and_the_catalogue(db):
     from emulator.bus.demand import DemandState
+    from emulator.faults import control
     from emulator.faults.catalogue import CATALOGUE
-    from emulator.pipeline import control
 
     for name in ("DemandState", "ValveCommandState", "PressureDemandState"):
         status = db.get_message_by_name("EMULATOR_STATUS").get_signal_by_name(name)
@@ -150,22 +146,33 @@ def test_value_tables_name_the_states_and_the_catalogue(db):
     from emulator.testers.abs import BACKUP, DUMP, HOLD, INLET, PASS
 
     valves = db.get_message_by_name("VALVE_COMMANDS").get_signal_by_name("ValvesFL")
-    assert {str(v): int(k) for k, v in valves.choices.items()} == {"pass": PASS, "hold": HOLD, "dump": DUMP,
-                                                                  "apply": BACKUP | INLET}  # fmt: skip
+    assert {str(v): int(k) for k, v in valves.choices.items()} == {
+        "pass": PASS,
+        "hold": HOLD,
+        "dump": DUMP,
+        "apply": BACKUP | INLET,
+    }
     ctl = db.get_message_by_name("EMULATOR_CONTROL")
     kinds = {int(k): str(v) for k, v in ctl.get_signal_by_name("Kind").choices.items()}
     assert kinds == {k.code: k.name for k in CATALOGUE.values()}
     commands = {str(v): int(k) for k, v in ctl.get_signal_by_name("Command").choices.items()}
-    assert commands == {"clear": control.CLEAR, "inject": control.INJECT, "clear_all": control.CLEAR_ALL,
-                        "restart": control.RESTART}  # fmt: skip
+    assert commands == {
+        "clear": control.CLEAR,
+        "inject": control.INJECT,
+        "clear_all": control.CLEAR_ALL,
+        "restart": control.RESTART,
+    }
 
 
 def _with_start_delay(tmp_path, message: str, value: str):
     """The bundled DBC with ``message``'s GenMsgStartDelayTime set to ``value`` (or removed: None)."""
     text = dbc.DEFAULT_DBC.read_text()
     frame_id = dbc.load().get_message_by_name(message).frame_id | 0x80000000  # the DBC's extended form
-    lines = [ln for ln in text.splitlines() if not (ln.startswith('BA_ "GenMsgStartDelayTime"') and
-                                                   f" {frame_id} " in ln)]  # fmt: skip
+    lines = [
+        ln
+        for ln in text.splitlines()
+        if not (ln.startswith('BA_ "GenMsgStartDelayTime"') and f" {frame_id} " in ln)
+    ]
     if value is not None:
         lines.append(f'BA_ "GenMsgStartDelayTime" BO_ {frame_id} {value};')
     path = tmp_path / "delay.dbc"
@@ -182,8 +189,9 @@ def test_a_start_delay_off_the_frame_grid_is_refused_by_name(tmp_path, value):
     with pytest.raises(dbc.DbcError) as err:
         Transmitter(db, 0x80)
     period = min(int(m.cycle_time) for m in db.messages if m.cycle_time and "EMU" in m.senders)
-    assert str(err.value) == (f"{path}: EBC2: GenMsgStartDelayTime {int(value)}: expected a whole number "
-                              f"of {period} ms frames")  # fmt: skip
+    assert str(err.value) == (
+        f"{path}: EBC2: GenMsgStartDelayTime {int(value)}: expected a whole number of {period} ms frames"
+    )
 
 
 def test_without_a_start_delay_a_message_starts_with_the_first_frame(tmp_path, db):

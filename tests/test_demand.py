@@ -5,14 +5,9 @@ from __future__ import annotations
 import can
 import pytest
 
-from emulator.bus import dbc, e2e, j1939
+from emulator.bus import e2e, j1939
 from emulator.bus.demand import DemandConfig, DemandReceiver, DemandState, Policy, Reason, Source
 from emulator.bus.tester import DemandSender
-
-
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
 
 
 def _receiver(db, **kw) -> DemandReceiver:

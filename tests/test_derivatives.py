@@ -13,6 +13,7 @@ from emulator.model.rhs import rhs
 from emulator.model.states import N_PRESSURES, N_STATES, S
 from emulator.solver.integrator import SolverSettings
 from emulator.solver.jacobian import pattern
+from emulator.vehicle.setup import VehicleSetup
 
 CYCLE = "0:0,0.1:0,0.15:100,0.8:100,0.9:35,1.5:35,1.6:0,2:0,2.05:60,2.6:60,2.7:0"
 DURATION = 3.0
@@ -21,9 +22,16 @@ REL_STEP = 1e-6
 #: The solver's finite-difference steps (typical magnitudes, relative step), for the relay's secants.
 STEPS = (SolverSettings().atol() * SolverSettings().typical_over_atol, SolverSettings().fd_rel_step)
 #: The valves' step is wide: the flows are linear in the openings, so a wide step is exact.
-TYPICAL = np.r_[np.full(N_PRESSURES, 1e5), np.full(4, 1e-2), np.full(4, 1e-1),  # the seed's states
-                np.full(4, 1.0), 1.0, 10.0, 1.0,  # wheels [rad/s], v, x, a_f
-                np.full(12, 1e3)]  # valves  # fmt: skip
+TYPICAL = np.r_[
+    np.full(N_PRESSURES, 1e5),
+    np.full(4, 1e-2),
+    np.full(4, 1e-1),  # the seed's states
+    np.full(4, 1.0),
+    1.0,
+    10.0,
+    1.0,  # wheels [rad/s], v, x, a_f
+    np.full(12, 1e3),
+]  # valves
 
 FAULTS = {
     "healthy": None,
@@ -75,7 +83,7 @@ def _compare(y, yh, c, columns=range(N_STATES)) -> tuple[int, int]:
 
 
 def test_it_writes_every_pattern_entry_and_nothing_else(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     p = pattern()
     for y, yh in _samples(params)[::10]:
         jac = np.full((N_STATES, N_STATES), np.nan)
@@ -91,7 +99,7 @@ def test_it_writes_every_pattern_entry_and_nothing_else(params):
 )
 def test_it_matches_central_differences_along_a_cycle(params, relay_exhaust, drained):
     p = params.with_overrides({"relay_valve.exhaust": relay_exhaust})
-    c = coefficients.build(p)
+    c = VehicleSetup().coefficients(p)
     checked = skipped = 0
     for y, yh in _samples(p, drained):
         n, s = _compare(y, yh, c)
@@ -101,7 +109,7 @@ def test_it_matches_central_differences_along_a_cycle(params, relay_exhaust, dra
 
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_it_matches_central_differences_with_each_fault_slot(params, fault):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     if FAULTS[fault] is not None:
         FAULTS[fault].apply(c)
     rng = np.random.default_rng(7)
@@ -115,7 +123,7 @@ def test_it_matches_central_differences_with_each_fault_slot(params, fault):
 
 
 def test_rods_on_their_covers_have_the_covers_stiffness_and_damping(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     y, yh = _samples(params)[20]
     y = y.copy()
     y[S.x1] = -1e-4  # below 0: on the back cover
@@ -134,7 +142,7 @@ def test_rods_on_their_covers_have_the_covers_stiffness_and_damping(params):
 def test_valve_gradients_match_central_differences_on_every_branch(params):
     """Random plunger travels and valve pressures: each section free, engaged and lapped, and
     push-through with one inlet or both, (35)-(40); on each, the gradients equal the slopes."""
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     pa, ps = params.si("air.p_a"), coefficients.supply_pressure_abs(params)
     rng = np.random.default_rng(5)
     both_inlets = 0  # (38): only there does y1 depend on p21

@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import REPO
 
-REPO = Path(__file__).resolve().parents[1]
 #: The docs whose ```python blocks are whole programs (the README's is a fragment of a client).
 RUNNABLE = ["docs/simulate.md"]
 
@@ -25,6 +25,7 @@ def test_each_python_example_runs(doc, tmp_path):
     for n, code in enumerate(blocks):
         script = tmp_path / f"example{n}.py"
         script.write_text(code)
-        r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path,
-                           timeout=300)  # fmt: skip
+        r = subprocess.run(
+            [sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=300
+        )
         assert r.returncode == 0, f"{doc}, example {n}:\n{code}\n{r.stderr[-2000:]}"

@@ -10,16 +10,11 @@ import numpy as np
 import pytest
 from e2e_model import QUERY, model_used
 
-from emulator.bus import dbc, e2e
+from emulator.bus import e2e
 from emulator.bus.demand import DemandConfig, DemandState, Reason
 from emulator.bus.e2e_state import Check, E2EConfig, E2EReceiver, Phase
 from emulator.bus.tester import DemandSender, decode
 from emulator.pipeline.tick import build, frames_now, tick
-
-
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
 
 
 def _stuck(tester: DemandSender, pedal: float, counter: int) -> can.Message:
@@ -197,10 +192,15 @@ def _random_stream(rng: random.Random, length: int) -> list[tuple[int, int | Non
     return events
 
 
-@pytest.mark.parametrize("cfg", [
-    E2EConfig(), E2EConfig(resync=1), E2EConfig(resync=0, timeout_frames=None),
-    E2EConfig(resync=4, max_delta=1, window=5, max_errors=0, timeout_frames=3),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "cfg",
+    [
+        E2EConfig(),
+        E2EConfig(resync=1),
+        E2EConfig(resync=0, timeout_frames=None),
+        E2EConfig(resync=4, max_delta=1, window=5, max_errors=0, timeout_frames=3),
+    ],
+)
 def test_the_machine_agrees_with_an_independent_model(cfg):
     rng = random.Random(1939)
     for _ in range(40):
@@ -210,7 +210,9 @@ def test_the_machine_agrees_with_an_independent_model(cfg):
         assert got == model_used(events, cfg)
         queries = [(f, c) for f, c in events] + [(events[-1][0] + k, QUERY) for k in range(1, 30)]
         m2 = E2EReceiver(cfg)
-        got2 = [m2.in_use(f) if c is QUERY else (m2.error(f) if c is None else m2.receive(f, c)).used
-                for f, c in queries]  # fmt: skip
+        got2 = [
+            m2.in_use(f) if c is QUERY else (m2.error(f) if c is None else m2.receive(f, c)).used
+            for f, c in queries
+        ]
         assert got2 == model_used(queries, cfg)
         assert any(got) and not all(got)  # the streams exercise both outcomes

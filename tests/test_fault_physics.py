@@ -17,6 +17,7 @@ from emulator.model.flow import g
 from emulator.model.rhs import rhs
 from emulator.model.states import N_PRESSURES, S, initial_state
 from emulator.runner.offline import simulate
+from emulator.vehicle.setup import VehicleSetup
 
 APPLY = "0:0,0.2:0,0.25:60,2:60"
 DURATION = 2.0
@@ -25,7 +26,7 @@ REAR = [S.pk3, S.pk4]
 
 
 def _run(params, fault, profile: str = APPLY):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     fault.apply(c)
     return simulate(params, pedal_rows(params, profile, DURATION), coeffs=c)
 
@@ -44,7 +45,7 @@ def _kpa(trace, states) -> np.ndarray:
 
 
 def test_healthy_fault_slots_are_off(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     assert pneumatic.healthy(c)
     assert c[K.Y1_FIXED_ON] == c[K.Y2_FIXED_ON] == 0.0
     # every pressure state but the chambers has its fixed volume for the leak term
@@ -54,7 +55,7 @@ def test_healthy_fault_slots_are_off(params):
 
 def test_leak_term_is_the_flow_law_through_the_orifice(params):
     """d(pz1)/dt drops by psi g(p, pa) / V exactly; no other state changes."""
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     y = initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"))
     healthy, leaking = np.zeros_like(y), np.zeros_like(y)
     rhs(y, 0.0, c, healthy)
@@ -78,7 +79,7 @@ def test_leak_term_is_the_flow_law_through_the_orifice(params):
 
 
 def test_leak_at_rest_loses_air_and_only_there(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     pneumatic.Leak("pz3", 3.0).apply(c)
     trace = simulate(params, np.zeros(201), coeffs=c)
     r_gas_t = params.si("air.R") * params.si("air.T")

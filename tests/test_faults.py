@@ -138,8 +138,10 @@ def test_drop_all_removes_the_message_and_only_it(healthy):
 def test_drop_every_nth_and_at_a_seeded_rate():
     every = _run({"kind": "drop", "message": "CHAMBER_PRESSURES", "mode": "every", "n": 4})
     assert len(_in_window(_frames(every, "CHAMBER_PRESSURES"))) == 75
-    rate = [_run({"kind": "drop", "message": "CHAMBER_PRESSURES", "mode": "rate", "rate": 0.3, "seed": s})
-            for s in (1, 1, 2)]  # fmt: skip
+    rate = [
+        _run({"kind": "drop", "message": "CHAMBER_PRESSURES", "mode": "rate", "rate": 0.3, "seed": s})
+        for s in (1, 1, 2)
+    ]
     kept = [len(_in_window(_frames(r, "CHAMBER_PRESSURES"))) for r in rate]
     assert kept[0] == kept[1]  # seeded: the same frames
     assert all(50 <= k <= 90 for k in kept)  # about 70 of 100 kept
@@ -214,8 +216,11 @@ def test_corrupt_crc_of_the_demand_is_rejected_and_counted():
 
 
 def test_a_wheel_sensor_dropout_reads_zero_while_the_wheel_turns():
-    rec = _run({"kind": "wheel_sensor_dropout", "sensor": "wrl"}, vehicle={"v0_kmh": 40},
-               demand={"breakpoints": "0:0"})  # fmt: skip
+    rec = _run(
+        {"kind": "wheel_sensor_dropout", "sensor": "wrl"},
+        vehicle={"v0_kmh": 40},
+        demand={"breakpoints": "0:0"},
+    )
     coasting = rec.column("sensor.wfl")
     assert np.all(coasting > 39.0)  # the truck coasts at 40 km/h
     assert np.all(rec.column("sensor.wrl")[ROWS] == 0.0)
@@ -226,10 +231,24 @@ def test_a_wheel_sensor_dropout_reads_zero_while_the_wheel_turns():
 def test_every_kind_in_the_catalogue_has_a_test_here():
     tested = {
         "wheel_sensor_dropout",
-        "sensor_stuck", "sensor_offset", "sensor_gain", "sensor_drift", "sensor_noise", "sensor_dropout",
-        "sensor_error", "sensor_out_of_range", "drop", "delay", "duplicate", "freeze_counter",
-        "corrupt_crc", "silent", "babble", "wrong_dlc", "demand_loss",
-    }  # fmt: skip
+        "sensor_stuck",
+        "sensor_offset",
+        "sensor_gain",
+        "sensor_drift",
+        "sensor_noise",
+        "sensor_dropout",
+        "sensor_error",
+        "sensor_out_of_range",
+        "drop",
+        "delay",
+        "duplicate",
+        "freeze_counter",
+        "corrupt_crc",
+        "silent",
+        "babble",
+        "wrong_dlc",
+        "demand_loss",
+    }
     pneumatic = {k for k, v in CATALOGUE.items() if v.seam == "parameters"}  # test_fault_physics/_vehicle
     assert tested | pneumatic == set(CATALOGUE)
     assert set(MESSAGES) <= {m.name for m in DB.messages}

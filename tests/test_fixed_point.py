@@ -24,8 +24,26 @@ def test_random_values_as_python_writes_them(seed):
 
 
 def test_edge_values():
-    values = np.array([[0.0, -0.0, -1e-9, 1e-9, 4.999e-7, 5.001e-7, 123456.789, 800.0, 0.0078125, 799.9999995,
-                        1e13, np.nan, np.inf, -np.inf]])  # fmt: skip
+    values = np.array(
+        [
+            [
+                0.0,
+                -0.0,
+                -1e-9,
+                1e-9,
+                4.999e-7,
+                5.001e-7,
+                123456.789,
+                800.0,
+                0.0078125,
+                799.9999995,
+                1e13,
+                np.nan,
+                np.inf,
+                -np.inf,
+            ]
+        ]
+    )
     assert fixed_point.text(["t"], values) == _python(["t"], values)
 
 

@@ -9,24 +9,22 @@ import random
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import can
 import numpy as np
 import pytest
 from e2e_model import QUERY, model_used
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.demand import DemandConfig
 from emulator.bus.j1939 import network
 from emulator.bus.j1939.name import Name
 from emulator.faults.catalogue import CATALOGUE, MESSAGES, Seam
+from emulator.faults.control import ControlConfig
 from emulator.model import parameters
-from emulator.pipeline.control import ControlConfig
 from emulator.pipeline.tick import build, tick
 
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
 DB = dbc.load()
 EMU = 0x80
 DEMAND = DB.get_message_by_name("BRAKE_DEMAND")
@@ -73,8 +71,10 @@ class _Sequence:
 def _demand_frames(rng: random.Random, seq: _Sequence) -> list[can.Message]:
     out = []
     for _ in range(rng.choice((0, 1, 1, 1, 1, 2, 3))):
-        kind = rng.choices(["valid", "valid_seq", "bad_crc", "random", "truncated", "oversized", "remote"],
-                           [1, 20, 1, 1, 1, 1, 1])[0]  # fmt: skip
+        kind = rng.choices(
+            ["valid", "valid_seq", "bad_crc", "random", "truncated", "oversized", "remote"],
+            [1, 20, 1, 1, 1, 1, 1],
+        )[0]
         ident = j1939.with_source(DEMAND.frame_id, rng.choice((0x0B, 0x0B, 0x0B, 0x27)))
         if kind == "remote":
             out.append(can.Message(arbitration_id=ident, is_extended_id=True, is_remote_frame=True, dlc=8))
@@ -115,11 +115,21 @@ def _other_frames(rng: random.Random) -> list[can.Message]:
         sa = rng.choice([a for a in range(0xFE) if a != EMU])
         out.append(network.Node(Name(identity_number=rng.randrange(1 << 21)), sa).claim()[0])
     elif r < 0.8:
-        out.append(can.Message(arbitration_id=rng.randrange(1 << 29), is_extended_id=True,
-                               data=bytes(rng.randrange(256) for _ in range(rng.randrange(9)))))  # fmt: skip
+        out.append(
+            can.Message(
+                arbitration_id=rng.randrange(1 << 29),
+                is_extended_id=True,
+                data=bytes(rng.randrange(256) for _ in range(rng.randrange(9))),
+            )
+        )
     else:
-        out.append(can.Message(arbitration_id=rng.randrange(1 << 11), is_extended_id=False,
-                               data=bytes(rng.randrange(256) for _ in range(rng.randrange(9)))))  # fmt: skip
+        out.append(
+            can.Message(
+                arbitration_id=rng.randrange(1 << 11),
+                is_extended_id=False,
+                data=bytes(rng.randrange(256) for _ in range(rng.randrange(9))),
+            )
+        )
     if rng.random() < 0.05:
         out.append(can.Message(is_error_frame=True, arbitration_id=0x20000004, is_extended_id=True))
     return out
@@ -137,7 +147,7 @@ def _model_check(msg: can.Message) -> int | None:
     return (data[COUNTER.start // 8] >> (COUNTER.start % 8)) & 0xF
 
 
-@pytest.mark.slow
+@pytest.mark.soak
 def test_fuzzed_frames_never_escape_the_tick_nor_bring_back_a_refused_demand():
     rng = random.Random(0xE2E)
     config = DemandConfig(allowed_sources=frozenset({0x0B}))
@@ -153,9 +163,12 @@ def test_fuzzed_frames_never_escape_the_tick_nor_bring_back_a_refused_demand():
         rx = _demand_frames(rng, seq) + _other_frames(rng)
         rng.shuffle(rx)
         for msg in rx:
-            if (msg.is_extended_id and not msg.is_error_frame
-                    and j1939.pgn_key(msg.arbitration_id) == j1939.pgn_key(DEMAND.frame_id)
-                    and j1939.source_address(msg.arbitration_id) == 0x0B):  # fmt: skip
+            if (
+                msg.is_extended_id
+                and not msg.is_error_frame
+                and j1939.pgn_key(msg.arbitration_id) == j1939.pgn_key(DEMAND.frame_id)
+                and j1939.source_address(msg.arbitration_id) == 0x0B
+            ):
                 counter = _model_check(msg)
                 if counter is not None:
                     pedal_of[len(events)] = int.from_bytes(bytes(msg.data[0:2]), "little") * PEDAL.scale
@@ -201,15 +214,35 @@ bus.shutdown()
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
 
 
-@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_flood_of_random_identifiers_misses_no_frame(tmp_path):
-    port = random.randint(40000, 59999)
+    port = free_port()
     seconds, rate = 30.0, 5000
     log = tmp_path / "flood.log"
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
-           "--bus-kwargs", f"port={port}", "--duration", f"{seconds + 2}", "--log", str(log)]  # fmt: skip
-    emu = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO,
-                           env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+        "--duration",
+        f"{seconds + 2}",
+        "--log",
+        str(log),
+    ]
+    emu = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     line = emu.stdout.readline()
     assert line.startswith("emulator on"), line + emu.stderr.read()
     time.sleep(0.5)
@@ -222,8 +255,13 @@ def test_a_flood_of_random_identifiers_misses_no_frame(tmp_path):
     assert ticks == round((seconds + 2) / 0.01)
     frames = list(can.CanutilsLogReader(log))
     chambers = j1939.pgn_key(DB.get_message_by_name("CHAMBER_PRESSURES").frame_id)
-    cp = [m for m in frames if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == chambers
-          and j1939.source_address(m.arbitration_id) == EMU]  # fmt: skip
+    cp = [
+        m
+        for m in frames
+        if m.is_extended_id
+        and j1939.pgn_key(m.arbitration_id) == chambers
+        and j1939.source_address(m.arbitration_id) == EMU
+    ]
     assert (
         len(cp) == ticks
     )  # one per 10 ms period (the last tick's frames are due after the end): none missed

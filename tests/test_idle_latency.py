@@ -21,11 +21,14 @@ def test_none_asks_nothing():
     assert idle_latency.request("none") is None
 
 
-@pytest.mark.parametrize(("spec", "message"), [
-    ("fast", "--cpu-dma-latency 'fast': expected auto, none or microseconds"),
-    ("-1", "--cpu-dma-latency -1: expected 0 to"),
-    (str(2**31), f"--cpu-dma-latency {2**31}: expected 0 to"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("fast", "--cpu-dma-latency 'fast': expected auto, none or microseconds"),
+        ("-1", "--cpu-dma-latency -1: expected 0 to"),
+        (str(2**31), f"--cpu-dma-latency {2**31}: expected 0 to"),
+    ],
+)
 def test_bad_values_are_refused_by_name(spec, message):
     with pytest.raises(ValueError, match="^" + message.replace("(", r"\(")):
         idle_latency.request(spec)
@@ -73,14 +76,25 @@ def test_the_cli_refuses_a_bad_value_in_one_line_before_it_pins_or_raises_the_pr
     assert (os.sched_getscheduler(0), os.sched_getaffinity(0)) == (policy, cpus)
 
 
+@pytest.mark.realtime
 @needs_device
 def test_emulator_run_holds_its_request_while_it_runs_and_not_after():
     before = idle_latency.current()
     ask = 4
     if before <= ask:
         pytest.skip(f"another process already holds the latency at {before} µs")
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--duration", "30",
-           "--cpu-dma-latency", str(ask)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "virtual",
+        "--duration",
+        "30",
+        "--cpu-dma-latency",
+        str(ask),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
     try:
         banner = proc.stdout.readline()

@@ -13,6 +13,7 @@ from emulator.model.states import N_STATES, S
 from emulator.runner.offline import default_frame_s, simulate
 from emulator.solver.integrator import SolverSettings, make_integrator
 from emulator.solver.jacobian import Structure, fd_jacobian
+from emulator.vehicle.setup import VehicleSetup
 
 FRAME_S = default_frame_s()
 PROFILE = "0:0,0.1:0,0.15:100,0.6:100,0.65:30"
@@ -49,7 +50,7 @@ def test_chamber_pressures_agree_with_scipy_radau(params):
     """The same model through scipy's Radau IIA at tighter tolerances, restarted each frame."""
     rows = pedal_rows(params, PROFILE, 0.8)
     ours = simulate(params, rows)
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     y = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"))
     structure, settings = Structure(), SolverSettings()
     typical = settings.atol() * settings.typical_over_atol
@@ -101,8 +102,14 @@ def test_default_tolerances_track_a_tight_run_through_rod_lift_off(params):
     the stiff cover once shifted a lift-off by 5 ms: 3.3 kPa at one frame.
     """
     rows = pedal_rows(params, "0:0,0.1:0,0.15:100,1:100,1.1:0,2:0,2.1:60,3:60,3.2:0", 4.0)
-    tight = SolverSettings(rtol=1e-9, atol_pressure_pa=1e-3, atol_stroke_m=1e-11, atol_velocity_m_s=1e-8,
-                           h_floor_s=1e-13, event_step_s=1e-6)  # fmt: skip
+    tight = SolverSettings(
+        rtol=1e-9,
+        atol_pressure_pa=1e-3,
+        atol_stroke_m=1e-11,
+        atol_velocity_m_s=1e-8,
+        h_floor_s=1e-13,
+        event_step_s=1e-6,
+    )
     ours = simulate(params, rows)
     reference = simulate(params, rows, settings=tight)
     chambers = [S.pk1, S.pk2, S.pk3, S.pk4]

@@ -4,30 +4,27 @@ no one here wrote, running as a separate node on udp_multicast."""
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import can
 import j1939 as other  # python-can-j1939: the independent stack
 import pytest
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc, j1939
 from emulator.bus.j1939 import diagnostics as dm
 from emulator.bus.j1939 import network
 from emulator.bus.j1939.name import Name
 from emulator.bus.j1939.transport import PGN_TP_CM, PGN_TP_DT
+from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
+from emulator.faults.control import ControlConfig
 from emulator.model import parameters
-from emulator.pipeline import control
-from emulator.pipeline.control import ControlConfig
 from emulator.pipeline.tick import build, tick
 
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
 DB = dbc.load()
 EMU = 0x80
 TOOL = 0xF9
@@ -45,8 +42,9 @@ def _pgns(frames) -> list[int]:
 
 
 def _inject(kind: str, params: dict, slot: int, counter: int) -> can.Message:
-    return control.encode(DB, control.INJECT, slot, CATALOGUE[kind], params, source_address=TOOL,
-                          counter=counter)  # fmt: skip
+    return control.encode(
+        DB, control.INJECT, slot, CATALOGUE[kind], params, source_address=TOOL, counter=counter
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -54,12 +52,27 @@ def _inject(kind: str, params: dict, slot: int, counter: int) -> can.Message:
 
 
 def test_name_round_trips_and_orders_like_python_can_j1939():
-    ours = Name(identity_number=0x1234, manufacturer_code=77, ecu_instance=2, function_instance=3,
-                vehicle_system=5, vehicle_system_instance=1, industry_group=1,
-                arbitrary_address_capable=True)  # fmt: skip
-    theirs = other.Name(identity_number=0x1234, manufacturer_code=77, ecu_instance=2, function_instance=3,
-                        function=ours.function, vehicle_system=5, vehicle_system_instance=1, industry_group=1,
-                        arbitrary_address_capable=True)  # fmt: skip
+    ours = Name(
+        identity_number=0x1234,
+        manufacturer_code=77,
+        ecu_instance=2,
+        function_instance=3,
+        vehicle_system=5,
+        vehicle_system_instance=1,
+        industry_group=1,
+        arbitrary_address_capable=True,
+    )
+    theirs = other.Name(
+        identity_number=0x1234,
+        manufacturer_code=77,
+        ecu_instance=2,
+        function_instance=3,
+        function=ours.function,
+        vehicle_system=5,
+        vehicle_system_instance=1,
+        industry_group=1,
+        arbitrary_address_capable=True,
+    )
     assert ours.value == theirs.value and ours.to_bytes() == bytes(theirs.bytes)
     assert Name.from_bytes(ours.to_bytes()) == ours
     with pytest.raises(ValueError, match="identity_number"):
@@ -180,9 +193,14 @@ class _Recorder:
     def from_emulator(
         self, pgn: int, after: float = 0.0, source: int = EMU
     ) -> list[tuple[float, can.Message]]:
-        return [(t, m) for t, m in list(self.frames)
-                if t >= after and m.is_extended_id and j1939.pgn(m.arbitration_id) == pgn
-                and j1939.source_address(m.arbitration_id) == source]  # fmt: skip
+        return [
+            (t, m)
+            for t, m in list(self.frames)
+            if t >= after
+            and m.is_extended_id
+            and j1939.pgn(m.arbitration_id) == pgn
+            and j1939.source_address(m.arbitration_id) == source
+        ]
 
     def wait_for(self, pgn: int, after: float, timeout: float = 3.0, source: int = EMU) -> list:
         deadline = time.monotonic() + timeout
@@ -201,7 +219,7 @@ class _Recorder:
 
 @pytest.fixture
 def live():
-    port = random.randint(40000, 59999)
+    port = free_port()
     rec = _Recorder(port)
     tool = other.ElectronicControlUnit()
     tool.connect(interface="udp_multicast", channel=GROUP, port=port)
@@ -211,8 +229,21 @@ def live():
     dtcs: list[list[dict]] = []
     dm1 = other.Dm1(ca)
     dm1.subscribe(lambda sa, lamp, dtc_list, ts: dtcs.append(dtc_list) if sa == EMU else None)
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
-           "--bus-kwargs", f"port={port}", "--duration", "20", "--allow-control"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+        "--duration",
+        "20",
+        "--allow-control",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         line = proc.stdout.readline()
@@ -230,6 +261,7 @@ def live():
         rec.close()
 
 
+@pytest.mark.realtime
 def test_python_can_j1939_sees_the_claim_first_and_gets_every_answer(live):
     _, rec, _, ca, dtcs = live
     chambers = j1939.pgn(DB.get_message_by_name("CHAMBER_PRESSURES").frame_id)
@@ -270,6 +302,7 @@ def test_python_can_j1939_sees_the_claim_first_and_gets_every_answer(live):
     assert rec.from_emulator(PGN_TP_CM)
 
 
+@pytest.mark.realtime
 def test_python_can_j1939_takes_the_address_with_a_lower_name(live):
     proc, rec, tool, _, _ = live
     higher = other.ControllerApplication(other.Name(function=200, identity_number=1), EMU)
@@ -288,8 +321,13 @@ def test_python_can_j1939_takes_the_address_with_a_lower_name(live):
     assert proc.returncode == 3, out + err
     assert "lost to a node with a lower NAME" in out
     t_cannot = rec.wait_for(network.PGN_ADDRESS_CLAIMED, t0, source=j1939.NULL)[0][0]
-    after = [t for t, m in rec.frames if t > t_cannot + 0.05 and j1939.source_address(m.arbitration_id) == EMU
-             and j1939.pgn(m.arbitration_id) != network.PGN_ADDRESS_CLAIMED]  # fmt: skip
+    after = [
+        t
+        for t, m in rec.frames
+        if t > t_cannot + 0.05
+        and j1939.source_address(m.arbitration_id) == EMU
+        and j1939.pgn(m.arbitration_id) != network.PGN_ADDRESS_CLAIMED
+    ]
     assert after == []  # silent on the address it lost
 
 

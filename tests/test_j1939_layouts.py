@@ -19,8 +19,18 @@ from emulator.pipeline.tick import build, tick
 REFERENCE = Path(canmatrix.__file__).parent / "j1939.dbc"
 #: SAE J1939DA resolutions [kPa/bit] of the SPNs the emulator fills, and the sensor each comes from.
 RESOLUTION_KPA = {116: 4, 117: 4, 118: 4, 46: 8, 1087: 8, 1088: 8, 1091: 5, 1092: 5, 1093: 5, 1094: 5}
-SENSOR = {116: "application", 117: "pz1", 118: "pz2", 46: "pz3", 1087: "pz1", 1088: "pz2",
-          1091: "pk1", 1092: "pk2", 1093: "pk3", 1094: "pk4"}  # fmt: skip
+SENSOR = {
+    116: "application",
+    117: "pz1",
+    118: "pz2",
+    46: "pz3",
+    1087: "pz1",
+    1088: "pz2",
+    1091: "pk1",
+    1092: "pk2",
+    1093: "pk3",
+    1094: "pk4",
+}
 MAX_VALID = 0xFA  # J1939: raw values above 250 (8 bits) are indicators
 
 

@@ -10,6 +10,7 @@ from emulator.model.states import N_PRESSURES, N_STATES
 from emulator.pipeline.integrate import set_valve_inputs
 from emulator.solver.integrator import SolverSettings
 from emulator.solver.jacobian import Structure, fd_jacobian
+from emulator.vehicle.setup import VehicleSetup
 
 
 def _random_states(c, rng, n):
@@ -26,8 +27,9 @@ def _random_states(c, rng, n):
         y[states.S.af] = rng.uniform(-2.0, 8.0)
         y[list(states.VALVES)] = rng.uniform(0.0, 1.0, 12)
         mode = rng.integers(0, 2, 4)
-        set_valve_inputs(c, tuple(rng.integers(0, 8, 4)),
-                         tuple(float(rng.uniform(0, 800)) if m else None for m in mode))  # fmt: skip
+        set_valve_inputs(
+            c, tuple(rng.integers(0, 8, 4)), tuple(float(rng.uniform(0, 800)) if m else None for m in mode)
+        )
         yield y, rng.uniform(0.0, 0.02)
 
 
@@ -45,7 +47,7 @@ def _column_jacobian(y, yh, c):
 
 
 def test_every_dependency_is_in_the_pattern(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     structure = Structure()
     rng = np.random.default_rng(7)
     for y, yh in _random_states(c, rng, 300):
@@ -66,7 +68,7 @@ def test_colors_share_no_row_and_are_few():
 
 
 def test_colored_jacobian_matches_column_by_column(params):
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     s = SolverSettings()
     st = Structure()
     typical = s.atol() * s.typical_over_atol
@@ -75,7 +77,21 @@ def test_colored_jacobian_matches_column_by_column(params):
     for y, yh in _random_states(c, rng, 20):
         ref, f0 = _column_jacobian(y, yh, c)
         jac = np.zeros((N_STATES, N_STATES))
-        fd_jacobian(y, yh, c, f0, st.group_ptr, st.group_cols, st.col_ptr, st.row_idx, typical,
-                    s.fd_rel_step, jac, work[0], work[1], work[2])  # fmt: skip
+        fd_jacobian(
+            y,
+            yh,
+            c,
+            f0,
+            st.group_ptr,
+            st.group_cols,
+            st.col_ptr,
+            st.row_idx,
+            typical,
+            s.fd_rel_step,
+            jac,
+            work[0],
+            work[1],
+            work[2],
+        )
         scale = np.abs(ref).max(axis=1, keepdims=True) + 1e-300
         assert np.max(np.abs(jac - ref) / scale) < 1e-3

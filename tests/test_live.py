@@ -5,7 +5,6 @@ behaviour, protocol and cadence in simulated time are."""
 from __future__ import annotations
 
 import os
-import random
 import resource
 import signal
 import socket
@@ -19,20 +18,13 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import DemandSender, decode, drive
 from emulator.cli.main import main
 from emulator.pipeline.tick import build
 from emulator.runner.realtime import RealTimeLoop
-
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
 
 
 def _drive(bus, db, seconds: float, pedal) -> list[can.Message]:
@@ -67,6 +59,7 @@ def _check_cadence(frames):
     assert 9 <= ratio <= 11
 
 
+@pytest.mark.realtime
 def test_live_on_the_virtual_bus(params, db):
     channel = f"test-{uuid.uuid4()}"
     ecu_bus = can.Bus(interface="virtual", channel=channel)
@@ -94,8 +87,19 @@ def test_live_on_the_virtual_bus(params, db):
 
 
 def _emulator(*args: str, log: Path | None = None, port: int) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "udp_multicast", "--channel", GROUP,
-           "--bus-kwargs", f"port={port}", *args]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+        *args,
+    ]
     if log is not None:
         cmd += ["--log", str(log)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
@@ -104,12 +108,9 @@ def _emulator(*args: str, log: Path | None = None, port: int) -> subprocess.Pope
     return proc
 
 
-def _port() -> int:
-    return random.randint(40000, 59999)  # a group port of its own: parallel runs do not meet
-
-
+@pytest.mark.realtime
 def test_live_across_processes_on_udp_multicast(db, tmp_path):
-    port = _port()
+    port = free_port()
     proc = _emulator("--duration", "4", port=port)
     bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
     try:
@@ -126,13 +127,14 @@ def test_live_across_processes_on_udp_multicast(db, tmp_path):
     _check_cadence(frames)
 
 
+@pytest.mark.realtime
 def test_a_reader_of_stdout_that_goes_away_ends_the_run_quietly_with_its_log_whole(tmp_path):
     """`emulator run | head -2`: the reader leaves; the run's next line (the J1939 claim, written by the
     log printer's thread) meets a broken pipe. The run then ends as a Unix tool does, at once, exit 0,
     no traceback, its log complete; before, the printer's thread died with a traceback and the run went
     on for its whole duration."""
     log = tmp_path / "run.log"
-    proc = _emulator("--duration", "120", log=log, port=_port())
+    proc = _emulator("--duration", "120", log=log, port=free_port())
     try:
         assert proc.stdout.readline().startswith("EMULATOR_CONTROL: ")
         proc.stdout.close()  # as `head -2` exits
@@ -145,9 +147,10 @@ def test_a_reader_of_stdout_that_goes_away_ends_the_run_quietly_with_its_log_who
     assert frames and frames[-1].timestamp - frames[0].timestamp < 60
 
 
+@pytest.mark.realtime
 def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
     log = tmp_path / "run.log"
-    port = _port()
+    port = free_port()
     proc = _emulator(log=log, port=port)
     bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
     try:
@@ -173,12 +176,23 @@ def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
     assert "CHAMBER_PRESSURES(" in decoded and "PressureFL:" in decoded
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("after_s", [0.3, 0.8, 1.5])
 def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s):
     """Stopped while it imports, compiles or claims its address: exit 0, a summary, a complete log."""
     log = tmp_path / "start.log"
-    cmd = [sys.executable, "-m", "emulator", "run", "--interface", "virtual", "--channel", "startup",
-           "--log", str(log)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "run",
+        "--interface",
+        "virtual",
+        "--channel",
+        "startup",
+        "--log",
+        str(log),
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     time.sleep(after_s)
     proc.send_signal(signal.SIGTERM)
@@ -190,6 +204,7 @@ def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s):
     assert all(m.arbitration_id for m in frames)
 
 
+@pytest.mark.realtime
 def test_other_commands_still_end_on_sigterm():
     cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", "0:0", "--duration", "100000"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
@@ -199,10 +214,15 @@ def test_other_commands_still_end_on_sigterm():
     assert proc.returncode == -signal.SIGTERM
 
 
-@pytest.mark.parametrize("args", [
-    ["--interface", "virtual", "--duration", "0.2"],  # a run that ends
-    ["--interface", "socketcan", "--channel", "vcannope7", "--duration", "1"],  # refused after pinning
-], ids=["ended", "refused"])  # fmt: skip
+@pytest.mark.realtime
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--interface", "virtual", "--duration", "0.2"],  # a run that ends
+        ["--interface", "socketcan", "--channel", "vcannope7", "--duration", "1"],  # refused after pinning
+    ],
+    ids=["ended", "refused"],
+)
 def test_run_called_in_process_gives_the_caller_back_its_cpus_and_policy(args, capsys):
     if len(os.sched_getaffinity(0)) < 2:
         pytest.skip("one CPU: the run does not pin itself")
@@ -229,9 +249,24 @@ def _kernel_has_can() -> bool:
 def test_missing_vcan_says_how_to_create_it_or_what_to_use_instead():
     """With CAN in the kernel: how to create the interface; without (as here): that none can be made."""
     channel = "vcannope9"
-    proc = subprocess.run([sys.executable, "-m", "emulator", "run", "--interface", "socketcan", "--channel",
-                           channel, "--duration", "1"], capture_output=True, text=True, cwd=REPO,
-                          env={**os.environ, "CAN_INTERFACE": "", "CAN_CHANNEL": ""})  # fmt: skip
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "run",
+            "--interface",
+            "socketcan",
+            "--channel",
+            channel,
+            "--duration",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "CAN_INTERFACE": "", "CAN_CHANNEL": ""},
+    )
     assert proc.returncode == 2
     create = f"ip link add dev {channel} type vcan; ip link set up {channel}"
     if _kernel_has_can():
@@ -243,9 +278,15 @@ def test_missing_vcan_says_how_to_create_it_or_what_to_use_instead():
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
 
 
+@pytest.mark.realtime
 def test_demo_runs_the_ecu_with_its_tester(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "emulator", "demo", "--embedded", "--out", str(tmp_path)],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator", "demo", "--embedded", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "CHAMBER_PRESSURES kPa" in out and "0CFF2080" in out
@@ -284,6 +325,7 @@ class _FlakyBus(can.BusABC):
         super().shutdown()
 
 
+@pytest.mark.realtime
 def test_bus_errors_are_counted_never_fatal(params, db):
     channel = f"test-{uuid.uuid4()}"
     bus = _FlakyBus(channel)
@@ -335,6 +377,7 @@ class _SlowBus(can.BusABC):
         super().shutdown()
 
 
+@pytest.mark.realtime
 def test_the_loop_yields_after_its_sends_however_long_they_took(params, db):
     """Issue 12, defect 19: the yield that frees the CPU for the receivers of the frames just sent was
     skipped whenever the sends had taken longer than the yield itself (in 16 % of the ticks on
@@ -379,6 +422,7 @@ class _PolicyBus(can.BusABC):
         super().shutdown()
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("scope", ["loop", "timing"])
 def test_the_fifo_scope_keeps_the_priority_for_the_sends_and_drops_it_for_the_compute(params, db, scope):
     """`--rt-scope timing`: SCHED_FIFO for the wait and the sends only; the drain and the tick at normal

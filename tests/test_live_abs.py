@@ -7,7 +7,6 @@ late its inputs came; and where the ABS's answers kept up, the stop must be the 
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 from pathlib import Path
@@ -15,14 +14,15 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
+from emulator.bus.valve_inputs import HeldCommands
 from emulator.cli.main import build_parser
 from emulator.cli.run import ecu_from_namespace
 from emulator.inputs.profile import plunger_m
 from emulator.model import parameters
-from emulator.pipeline.valve_inputs import HeldCommands
 from emulator.runner import log_replay
 from emulator.runner.offline import AT_REST, simulate
 from emulator.testers.abs import ReferenceAbs, controller
@@ -30,8 +30,6 @@ from emulator.vehicle import stops
 from emulator.vehicle.parameters import load_vehicle, road
 from emulator.vehicle.setup import VehicleSetup
 
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
 VEHICLE, SURFACE, V0_KMH = "truck-4x2-unloaded", "wet", 80.0
 #: The ECU computes each frame 3 ms before its deadline, so that the ABS's answer to the frames just
 #: sent acts over this frame: one frame of latency, as offline.
@@ -45,8 +43,13 @@ TOLERANCE = 0.03
 
 
 def _start(args: list[str], expect: str) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "emulator", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=REPO)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "emulator", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     line = proc.stdout.readline()
     assert line.startswith(expect), line + proc.stderr.read()
     return proc
@@ -85,8 +88,14 @@ def _ecu(bus_args: list[str], ecu_args: list[str]):
 
 def _decoded(message, frames: list[can.Message]) -> dict | None:
     """``message``'s signals (raw values for choices) from the first of ``frames`` that is it."""
-    return next((message.decode(m.data, decode_choices=False) for m in frames
-                 if m.arbitration_id == message.frame_id), None)  # fmt: skip
+    return next(
+        (
+            message.decode(m.data, decode_choices=False)
+            for m in frames
+            if m.arbitration_id == message.frame_id
+        ),
+        None,
+    )
 
 
 def _delays(taken: np.ndarray) -> np.ndarray:
@@ -127,13 +136,26 @@ def _delayed(step, delays: np.ndarray):
     return late
 
 
+@pytest.mark.realtime
 def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     db = dbc.load()
-    port = random.randint(40000, 59999)
+    port = free_port()
     bus_args = ["--interface", "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}"]
     log = tmp_path / "ecu.log"
-    ecu_args = ["--vehicle", VEHICLE, "--road", SURFACE, "--v0-kmh", str(V0_KMH), "--compute-lead-us",
-                str(LEAD_US), "--duration", "14", "--log", str(log)]  # fmt: skip
+    ecu_args = [
+        "--vehicle",
+        VEHICLE,
+        "--road",
+        SURFACE,
+        "--v0-kmh",
+        str(V0_KMH),
+        "--compute-lead-us",
+        str(LEAD_US),
+        "--duration",
+        "14",
+        "--log",
+        str(log),
+    ]
     ecu = _start(["run", *bus_args, *ecu_args], "emulator on udp_multicast")
     abs_client = _start(["abs-reference", *bus_args, "--duration", "13"], "reference ABS on")
     bus = can.Bus(interface="udp_multicast", channel=GROUP, port=port)
@@ -170,17 +192,22 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
 
     def offline_stop(delays: np.ndarray) -> float:
         step = _delayed(controller(ReferenceAbs(0.01)), delays)
-        trace = simulate(brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps, controller=step,
-                         until=AT_REST)  # fmt: skip
+        trace = simulate(
+            brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps, controller=step, until=AT_REST
+        )
         distance = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs).distance_m
         assert distance is not None
         return distance
 
     offline_m, ideal_m = offline_stop(delays), offline_stop(np.zeros(0, dtype=int))
-    summary = (f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline with its answers' delays "
-               f"{offline_m:.2f} m, with every answer in time {ideal_m:.2f} m; {np.count_nonzero(delays)} of "
-               f"{len(delays)} answers late, by up to {delays.max()} frames; "
-               + abs_out.strip().splitlines()[-1] + "; ECU: " + ecu_out)  # fmt: skip
+    summary = (
+        f"live stop {live_m:.2f} m from {v_brake_kmh:.2f} km/h, offline with its answers' delays "
+        f"{offline_m:.2f} m, with every answer in time {ideal_m:.2f} m; {np.count_nonzero(delays)} of "
+        f"{len(delays)} answers late, by up to {delays.max()} frames; "
+        + abs_out.strip().splitlines()[-1]
+        + "; ECU: "
+        + ecu_out
+    )
     assert live_m == pytest.approx(offline_m, rel=TOLERANCE), summary
     commands = next(line for line in ecu_out.splitlines() if line.startswith("commands: VALVE_COMMANDS "))
     assert int(commands.split()[2]) > stopped[0], commands  # the ABS answered through the stop
@@ -196,6 +223,7 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
             assert locked_frames[j] * 0.01 <= 0.1, (w, v)
 
 
+@pytest.mark.realtime
 def test_the_abs_demo_stops_with_the_abs_cycling_and_writes_its_log_and_plot(tmp_path):
     cmd = [sys.executable, "-m", "emulator", "demo", "--abs", "--embedded", "--out", str(tmp_path)]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=180)
@@ -266,6 +294,7 @@ LIVE_ROOM = {"lock": ("abs", 0.05), " m": ("rel", TOLERANCE)}
 TIMING_BOUND = ("max slip",)
 
 
+@pytest.mark.realtime
 def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_offline_verdicts(
     tmp_path, monkeypatch
 ):
@@ -278,10 +307,24 @@ def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_
     from emulator.scenario.loader import load_scenario as load
 
     files = [REPO / "scenarios" / "stop_wet_unloaded_abs.yaml", REPO / "scenarios" / "electronic_apply.yaml"]
-    port = random.randint(40000, 59999)
-    cmd = [sys.executable, "-m", "emulator", "scenario", *map(str, files), "--live", "--interface",
-           "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}", "--out", str(tmp_path),
-           "--no-plot"]  # fmt: skip
+    port = free_port()
+    cmd = [
+        sys.executable,
+        "-m",
+        "emulator",
+        "scenario",
+        *map(str, files),
+        "--live",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+        "--out",
+        str(tmp_path),
+        "--no-plot",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
     live = {}  # name: (PASS or FAIL, the measured text and the bound)
     for line in proc.stdout.splitlines():

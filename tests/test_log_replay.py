@@ -12,7 +12,7 @@ import uuid
 import can
 import pytest
 
-from emulator.bus import dbc, j1939
+from emulator.bus import j1939
 from emulator.bus.j1939.name import Name
 from emulator.bus.tester import DemandSender, drive
 from emulator.cli.main import main
@@ -25,11 +25,6 @@ DURATION_S = 1.5
 #: The tester stops this long before the loop: those ticks take no frame, so nothing received between
 #: their batches tells one from the next.
 QUIET_S = 0.4
-
-
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
 
 
 def _pedal(t: float) -> float:
@@ -83,6 +78,7 @@ class _LocalHostBus(can.BusABC):
         super().shutdown()
 
 
+@pytest.mark.realtime
 def test_a_run_on_a_bus_that_marks_local_frames_as_sent_logs_them_as_received(params, db, tmp_path):
     """On vcan every frame comes from a process of the same host, and python-can's SocketCAN bus
     reports each with is_rx False. The log's direction is the ECU's: what it took is R, so the log
@@ -114,6 +110,7 @@ def _session(params, db, path) -> log_replay.Session:
     return log_replay.split(can.LogReader(str(path)), log_replay.batch_order(build(params, db)))
 
 
+@pytest.mark.realtime
 def test_the_log_splits_into_the_loops_ticks(params, db, live):
     stats, path = live
     session = _session(params, db, path)
@@ -126,6 +123,7 @@ def test_the_log_splits_into_the_loops_ticks(params, db, live):
     assert all(not t.rx for t in session.ticks[-quiet:])  # the split did not lean on received frames there
 
 
+@pytest.mark.realtime
 def test_the_replayed_ticks_give_every_frame_the_loop_sent(params, db, live):
     _, path = live
     session = _session(params, db, path)
@@ -139,6 +137,7 @@ def test_the_replayed_ticks_give_every_frame_the_loop_sent(params, db, live):
     assert [j1939.pgn(m.arbitration_id) for m in session.claim_sent] == [j1939.pgn(i) for i in names]
 
 
+@pytest.mark.realtime
 def test_an_ecu_with_another_name_differs_in_its_address_claim(params, db, live):
     """The NAME is sent only in the claim: a replay by an ECU of another identity number differs there
     (and nowhere else), at the Address Claimed frame, and says what each side sent."""
@@ -153,6 +152,7 @@ def test_an_ecu_with_another_name_differs_in_its_address_claim(params, db, live)
     assert m.replayed == other.j1939.node.name.to_bytes() != m.live
 
 
+@pytest.mark.realtime
 def test_a_frame_left_out_of_the_inputs_shows_from_its_tick_on(params, db, live):
     _, path = live
     session = _session(params, db, path)
@@ -177,6 +177,7 @@ def _cut_after_frame(session: log_replay.Session, n: int, keep: int) -> None:
     session.ticks[n].sent = session.ticks[n].sent[:keep]
 
 
+@pytest.mark.realtime
 def test_a_log_that_ends_part_way_through_a_tick_compares_what_it_has(params, db, live):
     _, path = live
     session = _session(params, db, path)
@@ -191,6 +192,7 @@ def test_a_log_that_ends_part_way_through_a_tick_compares_what_it_has(params, db
     assert [i for i, _ in found.cut] == cut_ids  # the frames it would have sent next, in order
 
 
+@pytest.mark.realtime
 def test_a_frame_missing_at_the_end_of_a_tick_that_did_not_end_the_log_is_a_difference(params, db, live):
     """Only the log's last tick may end short: in any other, a frame missing (a failed send) shows."""
     _, path = live
@@ -203,6 +205,7 @@ def test_a_frame_missing_at_the_end_of_a_tick_that_did_not_end_the_log_is_a_diff
     assert found.mismatches == [log_replay.Mismatch(n + 1, missing.arbitration_id, None, bytes(missing.data))]
 
 
+@pytest.mark.realtime
 def test_a_log_that_does_not_begin_with_the_runs_start_is_refused(live, tmp_path, capsys):
     _, path = live
     lines = path.read_text().splitlines(keepends=True)
@@ -213,6 +216,7 @@ def test_a_log_that_does_not_begin_with_the_runs_start_is_refused(live, tmp_path
     assert "not its J1939 address claim: a replay needs the run's log from its start" in err, err
 
 
+@pytest.mark.realtime
 def test_emulator_replay_names_where_a_short_log_ends(db, live, tmp_path, capsys):
     _, path = live
     lines = path.read_text().splitlines(keepends=True)
@@ -226,6 +230,7 @@ def test_emulator_replay_names_where_a_short_log_ends(db, live, tmp_path, capsys
     assert "frames, from CIRCUIT_PRESSURES_1 (" in out and "every one as logged" in out, out
 
 
+@pytest.mark.realtime
 def test_another_ecu_replayed_differs(params, db, live):
     _, path = live
     session = _session(params, db, path)
@@ -244,6 +249,7 @@ def test_a_log_without_the_ecus_frames_is_refused(params, db, tmp_path):
         _session(params, db, path)
 
 
+@pytest.mark.realtime
 def test_emulator_replay_checks_a_log_and_names_what_differs(db, live, capsys):
     _, path = live
     assert main(["replay", str(path)]) == 0
@@ -266,6 +272,7 @@ def test_emulator_replay_refuses_a_log_it_cannot_read(tmp_path, capsys):
     assert "missing.log: cannot read: No such file or directory" in capsys.readouterr().err
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("suffix", [".asc", ".blf"])
 def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
     """They keep each frame's direction, as `run --log` writes them (the same writers)."""
@@ -278,6 +285,7 @@ def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
     assert "every one as logged" in capsys.readouterr().out
 
 
+@pytest.mark.realtime
 def test_the_log_is_read_as_it_goes(params, db, live):
     """A long run's log is never held whole: the first ticks come before the file is half read."""
     _, path = live
@@ -295,6 +303,7 @@ def test_the_log_is_read_as_it_goes(params, db, live):
     assert len(first) == 10 and read < total / 2
 
 
+@pytest.mark.realtime
 def test_a_log_broken_half_way_is_refused_by_name_and_reason(live, tmp_path, capsys):
     _, path = live
     lines = path.read_text().splitlines(keepends=True)

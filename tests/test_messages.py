@@ -6,20 +6,19 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from helpers import REPO
 
 from emulator.bus import dbc
 from emulator.scenario import report
 from emulator.scenario.verdicts import Outcome, Verdict
 
-REPO = Path(__file__).resolve().parents[1]
-
 
 def _emulator(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "emulator", *args], capture_output=True, text=True, cwd=REPO,
-                          timeout=300)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "emulator", *args], capture_output=True, text=True, cwd=REPO, timeout=300
+    )
 
 
 def test_the_fault_catalogue_reads_as_a_user_types():

@@ -30,7 +30,7 @@ def test_a_users_folder_gets_the_keyed_folder_inside(monkeypatch, tmp_path):
     assert folder.parent == tmp_path / "mine" and re.fullmatch(r"numba-[0-9a-f]{16}", folder.name)
 
 
-PROBE = '''
+PROBE = """
 from emulator.bus.sensors import positive_part
 from emulator.kernel import kernel
 
@@ -38,16 +38,19 @@ from emulator.kernel import kernel
 @kernel
 def probe(v: float) -> float:
     return positive_part(v)
-'''
+"""
 
 
 def _probe(package_root, cache) -> tuple[str, float]:
     """In a fresh interpreter on the copy at ``package_root``: the cache folder and probe(-1.0)."""
-    code = ("import emulator; from emulator.testers.probe import probe; "
-            "print(emulator._numba_cache_dir()); print(probe(-1.0))")
+    code = (
+        "import emulator; from emulator.testers.probe import probe; "
+        "print(emulator._numba_cache_dir()); print(probe(-1.0))"
+    )
     env = {**os.environ, "PYTHONPATH": str(package_root), "NUMBA_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True,
-                         cwd=package_root).stdout.split()  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True, cwd=package_root
+    ).stdout.split()
     return out[0], float(out[1])
 
 
@@ -55,8 +58,9 @@ def test_an_edit_of_a_callee_in_another_file_recompiles_its_cached_caller(tmp_pa
     """numba checks a cached function against its own file only: a caller cached before its callee in
     another file changed would run the old callee. The key covers the callee's file, so it changes."""
     root = tmp_path / "copy"
-    shutil.copytree(Path(emulator.__file__).parent, root / "emulator",
-                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    shutil.copytree(
+        Path(emulator.__file__).parent, root / "emulator", ignore=shutil.ignore_patterns("__pycache__")
+    )
     (root / "emulator" / "testers" / "probe.py").write_text(PROBE)
     cache = tmp_path / "cache"
     folder_before, before = _probe(root, cache)

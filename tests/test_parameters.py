@@ -164,8 +164,10 @@ def test_a_partial_file_overrides_the_bundled_set(tmp_path):
 
     base = parameters.load()
     part = tmp_path / "fmvss.toml"
-    part.write_text('[supply]\np_s = { value = 100, unit = "psi", source = "FMVSS 121" }\n'
-                    '[pipes]\npipe5_length = "7.5 m"\n')  # fmt: skip
+    part.write_text(
+        '[supply]\np_s = { value = 100, unit = "psi", source = "FMVSS 121" }\n'
+        '[pipes]\npipe5_length = "7.5 m"\n'
+    )
     p = parameters.load(part)
     assert p.si("supply.p_s") == pytest.approx(100 * PSI_PA)
     assert p.si("pipes.pipe5_length") == pytest.approx(7.5)

@@ -132,7 +132,6 @@ def test_rear_relay_axle_responds_faster_than_front(params):
         assert _time_to_fraction(trace, REAR, fraction, 0.1) < _time_to_fraction(trace, FRONT, fraction, 0.1)
 
 
-@pytest.mark.slow
 def test_relay_exhaust_variants_agree_within_5_kpa_over_a_full_cycle(params):
     prop = run_pedal(FULL_CYCLE, 3.5)
     switching = run_pedal(FULL_CYCLE, 3.5, (("relay_valve.exhaust", "switching"),))

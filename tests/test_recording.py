@@ -4,25 +4,23 @@ memory; runs longer than an hour are accepted, and refused up front where the di
 
 from __future__ import annotations
 
-import os
 import pickle
-import subprocess
-import sys
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import REPO
 
 from emulator.bus import dbc
 from emulator.cli.main import main
 from emulator.output import spill
-from emulator.scenario import report
+from emulator.scenario import record, report
 from emulator.scenario.loader import MAX_DURATION_S, load_scenario
 from emulator.scenario.record import Recording
 from emulator.scenario.runner import run_offline
 from emulator.scenario.timeline import FRAME_S
 
-REPO = Path(__file__).resolve().parents[1]
 DTYPE = np.dtype([("t", "f8"), ("v", "f8", (3,)), ("data", "V8")])
 
 
@@ -93,27 +91,42 @@ expect:
 """
 
 
-def _peak_rss_mb(tmp_path: Path, duration: float) -> float:
-    """The peak resident memory of ``emulator scenario`` running the soak scenario (CSV and log written)."""
+def _peak_traced_bytes(tmp_path: Path, duration: float) -> int:
+    """The peak of the memory Python allocated (tracemalloc, numpy's arrays included) while the soak
+    scenario of ``duration`` [s] ran and its CSV and log were written."""
     path = tmp_path / f"soak_{duration:g}.yaml"
     path.write_text(LONG.format(duration=duration))
+    scn = load_scenario(path)
     out = tmp_path / f"out{duration:g}"
-    cmd = [sys.executable, "-m", "emulator", "scenario", str(path), "--out", str(out), "--no-plot"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=REPO)
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    assert proc.returncode == 0, proc.stderr.read().decode()
-    proc.stderr.close()
+    tracemalloc.start()
+    try:
+        result = run_offline(scn)
+        report.write_outputs(result, out, plot=False)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert result.passed
     assert (out / "soak.csv").read_text().count("\n") == round(duration / FRAME_S) + 2  # header and rows
-    return usage.ru_maxrss / 1024  # kB on Linux
+    return peak
 
 
-def test_memory_does_not_grow_with_the_duration_of_a_scenario(tmp_path):
-    """Ten times the run, about the same peak: before the recording spilled, each 10 ms row took ~5 kB
-    (can.Message objects and lists), 270 MB more for the longer run here."""
-    short, long = _peak_rss_mb(tmp_path, 60.0), _peak_rss_mb(tmp_path, 600.0)
-    before_mb = (600.0 - 60.0) / FRAME_S * 5e3 / 1e6
-    assert long < short + 0.05 * before_mb, (short, long)
+@pytest.mark.soak
+def test_memory_does_not_grow_with_the_duration_of_a_scenario(tmp_path, monkeypatch):
+    """Four times the run, the same peak: the recording spills its rows and frames, and every reader
+    (the CSV, the log, the columns of the verdicts, the vehicle's blocks) takes them a chunk at a time.
+    The chunks are cut to 256 rows here, so that a run of seconds spans many of them; the bound they
+    set is the same for a week's run (before the recording spilled, each 10 ms row took ~5 kB)."""
+    for module, name in (
+        (spill, "CHUNK_ROWS"),
+        (record, "CSV_CHUNK_ROWS"),
+        (record, "COLUMN_CHUNK_ROWS"),
+        (record, "ROW_BLOCK_ROWS"),
+    ):
+        monkeypatch.setattr(module, name, 256)
+    _peak_traced_bytes(tmp_path, 3.0)  # first calls' one-off allocations (caches, imports) out of the way
+    short, long = _peak_traced_bytes(tmp_path, 10.0), _peak_traced_bytes(tmp_path, 40.0)
+    kept_whole = (40.0 - 10.0) / FRAME_S * record.bytes_per_row(dbc.load(), FRAME_S)  # at the least
+    assert long - short < 0.1 * kept_whole, (short, long, kept_whole)
 
 
 def test_a_scenario_may_run_longer_than_an_hour_and_up_to_a_week(tmp_path):
@@ -217,6 +230,7 @@ expect:
 """
 
 
+@pytest.mark.soak
 def test_the_vehicle_verdicts_of_a_long_run_read_its_rows_a_block_at_a_time(tmp_path):
     """Judging a long vehicle run takes memory for a block of rows, not for the run: before, the verdicts
     copied the whole state table (and its slips) into memory, 156 MB an hour of simulated time."""

@@ -18,8 +18,8 @@ from emulator.bus import dbc
 from emulator.bus.tester import CommandSender, DemandSender
 from emulator.faults.catalogue import CATALOGUE
 from emulator.model import parameters
-from emulator.pipeline import control
-from emulator.pipeline.control import ControlConfig
+from emulator.faults import control
+from emulator.faults.control import ControlConfig
 from emulator.pipeline.tick import build, frames_now, tick
 from emulator.vehicle.setup import VehicleSetup
 
@@ -81,8 +81,13 @@ print(json.dumps({"before": before, "after": after, "injected": injected}))
 
 
 def test_no_fault_injected_at_run_time_compiles_on_the_10_ms_path():
-    proc = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True,
-                          cwd=Path(__file__).resolve().parents[1], timeout=600)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", CHILD],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.splitlines()[-1])
     refused = [line for line in out["injected"] if line.endswith("refused")]

@@ -3,25 +3,34 @@ the scenario itself or by another process (the EBS under test, --demand external
 
 from __future__ import annotations
 
-import random
 import subprocess
 import sys
 import threading
 from collections.abc import Callable
-from pathlib import Path
 
 import can
+import pytest
+from helpers import GROUP, REPO, free_port
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender
 
-GROUP = "239.74.163.2"
-REPO = Path(__file__).resolve().parents[1]
-
 
 def _scenario_cmd(port: int, *args: str) -> list[str]:
-    return [sys.executable, "-m", "emulator", "scenario", *args, "--live", "--interface", "udp_multicast",
-            "--channel", GROUP, "--bus-kwargs", f"port={port}"]  # fmt: skip
+    return [
+        sys.executable,
+        "-m",
+        "emulator",
+        "scenario",
+        *args,
+        "--live",
+        "--interface",
+        "udp_multicast",
+        "--channel",
+        GROUP,
+        "--bus-kwargs",
+        f"port={port}",
+    ]
 
 
 def _beside_ebs(cmd: list[str], port: int, ebs: Callable[[can.BusABC, threading.Event], None]):
@@ -41,10 +50,17 @@ def _beside_ebs(cmd: list[str], port: int, ebs: Callable[[can.BusABC, threading.
     return proc.returncode, out, err
 
 
+@pytest.mark.realtime
 def test_a_bundled_scenario_passes_live(tmp_path):
-    port = random.randint(40000, 59999)
-    cmd = _scenario_cmd(port, str(REPO / "scenarios" / "silent_ecu.yaml"), "--out", str(tmp_path), "--junit",
-                        str(tmp_path / "live.xml"))  # fmt: skip
+    port = free_port()
+    cmd = _scenario_cmd(
+        port,
+        str(REPO / "scenarios" / "silent_ecu.yaml"),
+        "--out",
+        str(tmp_path),
+        "--junit",
+        str(tmp_path / "live.xml"),
+    )
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "6 of 6 verdicts passed" in result.stdout
@@ -69,18 +85,20 @@ expect:
 """
 
 
+@pytest.mark.realtime
 def test_external_demand_from_another_process(tmp_path):
     path = tmp_path / "external.yaml"
     path.write_text(EXTERNAL)
-    port = random.randint(40000, 59999)
+    port = free_port()
     sender = DemandSender(dbc.load())
 
     def ebs(bus: can.BusABC, stop: threading.Event) -> None:  # 60 % every 10 ms until the scenario is over
         while not stop.wait(0.01):
             bus.send(sender.frame(60.0))
 
-    rc, out, err = _beside_ebs(_scenario_cmd(port, str(path), "--demand", "external", "--out", str(tmp_path)),
-                               port, ebs)  # fmt: skip
+    rc, out, err = _beside_ebs(
+        _scenario_cmd(port, str(path), "--demand", "external", "--out", str(tmp_path)), port, ebs
+    )
     assert rc == 0, out + err
     assert "3 of 3 verdicts passed" in out
 
@@ -100,15 +118,17 @@ expect:
 """
 
 
+@pytest.mark.realtime
 def test_the_clock_starts_at_the_first_valid_demand_of_a_late_ebs(tmp_path):
     """The EBS starts braking only once it has seen LATE_FRAMES of the ECU's frames: the scenario's
     t = 0 is that demand's frame, so the pedal is on from row 0 and the fault's window moved with it."""
     late_frames = 150
     path = tmp_path / "first.yaml"
     path.write_text(FIRST_DEMAND)
-    port = random.randint(40000, 59999)
-    cmd = _scenario_cmd(port, str(path), "--demand", "external", "--clock", "first-demand", "--out",
-                        str(tmp_path))  # fmt: skip
+    port = free_port()
+    cmd = _scenario_cmd(
+        port, str(path), "--demand", "external", "--clock", "first-demand", "--out", str(tmp_path)
+    )
     db = dbc.load()
     sender, pressures = DemandSender(db), dbc.message(db, "CHAMBER_PRESSURES").frame_id
     seen = [0]
@@ -131,12 +151,23 @@ def test_the_clock_starts_at_the_first_valid_demand_of_a_late_ebs(tmp_path):
     assert first_demand.timestamp == 0.0
 
 
+@pytest.mark.realtime
 def test_the_first_demand_clock_gives_up_with_one_line_when_no_demand_comes(tmp_path):
     path = tmp_path / "first.yaml"
     path.write_text(FIRST_DEMAND)
-    port = random.randint(40000, 59999)
-    cmd = _scenario_cmd(port, str(path), "--demand", "external", "--clock", "first-demand", "--start-timeout",
-                        "0.5", "--out", str(tmp_path))  # fmt: skip
+    port = free_port()
+    cmd = _scenario_cmd(
+        port,
+        str(path),
+        "--demand",
+        "external",
+        "--clock",
+        "first-demand",
+        "--start-timeout",
+        "0.5",
+        "--out",
+        str(tmp_path),
+    )
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 2, result.stdout + result.stderr
     assert "no valid BRAKE_DEMAND within 0.5 s: nothing was judged" in result.stderr
@@ -150,8 +181,13 @@ def test_the_first_demand_clock_is_refused_where_nothing_external_starts_it(tmp_
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=REPO)
     assert result.returncode == 2
     assert "--clock first-demand needs --live" in result.stderr
-    port = random.randint(40000, 59999)
-    result = subprocess.run(_scenario_cmd(port, bundled, "--clock", "first-demand"), capture_output=True,
-                            text=True, timeout=60, cwd=REPO)  # fmt: skip
+    port = free_port()
+    result = subprocess.run(
+        _scenario_cmd(port, bundled, "--clock", "first-demand"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO,
+    )
     assert result.returncode == 2
     assert "silent_ecu.yaml sends its own demand" in result.stderr

@@ -55,8 +55,10 @@ def test_the_description_is_optional_as_in_a_campaign(tmp_path):
 def test_pressures_in_psi(tmp_path):
     from emulator.model.units import PSI_PA
 
-    text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
-                        "{id: e, kind: within, signal: pk1_kpa, min: '60 psi', max: '7 bar'}")  # fmt: skip
+    text = GOOD.replace(
+        "{id: e, kind: within, signal: pk1_kpa, min: 0}",
+        "{id: e, kind: within, signal: pk1_kpa, min: '60 psi', max: '7 bar'}",
+    )
     text = text.replace("duration_s: 2.0\n", "duration_s: 2.0\nparameters:\n  supply.p_s: 100 psi\n")
     scn = load_scenario(_write(tmp_path, text))
     assert scn.expectations[0].args["min"] == pytest.approx(60 * PSI_PA / 1e3)  # 413.685 kPa
@@ -68,8 +70,10 @@ def test_pressures_in_psi(tmp_path):
 
 
 def test_within_takes_equals_as_documented(tmp_path):
-    text = GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
-                        "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}")  # fmt: skip
+    text = GOOD.replace(
+        "{id: e, kind: within, signal: pk1_kpa, min: 0}",
+        "{id: e, kind: within, signal: active_faults, equals: 0, during: [0, 0.5]}",
+    )
     scn = load_scenario(_write(tmp_path, text))
     assert scn.expectations[0].args == {"signals": ["active_faults"], "equals": 0.0, "during": (0.0, 0.5)}
 
@@ -91,75 +95,187 @@ CASES = [
     ("yaml", GOOD.replace("duration_s: 2.0", "duration_s: [2.0"), "s.yaml:4: not valid YAML"),
     ("empty", "", "s.yaml:1: the file is empty"),
     ("top-level", "- 1\n- 2\n", "s.yaml:1: (top level): [1, 2]: expected a mapping with keys name,"),
-    ("unknown-key", GOOD + "colour: red\n", "s.yaml:10: colour: unknown key (expected one of name, description,"),
+    (
+        "unknown-key",
+        GOOD + "colour: red\n",
+        "s.yaml:10: colour: unknown key (expected one of name, description,",
+    ),
     ("twice", GOOD + "name: again\n", "s.yaml:10: name: given twice"),
     ("missing", GOOD.replace("name: probe\n", ""), "s.yaml:1: (top level): missing key 'name'"),
     ("name", GOOD.replace("name: probe", "name: 'a b'"), "s.yaml:1: name: 'a b': expected a name of letters"),
-    ("duration", GOOD.replace("duration_s: 2.0", "duration_s: -1"),
-     "s.yaml:3: duration_s: -1: expected a number > 0 and <= 604800 s"),
-    ("duration-frames", GOOD.replace("duration_s: 2.0", "duration_s: 2.005"),
-     "s.yaml:3: duration_s: 2.005: expected a whole number of 10 ms frames"),
-    ("duration-type", GOOD.replace("duration_s: 2.0", "duration_s: two"),
-     "s.yaml:3: duration_s: 'two': expected a number > 0 and <= 604800 s"),
-    ("param-unknown", GOOD + "parameters: {pipes.nope: 3}\n", "s.yaml:10: parameters.pipes.nope: unknown parameter"),
-    ("param-bound", GOOD + "parameters: {pipes.pipe5_length: 12}\n",
-     "s.yaml:10: parameters.pipes.pipe5_length: "),
-    ("two-timelines", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', '  breakpoints: "0:0"\n  csv: x.csv'),
-     "s.yaml:4: demand: expected exactly one timeline: breakpoints, segments, csv, candump, log (found 2)"),
-    ("breakpoint", GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:abc"'),
-     "s.yaml:5: demand.breakpoints: breakpoint 2 '1:abc' is not 'seconds:%' with two numbers"),
-    ("breakpoint-order", GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:10,0.5:20"'),
-     "s.yaml:5: demand.breakpoints: breakpoint 3 '0.5:20': time 0.5 s is before the previous breakpoint's 1 s"),
-    ("breakpoint-range", GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:120"'),
-     "s.yaml:5: demand.breakpoints: breakpoint 2 '1:120': 120 % is outside 0 to 100 %"),
-    ("segment-key", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  segments:\n    - hold: 1\n    - jump: 3"),
-     "s.yaml:7: demand.segments[1].jump: unknown key (expected one of hold, step, ramp, sine)"),
-    ("ramp-missing", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  segments:\n    - ramp: {to: 50}"),
-     "s.yaml:6: demand.segments[0].ramp: missing key 'over'"),
-    ("sine-range", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"',
-                                "  segments:\n    - sine: {mean: 80, amplitude: 30, period: 1, for: 2}"),
-     "s.yaml:6: demand.segments[0].sine.amplitude: 30: mean +- amplitude must stay within 0-100 %"),
-    ("csv-missing", GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  csv: nowhere.csv"),
-     "s.yaml:5: demand.csv: 'nowhere.csv': no such file"),
-    ("fault-kind", GOOD.replace("kind: leak,", "kind: lek,"), "s.yaml:7: faults[0].kind: 'lek': expected a fault kind (leak,"),
-    ("fault-value", GOOD.replace("diameter_mm: 2", "diameter_mm: -1"),
-     "s.yaml:7: faults[0].diameter_mm: -1: expected a number from 0.01 to 30 mm"),
-    ("fault-choice", GOOD.replace("at: pk1", "at: pk9"), "s.yaml:7: faults[0].at: 'pk9': expected one of pz1, pz2,"),
-    ("fault-param", GOOD.replace("at: pk1,", "at: pk1, colour: red,"),
-     "s.yaml:7: faults[0].colour: unknown key (expected one of id, kind, start, end, at, diameter_mm)"),
-    ("fault-missing", GOOD.replace("at: pk1, ", ""), "s.yaml:7: faults[0]: at: missing (leak needs it: one of pz1,"),
-    ("fault-end", GOOD.replace("start: 1.0}", "start: 1.0, end: 0.5}"),
-     "s.yaml:7: faults[0].end: 0.5: expected a number >= 1 and <= 2 s"),
-    ("fault-start", GOOD.replace("start: 1.0}", "start: 5}"),
-     "s.yaml:7: faults[0].start: 5: expected a number >= 0 and <= 2 s"),
-    ("fault-id", GOOD.replace("  - {id: leak,", "  - {id: leak, kind: leak, at: pk2, diameter_mm: 1}\n  - {id: leak,"),
-     "s.yaml:8: faults[1].id: 'leak': given to two faults"),
-    ("expect-kind", GOOD.replace("kind: within, signal", "kind: about, signal"),
-     "s.yaml:9: expect[0].kind: 'about': expected one of within, never_exceeds, reaches, frame_rate, status"),
-    ("expect-signal", GOOD.replace("signal: pk1_kpa", "signal: pk9_kpa"),
-     "s.yaml:9: expect[0].signal: 'pk9_kpa': expected a signal (<state>_kpa,"),
+    (
+        "duration",
+        GOOD.replace("duration_s: 2.0", "duration_s: -1"),
+        "s.yaml:3: duration_s: -1: expected a number > 0 and <= 604800 s",
+    ),
+    (
+        "duration-frames",
+        GOOD.replace("duration_s: 2.0", "duration_s: 2.005"),
+        "s.yaml:3: duration_s: 2.005: expected a whole number of 10 ms frames",
+    ),
+    (
+        "duration-type",
+        GOOD.replace("duration_s: 2.0", "duration_s: two"),
+        "s.yaml:3: duration_s: 'two': expected a number > 0 and <= 604800 s",
+    ),
+    (
+        "param-unknown",
+        GOOD + "parameters: {pipes.nope: 3}\n",
+        "s.yaml:10: parameters.pipes.nope: unknown parameter",
+    ),
+    (
+        "param-bound",
+        GOOD + "parameters: {pipes.pipe5_length: 12}\n",
+        "s.yaml:10: parameters.pipes.pipe5_length: ",
+    ),
+    (
+        "two-timelines",
+        GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', '  breakpoints: "0:0"\n  csv: x.csv'),
+        "s.yaml:4: demand: expected exactly one timeline: breakpoints, segments, csv, candump, log (found 2)",
+    ),
+    (
+        "breakpoint",
+        GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:abc"'),
+        "s.yaml:5: demand.breakpoints: breakpoint 2 '1:abc' is not 'seconds:%' with two numbers",
+    ),
+    (
+        "breakpoint-order",
+        GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:10,0.5:20"'),
+        "s.yaml:5: demand.breakpoints: breakpoint 3 '0.5:20': time 0.5 s is before the previous breakpoint's 1 s",
+    ),
+    (
+        "breakpoint-range",
+        GOOD.replace('"0:0,0.5:0,0.6:50"', '"0:0,1:120"'),
+        "s.yaml:5: demand.breakpoints: breakpoint 2 '1:120': 120 % is outside 0 to 100 %",
+    ),
+    (
+        "segment-key",
+        GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  segments:\n    - hold: 1\n    - jump: 3"),
+        "s.yaml:7: demand.segments[1].jump: unknown key (expected one of hold, step, ramp, sine)",
+    ),
+    (
+        "ramp-missing",
+        GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  segments:\n    - ramp: {to: 50}"),
+        "s.yaml:6: demand.segments[0].ramp: missing key 'over'",
+    ),
+    (
+        "sine-range",
+        GOOD.replace(
+            '  breakpoints: "0:0,0.5:0,0.6:50"',
+            "  segments:\n    - sine: {mean: 80, amplitude: 30, period: 1, for: 2}",
+        ),
+        "s.yaml:6: demand.segments[0].sine.amplitude: 30: mean +- amplitude must stay within 0-100 %",
+    ),
+    (
+        "csv-missing",
+        GOOD.replace('  breakpoints: "0:0,0.5:0,0.6:50"', "  csv: nowhere.csv"),
+        "s.yaml:5: demand.csv: 'nowhere.csv': no such file",
+    ),
+    (
+        "fault-kind",
+        GOOD.replace("kind: leak,", "kind: lek,"),
+        "s.yaml:7: faults[0].kind: 'lek': expected a fault kind (leak,",
+    ),
+    (
+        "fault-value",
+        GOOD.replace("diameter_mm: 2", "diameter_mm: -1"),
+        "s.yaml:7: faults[0].diameter_mm: -1: expected a number from 0.01 to 30 mm",
+    ),
+    (
+        "fault-choice",
+        GOOD.replace("at: pk1", "at: pk9"),
+        "s.yaml:7: faults[0].at: 'pk9': expected one of pz1, pz2,",
+    ),
+    (
+        "fault-param",
+        GOOD.replace("at: pk1,", "at: pk1, colour: red,"),
+        "s.yaml:7: faults[0].colour: unknown key (expected one of id, kind, start, end, at, diameter_mm)",
+    ),
+    (
+        "fault-missing",
+        GOOD.replace("at: pk1, ", ""),
+        "s.yaml:7: faults[0]: at: missing (leak needs it: one of pz1,",
+    ),
+    (
+        "fault-end",
+        GOOD.replace("start: 1.0}", "start: 1.0, end: 0.5}"),
+        "s.yaml:7: faults[0].end: 0.5: expected a number >= 1 and <= 2 s",
+    ),
+    (
+        "fault-start",
+        GOOD.replace("start: 1.0}", "start: 5}"),
+        "s.yaml:7: faults[0].start: 5: expected a number >= 0 and <= 2 s",
+    ),
+    (
+        "fault-id",
+        GOOD.replace("  - {id: leak,", "  - {id: leak, kind: leak, at: pk2, diameter_mm: 1}\n  - {id: leak,"),
+        "s.yaml:8: faults[1].id: 'leak': given to two faults",
+    ),
+    (
+        "expect-kind",
+        GOOD.replace("kind: within, signal", "kind: about, signal"),
+        "s.yaml:9: expect[0].kind: 'about': expected one of within, never_exceeds, reaches, frame_rate, status",
+    ),
+    (
+        "expect-signal",
+        GOOD.replace("signal: pk1_kpa", "signal: pk9_kpa"),
+        "s.yaml:9: expect[0].signal: 'pk9_kpa': expected a signal (<state>_kpa,",
+    ),
     ("expect-bound", GOOD.replace(", min: 0}", "}"), "s.yaml:9: expect[0]: expected min, max or equals"),
-    ("expect-empty-interval", GOOD.replace(", min: 0}", ", min: 400, max: 300}"),
-     "s.yaml:9: expect[0].max: 300: below min 400 (no value could pass)"),
-    ("expect-equals-and-bound", GOOD.replace(", min: 0}", ", min: 1, equals: 0}"),
-     "s.yaml:9: expect[0].equals: give equals alone, or min and max"),
-    ("rate-empty-interval", GOOD.replace("{id: e, kind: within, signal: pk1_kpa, min: 0}",
-                                         "{id: e, kind: frame_rate, message: B, min_hz: 2, max_hz: 1}"),
-     "s.yaml:9: expect[0].max_hz: 1: below min_hz 2"),
-    ("reaches-level", GOOD.replace("kind: within, signal: pk1_kpa, min: 0",
-                                   "kind: reaches, signal: pk1_kpa, after: 0.5, within: 1"),
-     "s.yaml:9: expect[0]: expected value or fraction_of_final (one of them)"),
-    ("reaches-event", GOOD.replace("kind: within, signal: pk1_kpa, min: 0",
-                                   "kind: reaches, signal: pk1_kpa, value: 1, after: 'fault:nope', within: 1"),
-     "s.yaml:9: expect[0].after: 'fault:nope': no fault has the id 'nope'"),
-    ("frame-rate", GOOD.replace("kind: within, signal: pk1_kpa, min: 0", "kind: frame_rate, message: NOPE, min_hz: 1"),
-     "s.yaml:9: expect[0].message: 'NOPE': expected one of BRAKE_DEMAND,"),
-    ("during", GOOD.replace("min: 0}", "min: 0, during: [0, 1, 2]}"),
-     "s.yaml:9: expect[0].during: [0, 1, 2]: expected two times [from, to]"),
-    ("no-expectations", GOOD.split("expect:")[0] + "expect: []\n", "s.yaml:8: expect: expected at least one expectation"),
-    ("external-timeline", GOOD.replace("demand:\n", "demand:\n  source: external\n"),
-     "s.yaml:6: demand.breakpoints: an external demand comes from the EBS under test: give no timeline"),
-]  # fmt: skip
+    (
+        "expect-empty-interval",
+        GOOD.replace(", min: 0}", ", min: 400, max: 300}"),
+        "s.yaml:9: expect[0].max: 300: below min 400 (no value could pass)",
+    ),
+    (
+        "expect-equals-and-bound",
+        GOOD.replace(", min: 0}", ", min: 1, equals: 0}"),
+        "s.yaml:9: expect[0].equals: give equals alone, or min and max",
+    ),
+    (
+        "rate-empty-interval",
+        GOOD.replace(
+            "{id: e, kind: within, signal: pk1_kpa, min: 0}",
+            "{id: e, kind: frame_rate, message: B, min_hz: 2, max_hz: 1}",
+        ),
+        "s.yaml:9: expect[0].max_hz: 1: below min_hz 2",
+    ),
+    (
+        "reaches-level",
+        GOOD.replace(
+            "kind: within, signal: pk1_kpa, min: 0", "kind: reaches, signal: pk1_kpa, after: 0.5, within: 1"
+        ),
+        "s.yaml:9: expect[0]: expected value or fraction_of_final (one of them)",
+    ),
+    (
+        "reaches-event",
+        GOOD.replace(
+            "kind: within, signal: pk1_kpa, min: 0",
+            "kind: reaches, signal: pk1_kpa, value: 1, after: 'fault:nope', within: 1",
+        ),
+        "s.yaml:9: expect[0].after: 'fault:nope': no fault has the id 'nope'",
+    ),
+    (
+        "frame-rate",
+        GOOD.replace("kind: within, signal: pk1_kpa, min: 0", "kind: frame_rate, message: NOPE, min_hz: 1"),
+        "s.yaml:9: expect[0].message: 'NOPE': expected one of BRAKE_DEMAND,",
+    ),
+    (
+        "during",
+        GOOD.replace("min: 0}", "min: 0, during: [0, 1, 2]}"),
+        "s.yaml:9: expect[0].during: [0, 1, 2]: expected two times [from, to]",
+    ),
+    (
+        "no-expectations",
+        GOOD.split("expect:")[0] + "expect: []\n",
+        "s.yaml:8: expect: expected at least one expectation",
+    ),
+    (
+        "external-timeline",
+        GOOD.replace("demand:\n", "demand:\n  source: external\n"),
+        "s.yaml:6: demand.breakpoints: an external demand comes from the EBS under test: give no timeline",
+    ),
+]
 
 
 @pytest.mark.parametrize(("text", "message"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])

@@ -11,19 +11,20 @@ import can
 import cantools
 import numpy as np
 import pytest
+from helpers import REPO
 
 from emulator.bus import dbc
 from emulator.scenario import report
 from emulator.scenario.loader import load_scenario
 from emulator.scenario.runner import run_offline
 
-REPO = Path(__file__).resolve().parents[1]
 BUNDLED = sorted((REPO / "scenarios").glob("*.yaml"))
 
 
 def _emulator(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "emulator", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=600)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "emulator", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
 
 
 def test_same_file_gives_bit_identical_traces_and_the_same_verdicts(tmp_path):
@@ -44,8 +45,9 @@ def test_same_file_gives_bit_identical_traces_and_the_same_verdicts(tmp_path):
 @pytest.fixture(scope="module")
 def bundled_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("scenarios")
-    result = _emulator("scenario", *map(str, BUNDLED), "--junit", str(out / "out.xml"), "--out", str(out),
-                       cwd=REPO)  # fmt: skip
+    result = _emulator(
+        "scenario", *map(str, BUNDLED), "--junit", str(out / "out.xml"), "--out", str(out), cwd=REPO
+    )
     return out, result
 
 
@@ -88,8 +90,16 @@ def test_outputs_per_scenario_are_readable_by_the_can_tools(bundled_run):
     header = (out / f"{scn.name}.csv").read_text().splitlines()[0].split(",")
     assert header[:3] == ["t_s", "pz1_kpa", "pz2_kpa"] and "sensor.pk4" in header
     # grouped: model, pedal, sensors, faults, the ECU's demand state and rejections, the bus's values
-    groups = ["x4_mm", "pedal_pct", "sensor.pk1", "active_faults", "status.DemandState", "status.RejectedCrc",
-              "bus.CHAMBER_PRESSURES.PressureFL", "bus.ROD_STROKES.StrokeRR"]  # fmt: skip
+    groups = [
+        "x4_mm",
+        "pedal_pct",
+        "sensor.pk1",
+        "active_faults",
+        "status.DemandState",
+        "status.RejectedCrc",
+        "bus.CHAMBER_PRESSURES.PressureFL",
+        "bus.ROD_STROKES.StrokeRR",
+    ]
     assert [header.index(g) for g in groups] == sorted(header.index(g) for g in groups)
     rows = [r.split(",") for r in (out / f"{scn.name}.csv").read_text().splitlines()[1:]]
     fl = [float(r[header.index("bus.CHAMBER_PRESSURES.PressureFL")]) for r in rows]
@@ -108,8 +118,16 @@ def test_a_failed_verdict_exits_1_and_is_a_junit_failure(tmp_path):
     text = text.replace("name: emergency-braking", "name: too-strict").replace("value: 600", "value: 790")
     path = tmp_path / "strict.yaml"
     path.write_text(text)
-    result = _emulator("scenario", str(path), "--junit", str(tmp_path / "j.xml"), "--out", str(tmp_path),
-                       "--no-plot", cwd=tmp_path)  # fmt: skip
+    result = _emulator(
+        "scenario",
+        str(path),
+        "--junit",
+        str(tmp_path / "j.xml"),
+        "--out",
+        str(tmp_path),
+        "--no-plot",
+        cwd=tmp_path,
+    )
     assert result.returncode == 1
     assert "FAIL     too-strict/all-chambers-600kpa-in-0.5s" in result.stdout
     failures = ET.parse(tmp_path / "j.xml").getroot().findall(".//failure")

@@ -5,37 +5,42 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
+import tracemalloc
 
 import numpy as np
 import pytest
+from helpers import REPO
 
+from emulator.cli.main import main
+from emulator.model.states import N_STATES
 from emulator.output import csv_trace
-from emulator.runner.offline import simulate, stream
+from emulator.runner.offline import default_frame_s, simulate, stream
 
-REPO = Path(__file__).resolve().parents[1]
 PEDAL = "0:0,0.5:0,0.7:60,2:60,2.2:0"
 
 
-def _peak_rss_mb(*args: str) -> float:
-    """Peak RSS [MB] of one `emulator simulate` in a child (measured by a grandchild-free wrapper)."""
-    code = (
-        "import resource, subprocess, sys; r = subprocess.run(sys.argv[1:]); "
-        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss); sys.exit(r.returncode)"
-    )
-    cmd = [sys.executable, "-c", code, sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, *args]
-    out = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=600)
-    assert out.returncode == 0, out.stderr
-    return int(out.stdout.split()[-1]) / 1024
+def _peak_traced_bytes(tmp_path, duration: float) -> int:
+    """The peak of the memory Python allocated (tracemalloc, numpy's arrays included) while
+    ``emulator simulate`` ran ``duration`` [s] in process and wrote its CSV."""
+    csv = tmp_path / f"{duration:g}.csv"
+    tracemalloc.start()
+    try:
+        assert main(["simulate", "--pedal", PEDAL, "--duration", f"{duration:g}", "--csv", str(csv)]) == 0
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert csv.read_bytes().count(b"\n") == round(duration / default_frame_s()) + 2  # header and every row
+    return peak
 
 
-def test_memory_does_not_grow_with_the_duration(tmp_path):
-    short = _peak_rss_mb("--duration", "60", "--csv", str(tmp_path / "a.csv"))
-    long = _peak_rss_mb("--duration", "1800", "--csv", str(tmp_path / "b.csv"))
-    # A whole trace of 1800 s would hold 180001 rows x 36 states x 8 B = 52 MB more than one of 60 s.
-    whole_trace_mb = (180_001 - 6_001) * 36 * 8 / 2**20
-    assert long - short < 0.2 * whole_trace_mb, (short, long)
-    assert (tmp_path / "b.csv").read_bytes().count(b"\n") == 180_002  # header and every row
+@pytest.mark.soak
+def test_memory_does_not_grow_with_the_duration(tmp_path, capsys):
+    """Ten times the run, the same peak: the trace is made and written a chunk of CHUNK_FRAMES at a time."""
+    _peak_traced_bytes(tmp_path, 3.0)  # first calls' one-off allocations (caches, imports) out of the way
+    short, long = _peak_traced_bytes(tmp_path, 20.0), _peak_traced_bytes(tmp_path, 200.0)
+    # A whole trace would hold every row's states (and its pedal travel) as float64.
+    whole_trace = (200.0 - 20.0) / default_frame_s() * (N_STATES + 1) * 8
+    assert long - short < 0.05 * whole_trace, (short, long, whole_trace)
 
 
 def test_streamed_chunks_equal_the_whole_trace(params, tmp_path):
@@ -51,8 +56,10 @@ def test_streamed_chunks_equal_the_whole_trace(params, tmp_path):
     assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "chunks.csv").read_bytes()
 
 
-@pytest.mark.parametrize(("suffix", "magic"), [(".jpg", b"\xff\xd8\xff"), (".png", b"\x89PNG"),
-                                               (".svg", b"<?xml"), (".pdf", b"%PDF")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("suffix", "magic"),
+    [(".jpg", b"\xff\xd8\xff"), (".png", b"\x89PNG"), (".svg", b"<?xml"), (".pdf", b"%PDF")],
+)
 def test_plot_in_the_format_of_its_suffix(tmp_path, suffix, magic):
     out = tmp_path / f"fig{suffix}"
     cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3"]
@@ -64,9 +71,26 @@ def test_plot_in_the_format_of_its_suffix(tmp_path, suffix, magic):
 
 @pytest.mark.parametrize("name", ["fig", "fig.gif"])
 def test_plot_suffix_refused_before_the_run(tmp_path, name):
-    r = subprocess.run([sys.executable, "-m", "emulator", "simulate", "--pedal", PEDAL, "--duration", "3",
-                        "--csv", str(tmp_path / "x.csv"), "--plot", str(tmp_path / name)],
-                       capture_output=True, text=True, cwd=REPO, timeout=300)  # fmt: skip
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "emulator",
+            "simulate",
+            "--pedal",
+            PEDAL,
+            "--duration",
+            "3",
+            "--csv",
+            str(tmp_path / "x.csv"),
+            "--plot",
+            str(tmp_path / name),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert r.returncode == 2
     assert r.stderr.startswith("error: --plot") and "expected one of .png" in r.stderr
     assert not (tmp_path / "x.csv").exists()  # nothing ran

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import REPO
 
 from emulator.output import csv_trace
 from emulator.vehicle import stops
 
-REPO = Path(__file__).resolve().parents[1]
 FULL = "0:0,0.1:0,0.1:100"
 
 
@@ -77,8 +77,10 @@ def test_valves_or_setpoints_alone_need_no_pedal(tmp_path):
     assert _read(alone)["pk3_kpa"][-1] > 250  # it did apply
     r = _simulate("--duration", "0.5", "--v0-kmh", "30")  # no demand of any kind
     assert r.returncode == 2
-    assert r.stderr == ("error: give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
-                        "which command the modulators with no pedal)\n")  # fmt: skip
+    assert r.stderr == (
+        "error: give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
+        "which command the modulators with no pedal)\n"
+    )
 
 
 def test_a_valves_file_dumps_under_a_held_pedal(tmp_path):
@@ -129,8 +131,9 @@ def test_bad_vehicle_options_are_refused_in_one_line(args, message):
 
 def test_the_plot_has_the_vehicle_panels(tmp_path):
     png = tmp_path / "stop.png"
-    r = _simulate("--pedal", FULL, "--duration", "1", "--v0-kmh", "50", "--abs", "reference",
-                  "--plot", str(png))  # fmt: skip
+    r = _simulate(
+        "--pedal", FULL, "--duration", "1", "--v0-kmh", "50", "--abs", "reference", "--plot", str(png)
+    )
     assert r.returncode == 0, r.stderr
     from PIL import Image
 

@@ -82,8 +82,11 @@ def test_the_unrolled_lu_equals_its_index_loops_bit_for_bit(idle):
     states of the whole)."""
     st = Structure()
     sym, n = (st.brake_lu, N_BRAKE_STATES) if idle else (st.lu, N_STATES)
-    factor, solve = (lu_unrolled.load_factor_brake, lu_unrolled.solve_brake) if idle else (
-        lu_unrolled.load_factor, lu_unrolled.solve)  # fmt: skip
+    factor, solve = (
+        (lu_unrolled.load_factor_brake, lu_unrolled.solve_brake)
+        if idle
+        else (lu_unrolled.load_factor, lu_unrolled.solve)
+    )
     p = pattern()[:n, :n]
     rng = np.random.default_rng(12)
     for fac in (4e2, 4e4, 4e6):

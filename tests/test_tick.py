@@ -6,7 +6,7 @@ import can
 import numpy as np
 import pytest
 
-from emulator.bus import dbc, e2e
+from emulator.bus import e2e
 from emulator.bus.demand import DemandConfig, Policy
 from emulator.bus.tester import DemandSender, decode
 from emulator.model.states import S
@@ -14,11 +14,6 @@ from emulator.pipeline.tick import build, frames_now, tick
 from emulator.runner.offline import simulate
 
 PROFILE = [0.0] * 10 + [100.0] * 100 + [0.0] * 100  # pedal per frame
-
-
-@pytest.fixture(scope="module")
-def db():
-    return dbc.load()
 
 
 def _run(params, db, pedal, *, send=None, config=None):
@@ -111,8 +106,10 @@ def test_demand_loss_applies_the_timeout_policy(params, db, policy, hold):
 def test_hostile_frames_are_counted_and_ignored(params, db):
     ecu = build(params, db)
     tester = DemandSender(db)
-    garbage = [can.Message(arbitration_id=0x1FFFFFFF, is_extended_id=True, data=bytes(8)),
-               can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"\x01")]  # fmt: skip
+    garbage = [
+        can.Message(arbitration_id=0x1FFFFFFF, is_extended_id=True, data=bytes(8)),
+        can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"\x01"),
+    ]
     bad = tester.frame(100)
     bad.data[7] ^= 0xFF
     for _ in range(5):

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from emulator.model import brake_valve, coefficients, valve_codegen
+from emulator.model import brake_valve, valve_codegen
 from emulator.model.coefficients import K
+from emulator.vehicle.setup import VehicleSetup
 
 
 def test_the_generated_branches_are_current():
@@ -28,7 +29,7 @@ def test_each_specialisation_keeps_the_other_s_lines_out():
 
 def test_values_of_both_specialisations_agree_on_every_branch(params):
     rng = np.random.default_rng(35)
-    c = coefficients.build(params)
+    c = VehicleSetup().coefficients(params)
     pa, ps = c[K.PA], 901325.0
     stuck = c.copy()
     stuck[K.Y2_FIXED_ON], stuck[K.Y2_FIXED] = 1.0, 0.5e-3

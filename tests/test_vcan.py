@@ -129,11 +129,6 @@ def session(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def db():
-    return dbc.load()
-
-
-@pytest.fixture(scope="module")
 def run_a(session, db) -> Run:
     return Run(harness.read_capture(session / "a_all.log"), db)
 
@@ -273,8 +268,11 @@ def test_a_fault_injected_by_one_cansend(run_a):
     control_id = j1939.with_source(dbc.message(run_a.db, "EMULATOR_CONTROL").frame_id, 0x0B)
     assert ids.count(control_id) == 1
     after = run_a.messages[ids.index(control_id) :]
-    z3 = [decode(run_a.db, m)[1]["PressureZ3"] for m in after if decode(run_a.db, m)
-          and decode(run_a.db, m)[0] == "CIRCUIT_PRESSURES_1"]  # fmt: skip
+    z3 = [
+        decode(run_a.db, m)[1]["PressureZ3"]
+        for m in after
+        if decode(run_a.db, m) and decode(run_a.db, m)[0] == "CIRCUIT_PRESSURES_1"
+    ]
     assert z3 and z3[-1] == pytest.approx(harness.CONTROL_FAULT["value"], abs=0.125)  # 0.25 kPa per bit
     before = next(s for _, s in run_a.named("CIRCUIT_PRESSURES_1"))["PressureZ3"]
     assert before > 700.0  # the sensor read the reservoir before
@@ -313,8 +311,11 @@ def test_a_run_on_the_default_bus_logs_vcan0_and_replays_byte_for_byte(session, 
     assert {line.split()[1] for line in path.read_text().splitlines()} == {"vcan0"}
     logged = list(can.CanutilsLogReader(path))
     sent = [(m.arbitration_id, bytes(m.data)) for m in logged if not m.is_rx]
-    captured = [(m.arbitration_id, bytes(m.data)) for m in run_b.messages
-                if j1939.source_address(m.arbitration_id) == EMULATOR_SA]  # fmt: skip
+    captured = [
+        (m.arbitration_id, bytes(m.data))
+        for m in run_b.messages
+        if j1939.source_address(m.arbitration_id) == EMULATOR_SA
+    ]
     _, kernel_drops = harness.reported_losses(session, "b")
     rest = iter(sent)  # the capture in the log's order; what it lacks, the kernel dropped
     assert all(frame in rest for frame in captured)
@@ -397,9 +398,11 @@ def test_a_command_timeout_on_vcan0_falls_back_to_the_pedal(session, run_c):
     assert all(s[f"Electronic{w}"] == 0 for s in timed_out for w in ("FL", "FR", "RL", "RR"))
     # from the first status saying so, the pedal alone: the chambers fill again (before the demand, too,
     # times out at the end of the run and releases them)
-    fell_back = next(i for i, (m, n, s) in enumerate(run_c.decoded)
-                     if i > last_sent and n == "EMULATOR_STATUS"
-                     and s["ValveCommandState"] == int(DemandState.TIMED_OUT))  # fmt: skip
+    fell_back = next(
+        i
+        for i, (m, n, s) in enumerate(run_c.decoded)
+        if i > last_sent and n == "EMULATOR_STATUS" and s["ValveCommandState"] == int(DemandState.TIMED_OUT)
+    )
     chambers = [s for m, n, s in run_c.decoded[fell_back + 1 :] if n == "CHAMBER_PRESSURES"]
     settled = chambers[harness.SETTLE_FRAMES - 5 : harness.SETTLE_FRAMES]
     assert len(settled) == 5 and all(s[c] > harness.REAPPLIED_KPA for c in CHAMBERS for s in settled)

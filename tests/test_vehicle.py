@@ -141,8 +141,14 @@ def test_the_abs_closed_in_compiled_code_runs_the_same_stop_bit_for_bit(surface,
     setup = VehicleSetup(vp.load_vehicle("truck-4x2-unloaded"), road, v0_kmh=v0_kmh)
     python = _run(setup, APPLY, 20.0, abs_=True)
     yh = pedal_rows(BRAKE, APPLY, 20.0)
-    compiled = simulate(BRAKE, yh, coeffs=setup.coefficients(BRAKE), v0_mps=setup.v0_mps,
-                        reference_abs=ReferenceAbs(0.01), until=AT_REST)  # fmt: skip
+    compiled = simulate(
+        BRAKE,
+        yh,
+        coeffs=setup.coefficients(BRAKE),
+        v0_mps=setup.v0_mps,
+        reference_abs=ReferenceAbs(0.01),
+        until=AT_REST,
+    )
     assert len(python.t) > 2 * CHUNK_FRAMES and (python.valve_inputs[:, :4] == DUMP).any()
     assert len({tuple(row[:4]) for row in python.valve_inputs}) > 4  # wheels commanded apart
     np.testing.assert_array_equal(compiled.y, python.y)
@@ -185,8 +191,17 @@ def test_a_run_until_at_rest_computes_no_frame_past_the_stop(path):
         mp.setattr(Integrator, "advance_many", counting(Integrator.advance_many))
         mp.setattr(ClosedLoop, "run", counting(ClosedLoop.run))
         coeffs = setup.coefficients(BRAKE)
-        chunks = list(offline.stream(BRAKE, lambda a, b: yh[a:b], len(yh) - 1, until=AT_REST, coeffs=coeffs,
-                                     v0_mps=setup.v0_mps, **kw))  # fmt: skip
+        chunks = list(
+            offline.stream(
+                BRAKE,
+                lambda a, b: yh[a:b],
+                len(yh) - 1,
+                until=AT_REST,
+                coeffs=coeffs,
+                v0_mps=setup.v0_mps,
+                **kw,
+            )
+        )
     rows = sum(len(k.y) for k in chunks[:-1])  # a row per frame run; the last chunk is the end state
     assert chunks[-1].y[0, S.vx] <= 0.0 < chunks[-2].y[-1, S.vx]
     assert chunks[-1].first_row == rows and rows % CHUNK_FRAMES != 0  # the stop falls inside a chunk
@@ -250,8 +265,13 @@ def test_hold_keeps_the_chamber_pressure_while_the_pedal_rises():
 
 def test_dump_empties_a_600_kpa_chamber_below_50_kpa_within_a_quarter_second():
     dump_from = 100
-    trace = _standing("0:0", 1.5, lambda n: ((DUMP, 0, 0, 0), (None,) * 4) if n >= dump_from
-                      else ((0, 0, 0, 0), (600.0, None, None, None)))  # fmt: skip
+    trace = _standing(
+        "0:0",
+        1.5,
+        lambda n: (
+            ((DUMP, 0, 0, 0), (None,) * 4) if n >= dump_from else ((0, 0, 0, 0), (600.0, None, None, None))
+        ),
+    )
     p = _gauge_kpa(trace, S.pk1)
     assert p[dump_from] == pytest.approx(600.0, abs=15.0)
     below = np.flatnonzero(p[dump_from:] < 50.0)[0]
@@ -436,7 +456,7 @@ def test_the_analytic_jacobian_matches_central_differences_held_at_rest_on_a_gra
     """Held, the rates of v and w are 0 and stay 0 for any change of the other states (the pressures,
     the pitch lag): those columns are checked. The speeds' own columns are not derivatives on the
     branch: held means v and every w exactly 0, and any step off 0 leaves it."""
-    c = coefficients.build(BRAKE, grade_pct=DOWNHILL_PCT)
+    c = VehicleSetup(grade_pct=DOWNHILL_PCT).coefficients(BRAKE)
     y = _branch_state(vx=0.0, w1=0.0, w2=0.0, w3=0.0, w4=0.0, af=0.5)
     assert held_at_rest(y, c)
     speeds = [int(S.vx), *WHEELS]
@@ -489,7 +509,7 @@ def _branch_state(**values):
     ],
 )
 def test_the_analytic_jacobian_matches_central_differences_on_each_branch(branch, state, bits, setpoints):
-    c = coefficients.build(BRAKE)
+    c = VehicleSetup().coefficients(BRAKE)
     set_valve_inputs(c, bits, setpoints)
     y = _branch_state(**state)
     checked, skipped = _compare(y, FULL, c)
@@ -536,17 +556,21 @@ def test_the_vehicles_fault_kinds_go_through_emulator_control():
     """EMULATOR_CONTROL carries a kind's target and value: a solenoid (wheel-solenoid) and its
     opening, a road (surface@side); the ECU decodes what was encoded."""
     from emulator.bus import dbc
+    from emulator.faults import control
     from emulator.faults.catalogue import CATALOGUE
-    from emulator.pipeline import control
 
     db = dbc.load()
-    cases = (("solenoid_stuck", {"solenoid": "rl-inlet", "opening": 0.5}),
-             ("road_change", {"road": "snow@left"}), ("wheel_sensor_dropout", {"sensor": "wfr"}))  # fmt: skip
+    cases = (
+        ("solenoid_stuck", {"solenoid": "rl-inlet", "opening": 0.5}),
+        ("road_change", {"road": "snow@left"}),
+        ("wheel_sensor_dropout", {"sensor": "wfr"}),
+    )
     for kind, params in cases:
         frame = control.encode(db, control.INJECT, 0, CATALOGUE[kind], params)
         decoded = db.decode_message(frame.arbitration_id, frame.data, decode_choices=False)
-        got_kind, given, _ = control.injected_fault(db, int(decoded["Kind"]), int(decoded["Target"]),
-                                                    int(decoded["Value"]))  # fmt: skip
+        got_kind, given, _ = control.injected_fault(
+            db, int(decoded["Kind"]), int(decoded["Target"]), int(decoded["Value"])
+        )
         assert got_kind.name == kind and given == params
 
 

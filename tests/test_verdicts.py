@@ -30,38 +30,50 @@ def _run(tmp_path, faults: str, expect: str):
 
 
 def test_an_error_indicator_never_passes_a_bound(tmp_path):
-    v = _run(tmp_path, """\
+    v = _run(
+        tmp_path,
+        """\
         faults:
           - {id: err, kind: sensor_error, sensor: pk4, start: 2.0}
-        """, """\
+        """,
+        """\
         expect:
           - {id: bound, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, min: 250, during: [2.5, 3.0]}
           - {id: asked, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, indicator: error,
              during: [2.5, 3.0]}
           - {id: before, kind: within, signal: bus.CHAMBER_PRESSURES.PressureRR, min: 250, during: [1.5, 1.9]}
-        """)  # fmt: skip
+        """,
+    )
     assert not v["bound"].passed and "J1939 error" in v["bound"].measured
     assert v["asked"].passed and v["before"].passed
 
 
 def test_measured_values_keep_the_digits_that_decide(tmp_path):
-    v = _run(tmp_path, """\
+    v = _run(
+        tmp_path,
+        """\
         faults:
           - {id: stuck, kind: sensor_stuck, sensor: pk1, value: 300.000001, start: 1.0}
-        """, """\
+        """,
+        """\
         expect:
           - {id: hair, kind: within, signal: sensor.pk1, max: 300, during: [2.0, 3.0]}
-        """)  # fmt: skip
+        """,
+    )
     assert not v["hair"].passed
     assert "300.000001" in v["hair"].measured  # 6 significant digits would say 300, inside the bound
 
 
 def test_a_failure_gives_the_time_of_the_first_violation(tmp_path):
-    result = _result(tmp_path, "", """\
+    result = _result(
+        tmp_path,
+        "",
+        """\
         expect:
           - {id: low, kind: within, signal: pk1_kpa, max: 100, during: [0.0, 3.0]}
           - {id: never, kind: never_exceeds, signal: pk3_kpa, max: 100}
-        """)  # fmt: skip
+        """,
+    )
     rec = result.recording
     for verdict, signal in zip(result.verdicts, ("pk1_kpa", "pk3_kpa"), strict=True):
         assert not verdict.passed
@@ -69,12 +81,17 @@ def test_a_failure_gives_the_time_of_the_first_violation(tmp_path):
         assert f"first outside at {first * rec.frame_s:g} s" in verdict.measured
 
 
-@pytest.mark.parametrize(("expect", "message"), [
-    ("{id: e, kind: within, signal: pk1_kpa, indicator: error}", "indicators are sent on the bus"),
-    ("{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: error, min: 1}",
-     "give indicator alone"),
-    ("{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: broken}", "expected one of"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("expect", "message"),
+    [
+        ("{id: e, kind: within, signal: pk1_kpa, indicator: error}", "indicators are sent on the bus"),
+        (
+            "{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: error, min: 1}",
+            "give indicator alone",
+        ),
+        ("{id: e, kind: within, signal: bus.B.BrakePrimaryPressure, indicator: broken}", "expected one of"),
+    ],
+)
 def test_indicator_mistakes_are_refused(tmp_path, expect, message):
     from emulator.scenario.document import ScenarioError
 
@@ -88,12 +105,16 @@ def test_a_message_the_dbc_starts_later_is_judged_from_its_start(tmp_path):
     """EMULATOR_REJECTS and EBC2 start after the first frame (the DBC's GenMsgStartDelayTime): a
     window from 0 judges them from their first frame, not as missing before it; a window wholly before
     that has nothing to judge; and a message that never comes still fails from when it was due."""
-    result = _result(tmp_path, "", """\
+    result = _result(
+        tmp_path,
+        "",
+        """\
         expect:
           - {id: whole, kind: within, signal: status.RejectedCrc, equals: 0}
           - {id: wheels, kind: never_exceeds, signal: bus.EBC2.FrontAxleSpeed, max: 1}
           - {id: early, kind: within, signal: status.RejectedCrc, equals: 0, at: 0}
-        """)  # fmt: skip
+        """,
+    )
     v = {x.id: x for x in result.verdicts}
     assert v["whole"].passed and v["wheels"].passed
     assert not v["early"].passed and "no value" in v["early"].measured
@@ -105,13 +126,17 @@ def test_a_message_the_dbc_starts_later_is_judged_from_its_start(tmp_path):
         first = round(start / 1e3 / rec.frame_s)
         assert all(x != x for x in column[:first]) and column[first] == column[first]  # NaN, then a value
 
-    silent = _result(tmp_path, """\
+    silent = _result(
+        tmp_path,
+        """\
         faults:
           - {id: quiet, kind: silent, start: 0.0}
-        """, """\
+        """,
+        """\
         expect:
           - {id: whole, kind: within, signal: status.RejectedCrc, equals: 0}
-        """)  # fmt: skip
+        """,
+    )
     (verdict,) = silent.verdicts
     start = db.get_message_by_name("EMULATOR_REJECTS").dbc.attributes["GenMsgStartDelayTime"].value
     assert not verdict.passed and f"first outside at {start / 1e3:g} s" in verdict.measured

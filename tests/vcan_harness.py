@@ -23,13 +23,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
+from helpers import REPO
 
 from emulator.bus import dbc, j1939
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender
+from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
-from emulator.pipeline import control
 
-REPO = Path(__file__).resolve().parents[1]
 SESSION = REPO / "tests" / "vcan_session.py"
 CAN_UTILS = ("candump", "cansend", "canplayer")
 
@@ -213,9 +213,19 @@ def run_session(out: Path, place: Place) -> subprocess.CompletedProcess:
         _precompile(out)
         guest = shlex.join([sys.executable, str(SESSION), str(out)])
         cmd = [
-            _vng(), "--run", place.kernel, "--disable-kvm", "--cpus", "2", "--memory", "2G",
-            "--rwdir", str(out), "--exec", guest,
-        ]  # fmt: skip
+            _vng(),
+            "--run",
+            place.kernel,
+            "--disable-kvm",
+            "--cpus",
+            "2",
+            "--memory",
+            "2G",
+            "--rwdir",
+            str(out),
+            "--exec",
+            guest,
+        ]
         timeout = 1800
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     try:

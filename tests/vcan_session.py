@@ -108,8 +108,13 @@ def record_losses(run: str, before: int) -> None:
 
 #: The messages whose signals the waits read: decoding only these, the reader is 3x faster (0.12 s
 #: against 0.33 s for run A's 27899 frames, on the host), so that a software-emulated guest's keeps up.
-DECODED = {"CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "EMULATOR_REJECTS", "EMULATOR_STATUS",
-           "EMULATOR_TRUTH"}  # fmt: skip
+DECODED = {
+    "CHAMBER_PRESSURES",
+    "CIRCUIT_PRESSURES_1",
+    "EMULATOR_REJECTS",
+    "EMULATOR_STATUS",
+    "EMULATOR_TRUTH",
+}
 
 
 class Capture:
@@ -216,9 +221,13 @@ def _status_then_chambers(c: Capture, ident: int, nth: int, status_ok, chamber_o
 def timed_out_and_released(nth_demand: int, released_kpa: float):
     """After the nth demand frame: a TIMED_OUT status, then chambers released for SETTLE_FRAMES frames."""
     return lambda c: _status_then_chambers(
-        c, DEMAND_ID, nth_demand, lambda s: s["DemandState"] == int(DemandState.TIMED_OUT),
-        lambda kpa: kpa < released_kpa, SETTLE_FRAMES,
-    )  # fmt: skip
+        c,
+        DEMAND_ID,
+        nth_demand,
+        lambda s: s["DemandState"] == int(DemandState.TIMED_OUT),
+        lambda kpa: kpa < released_kpa,
+        SETTLE_FRAMES,
+    )
 
 
 def fault_reported(value: float):
@@ -232,8 +241,14 @@ def fault_reported(value: float):
         z3 = [s["PressureZ3"] for _, n, s in later if n == "CIRCUIT_PRESSURES_1"]
         status = [s for _, n, s in later if n == "EMULATOR_STATUS"]
         rejects = [s for _, n, s in later if n == "EMULATOR_REJECTS"]
-        return bool(z3 and abs(z3[-1] - value) <= 0.125 and status and status[-1]["ActiveFaults"] == 1
-                    and rejects and rejects[-1]["ControlAccepted"] == 1)  # fmt: skip
+        return bool(
+            z3
+            and abs(z3[-1] - value) <= 0.125
+            and status
+            and status[-1]["ActiveFaults"] == 1
+            and rejects
+            and rejects[-1]["ControlAccepted"] == 1
+        )
 
     return done
 
@@ -255,8 +270,9 @@ def abs_saw_the_stop(trace: Path):
 
     def done(_: Capture) -> bool:
         lines = trace.read_text().splitlines() if trace.exists() else []
-        return any(line.lstrip().startswith("WHEEL_SPEEDS") and line.count(" 0.00 km/h") == 4
-                   for line in lines)  # fmt: skip
+        return any(
+            line.lstrip().startswith("WHEEL_SPEEDS") and line.count(" 0.00 km/h") == 4 for line in lines
+        )
 
     return done
 
@@ -265,8 +281,10 @@ def commands_timed_out(after: int):
     """A status after capture position ``after`` with the valve commands timed out, no wheel electronic."""
 
     def done(c: Capture) -> bool:
-        return any(n == "EMULATOR_STATUS" and s["ValveCommandState"] == TIMED_OUT and s["ElectronicFL"] == 0
-                   for _, n, s in c.frames[after + 1 :])  # fmt: skip
+        return any(
+            n == "EMULATOR_STATUS" and s["ValveCommandState"] == TIMED_OUT and s["ElectronicFL"] == 0
+            for _, n, s in c.frames[after + 1 :]
+        )
 
     return done
 
@@ -279,9 +297,13 @@ def fallback_after(nth_valves: int, reapplied_kpa: float):
     """After the nth VALVE_COMMANDS frame: the commands timed out while the demand is valid, and then
     SETTLE_FRAMES frames, the last REAPPLIED_FRAMES with every chamber above ``reapplied_kpa``."""
     return lambda c: _status_then_chambers(
-        c, VALVES_ID, nth_valves, lambda s: s["ValveCommandState"] == TIMED_OUT and s["DemandState"] == VALID,
-        lambda kpa: kpa > reapplied_kpa, REAPPLIED_FRAMES,
-    )  # fmt: skip
+        c,
+        VALVES_ID,
+        nth_valves,
+        lambda s: s["ValveCommandState"] == TIMED_OUT and s["DemandState"] == VALID,
+        lambda kpa: kpa > reapplied_kpa,
+        REAPPLIED_FRAMES,
+    )
 
 
 def emulator_sending(c: Capture) -> bool:
@@ -303,8 +325,9 @@ class Session:
         self.procs.append(proc)
         return proc
 
-    def start_emulator(self, run: str, capture: Capture, *extra: str,
-                       default_bus: bool = False) -> subprocess.Popen:  # fmt: skip
+    def start_emulator(
+        self, run: str, capture: Capture, *extra: str, default_bus: bool = False
+    ) -> subprocess.Popen:
         """``emulator run`` on vcan0: named by its options, or (``default_bus``) by none, as the README
         starts it."""
         log = self.file(OUT / f"{run}_emulator.txt")
@@ -335,8 +358,9 @@ class Session:
         proc.terminate()
         proc.wait(timeout=STEP_LIMIT_S)
 
-    def finish(self, dump: subprocess.Popen, capture: Capture, decoder: subprocess.Popen | None,
-               run: str) -> None:  # fmt: skip
+    def finish(
+        self, dump: subprocess.Popen, capture: Capture, decoder: subprocess.Popen | None, run: str
+    ) -> None:
         """The end of a run: its decode pipe done (if any), its capture ended and read, no frame lost."""
         if decoder is not None:
             rc = decoder.wait(timeout=STEP_LIMIT_S)
@@ -352,10 +376,15 @@ class Session:
         of ``ids``, any sender, if given); returns the decoder."""
         decoded = self.file(self.work / name)
         channel = ",".join(["vcan0", *(f"{i:08X}:{PGN_MASK:08X}" for i in ids)])
-        piped = subprocess.Popen(["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), channel],
-                                 stdout=subprocess.PIPE)  # fmt: skip
-        decoder = subprocess.Popen([PYTHON, "-m", "cantools", "decode", "--single-line", CONFIG["dbc"]],
-                                   stdin=piped.stdout, stdout=decoded)  # fmt: skip
+        piped = subprocess.Popen(
+            ["candump", "-L", "-r", RCVBUF, "-n", str(CONFIG["decode_frames"]), channel],
+            stdout=subprocess.PIPE,
+        )
+        decoder = subprocess.Popen(
+            [PYTHON, "-m", "cantools", "decode", "--single-line", CONFIG["dbc"]],
+            stdin=piped.stdout,
+            stdout=decoded,
+        )
         piped.stdout.close()
         self.procs += [piped, decoder]
         return decoder
@@ -384,8 +413,11 @@ class Session:
         self.finish(dump, capture, decoder, "run A")
         record_losses("a", drops)
         # The demand frames of run A, for canplayer: the capture's lines with the demand identifier.
-        demand = [line for line in (self.work / "a_all.log").read_text().splitlines()
-                  if f" {DEMAND_ID:08X}#" in line]  # fmt: skip
+        demand = [
+            line
+            for line in (self.work / "a_all.log").read_text().splitlines()
+            if f" {DEMAND_ID:08X}#" in line
+        ]
         (self.work / "a_demand.log").write_text("\n".join(demand) + "\n")
         note(f"run A: {len(capture.frames)} frames captured, {len(demand)} of them demands")
 
@@ -417,13 +449,27 @@ class Session:
         capture = Capture(self.work / "c_all.log")
         dump = self.candump("c_all.log")
         time.sleep(0.5)
-        closed_loop = ["--compute-lead-us", str(CONFIG["lead_us"]),
-                       "--timeout-ms", str(CONFIG["abs_demand_timeout_ms"]),
-                       "--command-timeout-ms", str(CONFIG["command_timeout_ms"])]  # fmt: skip
+        closed_loop = [
+            "--compute-lead-us",
+            str(CONFIG["lead_us"]),
+            "--timeout-ms",
+            str(CONFIG["abs_demand_timeout_ms"]),
+            "--command-timeout-ms",
+            str(CONFIG["command_timeout_ms"]),
+        ]
         emu = self.start_emulator("c", capture, *CONFIG["abs_vehicle"], *closed_loop)
         abs_log = self.file(OUT / "c_abs.txt")
-        cmd = [PYTHON, "-m", "emulator", "abs-reference", "--interface", "socketcan", "--channel", "vcan0",
-               "--trace"]  # fmt: skip
+        cmd = [
+            PYTHON,
+            "-m",
+            "emulator",
+            "abs-reference",
+            "--interface",
+            "socketcan",
+            "--channel",
+            "vcan0",
+            "--trace",
+        ]
         client = subprocess.Popen(cmd, stdout=abs_log, stderr=subprocess.STDOUT)
         self.procs.append(client)
         wait("run C: the ABS answering", capture, lambda c: len(c.named("VALVE_COMMANDS")) >= 10, emu)

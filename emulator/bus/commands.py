@@ -8,7 +8,7 @@ dropped, so that the pneumatic backup (the pedal) brakes. Per wheel, a
 nonzero command pattern wins over a setpoint (docs/model.md, Modulator).
 
 :class:`BusCommands` is the live pipeline's valve source
-(:class:`emulator.pipeline.valve_inputs.ValveSource`): what was received up
+(:class:`emulator.bus.valve_inputs.ValveSource`): what was received up
 to frame n acts over frame n.
 """
 
@@ -21,7 +21,7 @@ import cantools
 
 from emulator.bus import dbc
 from emulator.bus.protected import ProtectedConfig, ProtectedReceiver, Reason, StreamState
-from emulator.pipeline.valve_inputs import DE_ENERGISED, NO_SETPOINTS, Bits, Setpoints
+from emulator.bus.valve_inputs import DE_ENERGISED, NO_SETPOINTS, Bits, Setpoints
 
 WHEELS = ("FL", "FR", "RL", "RR")
 VALVES = "VALVE_COMMANDS"
@@ -37,8 +37,13 @@ class ValveCommandReceiver(ProtectedReceiver):
     """VALVE_COMMANDS: the three solenoid bits of each wheel (1 B, 2 I, 4 E)."""
 
     def __init__(self, db: cantools.database.can.Database, config: ProtectedConfig, frame_ms: int) -> None:
-        super().__init__(db, VALVES, tuple(f"Valves{w}" for w in WHEELS), config.e2e_config(frame_ms),
-                         config.allowed_sources)  # fmt: skip
+        super().__init__(
+            db,
+            VALVES,
+            tuple(f"Valves{w}" for w in WHEELS),
+            config.e2e_config(frame_ms),
+            config.allowed_sources,
+        )
 
     def bits(self, frame: int) -> Bits:
         if not self.in_use(frame):
@@ -51,8 +56,14 @@ class PressureDemandReceiver(ProtectedReceiver):
     """PRESSURE_DEMAND: each wheel's chamber pressure setpoint [kPa gauge]; not available: pass."""
 
     def __init__(self, db: cantools.database.can.Database, config: ProtectedConfig, frame_ms: int) -> None:
-        super().__init__(db, PRESSURE, tuple(f"Setpoint{w}" for w in WHEELS), config.e2e_config(frame_ms),
-                         config.allowed_sources, not_available=True)  # fmt: skip
+        super().__init__(
+            db,
+            PRESSURE,
+            tuple(f"Setpoint{w}" for w in WHEELS),
+            config.e2e_config(frame_ms),
+            config.allowed_sources,
+            not_available=True,
+        )
 
     def setpoints(self, frame: int) -> Setpoints:
         if not self.in_use(frame):

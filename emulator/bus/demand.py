@@ -52,16 +52,21 @@ class DemandConfig(ProtectedConfig):
 class DemandReceiver(ProtectedReceiver):
     """The demand side of the pipeline: frames in, pedal percent out."""
 
-    def __init__(self, db: cantools.database.can.Database, config: DemandConfig | None = None,
-                 frame_ms: int = 0) -> None:  # fmt: skip
+    def __init__(
+        self, db: cantools.database.can.Database, config: DemandConfig | None = None, frame_ms: int = 0
+    ) -> None:
         self.config = config or DemandConfig()
         #: The pipeline's frame [ms] (the DBC's), in which the timeout is counted.
         self.frame_ms = frame_ms or dbc.frame_ms(db)
         ebc1 = self.config.source is Source.EBC1
-        super().__init__(db, "EBC1" if ebc1 else "BRAKE_DEMAND",
-                         ("BrakePedalPosition" if ebc1 else "PedalPosition",),
-                         self.config.e2e_config(self.frame_ms), self.config.allowed_sources,
-                         counter=not ebc1)  # fmt: skip
+        super().__init__(
+            db,
+            "EBC1" if ebc1 else "BRAKE_DEMAND",
+            ("BrakePedalPosition" if ebc1 else "PedalPosition",),
+            self.config.e2e_config(self.frame_ms),
+            self.config.allowed_sources,
+            counter=not ebc1,
+        )
 
     def pedal_pct(self, frame: int) -> float:
         """The demand to apply over frame ``frame`` [%]."""

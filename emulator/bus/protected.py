@@ -96,9 +96,17 @@ class ProtectedReceiver:
     (EBC1 carries neither, so each frame that passes is taken as the next).
     """
 
-    def __init__(self, db: cantools.database.can.Database, name: str, values: tuple[str, ...],
-                 e2e_config: E2EConfig, allowed_sources: frozenset[int] | None, *,
-                 not_available: bool = False, counter: bool = True) -> None:  # fmt: skip
+    def __init__(
+        self,
+        db: cantools.database.can.Database,
+        name: str,
+        values: tuple[str, ...],
+        e2e_config: E2EConfig,
+        allowed_sources: frozenset[int] | None,
+        *,
+        not_available: bool = False,
+        counter: bool = True,
+    ) -> None:
         self.message = dbc.message(db, name)
         self.allowed_sources = allowed_sources
         self._values = tuple(self._value(name) for name in values)

@@ -18,10 +18,19 @@ from emulator.model.wheels import vehicle_rates
 
 #: Pressure sensors: name -> state.
 PRESSURE_SENSORS: dict[str, S] = {
-    "pk1": S.pk1, "pk2": S.pk2, "pk3": S.pk3, "pk4": S.pk4,
-    "pz1": S.pz1, "pz2": S.pz2, "pz3": S.pz3,
-    "p12": S.p12, "p22": S.p22, "p4": S.p4, "p2": S.p2, "pw": S.pw,
-}  # fmt: skip
+    "pk1": S.pk1,
+    "pk2": S.pk2,
+    "pk3": S.pk3,
+    "pk4": S.pk4,
+    "pz1": S.pz1,
+    "pz2": S.pz2,
+    "pz3": S.pz3,
+    "p12": S.p12,
+    "p22": S.p22,
+    "p4": S.p4,
+    "p2": S.p2,
+    "pw": S.pw,
+}
 #: Stroke sensors: name -> state.
 STROKE_SENSORS: dict[str, S] = {"x1": S.x1, "x2": S.x2, "x3": S.x3, "x4": S.x4}
 #: Derived reading: the highest chamber pressure (J1939 B, brake application pressure).
@@ -72,8 +81,12 @@ def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float,
     Compiled: the sensor stage and the offline closed loop (emulator.runner.abs_loop) share it."""
     r = c[RADIUS] * KMH_PER_MPS
     w = WHEEL_STATES
-    return (positive_part(y[w[0]] * r), positive_part(y[w[1]] * r), positive_part(y[w[2]] * r),
-            positive_part(y[w[3]] * r))  # fmt: skip
+    return (
+        positive_part(y[w[0]] * r),
+        positive_part(y[w[1]] * r),
+        positive_part(y[w[2]] * r),
+        positive_part(y[w[3]] * r),
+    )
 
 
 def acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:

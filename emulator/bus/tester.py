@@ -34,8 +34,11 @@ class DemandSender:
         """The next BRAKE_DEMAND frame (counter +1 mod 16, CRC set)."""
         data = bytearray(self._msg.encode({"PedalPosition": pedal_pct, "Counter": self.counter, "CRC": 0}))
         self.counter = (self.counter + 1) % e2e.COUNTER_MODULUS
-        return can.Message(arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
-                           is_extended_id=True, data=e2e.seal(data))  # fmt: skip
+        return can.Message(
+            arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
+            is_extended_id=True,
+            data=e2e.seal(data),
+        )
 
 
 WHEELS = ("FL", "FR", "RL", "RR")
@@ -54,8 +57,11 @@ class CommandSender:
         raw = {**raw, "Counter": self.counters[name], "CRC": 0}
         self.counters[name] = (self.counters[name] + 1) % e2e.COUNTER_MODULUS
         data = bytearray(m.encode(raw, scaling=False, strict=False))
-        return can.Message(arbitration_id=j1939.with_source(m.frame_id, self.source_address),
-                           is_extended_id=True, data=e2e.seal(data))  # fmt: skip
+        return can.Message(
+            arbitration_id=j1939.with_source(m.frame_id, self.source_address),
+            is_extended_id=True,
+            data=e2e.seal(data),
+        )
 
     def valves(self, bits: tuple[int, int, int, int]) -> can.Message:
         """The next VALVE_COMMANDS: per wheel (fl, fr, rl, rr) bit 0 B, bit 1 I, bit 2 E."""

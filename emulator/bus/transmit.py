@@ -147,8 +147,14 @@ class Transmitter:
             has_e2e = "Counter" in fields and "CRC" in fields
             if has_e2e and (fields["CRC"].start != 8 * e2e.CRC_BYTE or fields["CRC"].bits != 8):
                 raise dbc.DbcError(f"{name}.CRC must be byte {e2e.CRC_BYTE}")
-            self._out[name] = _Outgoing(name, j1939.with_source(msg.frame_id, source_address), msg.length,
-                                        dbc.schedule(db, msg, self.period_ms), fields, has_e2e)  # fmt: skip
+            self._out[name] = _Outgoing(
+                name,
+                j1939.with_source(msg.frame_id, source_address),
+                msg.length,
+                dbc.schedule(db, msg, self.period_ms),
+                fields,
+                has_e2e,
+            )
         self._pgns = {j1939.pgn(o.frame_id): name for name, o in self._out.items()}
 
     def frame_id(self, name: str) -> int:
@@ -186,14 +192,16 @@ class Transmitter:
         payload = bytearray(word.to_bytes(o.length, "little"))
         return e2e.seal(payload) if o.e2e else payload
 
-    def frames(self, frame: int, readings: Readings, status: dict[str, float],
-               indications: dict[str, Indication]) -> list[can.Message]:  # fmt: skip
+    def frames(
+        self, frame: int, readings: Readings, status: dict[str, float], indications: dict[str, Indication]
+    ) -> list[can.Message]:
         """Every message due at ``frame``, from the sensor ``readings`` and the ``status`` values by
         signal name; a sensor in ``indications`` sends that indication instead of its reading."""
         return [self.message(name, readings, status, indications) for name in self.due(frame)]
 
-    def message(self, name: str, readings: Readings, status: dict[str, float],
-                indications: dict[str, Indication]) -> can.Message:  # fmt: skip
+    def message(
+        self, name: str, readings: Readings, status: dict[str, float], indications: dict[str, Indication]
+    ) -> can.Message:
         """Message ``name`` packed now (its alive counter advances)."""
         raw = None
         o = self._out[name]

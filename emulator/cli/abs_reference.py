@@ -10,6 +10,7 @@ from emulator.bus import dbc
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
+from emulator.cli.commands import help_of
 from emulator.testers.abs_client import AbsClient
 
 TRACE_EVERY_S = 0.5
@@ -18,7 +19,7 @@ TRACE_EVERY_S = 0.5
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "abs-reference",
-        help="the reference ABS as a bus client: WHEEL_SPEEDS in, VALVE_COMMANDS out",
+        help=help_of("abs-reference"),
         description="Reads WHEEL_SPEEDS from a running `emulator run` (checking CRC and counter) and answers "
         "each frame with VALVE_COMMANDS from the reference slip-threshold ABS: the example of an EBS "
         "closing its loop over the bus. Ends after --duration or on SIGINT/SIGTERM (exit 0, summary).",
@@ -26,10 +27,16 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     add_bus_arguments(p)
     p.add_argument("--duration", type=float, metavar="S", help="run this long (default: until stopped)")
     p.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
-    p.add_argument("--source-address", type=source_address, default=TESTER_SOURCE_ADDRESS, metavar="SA",
-                   help="J1939 source address of the commands (default 0x0B, the EBS)")  # fmt: skip
-    p.add_argument("--trace", action="store_true",
-                   help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s")  # fmt: skip
+    p.add_argument(
+        "--source-address",
+        type=source_address,
+        default=TESTER_SOURCE_ADDRESS,
+        metavar="SA",
+        help="J1939 source address of the commands (default 0x0B, the EBS)",
+    )
+    p.add_argument(
+        "--trace", action="store_true", help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s"
+    )
     p.set_defaults(func=_do_abs)
 
 
@@ -48,13 +55,18 @@ def _do_abs(args: argparse.Namespace) -> int:
     def trace(speeds: tuple[float, ...], commands: tuple[int, int, int, int]) -> None:
         steps[0] += 1
         if steps[0] % every == 0:
-            text = ", ".join(f"{w} {v:6.2f} km/h {c}" for w, v, c in zip(("FL", "FR", "RL", "RR"), speeds,
-                                                                         commands, strict=True))  # fmt: skip
+            text = ", ".join(
+                f"{w} {v:6.2f} km/h {c}"
+                for w, v, c in zip(("FL", "FR", "RL", "RR"), speeds, commands, strict=True)
+            )
             print(f"  WHEEL_SPEEDS {text}", flush=True)
 
     client = AbsClient(bus, db, args.source_address, on_step=trace if args.trace else None)
-    print(f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
-          f"{args.source_address:#04x}", flush=True)  # fmt: skip
+    print(
+        f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
+        f"{args.source_address:#04x}",
+        flush=True,
+    )
     try:
         stats = client.run(stop, args.duration)
     finally:

@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from emulator.cli.commands import help_of
 from emulator.output import progress
 from emulator.scenario import report
 from emulator.scenario.campaign import load_campaign, run_dask, run_local
@@ -15,7 +16,7 @@ from emulator.scenario.document import ScenarioError
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "campaign",
-        help="run scenarios over a parameter matrix on all cores (or a Dask cluster)",
+        help=help_of("campaign"),
         description="Runs every case of a campaign file (docs/scenarios.md, Campaigns): each scenario "
         "for each combination of the matrix's parameter values and faults, offline, in worker processes "
         "on all local cores, or with --dask on a Dask distributed cluster. Prints one summary table and "
@@ -25,8 +26,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")
     p.add_argument("--junit", metavar="PATH", help="write a JUnit XML report (one testcase per expectation)")
-    p.add_argument("--out", metavar="DIR", help="write each case's CSV, candump log and PNG into DIR, "
-                   "and DIR/junit.xml")  # fmt: skip
+    p.add_argument(
+        "--out", metavar="DIR", help="write each case's CSV, candump log and PNG into DIR, and DIR/junit.xml"
+    )
     p.add_argument("--no-plot", action="store_true", help="with --out: no PNG")
     p.set_defaults(func=_do_campaign)
 

@@ -8,16 +8,16 @@ import yaml
 
 from emulator.bus import dbc, e2e
 from emulator.cli.bus_args import source_address, whole_number
+from emulator.cli.commands import help_of
+from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
 from emulator.faults.params import FaultError
-from emulator.pipeline import control
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "control",
-        help="print the EMULATOR_CONTROL frame that injects or clears a fault, or restarts the vehicle "
-        "(cansend syntax)",
+        help=help_of("control"),
         description="Prints one cansend frame for a running `emulator run --allow-control`, e.g. "
         "`cansend vcan0 $(emulator control inject leak at=pk1 diameter_mm=2)`. See `emulator faults` "
         "for the kinds and their parameters.",
@@ -26,28 +26,54 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("kind", nargs="?", help="fault kind (inject)")
     p.add_argument("params", nargs="*", metavar="NAME=VALUE", help="the kind's target and value parameters")
     p.add_argument("--slot", type=int, default=0, help="fault slot 0-15 (default 0)")
-    p.add_argument("--v0-kmh", type=float, default=0.0, metavar="V",
-                   help="restart: the vehicle's new speed [km/h] (default 0: standing)")  # fmt: skip
-    p.add_argument("--duration", type=float, default=0.0, metavar="S",
-                   help="active for S seconds (default 0: until cleared)")  # fmt: skip
-    p.add_argument("--source-address", type=source_address, default=0x0B, metavar="SA",
-                   help="source address of the frame (default 0x0B)")  # fmt: skip
+    p.add_argument(
+        "--v0-kmh",
+        type=float,
+        default=0.0,
+        metavar="V",
+        help="restart: the vehicle's new speed [km/h] (default 0: standing)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="active for S seconds (default 0: until cleared)",
+    )
+    p.add_argument(
+        "--source-address",
+        type=source_address,
+        default=0x0B,
+        metavar="SA",
+        help="source address of the frame (default 0x0B)",
+    )
     counter = whole_number(0, e2e.COUNTER_MODULUS - 1, "an alive counter", "3")
-    p.add_argument("--counter", type=counter, default=0, metavar="N",
-                   help="alive counter 0-15 (default 0); the emulator refuses a frame that repeats "
-                   "the counter of the control frame before it: give each command the next")  # fmt: skip
+    p.add_argument(
+        "--counter",
+        type=counter,
+        default=0,
+        metavar="N",
+        help="alive counter 0-15 (default 0); the emulator refuses a frame that repeats "
+        "the counter of the control frame before it: give each command the next",
+    )
     p.set_defaults(func=_do_control)
 
 
 def _do_control(args: argparse.Namespace) -> int:
-    command = {"inject": control.INJECT, "clear": control.CLEAR, "clear-all": control.CLEAR_ALL,
-               "restart": control.RESTART}[args.action]  # fmt: skip
+    command = {
+        "inject": control.INJECT,
+        "clear": control.CLEAR,
+        "clear-all": control.CLEAR_ALL,
+        "restart": control.RESTART,
+    }[args.action]
     kind = None
     params: dict = {}
     if command == control.INJECT:
         if args.kind is None:
-            raise ValueError("inject needs a fault kind: emulator control inject KIND NAME=VALUE ... "
-                             f"(one of {', '.join(CATALOGUE)})")  # fmt: skip
+            raise ValueError(
+                "inject needs a fault kind: emulator control inject KIND NAME=VALUE ... "
+                f"(one of {', '.join(CATALOGUE)})"
+            )
         if args.kind not in CATALOGUE:
             raise ValueError(f"fault kind {args.kind!r}: expected one of {', '.join(CATALOGUE)}")
         kind = CATALOGUE[args.kind]

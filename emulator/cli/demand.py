@@ -7,12 +7,13 @@ import argparse
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
 from emulator.cli.bus_args import source_address
+from emulator.cli.commands import help_of
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demand",
-        help="print BRAKE_DEMAND frames for cansend (counter 0-15, CRC set)",
+        help=help_of("demand"),
         description="Prints the 16 BRAKE_DEMAND frames of a pedal position, counters 0 to 15 with "
         "their CRCs, as cansend arguments: play them in order every 10 ms, e.g. "
         "`while :; do for f in $(emulator demand --pedal 50); do cansend vcan0 $f; sleep 0.01; done; done`.",

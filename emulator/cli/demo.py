@@ -14,6 +14,7 @@ import can
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
+from emulator.cli.commands import help_of
 from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
 from emulator.inputs import profile
 from emulator.output.buslog import BusLog
@@ -30,7 +31,7 @@ TRACE_EVERY_S = 0.5
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "demo",
-        help="the live ECU driven by a built-in tester (vcan0 if present, else an embedded bus)",
+        help=help_of("demo"),
         description="Runs the ECU in real time and, in the same process, a tester that plays a pedal "
         "profile as BRAKE_DEMAND frames (and a few malformed ones); prints a decoded trace and writes "
         "the bus log and a plot of what the tester received.",
@@ -38,10 +39,13 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--channel", default="vcan0", help="SocketCAN channel to try first (default vcan0)")
     p.add_argument("--embedded", action="store_true", help="use the embedded bus even if vcan0 exists")
     p.add_argument("--out", default="out", metavar="DIR", help="where to write demo.log and demo.png")
-    p.add_argument("--abs", action="store_true",
-                   help="the closed loop instead: a full stop on a wet road from 80 km/h (unless the vehicle "
-                   "options say otherwise) with the reference ABS as a bus client; writes demo_abs.log and "
-                   "demo_abs.png")  # fmt: skip
+    p.add_argument(
+        "--abs",
+        action="store_true",
+        help="the closed loop instead: a full stop on a wet road from 80 km/h (unless the vehicle "
+        "options say otherwise) with the reference ABS as a bus client; writes demo_abs.log and "
+        "demo_abs.png",
+    )
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_demo)
 
@@ -59,8 +63,11 @@ def buses(args: argparse.Namespace, n: int = 2) -> tuple[list[can.BusABC], str, 
                 bus.shutdown()
     channel = f"demo-{uuid.uuid4()}"
     why = "--embedded" if args.embedded else f"no {args.channel} here"
-    return ([can.Bus(interface="virtual", channel=channel) for _ in range(n)],
-            f"the embedded bus (python-can virtual; {why})", "virtual")  # fmt: skip
+    return (
+        [can.Bus(interface="virtual", channel=channel) for _ in range(n)],
+        f"the embedded bus (python-can virtual; {why})",
+        "virtual",
+    )
 
 
 def locked(logger: BusLog) -> tuple[Callable[[can.Message], None], threading.Lock]:

@@ -70,8 +70,11 @@ def run_abs_demo(args: argparse.Namespace) -> int:
     client = AbsClient(abs_bus, db)
     abs_thread = threading.Thread(target=lambda: box.setdefault("abs", client.run(stop)), daemon=True)
     road = args.road or f"{args.road_left or 'dry'} left, {args.road_right or 'dry'} right"
-    print(f"demo on {where}: the ECU ({args.vehicle} at {args.v0_kmh:g} km/h on {road}), the reference "
-          f"ABS as a bus client, and a driver braking fully at {BRAKE_AT_S:g} s", flush=True)  # fmt: skip
+    print(
+        f"demo on {where}: the ECU ({args.vehicle} at {args.v0_kmh:g} km/h on {road}), the reference "
+        f"ABS as a bus client, and a driver braking fully at {BRAKE_AT_S:g} s",
+        flush=True,
+    )
     rows: dict[str, list[float]] = {
         k: []
         for k in (
@@ -116,8 +119,14 @@ def run_abs_demo(args: argparse.Namespace) -> int:
             )
 
         t0 = time.monotonic()
-        drive(driver_bus, DemandSender(db), MAX_S, lambda t: 100.0 if t >= BRAKE_AT_S else 0.0,
-              on_receive=received, until=done)  # fmt: skip
+        drive(
+            driver_bus,
+            DemandSender(db),
+            MAX_S,
+            lambda t: 100.0 if t >= BRAKE_AT_S else 0.0,
+            on_receive=received,
+            until=done,
+        )
     finally:
         stop.set()
         worker.join(10)
@@ -136,8 +145,10 @@ def run_abs_demo(args: argparse.Namespace) -> int:
         print(f"not stopped within {MAX_S:g} s")
     else:
         start = rows["Distance"][0] if rows["Distance"] else 0.0
-        print(f"stopped {state['stopped_at'] - BRAKE_AT_S:.2f} s after braking, in "
-              f"{state['distance'] - start:.2f} m (EMULATOR_TRUTH)")  # fmt: skip
+        print(
+            f"stopped {state['stopped_at'] - BRAKE_AT_S:.2f} s after braking, in "
+            f"{state['distance'] - start:.2f} m (EMULATOR_TRUTH)"
+        )
     from emulator.output import plot  # matplotlib: imported only when a figure is made
 
     plot.write_abs_trace(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from emulator.cli.commands import help_of
 from emulator.faults import dtc
 from emulator.faults.catalogue import describe
 
@@ -11,7 +12,7 @@ from emulator.faults.catalogue import describe
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "faults",
-        help="list the fault kinds, their parameters and codes",
+        help=help_of("faults"),
         description="Every fault kind: the seam it acts at, its parameters (scenario files), and its "
         "code for EMULATOR_CONTROL (Kind byte; Target indexes the first choice parameter; Value "
         "carries the value parameter in units of its scale), and the DTC it shows in DM1.",

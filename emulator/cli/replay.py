@@ -13,6 +13,7 @@ from pathlib import Path
 import can
 
 from emulator.bus.tester import message_of
+from emulator.cli.commands import help_of
 from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
 from emulator.output import progress
 from emulator.pipeline.tick import Ecu
@@ -25,7 +26,7 @@ READABLE = (".log", ".asc", ".blf")
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "replay",
-        help="replay an `emulator run --log` through the tick and compare every frame it sent",
+        help=help_of("replay"),
         description="Builds the ECU as `emulator run` did (give the run's ECU, vehicle and model options), "
         "runs each tick on the frames the live loop took in it, in the order taken, and compares every "
         "frame the run sent, byte for byte. Exit 0: all alike; 1: they differ (the first differences "
@@ -48,8 +49,10 @@ def _messages(path: Path) -> Iterator[can.Message]:
     """The log's frames as they are read; a log that cannot be read is named in one line."""
     suffix = path.suffix.lower() or ".log"
     if suffix not in READABLE:
-        raise UnreadableLog(f"{path}: {suffix}: expected a log with each frame's direction "
-                            f"({', '.join(READABLE)}, or no suffix for candump)")  # fmt: skip
+        raise UnreadableLog(
+            f"{path}: {suffix}: expected a log with each frame's direction "
+            f"({', '.join(READABLE)}, or no suffix for candump)"
+        )
     try:
         reader = can.CanutilsLogReader(str(path)) if suffix == ".log" else can.LogReader(str(path))
     except OSError as exc:
@@ -85,8 +88,10 @@ def _do_replay(args: argparse.Namespace) -> int:
     head = f"{args.log}: {found.ticks} ticks replayed, {found.frames} frames sent"
     if found.cut:
         first = _name(ecu, found.cut[0][0])
-        head += (f" (the log ends part way through tick {found.ticks}: its last {len(found.cut)} frames, "
-                 f"from {first} on, are not in it)")  # fmt: skip
+        head += (
+            f" (the log ends part way through tick {found.ticks}: its last {len(found.cut)} frames, "
+            f"from {first} on, are not in it)"
+        )
     if not found.differ:
         print(f"{head}: every one as logged")
         return 0

@@ -14,11 +14,12 @@ from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.bus.protected import ProtectedReceiver
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, log_channel, open_bus, source_address
+from emulator.cli.commands import help_of
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namespace
+from emulator.faults.control import DEFAULT_SOURCES, ControlConfig
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
-from emulator.pipeline.control import DEFAULT_SOURCES, ControlConfig
 from emulator.runner import idle_latency
 from emulator.runner.realtime import (
     RT_SCOPES,
@@ -72,12 +73,22 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
         metavar="SA",
         help="accept the demand only from this source address (repeatable; default any)",
     )
-    g.add_argument("--e2e-resync", type=int, default=2, metavar="N",
-                   help="after start, a timeout or a lost sync, use the demand again only after N "
-                   "in-sequence frames following the first (default 2)")  # fmt: skip
-    g.add_argument("--e2e-max-delta", type=int, default=3, metavar="D",
-                   help="largest alive-counter step still in sequence; steps 2..D count as lost frames, "
-                   "a larger jump loses sync (default 3)")  # fmt: skip
+    g.add_argument(
+        "--e2e-resync",
+        type=int,
+        default=2,
+        metavar="N",
+        help="after start, a timeout or a lost sync, use the demand again only after N "
+        "in-sequence frames following the first (default 2)",
+    )
+    g.add_argument(
+        "--e2e-max-delta",
+        type=int,
+        default=3,
+        metavar="D",
+        help="largest alive-counter step still in sequence; steps 2..D count as lost frames, "
+        "a larger jump loses sync (default 3)",
+    )
     g.add_argument(
         "--e2e-window",
         type=int,
@@ -85,21 +96,41 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
         metavar="W",
         help="frames over which errors are counted while the demand is valid (default 10)",
     )
-    g.add_argument("--e2e-max-errors", type=int, default=2, metavar="E",
-                   help="errors (bad CRC, DLC, range, repeated counter) allowed in the window; one more "
-                   "loses sync (default 2)")  # fmt: skip
-    c = p.add_argument_group("EBS commands (VALVE_COMMANDS, PRESSURE_DEMAND)",
-                             "checked as the demand is, with the same --e2e-* settings")  # fmt: skip
-    c.add_argument("--command-timeout-ms", type=int, default=100, metavar="MS",
-                   help="no valid commands for longer de-energises every solenoid: the pneumatic backup "
-                   "(default 100)")  # fmt: skip
-    c.add_argument("--command-source", type=source_address, action="append", metavar="SA",
-                   help="accept the commands only from this source address (repeatable; default "
-                   "any)")  # fmt: skip
+    g.add_argument(
+        "--e2e-max-errors",
+        type=int,
+        default=2,
+        metavar="E",
+        help="errors (bad CRC, DLC, range, repeated counter) allowed in the window; one more "
+        "loses sync (default 2)",
+    )
+    c = p.add_argument_group(
+        "EBS commands (VALVE_COMMANDS, PRESSURE_DEMAND)",
+        "checked as the demand is, with the same --e2e-* settings",
+    )
+    c.add_argument(
+        "--command-timeout-ms",
+        type=int,
+        default=100,
+        metavar="MS",
+        help="no valid commands for longer de-energises every solenoid: the pneumatic backup (default 100)",
+    )
+    c.add_argument(
+        "--command-source",
+        type=source_address,
+        action="append",
+        metavar="SA",
+        help="accept the commands only from this source address (repeatable; default any)",
+    )
     add_vehicle_arguments(p, "the vehicle around the brake: it starts at --v0-kmh and coasts until braked")
     j = p.add_argument_group("J1939 node (address claim, requests, DM1)")
-    j.add_argument("--j1939-identity", type=lambda v: int(v, 0), default=DEFAULT_IDENTITY, metavar="N",
-                   help=f"identity number of the NAME, 21 bits (default {DEFAULT_IDENTITY:#x})")  # fmt: skip
+    j.add_argument(
+        "--j1939-identity",
+        type=lambda v: int(v, 0),
+        default=DEFAULT_IDENTITY,
+        metavar="N",
+        help=f"identity number of the NAME, 21 bits (default {DEFAULT_IDENTITY:#x})",
+    )
     j.add_argument(
         "--j1939-ecu-instance",
         type=int,
@@ -107,9 +138,12 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="ECU instance of the NAME, 0-7 (default 0)",
     )
-    j.add_argument("--j1939-arbitrary-address", action="store_true",
-                   help="arbitrary-address capable: on losing the address to a lower NAME, claim a free one "
-                   "of 128-247 (default: send Cannot Claim and stop, exit 3)")  # fmt: skip
+    j.add_argument(
+        "--j1939-arbitrary-address",
+        action="store_true",
+        help="arbitrary-address capable: on losing the address to a lower NAME, claim a free one "
+        "of 128-247 (default: send Cannot Claim and stop, exit 3)",
+    )
     add_model_arguments(p)
 
 
@@ -133,7 +167,7 @@ def add_control_arguments(p: argparse.ArgumentParser) -> None:
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "run",
-        help="run the live ECU on a CAN bus",
+        help=help_of("run"),
         description="Receive BRAKE_DEMAND, integrate the air brake in real time and broadcast the "
         "pressure-sensor frames every 10 ms (see the DBC). Ends after --duration or on SIGINT/SIGTERM "
         "(exit 0, log complete) and prints the period-jitter statistics.",
@@ -154,28 +188,46 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help=f"after sending, sleep this long before computing the next frame, so that receivers wake to a "
         f"free CPU (default {YIELD_NS // 1000}; 0: compute at once)",
     )
-    p.add_argument("--spin-us", type=int, default=SPIN_NS // 1000, metavar="US",
-                   help=f"sleep to this long before each deadline, then spin (busy-wait) to it: the send "
-                   f"times stay regular on a machine whose sleeps overshoot, at the cost of that much of a "
-                   f"core each frame (default {SPIN_NS // 1000}; 0: sleep only)")  # fmt: skip
-    p.add_argument("--compute-lead-us", type=int, default=0, metavar="US",
-                   help="compute each frame this long before its deadline, not right after sending: a "
-                   "client that answers a frame within the period (a closed loop, an ABS) then acts on the "
-                   "next frame, one frame of latency (default 0: right after sending)")  # fmt: skip
+    p.add_argument(
+        "--spin-us",
+        type=int,
+        default=SPIN_NS // 1000,
+        metavar="US",
+        help=f"sleep to this long before each deadline, then spin (busy-wait) to it: the send "
+        f"times stay regular on a machine whose sleeps overshoot, at the cost of that much of a "
+        f"core each frame (default {SPIN_NS // 1000}; 0: sleep only)",
+    )
+    p.add_argument(
+        "--compute-lead-us",
+        type=int,
+        default=0,
+        metavar="US",
+        help="compute each frame this long before its deadline, not right after sending: a "
+        "client that answers a frame within the period (a closed loop, an ABS) then acts on the "
+        "next frame, one frame of latency (default 0: right after sending)",
+    )
     p.add_argument(
         "--rt-priority",
         default="auto",
         metavar="N",
         help="run the loop under SCHED_FIFO priority N; auto (default): 10 where permitted; none",
     )
-    p.add_argument("--cpu-dma-latency", default="none", metavar="US",
-                   help="while running, keep idle CPUs able to wake within US microseconds (Linux PM QoS, "
-                   "as cyclictest does): a receiver on another CPU wakes for the frames at once, but idle "
-                   "CPUs poll (on a VM, the host's); auto: 0 where /dev/cpu_dma_latency is writable; "
-                   "none (default): leave the idle states alone")  # fmt: skip
-    p.add_argument("--rt-scope", choices=RT_SCOPES, default="loop",
-                   help="under SCHED_FIFO: loop (default), the whole loop; timing, only the wait for each "
-                   "deadline and the sends, the drain and the compute at normal priority")  # fmt: skip
+    p.add_argument(
+        "--cpu-dma-latency",
+        default="none",
+        metavar="US",
+        help="while running, keep idle CPUs able to wake within US microseconds (Linux PM QoS, "
+        "as cyclictest does): a receiver on another CPU wakes for the frames at once, but idle "
+        "CPUs poll (on a VM, the host's); auto: 0 where /dev/cpu_dma_latency is writable; "
+        "none (default): leave the idle states alone",
+    )
+    p.add_argument(
+        "--rt-scope",
+        choices=RT_SCOPES,
+        default="loop",
+        help="under SCHED_FIFO: loop (default), the whole loop; timing, only the wait for each "
+        "deadline and the sends, the drain and the compute at normal priority",
+    )
     p.add_argument(
         "--log",
         metavar="PATH",
@@ -210,8 +262,11 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
         if getattr(ns, "control_source", None)
         else DEFAULT_SOURCES,
     )
-    name = Name(identity_number=ns.j1939_identity, ecu_instance=ns.j1939_ecu_instance,
-                arbitrary_address_capable=ns.j1939_arbitrary_address)  # fmt: skip
+    name = Name(
+        identity_number=ns.j1939_identity,
+        ecu_instance=ns.j1939_ecu_instance,
+        arbitrary_address_capable=ns.j1939_arbitrary_address,
+    )
     if ns.command_timeout_ms <= 0:
         raise ValueError(f"--command-timeout-ms {ns.command_timeout_ms}: must be positive")
     commands = CommandConfig(
@@ -222,9 +277,17 @@ def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
         e2e_window=ns.e2e_window,
         e2e_max_errors=ns.e2e_max_errors,
     )
-    return pipeline.build(params, db, source_address=ns.source_address, demand=config, control=control,
-                          name=name, claimed=False, vehicle=vehicle_from_namespace(ns),
-                          commands=commands)  # fmt: skip
+    return pipeline.build(
+        params,
+        db,
+        source_address=ns.source_address,
+        demand=config,
+        control=control,
+        name=name,
+        claimed=False,
+        vehicle=vehicle_from_namespace(ns),
+        commands=commands,
+    )
 
 
 #: The longest compute lead: at least a millisecond of the frame stays for the clients to answer in.
@@ -243,8 +306,10 @@ def _print_log(line: str) -> None:
 def _stream_summary(stream: ProtectedReceiver) -> str:
     """A command stream's counts, as EMULATOR_REJECTS reports them."""
     rejected = ", ".join(f"{r.value} {n}" for r, n in stream.rejected.items())
-    return (f"{stream.message.name} {stream.accepted} accepted, rejected {rejected}, "
-            f"{stream.machine.timeouts} timeouts")  # fmt: skip
+    return (
+        f"{stream.message.name} {stream.accepted} accepted, rejected {rejected}, "
+        f"{stream.machine.timeouts} timeouts"
+    )
 
 
 def _do_run(args: argparse.Namespace) -> int:
@@ -279,16 +344,29 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
         idle = idle_latency.request(args.cpu_dma_latency)  # held until the finally below
         if not stop.is_set():
             ecu.integrator.warm_up()  # compile (or load) before saying we are on the bus
-        print(f"emulator on {describe(args)}: {', '.join(ecu.tx.names)} "
-              f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
-              f"policy {args.timeout_policy}; " + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
-              + ("" if prio is None else f", SCHED_FIFO {prio}")
-              + ("" if idle is None else f", idle CPUs wake within {idle.us} µs"), flush=True)  # fmt: skip
+        print(
+            f"emulator on {describe(args)}: {', '.join(ecu.tx.names)} "
+            f"(source address {args.source_address:#04x}); demand timeout {args.timeout_ms} ms, "
+            f"policy {args.timeout_policy}; "
+            + ("not pinned" if cpu is None else f"pinned to CPU {cpu}")
+            + ("" if prio is None else f", SCHED_FIFO {prio}")
+            + ("" if idle is None else f", idle CPUs wake within {idle.us} µs"),
+            flush=True,
+        )
         control = "on, from " + ", ".join(f"0x{a:02X}" for a in sorted(ecu.control.config.allowed_sources))
         print(f"EMULATOR_CONTROL: {control if ecu.control_enabled else 'off (--allow-control)'}", flush=True)
-        loop = RealTimeLoop(ecu, bus, args.duration, stop, on_frame=logger, on_log=_print_log,
-                            yield_ns=args.yield_us * 1000, lead_ns=args.compute_lead_us * 1000,
-                            spin_ns=args.spin_us * 1000, rt_scope=args.rt_scope)  # fmt: skip
+        loop = RealTimeLoop(
+            ecu,
+            bus,
+            args.duration,
+            stop,
+            on_frame=logger,
+            on_log=_print_log,
+            yield_ns=args.yield_us * 1000,
+            lead_ns=args.compute_lead_us * 1000,
+            spin_ns=args.spin_us * 1000,
+            rt_scope=args.rt_scope,
+        )
         stats = loop.run()
     finally:
         for s, handler in previous.items():
@@ -299,9 +377,11 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
             idle.close()
         bus.shutdown()
     if stats.address_lost:
-        print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "
-              "Cannot Claim sent, transmission stopped (--j1939-arbitrary-address claims another)",
-              flush=True)  # fmt: skip
+        print(
+            f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "
+            "Cannot Claim sent, transmission stopped (--j1939-arbitrary-address claims another)",
+            flush=True,
+        )
     print(stats.summary(), flush=True)
     print(
         f"demand: {ecu.demand.accepted} accepted, rejected "

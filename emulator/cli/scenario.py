@@ -11,6 +11,7 @@ from pathlib import Path
 
 from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, log_channel, open_bus
+from emulator.cli.commands import help_of
 from emulator.output import progress
 from emulator.scenario import report
 from emulator.scenario.document import ScenarioError
@@ -23,7 +24,7 @@ from emulator.scenario.timeline import FRAME_S
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "scenario",
-        help="run scenario files (demand, faults, expectations) and give verdicts",
+        help=help_of("scenario"),
         description="Runs each scenario (docs/scenarios.md) offline in simulated time, as fast as the "
         "model goes, or with --live on a CAN bus in real time. Every file is validated before anything "
         "runs. Writes per scenario <name>.csv (traces), <name>.log (candump -L of the bus) and <name>.png "
@@ -52,17 +53,28 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="live, external demand: the scenario's t = 0 is the start (default) or the first BRAKE_DEMAND "
         "the ECU takes into use (first-demand; the ECU runs and sends meanwhile, the vehicle held at v0)",
     )
-    p.add_argument("--start-timeout", type=float, default=START_TIMEOUT_S, metavar="S",
-                   help="with --clock first-demand: give up after S s without a valid demand "
-                   "(default %(default)g; exit 2)")  # fmt: skip
+    p.add_argument(
+        "--start-timeout",
+        type=float,
+        default=START_TIMEOUT_S,
+        metavar="S",
+        help="with --clock first-demand: give up after S s without a valid demand "
+        "(default %(default)g; exit 2)",
+    )
     add_bus_arguments(p)
     p.set_defaults(func=_do_scenario)
 
 
 #: The bus options (python-can's), which only a --live run uses.
-BUS_OPTIONS = {"interface": "-i/--interface", "channel": "-c/--channel", "bitrate": "-b/--bitrate",
-               "bus_kwargs": "--bus-kwargs", "fd": "--fd", "data_bitrate": "--data-bitrate",
-               "timing": "--timing"}  # fmt: skip
+BUS_OPTIONS = {
+    "interface": "-i/--interface",
+    "channel": "-c/--channel",
+    "bitrate": "-b/--bitrate",
+    "bus_kwargs": "--bus-kwargs",
+    "fd": "--fd",
+    "data_bitrate": "--data-bitrate",
+    "timing": "--timing",
+}
 
 
 def _abs_runner(scn, args: argparse.Namespace, db):
@@ -81,8 +93,9 @@ def _check_disk(scenarios, db, out: Path, args: argparse.Namespace) -> None:
     """Refuse, before anything runs, a run whose recording or outputs would not fit on the disk."""
     temp, written = Path(tempfile.gettempdir()), 0
     for scn in scenarios:  # one recording at a time (each is closed once written); the outputs add up
-        spill, files = report.disk_needed(scn.duration_s, db, FRAME_S, trace=not args.no_csv,
-                                          log=not args.no_log)  # fmt: skip
+        spill, files = report.disk_needed(
+            scn.duration_s, db, FRAME_S, trace=not args.no_csv, log=not args.no_log
+        )
         written += files
         writes = "writes" if written == files else "and the files before it write"
         for need, folder, what, hint in (
@@ -92,8 +105,10 @@ def _check_disk(scenarios, db, out: Path, args: argparse.Namespace) -> None:
             free = shutil.disk_usage(folder).free
             if need > free:
                 gb, free_gb = need / 1e9, free / 1e9
-                raise ValueError(f"{scn.file}: duration_s {scn.duration_s:g} {what} about {gb:.1f} GB in "
-                                 f"{folder}, which has {free_gb:.1f} GB free: {hint}")  # fmt: skip
+                raise ValueError(
+                    f"{scn.file}: duration_s {scn.duration_s:g} {what} about {gb:.1f} GB in "
+                    f"{folder}, which has {free_gb:.1f} GB free: {hint}"
+                )
 
 
 def _existing(path: Path) -> Path:
@@ -107,8 +122,10 @@ def _existing(path: Path) -> Path:
 def _do_scenario(args: argparse.Namespace) -> int:
     given = [flag for attr, flag in BUS_OPTIONS.items() if getattr(args, attr, None) not in (None, False)]
     if given and not args.live:
-        raise ValueError(f"{', '.join(given)}: bus options are for --live runs; offline, a scenario runs in "
-                         "simulated time on no bus (add --live, or leave them out)")  # fmt: skip
+        raise ValueError(
+            f"{', '.join(given)}: bus options are for --live runs; offline, a scenario runs in "
+            "simulated time on no bus (add --live, or leave them out)"
+        )
     try:
         scenarios = [load_scenario(path) for path in args.paths]  # all validated before any runs
     except ScenarioError as exc:
@@ -127,8 +144,10 @@ def _do_scenario(args: argparse.Namespace) -> int:
             raise ValueError("--clock first-demand needs --live: offline, the scenario's demand starts at 0")
         inner = [s.file for s in scenarios if s.demand.form != "external"]
         if args.demand != "external" and inner:
-            raise ValueError(f"--clock first-demand: {inner[0]} sends its own demand; the clock starts at "
-                             "an EBS under test's first demand only (add --demand external)")  # fmt: skip
+            raise ValueError(
+                f"--clock first-demand: {inner[0]} sends its own demand; the clock starts at "
+                "an EBS under test's first demand only (add --demand external)"
+            )
         if not args.start_timeout > 0:
             raise ValueError(f"--start-timeout {args.start_timeout:g}: expected a positive number of seconds")
     for scn in scenarios:
@@ -144,10 +163,17 @@ def _do_scenario(args: argparse.Namespace) -> int:
 
             bus = open_bus(args)
             try:
-                result = run_live(scn, bus, lambda: open_bus(args), db, external=args.demand == "external",
-                                  on_log=lambda line: print(line, flush=True),
-                                  abs_runner=_abs_runner(scn, args, db), first_demand=first_demand,
-                                  start_timeout_s=args.start_timeout)  # fmt: skip
+                result = run_live(
+                    scn,
+                    bus,
+                    lambda: open_bus(args),
+                    db,
+                    external=args.demand == "external",
+                    on_log=lambda line: print(line, flush=True),
+                    abs_runner=_abs_runner(scn, args, db),
+                    first_demand=first_demand,
+                    start_timeout_s=args.start_timeout,
+                )
             finally:
                 bus.shutdown()
         else:
@@ -155,8 +181,9 @@ def _do_scenario(args: argparse.Namespace) -> int:
             with progress.bar(total=n_frames, unit="frame", desc=scn.name) as bar:
                 result = run_offline(scn, db, progress=bar.update)
         channel = log_channel(args) if args.live else report.LOG_CHANNEL  # the log names the bus it ran on
-        report.write_outputs(result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log,
-                             channel=channel)  # fmt: skip
+        report.write_outputs(
+            result, out, plot=not args.no_plot, trace=not args.no_csv, log=not args.no_log, channel=channel
+        )
         result.recording.close()  # its temporary file goes now; the verdicts stay
         results.append(result)
         state = "pass" if result.passed else "FAIL"

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from emulator.cli import vehicle_args
+from emulator.cli.commands import help_of
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments
 from emulator.inputs import profile, valve_timeline
@@ -17,7 +18,8 @@ from emulator.model.coefficients import K
 from emulator.model.states import CHAMBERS, S
 from emulator.output import csv_trace, progress
 from emulator.output.plot_format import plot_format
-from emulator.runner.offline import Trace, default_frame_s, stream
+from emulator.output.trace import Trace
+from emulator.runner.offline import default_frame_s, stream
 from emulator.testers.abs import ReferenceAbs
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
@@ -26,7 +28,7 @@ from emulator.vehicle.setup import VehicleSetup
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "simulate",
-        help="run the model offline over a pedal profile",
+        help=help_of("simulate"),
         description="Integrate the air-brake model frame by frame (input held over each frame) "
         "and write a CSV with one row per frame boundary and/or a PNG figure.",
     )
@@ -47,13 +49,25 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="frame length [ms] (default: the DBC's, 10)",
     )
     veh = add_vehicle_arguments(p, "the vehicle around the brake (any of these adds it to the CSV)")
-    veh.add_argument("--abs", choices=("reference",), help="close the loop with the reference ABS (a client "
-                     "reading the wheel-speed sensors)")  # fmt: skip
-    veh.add_argument("--valves", metavar="FILE", help="per-wheel command bits: a CSV t_s,fl,fr,rl,rr (0-7: "
-                     "1 B, 2 I, 4 E), each row held until the next")  # fmt: skip
-    veh.add_argument("--pressure-demand", metavar="WHEELS=T:KPA,...", action="append", default=[],
-                     help="a pressure setpoint profile for wheels fl, fr, rl, rr, front, rear or all "
-                     "(joined with +); repeatable")  # fmt: skip
+    veh.add_argument(
+        "--abs",
+        choices=("reference",),
+        help="close the loop with the reference ABS (a client reading the wheel-speed sensors)",
+    )
+    veh.add_argument(
+        "--valves",
+        metavar="FILE",
+        help="per-wheel command bits: a CSV t_s,fl,fr,rl,rr (0-7: "
+        "1 B, 2 I, 4 E), each row held until the next",
+    )
+    veh.add_argument(
+        "--pressure-demand",
+        metavar="WHEELS=T:KPA,...",
+        action="append",
+        default=[],
+        help="a pressure setpoint profile for wheels fl, fr, rl, rr, front, rear or all "
+        "(joined with +); repeatable",
+    )
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
     p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
     add_model_arguments(p)
@@ -68,8 +82,11 @@ PLOT_ROWS = 20_000
 
 def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
     """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
-    if not (vehicle_args.given(args) or any(getattr(args, k) is not None for k in ("abs", "valves"))
-            or args.pressure_demand):  # fmt: skip
+    if not (
+        vehicle_args.given(args)
+        or any(getattr(args, k) is not None for k in ("abs", "valves"))
+        or args.pressure_demand
+    ):
         return None
     return vehicle_args.vehicle_from_namespace(args)
 
@@ -79,8 +96,10 @@ def _do_simulate(args: argparse.Namespace) -> int:
     yh_full = params.si("input.yh_full")
     if args.pedal is None and args.plunger_mm is None:
         if not (args.valves or args.pressure_demand):
-            raise ValueError("give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
-                             "which command the modulators with no pedal)")  # fmt: skip
+            raise ValueError(
+                "give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
+                "which command the modulators with no pedal)"
+            )
         args.pedal = NO_PEDAL
     if args.pedal is not None:
         prof = profile.parse(args.pedal, option="--pedal", low=0.0, high=PEDAL_FULL_PCT, unit="%")
@@ -109,8 +128,9 @@ def _do_simulate(args: argparse.Namespace) -> int:
         extra = {"coeffs": setup.coefficients(params), "v0_mps": setup.v0_mps}
         if args.abs:
             if args.valves or args.pressure_demand:
-                raise ValueError("--abs reference commands the valves itself: leave out --valves and "
-                                 "--pressure-demand")  # fmt: skip
+                raise ValueError(
+                    "--abs reference commands the valves itself: leave out --valves and --pressure-demand"
+                )
             extra["reference_abs"] = ReferenceAbs(frame_s)  # closed in compiled code (runner.abs_loop)
         elif args.valves or args.pressure_demand:
             line = valve_timeline.timeline(args.valves, args.pressure_demand)
@@ -164,21 +184,40 @@ def _stop_line(stop: stops.Stop) -> str:
         return f"from {stop.v0_kmh:g} km/h, braking at {stop.braking_from_s:g} s: not stopped within the run"
     mfdd = "n/a" if stop.mfdd_mps2 is None else f"{stop.mfdd_mps2:.2f} m/s^2"
     took = stop.stopped_at_s - stop.braking_from_s
-    return (f"stopped from {stop.v0_kmh:g} km/h in {stop.distance_m:.2f} m ({took:.2f} s from the first "
-            f"brake demand at {stop.braking_from_s:g} s); MFDD (ECE R13, 0.8 to 0.1 v0) {mfdd}")  # fmt: skip
+    return (
+        f"stopped from {stop.v0_kmh:g} km/h in {stop.distance_m:.2f} m ({took:.2f} s from the first "
+        f"brake demand at {stop.braking_from_s:g} s); MFDD (ECE R13, 0.8 to 0.1 v0) {mfdd}"
+    )
 
 
 def _every(chunk: Trace, k: int) -> Trace:
     """The rows of ``chunk`` whose index is a multiple of ``k``."""
     rows = slice(-chunk.first_row % k, None, k)
     inputs = None if chunk.valve_inputs is None else chunk.valve_inputs[rows].copy()
-    return Trace(chunk.frame_s, chunk.y[rows].copy(), chunk.yh_m[rows].copy(), chunk.accepted[rows],
-                 chunk.rejected[rows], chunk.coefficients, chunk.params, 0, inputs)  # fmt: skip
+    return Trace(
+        chunk.frame_s,
+        chunk.y[rows].copy(),
+        chunk.yh_m[rows].copy(),
+        chunk.accepted[rows],
+        chunk.rejected[rows],
+        chunk.coefficients,
+        chunk.params,
+        0,
+        inputs,
+    )
 
 
 def _joined(chunks: list[Trace], frame_s: float) -> Trace:
     first = chunks[0]
     inputs = None if first.valve_inputs is None else np.concatenate([c.valve_inputs for c in chunks])
-    return Trace(frame_s, np.concatenate([c.y for c in chunks]), np.concatenate([c.yh_m for c in chunks]),
-                 np.concatenate([c.accepted for c in chunks]), np.concatenate([c.rejected for c in chunks]),
-                 first.coefficients, first.params, 0, inputs)  # fmt: skip
+    return Trace(
+        frame_s,
+        np.concatenate([c.y for c in chunks]),
+        np.concatenate([c.yh_m for c in chunks]),
+        np.concatenate([c.accepted for c in chunks]),
+        np.concatenate([c.rejected for c in chunks]),
+        first.coefficients,
+        first.params,
+        0,
+        inputs,
+    )

@@ -14,10 +14,14 @@ OPTIONS = ("vehicle", "road", "road_left", "road_right", "v0_kmh", "grade_pct")
 
 def add_vehicle_arguments(p: argparse.ArgumentParser, description: str) -> argparse._ArgumentGroup:
     veh = p.add_argument_group("vehicle", description)
-    veh.add_argument("--vehicle", metavar="SET", help="a vehicle set: truck-4x2-loaded (default), "
-                     "truck-4x2-unloaded, or a .toml file")  # fmt: skip
-    veh.add_argument("--road", metavar="SURFACE", help=f"the road under both sides: {', '.join(SURFACES)} "
-                     "(default dry)")  # fmt: skip
+    veh.add_argument(
+        "--vehicle",
+        metavar="SET",
+        help="a vehicle set: truck-4x2-loaded (default), truck-4x2-unloaded, or a .toml file",
+    )
+    veh.add_argument(
+        "--road", metavar="SURFACE", help=f"the road under both sides: {', '.join(SURFACES)} (default dry)"
+    )
     veh.add_argument("--road-left", metavar="SURFACE", help="the road under the left wheels (split-mu)")
     veh.add_argument("--road-right", metavar="SURFACE", help="the road under the right wheels (split-mu)")
     veh.add_argument("--v0-kmh", type=float, metavar="V", help="initial speed [km/h] (default 0: standing)")

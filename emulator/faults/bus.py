@@ -45,8 +45,12 @@ class BusFault:
 
 
 def _copy(msg: can.Message, data: bytes | bytearray | None = None) -> can.Message:
-    return can.Message(arbitration_id=msg.arbitration_id, is_extended_id=msg.is_extended_id,
-                       data=bytearray(msg.data if data is None else data), is_rx=msg.is_rx)  # fmt: skip
+    return can.Message(
+        arbitration_id=msg.arbitration_id,
+        is_extended_id=msg.is_extended_id,
+        data=bytearray(msg.data if data is None else data),
+        is_rx=msg.is_rx,
+    )
 
 
 @dataclass
@@ -188,8 +192,10 @@ class Babble(BusFault):
     per_frame: int = 10
 
     def apply(self, frames: list[can.Message], frame: int) -> list[can.Message]:
-        noise = [can.Message(arbitration_id=self.frame_id, is_extended_id=True, data=bytes(8), is_rx=False)
-                 for _ in range(self.per_frame)]  # fmt: skip
+        noise = [
+            can.Message(arbitration_id=self.frame_id, is_extended_id=True, data=bytes(8), is_rx=False)
+            for _ in range(self.per_frame)
+        ]
         return noise + frames
 
 

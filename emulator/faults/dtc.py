@@ -19,17 +19,31 @@ from emulator.faults.injector import Fault
 PROPRIETARY = 520192
 #: Standard SPNs of the quantities the emulator's sensors and pressure states measure.
 STANDARD_SPN: dict[str, int] = {
-    "pk1": 1091, "pk2": 1092, "pk3": 1093, "pk4": 1094,  # brake application pressure, per wheel (EBC3)
-    "pz1": 1087, "pz2": 1088,  # service brake circuit 1 / 2 air pressure (AIR1)
+    "pk1": 1091,
+    "pk2": 1092,
+    "pk3": 1093,
+    "pk4": 1094,  # brake application pressure, per wheel (EBC3)
+    "pz1": 1087,
+    "pz2": 1088,  # service brake circuit 1 / 2 air pressure (AIR1)
     "pz3": 46,  # pneumatic supply pressure (AIR1)
     APPLICATION: 116,  # brake application pressure (B)
-    "wfl": 789, "wfr": 790, "wrl": 791, "wrr": 792,  # wheel sensor ABS axle 1 left ... axle 2 right
-}  # fmt: skip
+    "wfl": 789,
+    "wfr": 790,
+    "wrl": 791,
+    "wrr": 792,  # wheel sensor ABS axle 1 left ... axle 2 right
+}
 SPN_J1939_NETWORK_1 = 639
 #: Proprietary SPN blocks, by what they name.
 _SENSORS = sensors.NAMES
-_BLOCK = {"sensor": 0, "pressure": 64, "pipe": 128, "relay": 192, "valve_section": 200, "spring": 210,
-          "solenoid": 220}  # fmt: skip
+_BLOCK = {
+    "sensor": 0,
+    "pressure": 64,
+    "pipe": 128,
+    "relay": 192,
+    "valve_section": 200,
+    "spring": 210,
+    "solenoid": 220,
+}
 
 # FMIs (J1939-73): 0 above normal (most severe), 1 below normal (most severe), 2 erratic or incorrect,
 # 5 current below normal / open circuit, 7 mechanical system not responding, 9 abnormal update rate,
@@ -68,8 +82,19 @@ KINDS |= {
     "wrong_dlc": ("", 19, Lamp.AMBER_WARNING),
     "demand_loss": ("", 9, Lamp.AMBER_WARNING),
 }
-_BUS_KINDS = frozenset({"drop", "delay", "duplicate", "freeze_counter", "corrupt_crc", "silent", "babble",
-                        "wrong_dlc", "demand_loss"})  # fmt: skip
+_BUS_KINDS = frozenset(
+    {
+        "drop",
+        "delay",
+        "duplicate",
+        "freeze_counter",
+        "corrupt_crc",
+        "silent",
+        "babble",
+        "wrong_dlc",
+        "demand_loss",
+    }
+)
 
 
 def spn(kind: str, place: object) -> int:

@@ -1,6 +1,6 @@
 """The faults of one run, each hooked at its seam for the time it is active.
 
-:class:`FaultSet` is what the wrappers of :mod:`emulator.faults.seams`
+:class:`FaultSet` is what the wrappers of :mod:`emulator.pipeline.seams`
 consult: frames received (demand seam), the coefficients (parameters seam),
 the sensor readings (sensors seam) and the frames to send (frames seam). A
 fault is active for start_s <= t < end_s in simulated time (end None: until

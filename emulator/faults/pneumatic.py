@@ -33,9 +33,16 @@ from emulator.vehicle import parameters as vehicle_parameters
 LONG_PIPE_OUTLETS: dict[int, S] = {5: S.pl13, 6: S.pl23, 8: S.pl43, 9: S.pl33}
 SHORT_PIPES: dict[int, S] = {10: S.pk1, 14: S.pk2, 18: S.p1, 20: S.pk3, 21: S.pk4}
 PIPE_PSI: dict[int, K] = {
-    5: K.PSI5, 6: K.PSI6, 8: K.PSI8, 9: K.PSI9,
-    10: K.PSI10, 14: K.PSI14, 18: K.PSI18, 20: K.PSI20, 21: K.PSI21,
-}  # fmt: skip
+    5: K.PSI5,
+    6: K.PSI6,
+    8: K.PSI8,
+    9: K.PSI9,
+    10: K.PSI10,
+    14: K.PSI14,
+    18: K.PSI18,
+    20: K.PSI20,
+    21: K.PSI21,
+}
 RESERVOIRS: dict[str, S] = {"z1": S.pz1, "z2": S.pz2, "z3": S.pz3}
 PRESSURE_NAMES: tuple[str, ...] = tuple(s.name for s in PRESSURES)
 

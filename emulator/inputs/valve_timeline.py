@@ -102,14 +102,17 @@ def parse_setpoints(specs: list[str]) -> tuple[Profile | None, ...]:
     for spec in specs:
         wheels, sep, breakpoints = spec.partition("=")
         if not sep:
-            raise TimelineError(f"--pressure-demand {spec!r}: expected WHEELS=T:KPA,... (WHEELS: "
-                                f"{', '.join(GROUPS)}, joined with +)")  # fmt: skip
+            raise TimelineError(
+                f"--pressure-demand {spec!r}: expected WHEELS=T:KPA,... (WHEELS: "
+                f"{', '.join(GROUPS)}, joined with +)"
+            )
         option = f"--pressure-demand {wheels}"
         prof = profile.parse(breakpoints, option=option, low=0.0, high=MAX_SETPOINT_KPA, unit="kPa")
         for name in wheels.split("+"):
             if name.strip() not in GROUPS:
-                raise TimelineError(f"--pressure-demand {spec!r}: unknown wheel {name!r}; expected "
-                                    f"{', '.join(GROUPS)}")  # fmt: skip
+                raise TimelineError(
+                    f"--pressure-demand {spec!r}: unknown wheel {name!r}; expected {', '.join(GROUPS)}"
+                )
             for j in GROUPS[name.strip()]:
                 if out[j] is not None:
                     raise TimelineError(f"--pressure-demand: wheel {WHEEL_NAMES[j]} given twice")

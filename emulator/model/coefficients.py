@@ -10,7 +10,9 @@ can differ from the others (faults).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from enum import IntEnum
+from typing import Protocol
 
 import numpy as np
 
@@ -23,8 +25,22 @@ from emulator.model.flow import (
 )
 from emulator.model.parameters import ParameterSet
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
-from emulator.vehicle import parameters as vehicle_parameters
-from emulator.vehicle.parameters import Road
+
+
+class Surface(Protocol):
+    """A road surface as the tyres see it: Burckhardt's coefficients (docs/model.md, Tyres [V-7])."""
+
+    c1: float
+    c2: float
+    c3: float
+
+
+class Road(Protocol):
+    """The surfaces under the wheels (:class:`emulator.vehicle.parameters.Road` is one)."""
+
+    def per_wheel(self) -> Sequence[Surface]:
+        """Surfaces under fl, fr, rl, rr."""
+        ...
 
 
 class K(IntEnum):
@@ -191,16 +207,26 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
     v = vehicle.si
     theta = math.atan(grade_pct / 100.0)
     for slot, value in (
-        (KV.M, v("vehicle.m")), (KV.G, v("vehicle.g")), (KV.L, v("vehicle.L")), (KV.LF, v("vehicle.l_f")),
-        (KV.H, v("vehicle.h")), (KV.FR, v("vehicle.f_r")),
+        (KV.M, v("vehicle.m")),
+        (KV.G, v("vehicle.g")),
+        (KV.L, v("vehicle.L")),
+        (KV.LF, v("vehicle.l_f")),
+        (KV.H, v("vehicle.h")),
+        (KV.FR, v("vehicle.f_r")),
         (KV.DRAG, 0.5 * v("vehicle.rho") * v("vehicle.c_dA")),
-        (KV.SIN_GRADE, math.sin(theta)), (KV.TAU_P, v("vehicle.tau_pitch")),
-        (KV.R, v("wheels.r")), (KV.EPS_W, v("wheels.eps_omega")), (KV.V_EPS, v("wheels.v_eps")),
+        (KV.SIN_GRADE, math.sin(theta)),
+        (KV.TAU_P, v("vehicle.tau_pitch")),
+        (KV.R, v("wheels.r")),
+        (KV.EPS_W, v("wheels.eps_omega")),
+        (KV.V_EPS, v("wheels.v_eps")),
         (KV.V_STICK, v("wheels.v_stick")),
-        (KV.KMU, v("tyre.k_mu")), (KV.P_THR, v("brakes.p_thr")),
-        (KV.PSI_I, leak_psi(c, v("modulator.d_inlet"))), (KV.PSI_E, leak_psi(c, v("modulator.d_exhaust"))),
-        (KV.TAU_V, v("modulator.tau_v")), (KV.DELTA, v("modulator.delta")),
-    ):  # fmt: skip
+        (KV.KMU, v("tyre.k_mu")),
+        (KV.P_THR, v("brakes.p_thr")),
+        (KV.PSI_I, leak_psi(c, v("modulator.d_inlet"))),
+        (KV.PSI_E, leak_psi(c, v("modulator.d_exhaust"))),
+        (KV.TAU_V, v("modulator.tau_v")),
+        (KV.DELTA, v("modulator.delta")),
+    ):
         c[vehicle_slot(slot)] = value
     for j in range(4):
         axle = "front" if j < 2 else "rear"
@@ -217,14 +243,10 @@ def set_road(c: np.ndarray, road: Road) -> None:
         c[vehicle_slot(KV.C3_0, j)] = surface.c3
 
 
-def build(
-    params: ParameterSet,
-    vehicle: ParameterSet | None = None,
-    road: Road | None = None,
-    grade_pct: float = 0.0,
-) -> np.ndarray:
-    """The coefficient vector of ``params`` (SI), with the vehicle set ``vehicle`` on ``road``
-    (by default the bundled loaded truck on a dry road, level), every solenoid de-energised."""
+def build(params: ParameterSet, vehicle: ParameterSet, road: Road, grade_pct: float = 0.0) -> np.ndarray:
+    """The coefficient vector of ``params`` (SI), with the vehicle set ``vehicle`` on ``road`` at
+    ``grade_pct`` [%], every solenoid de-energised. The vehicle's layer
+    (:class:`emulator.vehicle.setup.VehicleSetup`) loads the sets and calls this."""
     v = params.si
     c = np.zeros(N_COEFFICIENTS)
 
@@ -252,10 +274,21 @@ def build(
 
     bv = "brake_valve."
     for slot, key in (
-        (K.V11, "V11"), (K.V12, "V12"), (K.V13, "V13"), (K.V21, "V21"), (K.V22, "V22"),
-        (K.CH, "ch"), (K.C1, "c1"), (K.C2, "c2"), (K.C3, "c3"), (K.C4, "c4"),
-        (K.F10, "F10"), (K.F20, "F20"), (K.F30, "F30"), (K.F40, "F40"),
-    ):  # fmt: skip
+        (K.V11, "V11"),
+        (K.V12, "V12"),
+        (K.V13, "V13"),
+        (K.V21, "V21"),
+        (K.V22, "V22"),
+        (K.CH, "ch"),
+        (K.C1, "c1"),
+        (K.C2, "c2"),
+        (K.C3, "c3"),
+        (K.C4, "c4"),
+        (K.F10, "F10"),
+        (K.F20, "F20"),
+        (K.F30, "F30"),
+        (K.F40, "F40"),
+    ):
         c[slot] = v(bv + key)
     c[K.A12] = circle_area(v(bv + "D1"))  # [A-4]
     c[K.A21] = c[K.A22] = circle_area(v(bv + "D2"))
@@ -294,17 +327,28 @@ def build(
     c[K.AIR_SCALE] = v("air.kappa") * v("air.R") * v("air.T")
     c[K.CHOKE] = v("flow.choke_coefficient")
     for states, slot in (
-        ((S.pz1,), K.VZ1), ((S.pz2,), K.VZ2), ((S.pz3,), K.VZ3),
-        ((S.pl11, S.pl12, S.pl13), K.VL5), ((S.pl21, S.pl22, S.pl23), K.VL6),
-        ((S.pl41, S.pl42, S.pl43), K.VL8), ((S.pl31, S.pl32, S.pl33), K.VL9),
-        ((S.p11,), K.V11), ((S.p12,), K.V12), ((S.p13,), K.V13), ((S.p21,), K.V21), ((S.p22,), K.V22),
-        ((S.pw,), K.VW), ((S.p1,), K.VR1), ((S.p2,), K.VR2), ((S.p4,), K.VR4),
-    ):  # fmt: skip
+        ((S.pz1,), K.VZ1),
+        ((S.pz2,), K.VZ2),
+        ((S.pz3,), K.VZ3),
+        ((S.pl11, S.pl12, S.pl13), K.VL5),
+        ((S.pl21, S.pl22, S.pl23), K.VL6),
+        ((S.pl41, S.pl42, S.pl43), K.VL8),
+        ((S.pl31, S.pl32, S.pl33), K.VL9),
+        ((S.p11,), K.V11),
+        ((S.p12,), K.V12),
+        ((S.p13,), K.V13),
+        ((S.p21,), K.V21),
+        ((S.p22,), K.V22),
+        ((S.pw,), K.VW),
+        ((S.p1,), K.VR1),
+        ((S.p2,), K.VR2),
+        ((S.p4,), K.VR4),
+    ):
         for state in states:
             c[VOLUME0 + int(state)] = c[slot]
     missing = [s.name for s in S if int(s) < N_PRESSURES and s not in CHAMBERS and c[VOLUME0 + int(s)] == 0.0]
     assert not missing, f"no volume for {missing}"
-    set_vehicle(c, vehicle or vehicle_parameters.load_vehicle(), road or vehicle_parameters.road(), grade_pct)
+    set_vehicle(c, vehicle, road, grade_pct)
     c[vehicle_slot(KV.STUCK0) : vehicle_slot(KV.STUCK0) + 12] = VALVE_FREE
     return c
 

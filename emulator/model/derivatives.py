@@ -182,8 +182,12 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
         opening(y, c, 2, VALVE_I, y[S.pk3] - pa),
         opening(y, c, 3, VALVE_I, y[S.pk4] - pa),
     )
-    oe = (opening(y, c, 0, VALVE_E, y[S.pk1] - pa), opening(y, c, 1, VALVE_E, y[S.pk2] - pa),
-          opening(y, c, 2, VALVE_E, y[S.pk3] - pa), opening(y, c, 3, VALVE_E, y[S.pk4] - pa))  # fmt: skip
+    oe = (
+        opening(y, c, 0, VALVE_E, y[S.pk1] - pa),
+        opening(y, c, 1, VALVE_E, y[S.pk2] - pa),
+        opening(y, c, 2, VALVE_E, y[S.pk3] - pa),
+        opening(y, c, 3, VALVE_E, y[S.pk4] - pa),
+    )
 
     # Tee (17) with pipes 10, 14 and the backup valves B to S1, S2
     k1_w, k1_k = _throttle(y, S.pw, S.pk1, c[K.PSI10], sh)

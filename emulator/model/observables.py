@@ -37,8 +37,9 @@ def valve_displacements_rows(y: np.ndarray, yh_m: np.ndarray, c: np.ndarray) -> 
     out = np.empty((y.shape[0], 3))
     for n in range(y.shape[0]):
         r = y[n]
-        out[n, 0], out[n, 1] = brake_valve.displacements(yh_m[n], r[S.p11], r[S.p12], r[S.p13], r[S.p21],
-                                                         r[S.p22], c)  # fmt: skip
+        out[n, 0], out[n, 1] = brake_valve.displacements(
+            yh_m[n], r[S.p11], r[S.p12], r[S.p13], r[S.p21], r[S.p22], c
+        )
         out[n, 2] = relay_valve.displacement(r[S.p4], r[S.p2], c)
     return out
 
@@ -53,9 +54,19 @@ def volumes(y: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Volume [m^3] of each of the 28 pressure chambers (brake chambers at their stroke)."""
     vol = np.empty(len(PRESSURES))
     fixed = {
-        S.pz1: K.VZ1, S.pz2: K.VZ2, S.pz3: K.VZ3, S.p11: K.V11, S.p12: K.V12, S.p13: K.V13,
-        S.p21: K.V21, S.p22: K.V22, S.pw: K.VW, S.p1: K.VR1, S.p2: K.VR2, S.p4: K.VR4,
-    }  # fmt: skip
+        S.pz1: K.VZ1,
+        S.pz2: K.VZ2,
+        S.pz3: K.VZ3,
+        S.p11: K.V11,
+        S.p12: K.V12,
+        S.p13: K.V13,
+        S.p21: K.V21,
+        S.p22: K.V22,
+        S.pw: K.VW,
+        S.p1: K.VR1,
+        S.p2: K.VR2,
+        S.p4: K.VR4,
+    }
     for s, k in fixed.items():
         vol[s] = c[k]
     for pipe, states in (

@@ -74,8 +74,9 @@ def _fmt(x: float) -> str:
 FORCE_HINT = "--force"
 
 
-def _check_bounds(name: str, spec: Spec, si: float, unit: str, origin: str, force: bool,
-                  force_hint: str = FORCE_HINT) -> bool:  # fmt: skip
+def _check_bounds(
+    name: str, spec: Spec, si: float, unit: str, origin: str, force: bool, force_hint: str = FORCE_HINT
+) -> bool:
     """Raise ParameterError if ``si`` is out of bounds; return True if a soft bound was forced.
 
     ``force_hint``: what the caller's user writes to accept a value outside the validity range."""

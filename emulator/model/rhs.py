@@ -77,8 +77,9 @@ def valve_flows(y, yh: float, c) -> tuple[float, float, float, float, float, flo
 
 
 @kernel(inline="always")
-def long_pipe(y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, psi: float, volume: float,
-              sh: float) -> float:  # fmt: skip
+def long_pipe(
+    y, out, q_in: float, l1: int, l2: int, l3: int, downstream: int, psi: float, volume: float, sh: float
+) -> float:
     """A long pipe's three chambers ``l1``, ``l2``, ``l3`` fed by ``q_in`` [Pa m^3/s]: their dp/dt into
     ``out``, eqs. (3)-(8), (14)-(16), (20)-(22); returns the flow out to ``downstream``."""
     q_a = psi * g(y[l1], y[l2], sh)

@@ -7,9 +7,9 @@ The foot brake valve's case split (35)-(40), as values (``displacements``,
 
 from __future__ import annotations
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
-from emulator.kernel import kernel
 
 
 @kernel
@@ -90,9 +90,7 @@ def stuck_displacements(y1: float, y2: float, c) -> tuple[float, float]:
 
 
 @kernel
-def displacement_gradients(
-    yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
-):
+def displacement_gradients(yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c):
     """(y1, y2, dy1/dp, dy2/dp): the piston displacements y1, y2 [m] for plunger travel ``yh`` [m],
     eqs. (35)-(40), and their gradients over (p11, p12, p13, p21, p22) [m/Pa].
 

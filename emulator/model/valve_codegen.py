@@ -3,14 +3,15 @@
 Two specialisations of the same branches: the values (for the right-hand
 side) and the values with their gradients (for the analytic Jacobian). The
 generated file is committed; ``tests/test_valve_codegen.py`` checks that it
-is current. Regenerate after changing the template:
+is current, and ``make lint`` too. Regenerate after changing the template:
 
-    python -m emulator.model.valve_codegen
+    make generate       # or: python -m emulator.model.valve_codegen
 """
 
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 
 from emulator.model.valve_tree import TREE
@@ -26,9 +27,9 @@ The foot brake valve's case split (35)-(40), as values (``displacements``,
 
 from __future__ import annotations
 
+from emulator.kernel import kernel
 from emulator.model.coefficients import K
 from emulator.model.valve_algebra import ZERO5, clip, clipped, force_gradients, piston_forces, scaled, summed
-from emulator.kernel import kernel
 '''
 
 
@@ -49,10 +50,18 @@ def source() -> str:
     return HEADER + "\n" + specialise(TREE, "v").rstrip() + "\n\n" + specialise(TREE, "g").rstrip() + "\n"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    """Write the file, or with ``--check`` say whether it is current (exit 1 if not)."""
+    args = sys.argv[1:] if argv is None else argv
+    if "--check" in args:
+        if TARGET.read_text() != source():
+            print(f"{TARGET} is stale: run make generate", file=sys.stderr)
+            return 1
+        return 0
     TARGET.write_text(source())
     print(f"wrote {TARGET}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -17,10 +17,9 @@ from __future__ import annotations
 TREE = '''
 @kernel
 def displacements(  #@v
-def displacement_gradients(  #@g
-    yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c
+    yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c  #@v
 ) -> tuple[float, float]:  #@v
-):  #@g
+def displacement_gradients(yh: float, p11: float, p12: float, p13: float, p21: float, p22: float, c):  #@g
     """Piston displacements y1, y2 [m] for plunger travel ``yh`` [m], eqs. (35)-(40).  #@v
     """(y1, y2, dy1/dp, dy2/dp): the piston displacements y1, y2 [m] for plunger travel ``yh`` [m],  #@g
     eqs. (35)-(40), and their gradients over (p11, p12, p13, p21, p22) [m/Pa].  #@g

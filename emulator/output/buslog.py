@@ -10,12 +10,13 @@ every output file of the emulator (:mod:`emulator.output.files`).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from pathlib import Path
 
 import can
 from can.util import channel2int
+
+from emulator.output import mf4
 
 #: Suffix -> python-can writer.
 WRITERS: dict[str, type[can.Listener]] = {
@@ -53,15 +54,18 @@ class BusLog:
         suffix = self.path.suffix.lower() or DEFAULT_SUFFIX
         writer = WRITERS.get(suffix)
         if writer is None:
-            raise BusLogError(f"{option} {path}: unknown log format {suffix!r} "
-                              f"(expected {', '.join(WRITERS)}, or no suffix for candump)")  # fmt: skip
-        if writer is can.MF4Writer and importlib.util.find_spec("asammdf") is None:
+            raise BusLogError(
+                f"{option} {path}: unknown log format {suffix!r} "
+                f"(expected {', '.join(WRITERS)}, or no suffix for candump)"
+            )
+        if writer is can.MF4Writer and not mf4.enable():
             raise BusLogError(f"{option} {path}: MF4 needs asammdf: pip install 'air-brake-ecu[mf4]'")
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise BusLogError(f"{option} {path}: cannot create the folder {self.path.parent}: "
-                              f"{exc.strerror}") from None  # fmt: skip
+            raise BusLogError(
+                f"{option} {path}: cannot create the folder {self.path.parent}: {exc.strerror}"
+            ) from None
         self._tmp = self.path.with_name(f".{self.path.name}.part{suffix}")
         kwargs = {"channel": channel} if writer is can.CanutilsLogWriter else {}
         # Every frame goes in on one channel: the bus sets a received frame's to its own (a name),

@@ -22,7 +22,7 @@ from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import truth_rows
 from emulator.output import fixed_point
 from emulator.output.files import atomic_write
-from emulator.runner.offline import Trace
+from emulator.output.trace import Trace
 from emulator.vehicle import stops
 
 #: Digits after the point of every column but time.
@@ -64,9 +64,12 @@ def table(
     parts = [
         (y[:, [int(s) for s in PRESSURES]] - c[K.PA]) / 1e3,
         y[:, [int(s) for s in STROKES]] * 1e3,
-        valves[:, 0], valves[:, 1], trace.yh_m * 1e3,
-        *([trace.yh_m * (PEDAL_FULL_PCT / yh_full_m)] if yh_full_m is not None else []), valves[:, 2],
-    ]  # fmt: skip
+        valves[:, 0],
+        valves[:, 1],
+        trace.yh_m * 1e3,
+        *([trace.yh_m * (PEDAL_FULL_PCT / yh_full_m)] if yh_full_m is not None else []),
+        valves[:, 2],
+    ]
     if vehicle:
         truth = truth_rows(np.ascontiguousarray(y), c)
         bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
@@ -79,7 +82,7 @@ def table(
             truth[:, 4:8],
             truth[:, 8:12] / 1e3,
             bits,
-        ]  # fmt: skip  (the bits last: written as integers)
+        ]  # the bits last: written as integers
     return np.round(trace.t, 9), np.column_stack(parts)
 
 
@@ -115,8 +118,9 @@ class CsvTrace:
             self._f.write(fixed_point.text(times, values, ",", LINE_END))
         self.rows += len(times)
 
-    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:  # fmt: skip
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self._ctx.__exit__(kind, exc, tb)
 
 

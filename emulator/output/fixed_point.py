@@ -79,8 +79,9 @@ def text(prefixes: list[str], values: np.ndarray, sep: str = ",", line_end: str 
     np.cumsum([len(p) for p in pre], out=ptr[1:])
     values = np.ascontiguousarray(values, dtype=np.float64)
     if line_end == "\r\n" and len(sep) == 1:
-        out = np.empty(int(ptr[-1]) + values.shape[0] * (values.shape[1] * (2 + 16 + 1 + DECIMALS) + 2),
-                       dtype=np.uint8)  # fmt: skip
+        out = np.empty(
+            int(ptr[-1]) + values.shape[0] * (values.shape[1] * (2 + 16 + 1 + DECIMALS) + 2), dtype=np.uint8
+        )
         n = rows(np.frombuffer(b"".join(pre), dtype=np.uint8), ptr, values, ord(sep), out)
         if n >= 0:
             return out[:n].tobytes().decode()

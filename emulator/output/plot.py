@@ -15,7 +15,7 @@ from emulator.model.states import WHEEL_NAMES, S
 from emulator.model.units import KMH_PER_MPS
 from emulator.output.files import atomic_write
 from emulator.output.plot_format import plot_format
-from emulator.runner.offline import Trace
+from emulator.output.trace import Trace
 from emulator.vehicle import stops
 
 FRONT = ((S.pk1, "S1 front left"), (S.pk2, "S2 front right"))
@@ -40,8 +40,14 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
         return (y[:, s] - pa) / 1e3
 
     rows = 6 if vehicle else 4
-    fig, axes = plt.subplots(rows, 1, sharex=True, figsize=(10, 11 + 4 * vehicle), constrained_layout=True,
-                             gridspec_kw={"height_ratios": [3, 3, 3, 3, 3, 2][:rows]})  # fmt: skip
+    fig, axes = plt.subplots(
+        rows,
+        1,
+        sharex=True,
+        figsize=(10, 11 + 4 * vehicle),
+        constrained_layout=True,
+        gridspec_kw={"height_ratios": [3, 3, 3, 3, 3, 2][:rows]},
+    )
     ax = axes[0]
     for s, label in FRONT:
         ax.plot(t, kpa(s), label=label)
@@ -133,8 +139,14 @@ def write_abs_trace(times: list[float], rows: dict[str, list[float]], path: str 
     valve commands; PNG (or by suffix), atomically. ``rows``: WheelSpeed<W>, VehicleSpeed, Pressure<W>,
     Valves<W> by signal name."""
     wheels = ("FL", "FR", "RL", "RR")
-    fig, (ax_v, ax_s, ax_p, ax_c) = plt.subplots(4, 1, figsize=(10, 11), sharex=True, constrained_layout=True,
-                                                 gridspec_kw={"height_ratios": [3, 2, 3, 2]})  # fmt: skip
+    fig, (ax_v, ax_s, ax_p, ax_c) = plt.subplots(
+        4,
+        1,
+        figsize=(10, 11),
+        sharex=True,
+        constrained_layout=True,
+        gridspec_kw={"height_ratios": [3, 2, 3, 2]},
+    )
     v = np.asarray(rows["VehicleSpeed"])
     ax_v.plot(times, v, color="k", lw=1.5, label="vehicle (EMULATOR_TRUTH)")
     for w in wheels:
@@ -146,16 +158,20 @@ def write_abs_trace(times: list[float], rows: dict[str, list[float]], path: str 
     for j, w in enumerate(wheels):
         bits = np.asarray(rows[f"Valves{w}"], dtype=int)
         level = 4 * (3 - j)
-        ax_c.step(times, level + np.where(bits & 4, 2, np.where(bits & 1, 1, 0)), where="post", lw=0.9,
-                  label=w)  # fmt: skip
+        ax_c.step(
+            times, level + np.where(bits & 4, 2, np.where(bits & 1, 1, 0)), where="post", lw=0.9, label=w
+        )
     ax_v.set_ylabel("speed [km/h]")
     ax_v.set_title(title)
     ax_s.set_ylabel("slip [1]")
     ax_s.set_ylim(-0.05, 1.05)
     ax_p.set_ylabel("CHAMBER_PRESSURES [kPa]")
     ax_c.set_ylabel("VALVE_COMMANDS")
-    ax_c.set_yticks([4 * (3 - j) + k for j in range(4) for k in (0, 1, 2)],
-                    [f"{w} {s}" for w in wheels for s in ("pass", "hold", "dump")], fontsize=6)  # fmt: skip
+    ax_c.set_yticks(
+        [4 * (3 - j) + k for j in range(4) for k in (0, 1, 2)],
+        [f"{w} {s}" for w in wheels for s in ("pass", "hold", "dump")],
+        fontsize=6,
+    )
     ax_c.set_xlabel("time since the driver braked [s]")
     for ax in (ax_v, ax_s, ax_p, ax_c):
         ax.grid(True, alpha=0.3)

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from emulator.bus.events import EventLog
 from emulator.model.units import KMH_PER_MPS
 from emulator.pipeline.context import Frame
-from emulator.pipeline.events import EventLog
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator, SolverError, write_inputs
 
 

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 from emulator.bus.commands import BusCommands
 from emulator.bus.demand import DemandReceiver
+from emulator.bus.events import EventLog
+from emulator.bus.j1939.stage import J1939Stage
+from emulator.bus.valve_inputs import ValveSource
+from emulator.faults.control import ControlReceiver
 from emulator.faults.injector import FaultSet
 from emulator.inputs.profile import plunger_m
 from emulator.pipeline.context import Frame
-from emulator.pipeline.control import ControlReceiver
-from emulator.pipeline.events import EventLog
-from emulator.pipeline.j1939_stage import J1939Stage
-from emulator.pipeline.valve_inputs import ValveSource
 
 
 @dataclass

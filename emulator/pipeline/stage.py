@@ -1,7 +1,7 @@
 """The seams of the pipeline: what each stage reads from the frame context and what it writes.
 
 The stages run in this order: receive -> model -> sensors -> status ->
-transmit. A fault wraps a stage at its seam (:mod:`emulator.faults.seams`):
+transmit. A fault wraps a stage at its seam (:mod:`emulator.pipeline.seams`):
 the wrapper has the same protocol, so the pipeline cannot tell them apart.
 """
 

@@ -15,12 +15,12 @@ import cantools
 from emulator.bus import dbc
 from emulator.bus.commands import WHEELS, BusCommands, electronic
 from emulator.bus.demand import DemandReceiver, Policy, Reason
+from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.protected import ProtectedReceiver
 from emulator.bus.transmit import STATUS_MESSAGES, Transmitter
+from emulator.bus.valve_inputs import ValveSource
+from emulator.faults.control import ControlReceiver
 from emulator.pipeline.context import Frame
-from emulator.pipeline.control import ControlReceiver
-from emulator.pipeline.j1939_stage import J1939Stage
-from emulator.pipeline.valve_inputs import ValveSource
 
 #: EMULATOR_REJECTS' signal of each rejection reason.
 REJECT_SIGNALS: dict[Reason, str] = {

@@ -5,7 +5,7 @@
 Each stage (one module each in this folder) owns its state and works on the
 frame context (:mod:`emulator.pipeline.context`); its seam is a protocol of
 :mod:`emulator.pipeline.stage`. Faults wrap stages at their seams
-(:mod:`emulator.faults.seams`); a healthy run installs no wrapper. The
+(:mod:`emulator.pipeline.seams`); a healthy run installs no wrapper. The
 real-time loop, the offline runners and the tests all call :func:`tick`;
 only the loop knows the wall clock. A tick at frame index n applies the
 demand received up to now over [t_n, t_n+1) and returns the frames of the
@@ -23,25 +23,25 @@ import cantools
 from emulator.bus import dbc
 from emulator.bus.commands import BusCommands, CommandConfig
 from emulator.bus.demand import DemandConfig, DemandReceiver
+from emulator.bus.events import EventLog
 from emulator.bus.indication import Indication
 from emulator.bus.j1939.name import Name
 from emulator.bus.j1939.network import Node, State
+from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.sensors import Readings
 from emulator.bus.transmit import Transmitter
-from emulator.faults import seams
+from emulator.bus.valve_inputs import ValveSource
+from emulator.faults.control import ControlConfig, ControlReceiver
 from emulator.faults.injector import Fault, FaultSet
 from emulator.model.parameters import ParameterSet
+from emulator.pipeline import seams
 from emulator.pipeline.context import Frame
-from emulator.pipeline.control import ControlConfig, ControlReceiver
-from emulator.pipeline.events import EventLog
 from emulator.pipeline.integrate import ModelStage
-from emulator.pipeline.j1939_stage import J1939Stage
 from emulator.pipeline.receive import ReceiveStage
 from emulator.pipeline.sensing import SensorStage
 from emulator.pipeline.stage import Stage
 from emulator.pipeline.status import StatusStage
 from emulator.pipeline.transmit import TransmitStage
-from emulator.pipeline.valve_inputs import ValveSource
 from emulator.solver.integrator import Integrator, SolverSettings, make_integrator
 from emulator.vehicle.setup import VehicleSetup
 
@@ -155,8 +155,14 @@ def build(
     tx = Transmitter(db, source_address)
     log = EventLog()
     setup = vehicle or VehicleSetup()
-    integrator = make_integrator(params, frame_s=tx.period_ms / 1e3, settings=settings, drained=drained,
-                                 coeffs=setup.coefficients(params), v0_mps=setup.v0_mps)  # fmt: skip
+    integrator = make_integrator(
+        params,
+        frame_s=tx.period_ms / 1e3,
+        settings=settings,
+        drained=drained,
+        coeffs=setup.coefficients(params),
+        v0_mps=setup.v0_mps,
+    )
     fault_set = FaultSet(integrator.coefficients.copy())
     for f in faults:
         fault_set.add(f)
@@ -165,19 +171,31 @@ def build(
     demand_rx = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     control_rx = ControlReceiver(db, control or ControlConfig())
     commands_rx = BusCommands(db, commands or CommandConfig(), tx.period_ms)
-    receive = ReceiveStage(demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"),
-                           commands_rx, valves=valves)  # fmt: skip
+    receive = ReceiveStage(
+        demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"), commands_rx, valves=valves
+    )
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)
-    status = StatusStage(demand_rx, control_rx, commands_rx, db, tx.period_ms, tx, network,
-                         commands_rx if valves is None else valves)  # fmt: skip
+    status = StatusStage(
+        demand_rx,
+        control_rx,
+        commands_rx,
+        db,
+        tx.period_ms,
+        tx,
+        network,
+        commands_rx if valves is None else valves,
+    )
     transmit = TransmitStage(tx, network)
     inputs: list[Stage] = [receive, model]
     outputs: list[Stage] = [sensors, status, transmit]
     if fault_set.faults or control_rx.config.enabled:
         inputs = [seams.FaultedReceive(receive, fault_set), seams.FaultedModel(model, fault_set)]
-        outputs = [seams.FaultedSensors(sensors, fault_set), status,
-                   seams.FaultedTransmit(transmit, fault_set)]  # fmt: skip
+        outputs = [
+            seams.FaultedSensors(sensors, fault_set),
+            status,
+            seams.FaultedTransmit(transmit, fault_set),
+        ]
     return Ecu(receive, model, status, transmit, fault_set, [*inputs, *outputs], outputs, log)
 
 

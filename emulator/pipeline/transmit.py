@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.transmit import Transmitter
 from emulator.pipeline.context import Frame
-from emulator.pipeline.j1939_stage import J1939Stage
 
 
 @dataclass

@@ -27,8 +27,23 @@ def _read_wheels(y, c, out) -> None:
 
 
 @kernel
-def _frames(state, yh_frames, frame_s, c, ji, li, abs_x, abs_s, pending, first, y_out, steps_out,
-            rows_out, stop_index, stop_at) -> tuple[int, int]:  # fmt: skip
+def _frames(
+    state,
+    yh_frames,
+    frame_s,
+    c,
+    ji,
+    li,
+    abs_x,
+    abs_s,
+    pending,
+    first,
+    y_out,
+    steps_out,
+    rows_out,
+    stop_index,
+    stop_at,
+) -> tuple[int, int]:
     """Run the frames of ``yh_frames`` with the ABS closing the loop; frame k's end state, its
     (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
@@ -85,8 +100,23 @@ class ClosedLoop:
         rows = np.empty((len(yh), N_INPUTS))
         a = self.abs
         stop_index, stop_at = (-1, 0.0) if stop is None else (int(stop[0]), float(stop[1]))
-        status, frames = _frames(state, yh, frame_s, c, ji, li, a.state, a.settings_array, self._pending,
-                                 self._first, y_out, steps, rows, stop_index, stop_at)  # fmt: skip
+        status, frames = _frames(
+            state,
+            yh,
+            frame_s,
+            c,
+            ji,
+            li,
+            a.state,
+            a.settings_array,
+            self._pending,
+            self._first,
+            y_out,
+            steps,
+            rows,
+            stop_index,
+            stop_at,
+        )
         self._first = False
         it.frame_index += frames
         if status != rodas.OK:

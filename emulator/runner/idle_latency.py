@@ -68,8 +68,10 @@ def request(spec: str, device: Path = DEVICE) -> LatencyRequest | None:
     except OSError as exc:
         if auto:
             return None
-        raise ValueError(f"--cpu-dma-latency {us}: cannot open {device}: {exc.strerror} (it takes root, "
-                         "or a udev rule that gives this user the device)") from None  # fmt: skip
+        raise ValueError(
+            f"--cpu-dma-latency {us}: cannot open {device}: {exc.strerror} (it takes root, "
+            "or a udev rule that gives this user the device)"
+        ) from None
     try:
         os.write(fd, struct.pack(_FORMAT, us))
     except OSError as exc:

@@ -151,8 +151,12 @@ def _by_id(frames: Iterable[can.Message], keep: Callable[[int], bool]) -> dict[i
     return out
 
 
-def _compare(tick_index: int, live: list[can.Message], replayed: list[can.Message],
-             keep: Callable[[int], bool] = lambda _id: True) -> list[Mismatch]:  # fmt: skip
+def _compare(
+    tick_index: int,
+    live: list[can.Message],
+    replayed: list[can.Message],
+    keep: Callable[[int], bool] = lambda _id: True,
+) -> list[Mismatch]:
     got, want = _by_id(live, keep), _by_id(replayed, keep)
     out = []
     for i in sorted(got.keys() | want.keys()):

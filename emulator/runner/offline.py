@@ -15,6 +15,7 @@ import numpy as np
 from emulator.bus import dbc
 from emulator.model import states
 from emulator.model.parameters import ParameterSet
+from emulator.output.trace import Trace
 from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
     INPUTS_AT,
@@ -29,32 +30,6 @@ from emulator.testers.abs import ReferenceAbs
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
-
-
-@dataclass
-class Trace:
-    """Rows at the frame boundaries t_n = n * frame_s, n = 0..N.
-
-    ``y[n]`` is the state at t_n; ``yh_m[n]`` the plunger travel applied
-    from t_n on (row N: the profile's value at t_N, applied to nothing).
-    ``accepted[n]``, ``rejected[n]``: solver steps of frame n (t_n -> t_n+1).
-    A chunk of :func:`stream` is a Trace of rows ``first_row`` on.
-    """
-
-    frame_s: float
-    y: np.ndarray
-    yh_m: np.ndarray
-    accepted: np.ndarray
-    rejected: np.ndarray
-    coefficients: np.ndarray
-    params: ParameterSet
-    first_row: int = 0
-    #: The modulators' inputs held from each row on (:func:`valve_input_row`), for a run with them.
-    valve_inputs: np.ndarray | None = None
-
-    @property
-    def t(self) -> np.ndarray:
-        return (self.first_row + np.arange(len(self.y))) * self.frame_s
 
 
 def default_frame_s() -> float:
@@ -92,8 +67,9 @@ def stream(
     whose state meets it; no frame after it is computed.
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
-    integrator = make_integrator(params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs,
-                                 v0_mps=v0_mps)  # fmt: skip
+    integrator = make_integrator(
+        params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs, v0_mps=v0_mps
+    )
     c = integrator.coefficients
     inputs: tuple = ((0, 0, 0, 0), (None, None, None, None))
     start = 0
@@ -122,8 +98,17 @@ def stream(
         ended = frames - 1 if until is not None and until(y_end[-1]) else None
         keep = len(y) if ended is None else ended + 1
         kept_rows = None if rows is None else rows[:keep]
-        yield Trace(frame_s, y[:keep], yh[:keep], steps[:keep, 0].copy(), steps[:keep, 1].copy(), c, params,
-                    start, kept_rows if with_inputs else None)  # fmt: skip
+        yield Trace(
+            frame_s,
+            y[:keep],
+            yh[:keep],
+            steps[:keep, 0].copy(),
+            steps[:keep, 1].copy(),
+            c,
+            params,
+            start,
+            kept_rows if with_inputs else None,
+        )
         start += keep
         if ended is not None:  # the run ends at the row of the state that made ``until`` true
             y_last = y_end[ended].copy()
@@ -213,11 +198,29 @@ def simulate(
     the vehicle's options of :func:`stream` (v0_mps, valve_rows, controller, until)."""
     yh = np.asarray(yh_per_row, dtype=np.float64)
     frame_s = default_frame_s() if frame_s is None else frame_s
-    chunks = list(stream(params, lambda a, b: yh[a:b], len(yh) - 1, frame_s=frame_s, settings=settings,
-                         drained=drained, coeffs=coeffs, **vehicle))  # type: ignore[arg-type]  # fmt: skip
+    chunks = list(
+        stream(
+            params,
+            lambda a, b: yh[a:b],
+            len(yh) - 1,
+            frame_s=frame_s,
+            settings=settings,
+            drained=drained,
+            coeffs=coeffs,
+            **vehicle,
+        )
+    )  # type: ignore[arg-type]
     first = chunks[0]
     inputs = None if first.valve_inputs is None else np.concatenate([k.valve_inputs for k in chunks])
     rows = sum(len(k.y) for k in chunks)
-    return Trace(frame_s, np.concatenate([k.y for k in chunks]), yh[:rows],
-                 np.concatenate([k.accepted for k in chunks]), np.concatenate([k.rejected for k in chunks]),
-                 first.coefficients, params, 0, inputs)  # fmt: skip
+    return Trace(
+        frame_s,
+        np.concatenate([k.y for k in chunks]),
+        yh[:rows],
+        np.concatenate([k.accepted for k in chunks]),
+        np.concatenate([k.rejected for k in chunks]),
+        first.coefficients,
+        params,
+        0,
+        inputs,
+    )

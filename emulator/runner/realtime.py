@@ -102,8 +102,9 @@ class _Printer:
     slow reader of stdout. Lines beyond a full queue are dropped and counted. A reader that went away
     (``emulator run | head``) is told to ``on_gone``, once, and the lines after are dropped."""
 
-    def __init__(self, write: Callable[[str], None], size: int = 1000,
-                 on_gone: Callable[[], None] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self, write: Callable[[str], None], size: int = 1000, on_gone: Callable[[], None] | None = None
+    ) -> None:
         self._write, self._on_gone = write, on_gone
         self._queue: queue.Queue[str | None] = queue.Queue(maxsize=size)
         self.dropped = 0
@@ -196,8 +197,10 @@ class RealTimeLoop:
             self.bus.send(msg)
         except (can.CanError, OSError) as exc:
             if stats.send_errors == 0:  # the first one is told; the summary counts them all
-                self.ecu.log.append(f"a frame was not sent ({msg.arbitration_id:08X}): {exc}; "
-                                    "such frames are counted as send errors in the summary")  # fmt: skip
+                self.ecu.log.append(
+                    f"a frame was not sent ({msg.arbitration_id:08X}): {exc}; "
+                    "such frames are counted as send errors in the summary"
+                )
             stats.send_errors += 1
             return
         stats.sent += 1
@@ -239,8 +242,10 @@ class RealTimeLoop:
                 deadline = time.perf_counter_ns() + round(CLAIM_WAIT_S * NS)
         node.settle()
         stats.claim_ms = (time.perf_counter_ns() - t0) / 1e6
-        self.ecu.log.append(f"J1939: address {node.address:#04x} claimed (NAME {node.name.value:#018x}); "
-                            f"the 10 ms loop starts {stats.claim_ms:.0f} ms after the claim")  # fmt: skip
+        self.ecu.log.append(
+            f"J1939: address {node.address:#04x} claimed (NAME {node.name.value:#018x}); "
+            f"the 10 ms loop starts {stats.claim_ms:.0f} ms after the claim"
+        )
         return True
 
     def _loop(self, stats: LoopStats, pending: list[can.Message], limit: int | None, period_ns: int) -> None:

@@ -202,8 +202,10 @@ def run_case(job: Job) -> CaseResult:
     if here != job.sources:
         import socket
 
-        raise RuntimeError(f"worker {socket.gethostname()} runs emulator {here}, the client {job.sources}: "
-                           "install the same version on every worker")  # fmt: skip
+        raise RuntimeError(
+            f"worker {socket.gethostname()} runs emulator {here}, the client {job.sources}: "
+            "install the same version on every worker"
+        )
     result = run_offline(job.scenario)
     verdicts = [replace(v, scenario=job.name) for v in result.verdicts]
     info = CaseInfo(job.name, job.file, job.scenario.duration_s)
@@ -212,8 +214,12 @@ def run_case(job: Job) -> CaseResult:
     )
 
 
-def run_local(cases: list[Case], workers: int | None = None, progress: Callable[[int], None] | None = None,
-              keep_recording: bool = False) -> list[CaseResult]:  # fmt: skip
+def run_local(
+    cases: list[Case],
+    workers: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    keep_recording: bool = False,
+) -> list[CaseResult]:
     """Every case on ``workers`` processes (default: all cores); results in case order."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -230,8 +236,12 @@ def run_local(cases: list[Case], workers: int | None = None, progress: Callable[
     return [r for r in results if r is not None]
 
 
-def run_dask(cases: list[Case], address: Any, progress: Callable[[int], None] | None = None,
-             keep_recording: bool = False) -> list[CaseResult]:  # fmt: skip
+def run_dask(
+    cases: list[Case],
+    address: Any,
+    progress: Callable[[int], None] | None = None,
+    keep_recording: bool = False,
+) -> list[CaseResult]:
     """Every case on the Dask distributed cluster at ``address`` (or a Client / cluster object)."""
     try:
         from distributed import Client, as_completed

@@ -50,8 +50,13 @@ def _segment(r: Reader, kind: str, body: Any, q: Path_) -> Segment:
     mean, amp = _percent(r, b, "mean", q), _percent(r, b, "amplitude", q)
     if mean - amp < 0 or mean + amp > 100:
         raise r.fail((*q, "amplitude"), f"{amp:g}: mean +- amplitude must stay within 0-100 %")
-    return Segment("sine", duration_s=_seconds(r, b, "for", q), mean=mean, amplitude=amp,
-                   period_s=_seconds(r, b, "period", q))  # fmt: skip
+    return Segment(
+        "sine",
+        duration_s=_seconds(r, b, "for", q),
+        mean=mean,
+        amplitude=amp,
+        period_s=_seconds(r, b, "period", q),
+    )
 
 
 def segments(r: Reader, value: Any, path: Path_) -> tuple[Segment, ...]:

@@ -69,8 +69,9 @@ def _build(node: yaml.Node, path: Path_, lines: dict[Path_, int], file: Path) ->
         for key_node, value_node in node.value:
             key = _scalar(key_node) if isinstance(key_node, yaml.ScalarNode) else None
             if not isinstance(key, str):
-                raise ScenarioError(f"{file}:{key_node.start_mark.line + 1}: {path_text(path)}: "
-                                    f"key {key!r}: expected a name")  # fmt: skip
+                raise ScenarioError(
+                    f"{file}:{key_node.start_mark.line + 1}: {path_text(path)}: key {key!r}: expected a name"
+                )
             if key in out:
                 raise ScenarioError(
                     f"{file}:{key_node.start_mark.line + 1}: {path_text((*path, key))}: given twice"

@@ -71,13 +71,17 @@ def _bound(r: Reader, value: Any, path: Path_, names: list[str]) -> float:
             return to_si(float(number), unit.strip(), "pressure") / 1e3
         except (ValueError, UnitError):
             pass
-        raise r.fail(path, f"{show(value)}: expected a number [kPa] or a pressure with its unit "
-                           f"({', '.join(UNITS['pressure'])}), e.g. '60 psi'")  # fmt: skip
+        raise r.fail(
+            path,
+            f"{show(value)}: expected a number [kPa] or a pressure with its unit "
+            f"({', '.join(UNITS['pressure'])}), e.g. '60 psi'",
+        )
     return r.number(value, path)
 
 
-def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...],
-            names: list[str] = ()) -> dict[str, float]:  # fmt: skip
+def _bounds(
+    r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...], names: list[str] = ()
+) -> dict[str, float]:
     """``min``/``max`` (a non-empty interval) or ``equals``: at least one, ``equals`` alone."""
     out = {key: _bound(r, m[key], (*p, key), list(names)) for key in allowed if key in m}
     if not out:
@@ -91,8 +95,11 @@ def _bounds(r: Reader, m: dict[str, Any], p: Path_, *, allowed: tuple[str, ...],
 
 
 #: ``indicator:`` names: the J1939 indication a bus signal is to show instead of a value.
-INDICATORS = {"not_available": Indication.NOT_AVAILABLE, "error": Indication.ERROR,
-              "out_of_range": Indication.OUT_OF_RANGE}  # fmt: skip
+INDICATORS = {
+    "not_available": Indication.NOT_AVAILABLE,
+    "error": Indication.ERROR,
+    "out_of_range": Indication.OUT_OF_RANGE,
+}
 
 
 def _indicator(r: Reader, m: dict[str, Any], p: Path_, names: list[str]) -> dict[str, Any]:
@@ -130,8 +137,9 @@ def _reaches(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, 
     if "value" in m:
         args["value"] = _bound(r, m["value"], (*p, "value"), args["signals"])
     else:
-        args["fraction_of_final"] = r.number(m["fraction_of_final"], (*p, "fraction_of_final"), low=0, high=1,
-                                             strict_low=True)  # fmt: skip
+        args["fraction_of_final"] = r.number(
+            m["fraction_of_final"], (*p, "fraction_of_final"), low=0, high=1, strict_low=True
+        )
     args["direction"] = r.choice(m.get("direction", "rising"), (*p, "direction"), ("rising", "falling"))
     args["within"] = r.number(m["within"], (*p, "within"), low=0, unit="s", strict_low=True)
     after = m["after"]
@@ -166,8 +174,11 @@ def _length(r: Reader, value: Any, path: Path_) -> float:
         try:
             return to_si(float(number), unit.strip(), "length")
         except (ValueError, UnitError):
-            raise r.fail(path, f"{show(value)}: expected a distance [m] or one with its unit "
-                               f"({', '.join(UNITS['length'])}), e.g. '310 ft'") from None  # fmt: skip
+            raise r.fail(
+                path,
+                f"{show(value)}: expected a distance [m] or one with its unit "
+                f"({', '.join(UNITS['length'])}), e.g. '310 ft'",
+            ) from None
     return r.number(value, path, low=0, unit="m", strict_low=True)
 
 

@@ -68,8 +68,9 @@ class FirstDemandClock:
     scenario's rows it sets ``stop``.
     """
 
-    def __init__(self, scn: Scenario, rec: Recording, faults: list[Fault], stop: threading.Event,
-                 timeout_s: float) -> None:  # fmt: skip
+    def __init__(
+        self, scn: Scenario, rec: Recording, faults: list[Fault], stop: threading.Event, timeout_s: float
+    ) -> None:
         self.scn, self.rec, self.stop, self.timeout_s = scn, rec, stop, timeout_s
         self.windows = [(f, f.start_s, f.end_s) for f in faults]
         for f in faults:
@@ -201,14 +202,27 @@ def _tester(scn: Scenario, bus: can.BusABC, db, stop: threading.Event) -> None:
             bits, setpoints = source.at(min(n - 1, int(t / frame_s + 1e-9)))
             return [commands.valves(bits), commands.setpoints(setpoints)]
 
-    drive(bus, DemandSender(db), scn.duration_s, lambda t: float(pedal[min(n - 1, int(t / frame_s + 1e-9))]),
-          extra=extra)  # fmt: skip
+    drive(
+        bus,
+        DemandSender(db),
+        scn.duration_s,
+        lambda t: float(pedal[min(n - 1, int(t / frame_s + 1e-9))]),
+        extra=extra,
+    )
 
 
-def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.BusABC] | None, db,
-             *, external: bool = False, on_log: Callable[[str], None] | None = None,
-             abs_runner: AbsRunner | None = None, first_demand: bool = False,
-             start_timeout_s: float = START_TIMEOUT_S) -> Result:  # fmt: skip
+def run_live(
+    scn: Scenario,
+    bus: can.BusABC,
+    open_tester_bus: Callable[[], can.BusABC] | None,
+    db,
+    *,
+    external: bool = False,
+    on_log: Callable[[str], None] | None = None,
+    abs_runner: AbsRunner | None = None,
+    first_demand: bool = False,
+    start_timeout_s: float = START_TIMEOUT_S,
+) -> Result:
     """Run ``scn`` on ``bus`` for its duration; ``open_tester_bus`` gives the tester its own handle.
     A scenario with ``abs: reference`` needs ``abs_runner`` (:class:`AbsProcess`, :class:`AbsThread`).
     ``first_demand``: the demand is external and the scenario's clock starts at its first valid frame
@@ -227,11 +241,27 @@ def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.B
     stop = threading.Event()
     clock = FirstDemandClock(scn, rec, faults, stop, start_timeout_s) if first_demand else None
     if clock is None:
-        loop = RealTimeLoop(ecu, bus, scn.duration_s, stop=stop, on_frame=lambda m: rec.frames(ecu.t, [m]),
-                            on_tick=rec.next_row, on_log=on_log, lead_ns=lead_ns)  # fmt: skip
+        loop = RealTimeLoop(
+            ecu,
+            bus,
+            scn.duration_s,
+            stop=stop,
+            on_frame=lambda m: rec.frames(ecu.t, [m]),
+            on_tick=rec.next_row,
+            on_log=on_log,
+            lead_ns=lead_ns,
+        )
     else:
-        loop = RealTimeLoop(ecu, bus, None, stop=stop, on_frame=lambda m: clock.frame(ecu, m),
-                            on_tick=clock.tick, on_log=on_log, lead_ns=lead_ns)  # fmt: skip
+        loop = RealTimeLoop(
+            ecu,
+            bus,
+            None,
+            stop=stop,
+            on_frame=lambda m: clock.frame(ecu, m),
+            on_tick=clock.tick,
+            on_log=on_log,
+            lead_ns=lead_ns,
+        )
     tester = None
     if not external:
         tester_bus = open_tester_bus() if open_tester_bus is not None else bus
@@ -258,6 +288,8 @@ def run_live(scn: Scenario, bus: can.BusABC, open_tester_bus: Callable[[], can.B
         if on_log is not None:
             on_log(log[-1])
     if clock is not None and clock.t0_s is None:
-        raise NoDemand(f"{scn.file}: no valid BRAKE_DEMAND within {start_timeout_s:g} s: nothing was judged "
-                       "(the scenario's clock starts at the first valid demand)")  # fmt: skip
+        raise NoDemand(
+            f"{scn.file}: no valid BRAKE_DEMAND within {start_timeout_s:g} s: nothing was judged "
+            "(the scenario's clock starts at the first valid demand)"
+        )
     return Result(scn, judge(scn, rec), wall, log, recording=rec)

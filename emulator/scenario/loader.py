@@ -51,8 +51,9 @@ FORCE_HINT = "the scenario's top-level key force: true"
 MAX_DURATION_S = 7 * 86400
 
 
-def parse(doc: Document, base: ParameterSet | None = None,
-          db: cantools.database.can.Database | None = None) -> Scenario:  # fmt: skip
+def parse(
+    doc: Document, base: ParameterSet | None = None, db: cantools.database.can.Database | None = None
+) -> Scenario:
     """The scenario of ``doc``, starting from parameter set ``base`` (default: the bundled one) and
     checked against ``db`` (default: the repository's DBC)."""
     db = db or dbc.default()
@@ -64,8 +65,9 @@ def parse(doc: Document, base: ParameterSet | None = None,
     description = ""
     if "description" in top:
         description = r.text(top["description"], ("description",), what="a description")
-    duration = r.number(top["duration_s"], ("duration_s",), low=0, high=MAX_DURATION_S, unit="s",
-                        strict_low=True)  # fmt: skip
+    duration = r.number(
+        top["duration_s"], ("duration_s",), low=0, high=MAX_DURATION_S, unit="s", strict_low=True
+    )
     frames = duration / timeline.FRAME_S
     if abs(frames - round(frames)) > 1e-6:
         frame_ms = timeline.FRAME_S * 1e3
@@ -102,10 +104,25 @@ def parse(doc: Document, base: ParameterSet | None = None,
         setup = VehicleSetup()
     for i, e in enumerate(expected):
         if e.kind in VEHICLE_KINDS and (setup is None or setup.v0_kmh <= 0):
-            raise r.fail(("expect", i, "kind"), f"{e.kind}: judges a stop: the scenario needs "
-                                                "vehicle: with v0_kmh above 0")  # fmt: skip
-    return Scenario(name, description, duration, doc.file, params, dict(overrides), drained, demand_spec,
-                    fault_specs, expected, doc, setup, valves)  # fmt: skip
+            raise r.fail(
+                ("expect", i, "kind"),
+                f"{e.kind}: judges a stop: the scenario needs vehicle: with v0_kmh above 0",
+            )
+    return Scenario(
+        name,
+        description,
+        duration,
+        doc.file,
+        params,
+        dict(overrides),
+        drained,
+        demand_spec,
+        fault_specs,
+        expected,
+        doc,
+        setup,
+        valves,
+    )
 
 
 VEHICLE_KEYS = ("set", "road", "road_left", "road_right", "v0_kmh", "grade_pct")
@@ -139,15 +156,18 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     if "abs" in m:
         r.choice(m["abs"], ("valves", "abs"), ("reference",))
         if m.keys() & {"file", "pressure_demand"}:
-            raise r.fail(("valves", "abs"), "the reference ABS commands the valves itself: "
-                                             "leave out file and pressure_demand")  # fmt: skip
+            raise r.fail(
+                ("valves", "abs"),
+                "the reference ABS commands the valves itself: leave out file and pressure_demand",
+            )
         return ValvesSpec(abs=True)
     path = None
     if "file" in m:
         path = str((doc.file.parent / r.text(m["file"], ("valves", "file"))).resolve())
     specs = []
-    for wheels, breakpoints in r.any_mapping(m.get("pressure_demand", {}), ("valves", "pressure_demand"),
-                                             "wheels to setpoint breakpoints").items():  # fmt: skip
+    for wheels, breakpoints in r.any_mapping(
+        m.get("pressure_demand", {}), ("valves", "pressure_demand"), "wheels to setpoint breakpoints"
+    ).items():
         specs.append(f"{wheels}={breakpoints}")
     try:
         line = valve_timeline.timeline(path, specs)
@@ -156,6 +176,7 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     return ValvesSpec(timeline=line)
 
 
-def load_scenario(path: str | Path, base: ParameterSet | None = None,
-                  db: cantools.database.can.Database | None = None) -> Scenario:  # fmt: skip
+def load_scenario(
+    path: str | Path, base: ParameterSet | None = None, db: cantools.database.can.Database | None = None
+) -> Scenario:
     return parse(load(path), base, db)

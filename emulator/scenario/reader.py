@@ -45,8 +45,16 @@ class Reader:
             raise self.fail(path, f"missing key {key!r}")
         return m[key]
 
-    def number(self, value: Any, path: Path_, *, low: float | None = None, high: float | None = None,
-               unit: str = "", strict_low: bool = False) -> float:  # fmt: skip
+    def number(
+        self,
+        value: Any,
+        path: Path_,
+        *,
+        low: float | None = None,
+        high: float | None = None,
+        unit: str = "",
+        strict_low: bool = False,
+    ) -> float:
         what = "a number"
         if low is not None:
             what += f" {'>' if strict_low else '>='} {low:g}"

@@ -32,8 +32,9 @@ SENSOR_ORDER = sensors.NAMES
 STATUS_COLUMNS = ("status.DemandState", *(f"status.{s}" for s in signals.BUS["EMULATOR_REJECTS"]))
 #: The 10 ms messages' values in the trace CSV, as a receiver decodes them (no counters, CRCs).
 TEN_MS_MESSAGES = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
-BUS_COLUMNS = tuple(f"bus.{m}.{s}" for m in TEN_MS_MESSAGES
-                    for s in signals.BUS[m] if s not in ("Counter", "CRC"))  # fmt: skip
+BUS_COLUMNS = tuple(
+    f"bus.{m}.{s}" for m in TEN_MS_MESSAGES for s in signals.BUS[m] if s not in ("Counter", "CRC")
+)
 
 
 #: Rows of the trace CSV built at a time.
@@ -44,10 +45,18 @@ COLUMN_CHUNK_ROWS = 65536
 ROW_BLOCK_ROWS = 8192
 #: Data bytes kept per frame in the frame table; a longer (CAN FD) frame keeps the rest aside.
 FRAME_BYTES = 8
-ROW_DTYPE = np.dtype([("y", "f8", (N_STATES,)), ("sensors", "f8", (len(SENSOR_ORDER),)), ("pedal", "f8"),
-                      ("valves", "f8", (8,)), ("active", "f8")])  # fmt: skip
-FRAME_DTYPE = np.dtype([("t", "f8"), ("id", "u4"), ("extended", "u1"), ("dlc", "u1"),
-                        ("data", f"V{FRAME_BYTES}")])  # fmt: skip
+ROW_DTYPE = np.dtype(
+    [
+        ("y", "f8", (N_STATES,)),
+        ("sensors", "f8", (len(SENSOR_ORDER),)),
+        ("pedal", "f8"),
+        ("valves", "f8", (8,)),
+        ("active", "f8"),
+    ]
+)
+FRAME_DTYPE = np.dtype(
+    [("t", "f8"), ("id", "u4"), ("extended", "u1"), ("dlc", "u1"), ("data", f"V{FRAME_BYTES}")]
+)
 #: Indications as small codes in a column's companion array (0: a value).
 INDICATIONS = (None, *Indication)
 #: A bus column over some rows: values (NaN: none) and indication codes.
@@ -170,11 +179,15 @@ class Recording:
     def valves(self) -> np.ndarray:
         return self._rows.array()["valves"]
 
-    def vehicle_blocks(self, rows: slice | None = None, block_rows: int = ROW_BLOCK_ROWS,
-                       ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:  # fmt: skip
+    def vehicle_blocks(
+        self,
+        rows: slice | None = None,
+        block_rows: int | None = None,
+    ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
         """The rows (all, or ``rows``) a block at a time, as (t [s], states, pedal, the modulators' command
         bits and modes): what the vehicle's verdicts fold over, in memory that does not grow with the run."""
         r0, r1, _ = (rows or slice(0, self.n_rows)).indices(self.n_rows)
+        block_rows = ROW_BLOCK_ROWS if block_rows is None else block_rows
         for b0 in range(r0, r1, block_rows):
             b1 = min(r1, b0 + block_rows)
             table = self._rows.array()[b0:b1]
@@ -318,13 +331,21 @@ class Recording:
         applied); the sensors; the faults active; the ECU's view of the demand (DemandState, the
         rejections by reason); and the values as sent on the bus (after the bus faults; empty
         until a message is first seen)."""
-        return ["t_s", *(f"{s.name}_kpa" for s in PRESSURES), *(f"{s.name}_mm" for s in STROKES),
-                "pedal_pct", *(f"sensor.{n}" for n in SENSOR_ORDER), "active_faults",
-                *STATUS_COLUMNS, *BUS_COLUMNS]  # fmt: skip
+        return [
+            "t_s",
+            *(f"{s.name}_kpa" for s in PRESSURES),
+            *(f"{s.name}_mm" for s in STROKES),
+            "pedal_pct",
+            *(f"sensor.{n}" for n in SENSOR_ORDER),
+            "active_faults",
+            *STATUS_COLUMNS,
+            *BUS_COLUMNS,
+        ]
 
-    def model_chunks(self, chunk_rows: int = CSV_CHUNK_ROWS) -> Iterator[np.ndarray]:
-        """The rows of the trace CSV (columns :meth:`model_names`), a block of ``chunk_rows`` at a time: the
-        memory it takes does not grow with the run."""
+    def model_chunks(self, chunk_rows: int | None = None) -> Iterator[np.ndarray]:
+        """The rows of the trace CSV (columns :meth:`model_names`), a block of ``chunk_rows`` (by default
+        CSV_CHUNK_ROWS) at a time: the memory it takes does not grow with the run."""
+        chunk_rows = CSV_CHUNK_ROWS if chunk_rows is None else chunk_rows
         names = self.model_names()
         model = names[1 : names.index("active_faults") + 1]
         bus = [signals.bus_of(n) for n in names[len(model) + 1 :]]

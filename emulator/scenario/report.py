@@ -77,8 +77,15 @@ def _expectation_marks(scn, rec, chambers, circuits) -> None:
         if e.kind == "reaches" and "value" in a:
             levels, t1 = [a["value"]], t_end
         for i, level in enumerate(levels):
-            ax.hlines(level, t0, max(t1, t0 + rec.frame_s), colors="k", linestyles="--", lw=0.8,
-                      label=f"expect {e.id}" if i == 0 else None)  # fmt: skip
+            ax.hlines(
+                level,
+                t0,
+                max(t1, t0 + rec.frame_s),
+                colors="k",
+                linestyles="--",
+                lw=0.8,
+                label=f"expect {e.id}" if i == 0 else None,
+            )
 
 
 #: Points per trace in a figure at most: a longer run is drawn as each bucket's minimum and maximum.
@@ -145,8 +152,13 @@ def write_plot(result: Result, path: Path) -> None:
     for j, w in enumerate(rec.faults):
         end = w.end_s if w.end_s is not None else t[-1]
         for a in axes:
-            a.axvspan(w.start_s, end, color=colors[(j + 3) % len(colors)], alpha=0.12,
-                      label=f"fault {w.id} ({w.kind})" if a is axes[0] else None)  # fmt: skip
+            a.axvspan(
+                w.start_s,
+                end,
+                color=colors[(j + 3) % len(colors)],
+                alpha=0.12,
+                label=f"fault {w.id} ({w.kind})" if a is axes[0] else None,
+            )
     _expectation_marks(scn, rec, axes[0], axes[1])
     for a in axes:
         a.grid(True, alpha=0.3)
@@ -165,14 +177,24 @@ CSV_BYTES_PER_VALUE = 10
 LOG_BYTES_PER_FRAME = 45
 
 
-def write_outputs(result: Result, out: Path, *, plot: bool = True, trace: bool = True,
-                  log: bool = True, channel: str = LOG_CHANNEL) -> list[Path]:  # fmt: skip
+def write_outputs(
+    result: Result,
+    out: Path,
+    *,
+    plot: bool = True,
+    trace: bool = True,
+    log: bool = True,
+    channel: str = LOG_CHANNEL,
+) -> list[Path]:
     """``<name>.csv`` (``trace``), ``<name>.log`` (``log``, its channel column ``channel``) and
     ``<name>.png`` (``plot``) in ``out``."""
     base = out / result.scenario.name.replace("/", "_")  # a campaign case's name may hold a path
     paths = []
-    wanted = ((trace, ".csv", write_csv), (log, ".log", partial(write_log, channel=channel)),
-              (plot, ".png", write_plot))  # fmt: skip
+    wanted = (
+        (trace, ".csv", write_csv),
+        (log, ".log", partial(write_log, channel=channel)),
+        (plot, ".png", write_plot),
+    )
     for asked, suffix, write in wanted:
         if asked:
             paths.append(base.with_suffix(suffix))
@@ -203,12 +225,24 @@ def junit(results: Sequence[Outcome], path: Path, suite: str = "emulator-scenari
     root.set("tests", str(total))
     root.set("failures", str(failed))
     for r in results:
-        s = ET.SubElement(root, "testsuite", name=r.scenario.name, tests=str(len(r.verdicts)),
-                          failures=str(sum(not v.passed for v in r.verdicts)), errors="0",
-                          time=f"{r.wall_s:.3f}", file=str(r.scenario.file))  # fmt: skip
+        s = ET.SubElement(
+            root,
+            "testsuite",
+            name=r.scenario.name,
+            tests=str(len(r.verdicts)),
+            failures=str(sum(not v.passed for v in r.verdicts)),
+            errors="0",
+            time=f"{r.wall_s:.3f}",
+            file=str(r.scenario.file),
+        )
         for v in r.verdicts:
-            case = ET.SubElement(s, "testcase", classname=r.scenario.name, name=v.name,
-                                 time=f"{r.wall_s / max(1, len(r.verdicts)):.3f}")  # fmt: skip
+            case = ET.SubElement(
+                s,
+                "testcase",
+                classname=r.scenario.name,
+                name=v.name,
+                time=f"{r.wall_s / max(1, len(r.verdicts)):.3f}",
+            )
             text = f"measured {v.measured}; expected {v.bound}"
             if v.passed:
                 ET.SubElement(case, "system-out").text = text
@@ -241,8 +275,9 @@ def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     lines = []
     for k, row in enumerate(rows):
         # a long cell goes on in its own column on the lines below: nothing is cut off
-        cells = [textwrap.wrap(c, w, break_on_hyphens=False) or [""]
-                 for c, w in zip(row, widths, strict=True)]  # fmt: skip
+        cells = [
+            textwrap.wrap(c, w, break_on_hyphens=False) or [""] for c, w in zip(row, widths, strict=True)
+        ]
         for j in range(max(len(c) for c in cells)):
             parts = [(c[j] if j < len(c) else "").ljust(w) for c, w in zip(cells, widths, strict=True)]
             lines.append("  ".join(parts).rstrip())
@@ -253,6 +288,8 @@ def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     sim = sum(r.scenario.duration_s for r in results)
     wall = sum(r.wall_s for r in results)
     ratio = sim / wall if wall > 0 else np.inf
-    lines.append(f"{n - failed} of {n} verdicts passed in {len(results)} {unit}(s); "
-                 f"{sim:.1f} s simulated in {wall:.2f} s ({ratio:.0f}x real time)")  # fmt: skip
+    lines.append(
+        f"{n - failed} of {n} verdicts passed in {len(results)} {unit}(s); "
+        f"{sim:.1f} s simulated in {wall:.2f} s ({ratio:.0f}x real time)"
+    )
     return "\n".join(lines)

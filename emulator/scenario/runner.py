@@ -18,10 +18,10 @@ from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy
 from emulator.bus.sensors import WHEEL_SENSORS
 from emulator.bus.tester import DemandSender
+from emulator.bus.valve_inputs import HeldCommands
 from emulator.faults.injector import Fault
 from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
-from emulator.pipeline.valve_inputs import HeldCommands
 from emulator.scenario import timeline
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
@@ -65,8 +65,16 @@ def make_ecu(scn: Scenario, db, valves=None, faults: list[Fault] | None = None, 
     objects of ``scn.make_faults``, to move their windows; default fresh ones) and vehicle."""
     config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
     faults = scn.make_faults(db) if faults is None else faults
-    return build(scn.params, db, demand=config, drained=scn.drained, faults=faults,
-                 vehicle=scn.vehicle, valves=valves, **kwargs)  # fmt: skip
+    return build(
+        scn.params,
+        db,
+        demand=config,
+        drained=scn.drained,
+        faults=faults,
+        vehicle=scn.vehicle,
+        valves=valves,
+        **kwargs,
+    )
 
 
 def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: HeldCommands | TimelineSource | None) -> None:

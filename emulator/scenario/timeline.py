@@ -112,8 +112,9 @@ def read_log(path: Path, db) -> Replay:
     """The BRAKE_DEMAND frames of a bus log, by its suffix: ``.log`` (candump -L), ``.asc``, ``.blf``."""
     kind = LOG_READERS.get(path.suffix.lower())
     if kind is None:
-        raise ScenarioError(f"{path}: {path.suffix or 'no suffix'}: expected a bus log "
-                            f"({', '.join(LOG_READERS)})")  # fmt: skip
+        raise ScenarioError(
+            f"{path}: {path.suffix or 'no suffix'}: expected a bus log ({', '.join(LOG_READERS)})"
+        )
     if kind == "candump":
         return read_candump(path, db)
     reader = can.ASCReader if kind == "asc" else can.BLFReader
@@ -146,8 +147,10 @@ def read_candump(path: Path, db) -> Replay:
                     continue
                 parts = line.split()
                 if len(parts) < 3 or not parts[0].startswith("(") or "#" not in parts[2]:
-                    raise ScenarioError(f"{path}:{line_no}: {line.strip()!r}: expected a candump -L line "
-                                        "'(timestamp) interface id#data'")  # fmt: skip
+                    raise ScenarioError(
+                        f"{path}:{line_no}: {line.strip()!r}: expected a candump -L line "
+                        "'(timestamp) interface id#data'"
+                    )
         for m in can.CanutilsLogReader(path):
             if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == key:
                 frames.append((m.timestamp, m))

@@ -279,8 +279,10 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
             first = locks.first_locked_s[j]
             late.append(math.inf if start is None or first is None else first - start)
         ok = all(x <= a["within_s"] + EPS for x in late)
-        measured = ", ".join(f"{WHEEL_NAMES[j]} {'never' if x == math.inf else f'after {x:.2f} s'}"
-                             for j, x in zip(a["wheels"], late, strict=True))  # fmt: skip
+        measured = ", ".join(
+            f"{WHEEL_NAMES[j]} {'never' if x == math.inf else f'after {x:.2f} s'}"
+            for j, x in zip(a["wheels"], late, strict=True)
+        )
         return ok, f"locked: {measured}", f"within {a['within_s']:g} s of the first brake demand"
     worst = 0.0
     for _, y, _, _ in rec.vehicle_blocks(_rows(rec, a)):

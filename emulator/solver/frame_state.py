@@ -20,21 +20,35 @@ STATS = ("accepted", "rejected", "rhs_evals", "jac_evals", "forced", "dense_lu",
 
 def dtype(n: int) -> np.dtype:
     """The record for a model of ``n`` states."""
-    return np.dtype([
-        # tolerances and limits (SolverSettings)
-        ("rtol", "f8"), ("fd_step", "f8"), ("h_floor", "f8"), ("h_min", "f8"), ("h_event", "f8"),
-        ("fd_jacobian", "i8"), ("max_steps", "i8"), ("n_pressures", "i8"), ("n_norm", "i8"),
-        # the step-size controller, kept from frame to frame
-        ("h", "f8"),  # step proposed for the next step [s]
-        ("h_acc", "f8"),  # last accepted step [s]
-        ("err_acc", "f8"),  # its error norm
-        ("n_acc", "f8"),  # accepted steps so far
-        # this frame's statistics
-        *((name, "i8") for name in STATS),
-        # arrays
-        ("y", "f8", (n,)), ("atol", "f8", (n,)), ("typical", "f8", (n,)),
-        ("jac", "f8", (n, n)), ("e_lu", "f8", (n, n)), ("piv", "i8", (n,)), ("wv", "f8", (N_WORK, n)),
-    ])  # fmt: skip
+    return np.dtype(
+        [
+            # tolerances and limits (SolverSettings)
+            ("rtol", "f8"),
+            ("fd_step", "f8"),
+            ("h_floor", "f8"),
+            ("h_min", "f8"),
+            ("h_event", "f8"),
+            ("fd_jacobian", "i8"),
+            ("max_steps", "i8"),
+            ("n_pressures", "i8"),
+            ("n_norm", "i8"),
+            # the step-size controller, kept from frame to frame
+            ("h", "f8"),  # step proposed for the next step [s]
+            ("h_acc", "f8"),  # last accepted step [s]
+            ("err_acc", "f8"),  # its error norm
+            ("n_acc", "f8"),  # accepted steps so far
+            # this frame's statistics
+            *((name, "i8") for name in STATS),
+            # arrays
+            ("y", "f8", (n,)),
+            ("atol", "f8", (n,)),
+            ("typical", "f8", (n,)),
+            ("jac", "f8", (n, n)),
+            ("e_lu", "f8", (n, n)),
+            ("piv", "i8", (n,)),
+            ("wv", "f8", (N_WORK, n)),
+        ]
+    )
 
 
 def new(n: int) -> np.ndarray:

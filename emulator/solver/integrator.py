@@ -29,6 +29,7 @@ from emulator.model.states import (
 from emulator.model.wheels import vehicle_at
 from emulator.solver import frame_state, lu_codegen, lu_unrolled, packed, rodas
 from emulator.solver.jacobian import Structure
+from emulator.vehicle.setup import VehicleSetup
 
 JACOBIANS = ("analytic", "finite-differences")
 #: The modulators' inputs in the coefficient vector: CMD (4), MODE (4), PSET (4), contiguous.
@@ -198,8 +199,9 @@ class Integrator:
 
     def advance(self, yh_m: float) -> FrameStats:
         """Integrate one frame with plunger travel ``yh_m`` [m] held; returns its cost."""
-        status = rodas.advance(self._state, float(yh_m), self.frame_s, self.coefficients, self._jac_idx,
-                               self._lu_idx)  # fmt: skip
+        status = rodas.advance(
+            self._state, float(yh_m), self.frame_s, self.coefficients, self._jac_idx, self._lu_idx
+        )
         if status != rodas.OK:
             raise self.failure(status, float(yh_m))
         self.frame_index += 1
@@ -235,9 +237,20 @@ class Integrator:
         y_out = np.empty((len(yh), len(self.y)))
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         stop_index, stop_at = (-1, 0.0) if stop is None else (int(stop[0]), float(stop[1]))
-        status, frames = rodas.advance_frames(self._state, yh, self.frame_s, self.coefficients, self._jac_idx,
-                                              self._lu_idx, y_out, steps, rows, INPUTS_AT, stop_index,
-                                              stop_at)  # fmt: skip
+        status, frames = rodas.advance_frames(
+            self._state,
+            yh,
+            self.frame_s,
+            self.coefficients,
+            self._jac_idx,
+            self._lu_idx,
+            y_out,
+            steps,
+            rows,
+            INPUTS_AT,
+            stop_index,
+            stop_at,
+        )
         self.frame_index += frames
         if status != rodas.OK:
             raise self.failure(status, float(yh[frames]))
@@ -274,8 +287,13 @@ def make_integrator(
 ) -> Integrator:
     """An integrator at the initial state of ``params`` (reservoirs in ``drained`` empty), the
     vehicle of ``coeffs`` (by default the bundled one, standing) at ``v0_mps`` [m/s]."""
-    c = coefficients.build(params) if coeffs is None else coeffs
+    c = VehicleSetup().coefficients(params) if coeffs is None else coeffs
     radius = c[coefficients.vehicle_slot(coefficients.KV.R)]
-    y0 = states.initial_state(coefficients.supply_pressure_abs(params), params.si("air.p_a"), drained,
-                              v0_mps=v0_mps, wheel_radius_m=radius)  # fmt: skip
+    y0 = states.initial_state(
+        coefficients.supply_pressure_abs(params),
+        params.si("air.p_a"),
+        drained,
+        v0_mps=v0_mps,
+        wheel_radius_m=radius,
+    )
     return Integrator(c, y0, frame_s, settings)

@@ -17,6 +17,7 @@ the model's dependencies
 from __future__ import annotations
 
 import hashlib
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -132,13 +133,22 @@ def source(sym: Symbolic, brake: Symbolic) -> str:
     return "\n".join(out) + "\n"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    """Write the file, or with ``--check`` say whether it is current (exit 1 if not)."""
     from emulator.solver.jacobian import Structure
 
+    args = sys.argv[1:] if argv is None else argv
     st = Structure()
-    TARGET.write_text(source(st.lu, st.brake_lu))
+    text = source(st.lu, st.brake_lu)
+    if "--check" in args:
+        if TARGET.read_text() != text:
+            print(f"{TARGET} is stale: run make generate", file=sys.stderr)
+            return 1
+        return 0
+    TARGET.write_text(text)
     print(f"wrote {TARGET}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -40,7 +40,7 @@ from emulator.solver.frame_state import (
     W_YNEW,
     W_YT,
     W_YW,
-)  # fmt: skip
+)
 from emulator.solver.jacobian import fd_jacobian
 from emulator.solver.linalg import lu_factor, lu_solve
 from emulator.solver.packed import first, part
@@ -181,8 +181,21 @@ def step_rows(wv):
     """The rows of the work matrix ``wv`` (:mod:`.frame_state`) a step uses, as views in the order
     :func:`_attempt` takes them. :func:`advance` cuts them once a frame: a view cut at every step
     would take and drop a reference count each time (an atomic operation)."""
-    return (wv[W_F0], wv[W_K1], wv[W_K2], wv[W_K3], wv[W_K4], wv[W_K5], wv[W_K6],
-            wv[W_YT], wv[W_DY], wv[W_FW], wv[W_YNEW], wv[W_PERM], wv[W_DELTA])  # fmt: skip
+    return (
+        wv[W_F0],
+        wv[W_K1],
+        wv[W_K2],
+        wv[W_K3],
+        wv[W_K4],
+        wv[W_K5],
+        wv[W_K6],
+        wv[W_YT],
+        wv[W_DY],
+        wv[W_FW],
+        wv[W_YNEW],
+        wv[W_PERM],
+        wv[W_DELTA],
+    )
 
 
 @kernel(inline="always")
@@ -312,9 +325,21 @@ def advance(state, yh, duration, c, ji, li) -> int:
             r.rhs_evals += 1
             if fd_jac:
                 fd_jacobian(
-                    y, yh, c, f0, group_ptr, group_cols, col_ptr, row_idx, typical,
-                    rel_step, jac, wv[W_YW], wv[W_FW], wv[W_DELTA],
-                )  # fmt: skip
+                    y,
+                    yh,
+                    c,
+                    f0,
+                    group_ptr,
+                    group_cols,
+                    col_ptr,
+                    row_idx,
+                    typical,
+                    rel_step,
+                    jac,
+                    wv[W_YW],
+                    wv[W_FW],
+                    wv[W_DELTA],
+                )
                 r.rhs_evals += group_ptr.shape[0] - 1
             else:
                 jacobian(y, yh, c, typical, rel_step, jac)
@@ -364,8 +389,9 @@ def advance(state, yh, duration, c, ji, li) -> int:
 
 
 @kernel
-def advance_frames(state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at, stop_index,
-                   stop_at) -> tuple[int, int]:  # fmt: skip
+def advance_frames(
+    state, yh_frames, duration, c, ji, li, y_out, steps_out, inputs, inputs_at, stop_index, stop_at
+) -> tuple[int, int]:
     """:func:`advance` for each input of ``yh_frames`` in turn, without returning to Python between.
 
     Frame k's end state goes to ``y_out[k]``, its accepted and rejected steps to

@@ -57,11 +57,24 @@ class Symbolic:
     def packed(self, unrolled: np.ndarray) -> np.ndarray:
         """The index lists in one array (:mod:`.packed`), in the order of rodas.LI_*; ``unrolled``
         is [1] if :mod:`.lu_unrolled` serves this pattern, else [0]."""
-        return pack((
-            self.perm, self.entries_ptr, self.entries, self.below_ptr, self.below, self.right_ptr,
-            self.right, self.lower_ptr, self.lower, self.upper_ptr, self.upper, self.dense_ptr,
-            self.dense, unrolled,
-        ))  # fmt: skip
+        return pack(
+            (
+                self.perm,
+                self.entries_ptr,
+                self.entries,
+                self.below_ptr,
+                self.below,
+                self.right_ptr,
+                self.right,
+                self.lower_ptr,
+                self.lower,
+                self.upper_ptr,
+                self.upper,
+                self.dense_ptr,
+                self.dense,
+                unrolled,
+            )
+        )
 
 
 def symbolic(pattern: np.ndarray) -> Symbolic:

@@ -73,8 +73,21 @@ class AbsSettings:
 
 
 # The settings' slots in AbsSettings.as_array (its field order).
-(ST_DUMP_SLIP, ST_HOLD_SLIP, ST_DUMP_DECEL, ST_ACTIVE_KMH, ST_MAX_DECEL, ST_MIN_DECEL, ST_MARGIN,
- ST_MARGIN_MPS2, ST_REACCEL, ST_LEARN_S, ST_IMPLAUSIBLE, ST_REST_S, ST_STALE_S) = range(13)  # fmt: skip
+(
+    ST_DUMP_SLIP,
+    ST_HOLD_SLIP,
+    ST_DUMP_DECEL,
+    ST_ACTIVE_KMH,
+    ST_MAX_DECEL,
+    ST_MIN_DECEL,
+    ST_MARGIN,
+    ST_MARGIN_MPS2,
+    ST_REACCEL,
+    ST_LEARN_S,
+    ST_IMPLAUSIBLE,
+    ST_REST_S,
+    ST_STALE_S,
+) = range(13)
 
 # The controller's state across frames, one float array (compiled code has no None):
 #: 1 once the stop has an estimate and a slope (before: none, as after a reset)

@@ -49,9 +49,11 @@ class ClientStats:
     started_ns: int | None = None
 
     def summary(self) -> str:
-        return (f"{self.answered} WHEEL_SPEEDS frames answered with VALVE_COMMANDS; {self.bad_crc} with a "
-                f"bad CRC and {self.counter_gaps} counter gaps (not used); {self.dumps} wheel-frames dumped, "
-                f"{self.holds} held")  # fmt: skip
+        return (
+            f"{self.answered} WHEEL_SPEEDS frames answered with VALVE_COMMANDS; {self.bad_crc} with a "
+            f"bad CRC and {self.counter_gaps} counter gaps (not used); {self.dumps} wheel-frames dumped, "
+            f"{self.holds} held"
+        )
 
 
 @dataclass

@@ -53,8 +53,10 @@ def load_vehicle(name: str | Path = DEFAULT_VEHICLE, *, force: bool = False) -> 
         )
     params = parse(document, origin, force=force, schema=VEHICLE_SCHEMA, options_schema={})
     if not params.si("vehicle.l_f") < params.si("vehicle.L"):
-        raise ParameterError(f"{origin}: vehicle.l_f must be less than vehicle.L (the centre of gravity "
-                             "lies between the axles)")  # fmt: skip
+        raise ParameterError(
+            f"{origin}: vehicle.l_f must be less than vehicle.L (the centre of gravity "
+            "lies between the axles)"
+        )
     return params
 
 

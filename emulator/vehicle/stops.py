@@ -70,8 +70,14 @@ class StopMeter:
         self.marks: tuple[float, float] = (0.0, 0.0)  # the speeds MFDD is taken between [m/s] ...
         self.crossings: list[object] = [_SEARCHING, _SEARCHING]  # ... and where each was reached [m]
 
-    def add(self, t: np.ndarray, vx: np.ndarray, dist: np.ndarray, yh_m: np.ndarray,
-            valve_inputs: np.ndarray | None) -> None:  # fmt: skip
+    def add(
+        self,
+        t: np.ndarray,
+        vx: np.ndarray,
+        dist: np.ndarray,
+        yh_m: np.ndarray,
+        valve_inputs: np.ndarray | None,
+    ) -> None:
         """The next rows: times [s], the vehicle's speed [m/s] and distance [m] (state columns vx and
         dist), the plunger travel [m] and the modulators' inputs (None: none)."""
         if not len(t):
@@ -165,8 +171,9 @@ class LockMeter:
             rows = np.flatnonzero(locked[:, j])
             if self.first_locked_s[j] is None and len(rows):
                 self.first_locked_s[j] = float(t[rows[0]])
-            self.run[j], self.longest[j] = _longest_run(locked[:, j] & fast, int(self.run[j]),
-                                                        int(self.longest[j]))  # fmt: skip
+            self.run[j], self.longest[j] = _longest_run(
+                locked[:, j] & fast, int(self.run[j]), int(self.longest[j])
+            )
 
     def spans_s(self) -> list[float]:
         return [int(n) * self.frame_s for n in self.longest]

@@ -48,8 +48,14 @@ class Dtc:
 
 def dtc_bytes(spn: int, fmi: int, occurrences: int) -> bytes:
     """The 4 bytes of one DTC (conversion method 0)."""
-    return bytes([spn & 0xFF, (spn >> 8) & 0xFF, ((spn >> 16) & 0x7) << 5 | (fmi & 0x1F),
-                  min(occurrences, MAX_OCCURRENCES) & 0x7F])  # fmt: skip
+    return bytes(
+        [
+            spn & 0xFF,
+            (spn >> 8) & 0xFF,
+            ((spn >> 16) & 0x7) << 5 | (fmi & 0x1F),
+            min(occurrences, MAX_OCCURRENCES) & 0x7F,
+        ]
+    )
 
 
 def decode_dtcs(payload: bytes) -> list[tuple[int, int, int]]:

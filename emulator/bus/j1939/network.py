@@ -62,8 +62,9 @@ class Request:
     to_us: bool
 
 
-def _frame(pgn_value: int, source: int, data: bytes, destination: int = GLOBAL,
-           priority: int = PRIORITY_NETWORK) -> can.Message:  # fmt: skip
+def _frame(
+    pgn_value: int, source: int, data: bytes, destination: int = GLOBAL, priority: int = PRIORITY_NETWORK
+) -> can.Message:
     ident = frame_id(pgn_value, source, priority=priority, destination=destination)
     return can.Message(arbitration_id=ident, is_extended_id=True, data=data, is_rx=False)
 
@@ -147,9 +148,11 @@ class Node:
         lost = self.address
         if not self.name.arbitrary_address_capable:
             self.address, self.state = None, State.CANNOT_CLAIM
-            self.events.append(f"J1939: address {lost:#04x} lost to NAME {theirs:#018x} (ours "
-                               f"{self.name.value:#018x}); not arbitrary-address capable: Cannot Claim sent, "
-                               "transmission stopped")  # fmt: skip
+            self.events.append(
+                f"J1939: address {lost:#04x} lost to NAME {theirs:#018x} (ours "
+                f"{self.name.value:#018x}); not arbitrary-address capable: Cannot Claim sent, "
+                "transmission stopped"
+            )
             return self.claim()
         free = [a for a in self.dynamic_range if a not in self.others and a != lost]
         if not free:

@@ -63,9 +63,15 @@ class J1939Stage:
         out, self._out = self._out, []
         return out
 
-    def outgoing(self, frame: int, dtcs: Iterable[Dtc], tx: Transmitter, readings: Readings,
-                 status: dict[str, float],
-                 indications: dict[str, Indication]) -> list[can.Message]:  # fmt: skip
+    def outgoing(
+        self,
+        frame: int,
+        dtcs: Iterable[Dtc],
+        tx: Transmitter,
+        readings: Readings,
+        status: dict[str, float],
+        indications: dict[str, Indication],
+    ) -> list[can.Message]:
         """This stage's frames for ``frame``: network answers first, then diagnostics."""
         out, self._out = self._out, []
         requests, self._requests = self._requests, []

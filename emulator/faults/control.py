@@ -23,10 +23,10 @@ import cantools
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.e2e_state import Check, E2EConfig, E2EReceiver
+from emulator.bus.events import EventLog
 from emulator.faults.catalogue import BY_CODE, Kind, message_target, seam_of
 from emulator.faults.injector import Fault, FaultSet
 from emulator.faults.params import REQUIRED, FaultError
-from emulator.pipeline.events import EventLog
 
 CLEAR, INJECT, CLEAR_ALL, RESTART = 0, 1, 2, 3
 VALUE_DEFAULT = -32768  # the Value field's "use the kind's default"
@@ -140,8 +140,9 @@ def restart_speed_kmh(value: int) -> float:
     return kmh
 
 
-def injected_fault(db: cantools.database.can.Database, code: int, target: int,
-                   value: int) -> tuple[Kind, dict, Any]:  # fmt: skip
+def injected_fault(
+    db: cantools.database.can.Database, code: int, target: int, value: int
+) -> tuple[Kind, dict, Any]:
     """The fault an inject command of EMULATOR_CONTROL describes: its kind, its parameters and the fault
     object, checked as the ECU checks them (FaultError names what is wrong)."""
     kind = BY_CODE.get(code)
@@ -215,10 +216,16 @@ def encode(
         raise FaultError(f"duration {duration_s} s: expected 0 (until cleared) to 25.5 s")
     msg = dbc.message(db, "EMULATOR_CONTROL")
     raw = {
-        "Command": command_code, "Slot": slot, "Kind": kind.code if kind else 0, "Target": target,
+        "Command": command_code,
+        "Slot": slot,
+        "Kind": kind.code if kind else 0,
+        "Target": target,
         "Value": value,
-        "Duration": round(duration_s * 10), "Counter": counter % e2e.COUNTER_MODULUS, "CRC": 0,
-    }  # fmt: skip
+        "Duration": round(duration_s * 10),
+        "Counter": counter % e2e.COUNTER_MODULUS,
+        "CRC": 0,
+    }
     data = e2e.seal(bytearray(msg.encode(raw, scaling=False, strict=False)))
-    return can.Message(arbitration_id=j1939.with_source(msg.frame_id, source_address), is_extended_id=True,
-                       data=data)  # fmt: skip
+    return can.Message(
+        arbitration_id=j1939.with_source(msg.frame_id, source_address), is_extended_id=True, data=data
+    )

@@ -1,0 +1,1 @@
+"""The vehicle around the brake: its parameter sets, the road surfaces, a run's setup and stop figures."""
