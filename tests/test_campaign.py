@@ -167,7 +167,7 @@ def test_campaign_cli_table_junit_and_exit_status(tmp_path):
 
 
 def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
-    path = _campaign(tmp_path, SMALL)
+    path = _campaign(tmp_path, SMALL.replace("[5, 10]", "[5, 7.5]"))  # 7.5: a dot in the names
     out = tmp_path / "out"
     result = subprocess.run(
         [
@@ -187,7 +187,10 @@ def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
         cwd=REPO,
         timeout=600,
     )
-    assert result.returncode == 1 and f"outputs of 8 case(s) in {out}/" in result.stdout
+    # before: the names were cut at the dot, so two cases wrote each 7.5 case's files (6 of 8 written)
+    assert result.returncode == 1
+    assert f"wrote 17 file(s) in {out}/: the outputs of 8 case(s) and junit.xml" in result.stdout
+    assert len(list(out.iterdir())) == 17
     root = ET.parse(out / "junit.xml").getroot()
     names = [s.get("name") for s in root.findall("./testsuite")]
     assert len(names) == 8

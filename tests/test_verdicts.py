@@ -140,3 +140,47 @@ def test_a_message_the_dbc_starts_later_is_judged_from_its_start(tmp_path):
     (verdict,) = silent.verdicts
     start = db.get_message_by_name("EMULATOR_REJECTS").dbc.attributes["GenMsgStartDelayTime"].value
     assert not verdict.passed and f"first outside at {start / 1e3:g} s" in verdict.measured
+
+
+def test_reaches_needs_a_crossing_not_a_value_already_past_the_level(tmp_path):
+    """Defect: a leak on pk1 that never took it below 577 kPa passed 'reaches 500 after the leak ends'
+    at 0.000 s, because the value was already above 500 there. A crossing starts on the near side."""
+    result = _result(
+        tmp_path,
+        """\
+        faults:
+          - {id: fl-leak, kind: leak, at: pk1, diameter_mm: 1, start: 1.5, end: 2.0}
+        """,
+        """\
+        expect:
+          - {id: past, kind: reaches, signal: pk1_kpa, value: 100, after: "fault_end:fl-leak", within: 0.5}
+          - {id: below, kind: reaches, signal: pk1_kpa, value: 100, direction: falling,
+             after: "fault_end:fl-leak", within: 0.5}
+          - {id: rises, kind: reaches, signal: pk1_kpa, value: 100, after: demand_start, within: 0.5}
+        """,
+    )
+    v = {x.id: x for x in result.verdicts}
+    pk1 = result.recording.column("pk1_kpa")
+    at_end = pk1[round(2.0 / result.recording.frame_s)]
+    assert at_end > 100  # the premise: above the level when the leak ends
+    assert not v["past"].passed and "already above 100" in v["past"].measured
+    assert not v["below"].passed and v["below"].measured.startswith("never")  # it never falls to 100
+    assert v["rises"].passed  # from 0 at the demand's start: a real crossing
+
+
+def test_slip_and_lock_verdicts_fail_on_a_run_that_never_moves(tmp_path):
+    """Nothing to judge is no pass: a truck at 20 km/h has no slip above 50 km/h to bound, and no wheel
+    that could lock above it (before: both passed, "max slip 0.000", "longest lock 0.00 s")."""
+    path = tmp_path / "standing.yaml"
+    path.write_text(
+        HEAD
+        + textwrap.dedent("""\
+        vehicle: {v0_kmh: 20}
+        expect:
+          - {id: slip, kind: slip_within, max: 0.2, above_kmh: 50}
+          - {id: locks, kind: no_wheel_locked, above_kmh: 50}
+        """)
+    )
+    v = {x.id: x for x in run_offline(load_scenario(path)).verdicts}
+    assert not v["slip"].passed and "never above 50 km/h" in v["slip"].measured
+    assert not v["locks"].passed and "never above 50 km/h" in v["locks"].measured

@@ -60,9 +60,16 @@ def _do_campaign(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
+        stems: dict[str, str] = {}
+        for r in results:  # one set of files per case, never one case's over another's
+            stem = report.output_stem(r.scenario.name)
+            if stem in stems:
+                raise RuntimeError(f"cases {stems[stem]!r} and {r.scenario.name!r} would write the same files")
+            stems[stem] = r.scenario.name
+        written = 0
         for r in results:
-            report.write_outputs(r, out, plot=not args.no_plot)
+            written += len(report.write_outputs(r, out, plot=not args.no_plot))
             r.recording = None  # written: let it go
         report.junit(results, out / "junit.xml", suite=campaign.name)
-        print(f"outputs of {len(results)} case(s) in {out}/")
+        print(f"wrote {written + 1} file(s) in {out}/: the outputs of {len(results)} case(s) and junit.xml")
     return 0 if all(r.passed for r in results) else 1

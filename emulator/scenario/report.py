@@ -187,8 +187,8 @@ def write_outputs(
     channel: str = LOG_CHANNEL,
 ) -> list[Path]:
     """``<name>.csv`` (``trace``), ``<name>.log`` (``log``, its channel column ``channel``) and
-    ``<name>.png`` (``plot``) in ``out``."""
-    base = out / result.scenario.name.replace("/", "_")  # a campaign case's name may hold a path
+    ``<name>.png`` (``plot``) in ``out``; the paths written."""
+    stem = output_stem(result.scenario.name)
     paths = []
     wanted = (
         (trace, ".csv", write_csv),
@@ -197,9 +197,15 @@ def write_outputs(
     )
     for asked, suffix, write in wanted:
         if asked:
-            paths.append(base.with_suffix(suffix))
+            paths.append(out / f"{stem}{suffix}")  # not with_suffix: a name may hold a dot (7.5)
             write(result, paths[-1])
     return paths
+
+
+def output_stem(name: str) -> str:
+    """The file name (without suffix) of a run named ``name``: the name, with what a file name cannot
+    hold (a path separator, NUL) as ``_``."""
+    return "".join("_" if c in "/\\\0" else c for c in name) or "_"
 
 
 def disk_needed(

@@ -175,19 +175,29 @@ def _never_exceeds(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
     return ok, measured, f"<= {hi:g}{_where(e.args)}"
 
 
-def _crossing(t: np.ndarray, v: np.ndarray, start: int, level: float, rising: bool) -> float | None:
-    for i in range(start, len(v)):
+def _crossing(t: np.ndarray, v: np.ndarray, start: int, level: float, rising: bool) -> float | str:
+    """The time the values cross ``level`` from row ``start`` on, interpolated between the two rows
+    around it; or why there is none: "no value" (none from ``start`` on), "already" (the first value
+    from ``start`` on is already at or past ``level``: nothing crosses), "never" (it stays short)."""
+    valued = np.flatnonzero(~np.isnan(v[start:]))
+    if not valued.size:
+        return "no value"
+    first = start + int(valued[0])
+    if (v[first] >= level) if rising else (v[first] <= level):
+        return "already"
+    for i in range(first + 1, len(v)):
         hit = v[i] >= level if rising else v[i] <= level
         if hit:
-            if i == start:
-                return float(t[i])
             a, b = v[i - 1], v[i]
+            if math.isnan(a):  # a gap just before: the crossing is at this row
+                return float(t[i])
             frac = (level - a) / (b - a) if b != a else 1.0
             return float(t[i - 1] + frac * (t[i] - t[i - 1]))
-    return None
+    return "never"
 
 
 def _reaches(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, str]:
+    """Each signal starts on the near side of the level at the event and crosses it within the time."""
     a = e.args
     t_ref = event_time(rec, scn, a["after"])
     event = a["after"] if isinstance(a["after"], str) else f"t = {a['after']:g} s"
@@ -196,7 +206,7 @@ def _reaches(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, 
         return False, f"{event} never happened", bound
     start = round(t_ref / rec.frame_s)
     rising = a["direction"] == "rising"
-    worst, who, ok = -math.inf, "", True
+    worst, who, ok, why = -math.inf, "", True, ""
     for name in a["signals"]:
         v = rec.column(name)
         if "fraction_of_final" in a:
@@ -206,12 +216,25 @@ def _reaches(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, 
             level = a["value"]
             target = f"{level:g}"
         t_hit = _crossing(rec.t, v, start, level, rising)
-        delay = math.inf if t_hit is None else t_hit - t_ref
+        if isinstance(t_hit, str):
+            ok = False
+            if not why:
+                side = "above" if rising else "below"
+                after = v[start:]
+                at = float(after[~np.isnan(after)][0]) if t_hit == "already" else math.nan
+                why = {
+                    "no value": f"{name} has no value from {event} on",
+                    "already": f"{name} already {side} {target} at {event} ({_fmt(at)}): no crossing",
+                    "never": f"never ({name} to {target})",
+                }[t_hit]
+            continue
+        delay = t_hit - t_ref
         ok &= delay <= a["within"] + EPS
         if delay > worst:
             worst, who = delay, f"{name} to {target}"
-    measured = "never" if worst == math.inf else f"{worst:.3f} s"
-    return ok, f"{measured} (slowest: {who})", bound
+    if why:
+        return False, why, bound
+    return ok, f"{worst:.3f} s (slowest: {who})", bound
 
 
 def _frame_rate(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
@@ -267,6 +290,8 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
         stop = stops.StopMeter() if e.kind == "wheel_locks" else None
         _fold(rec, stop, locks)
     if e.kind == "no_wheel_locked":
+        if not _moved_above(rec, slice(0, rec.n_rows), a["above_kmh"]):  # nothing that could lock
+            return False, f"never above {a['above_kmh']:g} km/h", "a run that moves above that speed"
         spans = locks.spans_s()
         worst = max(a["wheels"], key=lambda j: spans[j])
         ok = all(spans[j] <= a["longer_than_s"] + EPS for j in a["wheels"])
@@ -284,13 +309,24 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
             for j, x in zip(a["wheels"], late, strict=True)
         )
         return ok, f"locked: {measured}", f"within {a['within_s']:g} s of the first brake demand"
-    worst = 0.0
+    worst, judged = 0.0, 0
     for _, y, _, _ in rec.vehicle_blocks(_rows(rec, a)):
         fast = stops.speeds_mps(y) * stops.KMH_PER_MPS > a["above_kmh"]
         picked = stops.slips(y, c)[:, a["wheels"]][fast]
+        judged += picked.size
         if picked.size:
             worst = max(worst, float(picked.max()))
-    return worst <= a["max"] + EPS, f"max slip {worst:.3f}", f"<= {a['max']:g} above {a['above_kmh']:g} km/h"
+    bound = f"<= {a['max']:g} above {a['above_kmh']:g} km/h"
+    if not judged:  # no row to judge: not a pass
+        return False, f"never above {a['above_kmh']:g} km/h{_where(a)}", bound
+    return worst <= a["max"] + EPS, f"max slip {worst:.3f}", bound
+
+
+def _moved_above(rec: Recording, rows: slice, kmh: float) -> bool:
+    """Whether the vehicle went faster than ``kmh`` on any of ``rows``."""
+    return any(
+        bool((stops.speeds_mps(y) * stops.KMH_PER_MPS > kmh).any()) for _, y, _, _ in rec.vehicle_blocks(rows)
+    )
 
 
 def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
