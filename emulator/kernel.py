@@ -11,17 +11,22 @@ by the step control like any failed one) and cost about a tenth of a wet ABS sto
 
 The cache: numba checks a cached function against its own file only, so a function compiled
 before one of its callees in another file changed (or a module-level array it froze in as a
-constant) stays cached, stale. ``emulator/__init__.py`` therefore keys numba's cache folder on
-:func:`compiled_sources`: every module that compiles through :func:`kernel`, found by reading the
-package's sources, and every module of the package those import, transitively. An edit of any of
-them starts from a clean cache; an edit elsewhere (the command line, the scenarios) keeps it.
-:data:`COMPILED_MODULES` records, as they are decorated, the modules that really compiled through
-here, so that a test can check that the key covers each of them.
+constant) stays cached, stale. Importing this module therefore keys numba's cache folder
+(``NUMBA_CACHE_DIR``, inherited by the package's child processes) on :func:`compiled_sources`:
+every module that compiles through :func:`kernel`, found by reading the package's sources, and
+every module of the package those import, transitively. An edit of any of them starts from a clean
+cache; an edit elsewhere (the command line, the scenarios) keeps it. :data:`COMPILED_MODULES`
+records, as they are decorated, the modules that really compiled through here, so that a test can
+check that the key covers each of them.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 import re
+import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -89,3 +94,80 @@ def compiled_sources(root: Path = PACKAGE) -> list[Path]:
                     if module is not None and module not in found:
                         pending.append(module)
     return sorted(found)
+
+
+def _numba_cache_dir() -> Path:
+    """A cache folder of numba's keyed on the source of every compiled module and of what they import.
+
+    numba checks a cached function against its own file only: a function compiled
+    before one of its callees in another file changed stays cached, stale (seen here:
+    the frame integrator ran a superseded brake valve). Keying the folder on those
+    sources (:func:`compiled_sources`) makes any such edit start from a
+    clean cache.
+    """
+    key = cache_key(PACKAGE)
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        inherited = Path(base)
+        if re.fullmatch(r"numba-[0-9a-f]{16}", inherited.name):
+            # ours, inherited by a child process: its sibling for these sources (the same
+            # folder unless a source changed since the parent started)
+            return inherited.parent / key
+        return inherited / key  # the user's folder
+    candidates = (
+        PACKAGE / "__pycache__",
+        Path.home() / ".cache" / "air-brake-ecu",
+        Path(tempfile.gettempdir()) / f"air-brake-ecu-{os.getuid()}",
+    )
+    for folder in candidates:
+        if _writable(folder / key):
+            return folder / key
+    return candidates[-1] / key  # numba will say it cannot cache there
+
+
+def cache_key(root: Path) -> str:
+    """``numba-`` and 16 hex digits of the hash of the compiled sources under ``root`` (names and bytes)."""
+    digest = hashlib.sha256()
+    for path in compiled_sources(root):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return f"numba-{digest.hexdigest()[:16]}"
+
+
+def _writable(folder: Path) -> bool:
+    """Whether files can be created in ``folder`` (made if missing).
+
+    Tried, not asked: ``os.access`` says yes to root on a read-only mount, such as the
+    host's files seen from a virtme-ng guest.
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def cache_folder() -> Path:
+    """numba's cache folder of this process (``NUMBA_CACHE_DIR``, as this module set or found it)."""
+    return Path(os.environ["NUMBA_CACHE_DIR"])
+
+
+def compiled_model_cached() -> bool:
+    """Whether numba's cache folder holds the integrator compiled (its index file is there).
+
+    False on a fresh machine or after an edit of a compiled module: the first run then
+    compiles for a minute or two, which the command line says before it starts."""
+    folder = Path(os.environ.get("NUMBA_CACHE_DIR", _numba_cache_dir()))
+    return any(folder.glob("solver_*/rodas.advance-*.nbi"))
+
+
+def _configure_numba_cache() -> None:
+    os.environ["NUMBA_CACHE_DIR"] = str(_numba_cache_dir())
+    if "numba" in sys.modules:  # imported before us: make it read the variable again
+        from numba.core import config
+
+        config.reload_config()
+
+
+_configure_numba_cache()

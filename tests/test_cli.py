@@ -161,14 +161,14 @@ def test_yield_and_spin_are_bounded(option, value, capsys):
 
 
 def test_a_first_run_says_it_is_compiling_and_a_warm_one_does_not(tmp_path, monkeypatch, capsys):
-    import emulator
+    from emulator import kernel
 
-    assert emulator.compiled_model_cached()  # the suite compiled it into the cache (conftest)
+    assert kernel.compiled_model_cached()  # the suite compiled it into the cache (conftest)
     args = ["simulate", "--pedal", CHECK, "--duration", "0.05", "--csv", str(tmp_path / "a.csv")]
     assert main(args) == 0
     assert "compiling" not in capsys.readouterr().err
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))  # as on a fresh machine
-    assert not emulator.compiled_model_cached()
+    assert not kernel.compiled_model_cached()
     assert main(args) == 0  # (this process has the model compiled already)
     err = capsys.readouterr().err
     assert err.startswith("compiling the model for this machine") and str(tmp_path / "empty") in err

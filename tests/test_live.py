@@ -177,9 +177,11 @@ def test_sigterm_ends_cleanly_with_a_complete_log(db, tmp_path):
 
 
 @pytest.mark.realtime
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
 @pytest.mark.parametrize("after_s", [0.3, 0.8, 1.5])
-def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s):
-    """Stopped while it imports, compiles or claims its address: exit 0, a summary, a complete log."""
+def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s, signum):
+    """Stopped while it imports, compiles or claims its address: exit 0, a summary, a complete log;
+    by Ctrl-C as by SIGTERM (before, SIGINT there printed a KeyboardInterrupt traceback)."""
     log = tmp_path / "start.log"
     cmd = [
         sys.executable,
@@ -195,13 +197,27 @@ def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s):
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     time.sleep(after_s)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, (out, err)
+    assert "Traceback" not in err
     assert " ticks" in out and f"wrote {log}" in out
     assert log.exists() and not list(tmp_path.glob(".*.part*"))
     frames = list(can.LogReader(str(log)))  # complete: every line reads back
     assert all(m.arbitration_id for m in frames)
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("after_s", [0.2, 0.6, 1.5, 3.0])
+def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after_s):
+    """Before: SIGINT 0.5-1.5 s after launch printed a KeyboardInterrupt traceback through the imports.
+    Now, while it imports, loads the model or runs: one line, exit status 130."""
+    cmd = [sys.executable, "-m", "emulator", "simulate", "--pedal", "0:0", "--duration", "100000"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err) == (130, "emulator: interrupted\n")
 
 
 @pytest.mark.realtime

@@ -423,6 +423,23 @@ def test_braked_on_a_downhill_the_truck_comes_to_rest_and_stays_there():
     assert down.stopped_at_s is not None and down.distance_m > level.distance_m
 
 
+@pytest.mark.parametrize(("v0_kmh", "grade_pct"), [(80.0, 0.0), (30.0, 5.0)], ids=["level", "uphill"])
+def test_a_truck_stopped_and_held_on_a_level_road_or_uphill_stands_still(v0_kmh, grade_pct):
+    """Before: the step that stopped the truck overshot to a speed just below 0, which the no-reverse
+    rule (V6) then held, so over 120 s held on a level road the distance fell by 8.6 mm and every
+    wheel read -0.0002 km/h. Stopped, it stands: v and every w exactly 0, the distance never falling."""
+    trace = _run(
+        VehicleSetup(v0_kmh=v0_kmh, grade_pct=grade_pct), "0:0,0.1:0,0.1:100", 30.0, until_stop=False
+    )
+    v, x, w = trace.y[:, S.vx], trace.y[:, S.dist], trace.y[:, list(WHEELS)]
+    assert (np.diff(x) >= 0.0).all()
+    rest = np.flatnonzero(v == 0.0)
+    assert len(rest) and rest[0] * trace.frame_s < 10.0  # stopped within 10 s
+    still = slice(rest[0], None)
+    assert (v[still] == 0.0).all() and (w[still] == 0.0).all() and (x[still] == x[rest[0]]).all()
+    assert (v >= 0.0).all() and (w >= 0.0).all()
+
+
 def test_released_on_the_downhill_it_rolls_away_with_the_grades_pull():
     setup = VehicleSetup(v0_kmh=30.0, grade_pct=DOWNHILL_PCT)
     trace = _run(setup, "0:100,3:100,3.1:0", 6.0, until_stop=False)

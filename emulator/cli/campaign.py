@@ -64,7 +64,9 @@ def _do_campaign(args: argparse.Namespace) -> int:
         for r in results:  # one set of files per case, never one case's over another's
             stem = report.output_stem(r.scenario.name)
             if stem in stems:
-                raise RuntimeError(f"cases {stems[stem]!r} and {r.scenario.name!r} would write the same files")
+                raise RuntimeError(
+                    f"cases {stems[stem]!r} and {r.scenario.name!r} would write the same files"
+                )
             stems[stem] = r.scenario.name
         written = 0
         for r in results:

@@ -8,7 +8,7 @@ import os
 import sys
 from collections.abc import Iterable, Sequence
 
-from emulator import __version__, compiled_model_cached
+from emulator import __version__, kernel
 from emulator.cli import early_stop
 from emulator.cli.commands import COMMANDS, help_of
 from emulator.output import mf4
@@ -75,10 +75,10 @@ def _main(argv: list[str]) -> int:
     args = build_parser([] if command is None else [command]).parse_args(argv)
     if args.command not in STOPPABLE:
         early_stop.release()
-    if args.command in INTEGRATING and not compiled_model_cached():
+    if args.command in INTEGRATING and not kernel.compiled_model_cached():
         print(
             f"compiling the model for this machine: a minute or two, the first run only (kept in "
-            f"{os.environ['NUMBA_CACHE_DIR']})",
+            f"{kernel.cache_folder()})",
             file=sys.stderr,
             flush=True,
         )

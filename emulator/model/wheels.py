@@ -128,22 +128,28 @@ def held_at_rest(y, c) -> bool:
 
 @kernel
 def settle(y, c) -> None:
-    """At a frame's start: a vehicle slower than v_stick on a downhill, with every wheel slower, that
-    its brakes can hold comes to rest, v and every w set to 0 in place, [V-10].
+    """At a frame's start, the vehicle comes to rest (v and every w set to 0 in place, [V-10]) if every
+    wheel is slower than v_stick and either
 
-    The regularised brake sign (V3) and slip (V4) alone would leave it creeping down at the speed
-    where their viscous forces balance the grade (millimetres a second), never at rest."""
+    - it is on a downhill, slower than v_stick, and its brakes can hold it (V9): the regularised brake
+      sign (V3) and slip (V4) alone would leave it creeping down at the speed where their viscous
+      forces balance the grade (millimetres a second), never at rest; or
+    - nothing pulls it downhill and it has stopped (v <= 0): the step that brought it to a stop may
+      overshoot to a speed just below 0, which (V6)'s no-reverse rule would then hold, the truck
+      creeping backwards at it (fractions of a millimetre a second) with its wheels turning back."""
     b = VEHICLE0
     v_stick = c[b + KV.V_STICK]
-    if downhill_force(c) <= 0.0 or y[S.vx] > v_stick:
-        return
     for j in range(4):
-        if y[S.w1 + j] * c[b + KV.R] > v_stick:
+        if abs(y[S.w1 + j]) * c[b + KV.R] > v_stick:
             return
-    if holds(y, c):  # (at rest already, it stays so: the same zeros)
-        y[S.vx] = 0.0
-        for j in range(4):
-            y[S.w1 + j] = 0.0
+    if downhill_force(c) <= 0.0:
+        if y[S.vx] > 0.0:
+            return
+    elif y[S.vx] > v_stick or not holds(y, c):
+        return
+    y[S.vx] = 0.0  # (at rest already, it stays so: the same zeros)
+    for j in range(4):
+        y[S.w1 + j] = 0.0
 
 
 @kernel
@@ -170,7 +176,7 @@ def vehicle_rates(y, c, out) -> None:
     if v <= 0.0 and dv < 0.0:  # it stops; it does not reverse
         dv = 0.0
     out[S.vx] = dv
-    out[S.dist] = v
+    out[S.dist] = v if v > 0.0 else 0.0  # a step's overshoot below 0 is no way back (V6)
     out[S.af] = (-dv - a_f) / c[b + KV.TAU_P]
 
 
@@ -223,7 +229,7 @@ def vehicle_jacobian(y, c, jac) -> None:
     dv_daf = -df_daf * inv_m
     jac[S.vx, S.vx] = dv_dv
     jac[S.vx, S.af] = dv_daf
-    jac[S.dist, S.vx] = 1.0
+    jac[S.dist, S.vx] = 1.0 if v > 0.0 else 0.0
     jac[S.dist, S.dist] = 0.0
     jac[S.af, S.vx] = -dv_dv * inv_tau
     jac[S.af, S.af] = (-dv_daf - 1.0) * inv_tau

@@ -384,6 +384,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
             h = h_new
             rejected_last = True
             r.rejected += 1
+    settle(y, c)  # and at its end: the frame's rows show a stopped vehicle at rest, not its overshoot
     r.h = h
     return OK
 
