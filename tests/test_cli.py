@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from helpers import run_emulator
 
 from emulator.cli.main import main
 from emulator.model.states import PRESSURES
@@ -89,7 +90,9 @@ def test_overrides_change_the_result(tmp_path):
         (["--pedal", "0:0", "--duration", "1", "--param", "c1=-3"], "brake_valve.c1 = -3 N/m"),
         (["--pedal", "0:0", "--duration", "1", "--param", "nope=1"], "unknown parameter 'nope'"),
         (["--pedal", "0:0", "--duration", "0.015"], "not a whole number of 10.0 ms frames"),
-        (["--pedal", "0:0", "--duration", "-1"], "--duration -1.0: must be a positive"),
+        (["--pedal", "0:0", "--duration", "-1"], "--duration -1: must be a positive"),
+        (["--pedal", "0:0", "--duration", "1e12"], "--duration 1e+12: at most 604800 s (one week)"),
+        (["--pedal", "0:0", "--duration", "nan"], "--duration nan: must be a positive"),
     ],
 )
 def test_bad_input_is_one_clear_line_and_exit_2(args, message):
@@ -203,3 +206,39 @@ def test_a_run_into_a_pipe_writes_no_progress_updates(monkeypatch, capsys):
     120 s run), however long the run: here the bar would show from the first frame on a terminal."""
     assert "\r" in _simulate_stderr(monkeypatch, _Terminal())  # the bar is there to be seen ...
     assert _simulate_stderr(monkeypatch, io.StringIO()) == ""  # ... and not into a pipe
+
+
+def test_a_long_run_says_how_long_it_will_take_into_a_pipe_too(monkeypatch, capsys):
+    """Before, --duration 1e12 ran silently for as long as one let it; a run accepted (up to a week)
+    says its speed and wall time once it has run a while (here: at once), on a terminal or not."""
+    from emulator.cli.main import main
+    from emulator.output import progress
+
+    monkeypatch.setattr(progress, "ESTIMATE_AFTER_S", 0.0)
+    monkeypatch.setattr(progress, "ESTIMATE_ABOVE_S", 0.0)
+    assert main(["simulate", "--pedal", "0:50", "--duration", "3"]) == 0
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("simulate: 3 s of simulated time at about ")
+    assert lines[0].endswith("of wall time")
+
+
+def test_output_paths_that_cannot_be_written_are_refused_naming_the_option(tmp_path):
+    """Before: a raw OS error ("[Errno 21] Is a directory: '../.sim.qxt93qj3.part' -> '../sim'",
+    the temporary name leaking) after the run. Now, before it, the option and the path."""
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    run = ["--pedal", "0:0", "--duration", "0.1"]
+    cases = [
+        (["simulate", *run, "--csv", str(tmp_path)], f"--csv {tmp_path}: is a folder"),
+        (["simulate", *run, "--csv", str(afile / "x.csv")], f"--csv {afile / 'x.csv'}: {afile} is a file"),
+        (["simulate", *run, "--plot", str(afile / "a.png")], f"--plot {afile / 'a.png'}: {afile} is a file"),
+        (["scenario", "scenarios/chamber_leak.yaml", "--out", str(afile)], f"--out {afile}: is a file"),
+        (["scenario", "scenarios/chamber_leak.yaml", "--junit", str(tmp_path)], f"--junit {tmp_path}: is a"),
+        (["campaign", "campaigns/pipes_and_leak.yaml", "--out", str(afile)], f"--out {afile}: is a file"),
+    ]
+    for args, message in cases:
+        proc = run_emulator(*args, timeout=120)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.startswith(f"error: {message}") and proc.stderr.count("\n") == 1, args
+        assert ".part" not in proc.stderr and "Errno" not in proc.stderr
+    assert not list(tmp_path.glob(".*part*"))

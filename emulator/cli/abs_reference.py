@@ -11,6 +11,7 @@ from emulator.bus.tester import TESTER_SOURCE_ADDRESS
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
 from emulator.cli.commands import help_of
+from emulator.inputs.duration import check_duration
 from emulator.testers.abs_client import AbsClient
 
 TRACE_EVERY_S = 0.5
@@ -41,8 +42,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _do_abs(args: argparse.Namespace) -> int:
-    if args.duration is not None and not args.duration > 0:
-        raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    if args.duration is not None:
+        check_duration(args.duration)
     db = dbc.load(args.dbc)
     bus = open_bus(args)
     stop = threading.Event()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from emulator.cli.commands import help_of
 from emulator.output import progress
+from emulator.output.files import check_output_file, check_output_folder
 from emulator.scenario import report
 from emulator.scenario.campaign import load_campaign, run_dask, run_local
 from emulator.scenario.document import ScenarioError
@@ -34,6 +35,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _do_campaign(args: argparse.Namespace) -> int:
+    if args.out:
+        check_output_folder(args.out, "--out")
+    if args.junit:
+        check_output_file(args.junit, "--junit")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers {args.workers}: expected at least 1")
     try:

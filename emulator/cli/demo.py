@@ -18,6 +18,7 @@ from emulator.cli.commands import help_of
 from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
 from emulator.inputs import profile
 from emulator.output.buslog import BusLog
+from emulator.output.files import check_output_folder
 from emulator.runner.realtime import RealTimeLoop
 
 #: The tester's pedal profile: full application, release, partial application, release.
@@ -88,6 +89,7 @@ def candump(msg: can.Message, channel: str, text: str) -> str:
 
 
 def _do_demo(args: argparse.Namespace) -> int:
+    check_output_folder(args.out, "--out")
     if args.abs:
         from emulator.cli.demo_abs import run_abs_demo
 

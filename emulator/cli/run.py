@@ -18,6 +18,7 @@ from emulator.cli.commands import help_of
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namespace
 from emulator.faults.control import DEFAULT_SOURCES, ControlConfig
+from emulator.inputs.duration import check_duration
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.runner import idle_latency
@@ -313,8 +314,8 @@ def _stream_summary(stream: ProtectedReceiver) -> str:
 
 
 def _do_run(args: argparse.Namespace) -> int:
-    if args.duration is not None and not args.duration > 0:
-        raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    if args.duration is not None:
+        check_duration(args.duration)
     if not 0 <= args.yield_us <= 5000:
         raise ValueError(f"--yield-us {args.yield_us}: expected 0 to 5000 (half a 10 ms frame)")
     if not 0 <= args.spin_us <= 5000:

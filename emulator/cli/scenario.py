@@ -13,6 +13,7 @@ from emulator.bus import dbc
 from emulator.cli.bus_args import add_bus_arguments, log_channel, open_bus
 from emulator.cli.commands import help_of
 from emulator.output import progress
+from emulator.output.files import check_output_file, check_output_folder
 from emulator.scenario import report
 from emulator.scenario.document import ScenarioError
 from emulator.scenario.live import START_TIMEOUT_S
@@ -120,6 +121,9 @@ def _existing(path: Path) -> Path:
 
 
 def _do_scenario(args: argparse.Namespace) -> int:
+    check_output_folder(args.out, "--out")
+    if args.junit:
+        check_output_file(args.junit, "--junit")
     given = [flag for attr, flag in BUS_OPTIONS.items() if getattr(args, attr, None) not in (None, False)]
     if given and not args.live:
         raise ValueError(

@@ -13,10 +13,12 @@ from emulator.cli.commands import help_of
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments
 from emulator.inputs import profile, valve_timeline
+from emulator.inputs.duration import check_duration
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
 from emulator.model.states import CHAMBERS, S
 from emulator.output import csv_trace, progress
+from emulator.output.files import check_output_file
 from emulator.output.plot_format import plot_format
 from emulator.output.trace import Trace
 from emulator.runner.offline import default_frame_s, stream
@@ -107,13 +109,15 @@ def _do_simulate(args: argparse.Namespace) -> int:
     else:
         prof = profile.parse(args.plunger_mm, option="--plunger-mm", low=0.0, high=yh_full * 1e3, unit="mm")
         prof = prof.scaled(1e-3)
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise ValueError(f"--duration {args.duration}: must be a positive number of seconds")
+    check_duration(args.duration)
     if args.frame_ms is None:
         args.frame_ms = default_frame_s() * 1e3
     if not (math.isfinite(args.frame_ms) and 0.1 <= args.frame_ms <= 1000):
         raise ValueError(f"--frame-ms {args.frame_ms}: must be between 0.1 and 1000 ms")
+    if args.csv:
+        check_output_file(args.csv, "--csv")
     if args.plot:
+        check_output_file(args.plot, "--plot")
         plot_format(args.plot)  # refused before anything runs
     frame_s = args.frame_ms / 1e3
     n_frames = round(args.duration / frame_s)
@@ -144,6 +148,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
             else None
         )
         bar = stack.enter_context(progress.bar(total=n_frames, unit="frame", desc="simulate"))
+        estimate = progress.WallEstimate(n_frames, frame_s, "simulate")
         for chunk in chunks:
             if out is not None:
                 out.write(chunk)
@@ -152,7 +157,9 @@ def _do_simulate(args: argparse.Namespace) -> int:
                 kept.append(_every(chunk, every))
             if setup is not None:
                 meter.add(chunk.t, chunk.y[:, S.vx], chunk.y[:, S.dist], chunk.yh_m, chunk.valve_inputs)
-            bar.update(min(len(chunk.y), n_frames - chunk.first_row))  # the last chunk is row N alone
+            done = min(len(chunk.y), n_frames - chunk.first_row)  # the last chunk is row N alone
+            bar.update(done)
+            estimate.update(done)
     if out is not None:
         print(f"wrote {args.csv} ({out.rows} rows)")
     if args.plot:

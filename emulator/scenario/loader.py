@@ -13,6 +13,7 @@ import cantools
 
 from emulator.bus import dbc
 from emulator.inputs import valve_timeline
+from emulator.inputs.duration import MAX_DURATION_S
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
@@ -45,10 +46,6 @@ REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
 LONG_PIPE_LENGTHS = tuple(f"pipes.pipe{n}_length" for n in (5, 6, 8, 9))
 #: How a scenario accepts a parameter outside the model's validity range.
 FORCE_HINT = "the scenario's top-level key force: true"
-#: The longest run a scenario may ask for [s]: a week of soak (EMULATOR_STATUS' SimTime saturates
-#: after 7.7 days). The recording spills to a temporary file (emulator.output.spill), so memory
-#: does not limit it; the disk does, and `emulator scenario` checks it before running.
-MAX_DURATION_S = 7 * 86400
 
 
 def parse(
