@@ -102,6 +102,12 @@ def test_a_valves_file_dumps_under_a_held_pedal(tmp_path):
         ("t_s,fl,fr,rl,rr\n0,0,0,0,9\n", ":2: rr '9': expected command bits 0-7"),
         ("t_s,fl,fr,rl,rr\n0,0,0,0,0\n0,1,0,0,0\n", ":3: t_s 0: expected increasing times"),
         ("t_s,fl,fr,rl,rr\n0,0,0\n", ":2: expected 5 values, got 3"),
+        # the bus refuses inlet and exhaust at once: offline too (before: a row of 6 ran)
+        (
+            "t_s,fl,fr,rl,rr\n0,0,0,0,0\n1,6,0,0,0\n",
+            ":3: fl '6': inlet and exhaust at once (6, 7) are refused",
+        ),
+        ("t_s,fl,fr,rl,rr\n0,0,0,7,0\n", ":2: rl '7': inlet and exhaust at once"),
     ],
 )
 def test_a_bad_valves_file_is_refused_naming_the_line(tmp_path, content, message):
@@ -139,3 +145,15 @@ def test_the_plot_has_the_vehicle_panels(tmp_path):
 
     with Image.open(png) as image:
         assert image.format == "PNG" and image.size[1] > 1500  # six panels: the brake's four are 1210 px
+
+
+def test_offline_and_the_bus_refuse_the_same_command_bits(db):
+    """One rule: each value of the three bits is refused offline exactly where VALVE_COMMANDS' range
+    in the DBC (which the bus receiver checks) leaves it out."""
+    from emulator.model import commands
+
+    for wheel in ("FL", "FR", "RL", "RR"):
+        signal = db.get_message_by_name("VALVE_COMMANDS").get_signal_by_name(f"Valves{wheel}")
+        on_the_bus = {b for b in commands.BITS if signal.minimum <= b <= signal.maximum}
+        offline = {b for b in commands.BITS if commands.refusal(b) is None}
+        assert offline == on_the_bus == {0, 1, 2, 3, 4, 5}

@@ -1,8 +1,9 @@
 """The modulators' inputs offline: a CSV of per-wheel command bits, and pressure-setpoint profiles.
 
-``--valves FILE``: a CSV with the header ``t_s,fl,fr,rl,rr``; each row's command bits (0-7: 1 B,
-2 I, 4 E; docs/model.md, Modulator) hold from its time until the next row's (before the first
-row: 0, de-energised). ``--pressure-demand WHEELS=T:KPA,...``: a setpoint profile [kPa gauge],
+``--valves FILE``: a CSV with the header ``t_s,fl,fr,rl,rr``; each row's command bits (1 B, 2 I,
+4 E, never I and E at once, as on the bus: :mod:`emulator.model.commands`) hold from its time
+until the next row's (before the first row: 0, de-energised). ``--pressure-demand
+WHEELS=T:KPA,...``: a setpoint profile [kPa gauge],
 linear between breakpoints, for the wheels named (fl, fr, rl, rr, front, rear or all, joined
 with +); before its first breakpoint the wheel follows its bits. A wheel's nonzero command bits
 win over its setpoint, as on the bus.
@@ -19,6 +20,7 @@ import numpy as np
 
 from emulator.inputs import profile
 from emulator.inputs.profile import Profile
+from emulator.model import commands
 from emulator.model.states import WHEEL_NAMES
 from emulator.solver.integrator import N_INPUTS
 
@@ -86,9 +88,11 @@ def read_valves(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             raise TimelineError(f"{path}:{line}: t_s {row[0]}: expected increasing times from 0")
         wheel_bits = []
         for name, x in zip(WHEEL_NAMES, row[1:], strict=True):
-            if x.strip() not in {str(v) for v in range(8)}:
-                raise TimelineError(f"{path}:{line}: {name} {x!r}: expected command bits 0-7 (1 B, 2 I, 4 E)")
-            wheel_bits.append(int(x))
+            value = int(x) if x.strip() in {str(v) for v in commands.BITS} else -1
+            why = commands.refusal(value)
+            if why is not None:
+                raise TimelineError(f"{path}:{line}: {name} {x!r}: {why}")
+            wheel_bits.append(value)
         times.append(t)
         bits.append(wheel_bits)
     if not times:
