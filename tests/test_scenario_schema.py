@@ -344,3 +344,33 @@ def test_a_demand_log_of_another_kind_is_refused(tmp_path):
     (tmp_path / "d.trc").write_text("x")
     with pytest.raises(ScenarioError, match=r"d.trc: .trc: expected a bus log \(.log, .asc, .blf\)"):
         timeline.read_log(tmp_path / "d.trc", dbc.load())
+
+
+def test_numbers_as_a_person_writes_them_yaml_1_2(tmp_path):
+    """Before: 'duration_s: 8e0' was refused as text (YAML 1.1 wants a dot before the exponent)."""
+    text = (
+        GOOD.replace("duration_s: 2.0", "duration_s: 2e0")
+        .replace("diameter_mm: 2,", "diameter_mm: 2E0,")
+        .replace("start: 1.0}", "start: 1e-0}")
+        .replace("min: 0}", "min: 1.5e+1}")
+        + "parameters:\n  long_pipe_m: 75e-1\n"
+    )
+    scn = load_scenario(_write(tmp_path, text))
+    assert scn.duration_s == 2.0 and scn.params.si("pipes.pipe5_length") == 7.5
+    assert scn.expectations[0].args["min"] == 15.0
+    assert scn.faults[0].params["diameter_mm"] == 2.0 and scn.faults[0].start_s == 1.0
+    # what is text stays text
+    assert "'e5': expected a number" in _error(tmp_path, GOOD.replace("duration_s: 2.0", "duration_s: e5"))
+
+
+def test_a_campaign_matrix_takes_yaml_1_2_numbers(tmp_path):
+    from emulator.scenario.campaign import load_campaign
+
+    scenarios = Path(__file__).resolve().parents[1] / "scenarios"
+    path = _write(
+        tmp_path,
+        f"name: c\nscenarios: [{scenarios}/chamber_leak.yaml]\nmatrix:\n  parameters:\n    long_pipe_m: [5e0, 75e-1]\n",
+        "c.yaml",
+    )
+    cases = load_campaign(path).cases
+    assert [dict(c.overrides)["long_pipe_m"] for c in cases] == [5.0, 7.5]

@@ -12,6 +12,7 @@ from emulator.cli.commands import help_of
 from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
 from emulator.faults.params import FaultError
+from emulator.scenario.document import Loader
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -81,7 +82,7 @@ def _do_control(args: argparse.Namespace) -> int:
             name, sep, value = item.partition("=")
             if not sep:
                 raise ValueError(f"{item!r}: expected NAME=VALUE")
-            params[name] = yaml.safe_load(value)  # 2 -> int, 2.5 -> float, pk1 -> str
+            params[name] = yaml.load(value, Loader=Loader)  # 2 -> int, 2.5 and 8e0 -> float, pk1 -> str
     elif args.kind or args.params:
         raise ValueError(f"{args.action} takes no fault kind or parameters (only --slot, or --v0-kmh)")
     if args.v0_kmh and command != control.RESTART:

@@ -7,6 +7,7 @@ scalars, recording the line of every key path, so that validation can say
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -84,6 +85,18 @@ def _build(node: yaml.Node, path: Path_, lines: dict[Path_, int], file: Path) ->
     return _scalar(node)
 
 
+class Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, with YAML 1.2's numbers: ``8e0``, ``1e-3``, ``2.5E+2`` are floats. PyYAML
+    follows YAML 1.1, whose floats need a dot before the exponent, and read ``8e0`` as text."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
 def _scalar(node: yaml.Node) -> object:
     """A scalar as YAML's safe schema types it (int, float, bool, null, str)."""
     return yaml.constructor.SafeConstructor().construct_object(node, deep=True)
@@ -92,7 +105,7 @@ def _scalar(node: yaml.Node) -> object:
 def parse(text: str, file: Path) -> Document:
     """The document of ``text`` (the contents of ``file``)."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = mark.line + 1 if mark is not None else 1
