@@ -142,3 +142,23 @@ def test_a_bad_file_stops_everything_before_running(tmp_path):
     assert result.returncode == 2
     assert result.stderr.startswith(f"error: {bad}:") and "faults[0].kind: 'quiet'" in result.stderr
     assert not (tmp_path / "o").exists()  # nothing ran, nothing written
+
+
+def test_the_summary_reports_the_commands_wall_time(tmp_path):
+    """Before: 26 scenarios took 27 s and the summary said 6.32 s, the integration's share alone. Now
+    the last line is the command's wall time, start-up and outputs included."""
+    import re
+    import time
+
+    from helpers import run_emulator
+
+    t0 = time.perf_counter()
+    proc = run_emulator(
+        "scenario", "scenarios/chamber_leak.yaml", "scenarios/silent_ecu.yaml", "--out", str(tmp_path)
+    )
+    measured = time.perf_counter() - t0
+    assert proc.returncode == 0, proc.stderr
+    runs = float(re.search(r"the runs took ([0-9.]+) s", proc.stdout)[1])
+    wall = float(re.search(r"^wall time ([0-9.]+) s \(start-up, runs, outputs\)$", proc.stdout, re.M)[1])
+    assert runs < wall <= measured + 0.05  # (printed to 0.1 s)
+    assert wall > measured - 1.0  # all but the interpreter's own start

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
+from emulator.cli import wall_time_s
 from emulator.cli.commands import help_of
 from emulator.output import progress
 from emulator.output.files import check_output_file, check_output_folder
@@ -49,16 +49,13 @@ def _do_campaign(args: argparse.Namespace) -> int:
         raise
     where = f"Dask at {args.dask}" if args.dask else f"{args.workers or 'all'} local worker(s)"
     print(f"campaign {campaign.name}: {len(campaign.cases)} case(s) on {where}", flush=True)
-    t0 = time.perf_counter()
     with progress.bar(total=len(campaign.cases), unit="case", delay=0.0, leave=True) as bar:
         keep = args.out is not None
         if args.dask:
             results = run_dask(campaign.cases, args.dask, bar.update, keep_recording=keep)
         else:
             results = run_local(campaign.cases, args.workers, bar.update, keep_recording=keep)
-    wall = time.perf_counter() - t0
     print(report.table(results, unit="case"))
-    print(f"campaign wall time {wall:.1f} s")
     if args.junit:
         report.junit(results, Path(args.junit), suite=campaign.name)
         print(f"wrote {args.junit}")
@@ -79,4 +76,5 @@ def _do_campaign(args: argparse.Namespace) -> int:
             r.recording = None  # written: let it go
         report.junit(results, out / "junit.xml", suite=campaign.name)
         print(f"wrote {written + 1} file(s) in {out}/: the outputs of {len(results)} case(s) and junit.xml")
+    print(f"wall time {wall_time_s():.1f} s (start-up, cases, outputs)")
     return 0 if all(r.passed for r in results) else 1

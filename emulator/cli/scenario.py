@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path
 
 from emulator.bus import dbc
+from emulator.cli import wall_time_s
 from emulator.cli.bus_args import add_bus_arguments, log_channel, open_bus
 from emulator.cli.commands import help_of
 from emulator.output import progress
@@ -191,11 +192,15 @@ def _do_scenario(args: argparse.Namespace) -> int:
         result.recording.close()  # its temporary file goes now; the verdicts stay
         results.append(result)
         state = "pass" if result.passed else "FAIL"
-        print(f"{scn.name}: {state} ({scn.duration_s:g} s simulated in {result.wall_s:.2f} s)", flush=True)
+        print(
+            f"{scn.name}: {state} ({scn.duration_s:g} s simulated; the run took {result.wall_s:.2f} s)",
+            flush=True,
+        )
     print(report.table(results))
     if args.junit:
         report.junit(results, Path(args.junit))
         print(f"wrote {args.junit}")
     print(f"outputs in {out}/")
+    print(f"wall time {wall_time_s():.1f} s (start-up, runs, outputs)")
     sys.stdout.flush()
     return 0 if all(r.passed for r in results) else 1

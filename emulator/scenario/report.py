@@ -296,6 +296,6 @@ def table(results: Sequence[Outcome], unit: str = "scenario") -> str:
     ratio = sim / wall if wall > 0 else np.inf
     lines.append(
         f"{n - failed} of {n} verdicts passed in {len(results)} {unit}(s); "
-        f"{sim:.1f} s simulated in {wall:.2f} s ({ratio:.0f}x real time)"
+        f"{sim:.1f} s simulated; the runs took {wall:.2f} s ({ratio:.0f}x real time)"
     )
     return "\n".join(lines)
