@@ -201,3 +201,23 @@ def test_without_a_start_delay_a_message_starts_with_the_first_frame(tmp_path, d
     every = int(db.get_message_by_name("EBC2").cycle_time) // tx.period_ms
     assert [k for k in range(3 * every) if "EBC2" in tx.due(k)] == [0, every, 2 * every]
     assert [k for k in range(3 * every) if "EBC2" in Transmitter(db, 0x80).due(k)] != [0, every, 2 * every]
+
+
+J1939_MESSAGES = ("EBC1", "EBC2", "EBC3", "B", "AIR1", "CCVS1")
+
+
+@pytest.mark.parametrize("name", J1939_MESSAGES)
+def test_not_available_and_error_decode_by_name_not_as_a_value(db, name):
+    """Before: cantools decoded the all-ones of a field the emulator does not know as a value
+    ("ParkingAndOrTrailerAirPressure: 2040 kPa"). J1939-71: all ones is "not available", the value
+    below it (FE, FExx; 10 for two bits) "error", but in SPN 527's states, where 110 is a state;
+    every field of the standard messages says so."""
+    message = db.get_message_by_name(name)
+    assert message.decode(b"\xff" * 8) == {s.name: "Not available" for s in message.signals}
+    for s in message.signals:
+        if s.name == "CruiseCtrlStates":  # SPN 527: 0-6 are its states
+            assert dict(s.choices) == {7: "Not available"}
+            continue
+        error = (1 << s.length) - 2 if s.length <= 8 else 0xFE << (s.length - 8)
+        assert s.choices is not None and str(s.choices[error]) == "Error", s.name
+        assert len(s.choices) == 2  # no other value is named: the rest are values

@@ -316,3 +316,19 @@ def test_a_log_broken_half_way_is_refused_by_name_and_reason(live, tmp_path, cap
     assert err.startswith(
         f"error: {broken}: cannot read as a .log log after its frame {len(lines) // 2}: "
     ), err
+
+
+@pytest.mark.realtime
+def test_replay_counts_the_ticks_as_the_run_did(tmp_path):
+    """Before: `run` said 300 ticks and `replay` of its log 299 (it left out the first frame's batch)."""
+    import re
+
+    from helpers import run_emulator
+
+    log = tmp_path / "r.log"
+    run = run_emulator("run", "--interface", "virtual", "--duration", "1", "--log", str(log), timeout=120)
+    assert run.returncode == 0, run.stderr
+    ticks = int(re.search(r"^(\d+) ticks", run.stdout, re.M)[1])
+    replayed = run_emulator("replay", str(log), timeout=120)
+    assert replayed.returncode == 0, replayed.stdout + replayed.stderr
+    assert f": {ticks} ticks replayed, " in replayed.stdout and "every one as logged" in replayed.stdout

@@ -323,7 +323,7 @@ def test_a_run_on_the_default_bus_logs_vcan0_and_replays_byte_for_byte(session, 
     replay = (session / "b_replay.txt").read_text()
     assert (session / "b_replay_rc.txt").read_text().strip() == "0", replay
     chambers = db.get_message_by_name("CHAMBER_PRESSURES").frame_id
-    ticks = sum(1 for i, _ in sent if i == chambers) - 1  # the first batch, then one a tick
+    ticks = sum(1 for i, _ in sent if i == chambers)  # one a tick, the first batch's (tick 0) with them
     found = re.search(rf": {ticks} ticks replayed, \d+ frames sent: every one as logged$", replay.strip())
     assert found, replay
 

@@ -85,7 +85,8 @@ def _do_replay(args: argparse.Namespace) -> int:
         raise
     except ValueError as exc:  # (the log read, but it is not a run's)
         raise ValueError(f"{args.log}: {exc}") from None
-    head = f"{args.log}: {found.ticks} ticks replayed, {found.frames} frames sent"
+    # ticks as `emulator run` counts them: the first frame's batch (tick 0) and every one after it
+    head = f"{args.log}: {found.ticks + 1} ticks replayed, {found.frames} frames sent"
     if found.cut:
         first = _name(ecu, found.cut[0][0])
         head += (
