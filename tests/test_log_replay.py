@@ -273,9 +273,10 @@ def test_emulator_replay_refuses_a_log_it_cannot_read(tmp_path, capsys):
 
 
 @pytest.mark.realtime
-@pytest.mark.parametrize("suffix", [".asc", ".blf"])
-def test_asc_and_blf_logs_replay_too(live, tmp_path, capsys, suffix):
-    """They keep each frame's direction, as `run --log` writes them (the same writers)."""
+@pytest.mark.parametrize("suffix", [".asc", ".blf", ".mf4", ".trc"])
+def test_every_log_with_directions_replays_too(live, tmp_path, capsys, suffix):
+    """They keep each frame's direction, as `run --log` writes them (the same writers). Before, replay
+    refused .mf4 (its CAN_DataFrame.Dir) and .trc (its Rx/Tx column), though both carry it."""
     _, path = live
     log = BusLog(tmp_path / f"ecu{suffix}", channel="vcan0")
     for msg in can.CanutilsLogReader(str(path)):

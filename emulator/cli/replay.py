@@ -15,12 +15,13 @@ import can
 from emulator.bus.tester import message_of
 from emulator.cli.commands import help_of
 from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
-from emulator.output import progress
+from emulator.output import mf4, progress
 from emulator.pipeline.tick import Ecu
 from emulator.runner import log_replay
 
-#: Log suffixes python-can reads with the frames' direction (sent or received).
-READABLE = (".log", ".asc", ".blf")
+#: Log suffixes python-can reads with the frames' direction (sent or received): every one `emulator run
+#: --log` writes but .csv, whose columns have no direction.
+READABLE = (".log", ".asc", ".blf", ".mf4", ".trc")
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -32,7 +33,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "frame the run sent, byte for byte. Exit 0: all alike; 1: they differ (the first differences "
         "are printed). EMULATOR_STATUS's overrun count is taken from the log.",
     )
-    p.add_argument("log", type=Path, help="the run's log: candump .log (or no suffix), .asc or .blf")
+    p.add_argument(
+        "log", type=Path, help="the run's log: candump .log (or no suffix), .asc, .blf, .mf4 or .trc"
+    )
     p.add_argument(
         "--show", type=int, default=5, metavar="N", help="print the first N differences (default 5)"
     )
@@ -53,6 +56,8 @@ def _messages(path: Path) -> Iterator[can.Message]:
             f"{path}: {suffix}: expected a log with each frame's direction "
             f"({', '.join(READABLE)}, or no suffix for candump)"
         )
+    if suffix == ".mf4" and not mf4.enable():
+        raise UnreadableLog(f"{path}: MF4 needs asammdf: pip install 'air-brake-ecu[mf4]'")
     try:
         reader = can.CanutilsLogReader(str(path)) if suffix == ".log" else can.LogReader(str(path))
     except OSError as exc:
