@@ -214,6 +214,31 @@ def test_a_bad_fault_of_the_campaign_names_the_campaign_file_and_line(tmp_path):
     assert f"{camp}:6: matrix.faults[1].at: 'pk7': expected one of" in str(info.value)
 
 
+def test_a_bad_parameter_of_the_campaign_names_the_campaign_file_and_line(tmp_path):
+    """Before: a typo in the matrix was reported at the bundled scenario's line."""
+    camp = tmp_path / "camp.yaml"
+    camp.write_text(
+        f"name: bad\nscenarios: [{REPO / 'scenarios' / 'chamber_leak.yaml'}]\nmatrix:\n"
+        "  parameters:\n    long_pipes_m: [5, 10]\n"
+    )
+    with pytest.raises(ScenarioError) as info:
+        load_campaign(camp)
+    assert f"{camp}:5: matrix.parameters.long_pipes_m: unknown parameter 'long_pipes_m'" in str(info.value)
+    assert "chamber_leak.yaml" not in str(info.value).split(": ", 1)[1]
+
+
+def test_an_absolute_glob_of_scenarios_is_taken_and_one_that_matches_nothing_is_named(tmp_path):
+    """Before: an absolute glob gave "Non-relative patterns are unsupported", no file, line or key."""
+    camp = tmp_path / "camp.yaml"
+    camp.write_text(f"name: g\nscenarios:\n  - {REPO / 'scenarios'}/stop_*abs.yaml\n")
+    files = {c.file.name for c in load_campaign(camp).cases}
+    assert files == {p.name for p in (REPO / "scenarios").glob("stop_*abs.yaml")} and len(files) >= 3
+    camp.write_text(f"name: g\nscenarios:\n  - {tmp_path}/nothing/*.yaml\n")
+    with pytest.raises(ScenarioError) as info:
+        load_campaign(camp)
+    assert str(info.value) == f"{camp}:3: scenarios[0]: '{tmp_path}/nothing/*.yaml': no such scenario file"
+
+
 def test_the_documented_campaign_is_the_bundled_one_and_says_it_fails_by_design():
     import yaml
 

@@ -11,6 +11,7 @@ verdicts. A case's name says what it varies:
 from __future__ import annotations
 
 import copy
+import glob
 import hashlib
 import itertools
 import os
@@ -40,6 +41,8 @@ class Case:
     force: bool = False
     #: Where the campaign gave the fault (its file and line), for errors about it.
     fault_origin: tuple[Path, int, tuple] | None = None
+    #: Where the campaign gave each overridden parameter (name, (its file, line, key path)).
+    parameter_origins: tuple[tuple[str, tuple[Path, int, tuple]], ...] = ()
 
     def scenario(self) -> Scenario:
         doc = load(self.file)
@@ -51,7 +54,7 @@ class Case:
             data["parameters"] = {**(data.get("parameters") or {}), **dict(self.overrides)}
         if self.force:
             data["force"] = True
-        origins = {}
+        origins = {("parameters", name): origin for name, origin in self.parameter_origins}
         if self.fault is not None:
             data["faults"] = [*(data.get("faults") or []), dict(self.fault)]
             if self.fault_origin is not None:
@@ -120,18 +123,24 @@ def load_campaign(path: str | Path) -> Campaign:
     for i, item in enumerate(r.items(top["scenarios"], ("scenarios",), "scenario files or globs")):
         pattern = r.text(item, ("scenarios", i), what="a scenario file or glob")
         is_glob = any(c in pattern for c in "*?[")
-        matched = sorted(doc.file.parent.glob(pattern)) if is_glob else [doc.relative(pattern)]
+        where = doc.relative(
+            pattern
+        )  # an absolute pattern as it is, a relative one from the campaign's folder
+        matched = sorted(Path(p) for p in glob.glob(str(where))) if is_glob else [where]
         if not matched or not all(p.is_file() for p in matched):
             raise r.fail(("scenarios", i), f"{pattern!r}: no such scenario file")
         files.extend(matched)
     matrix = r.mapping(top.get("matrix", {}), ("matrix",), MATRIX_KEYS)
     axes: list[tuple[str, list[Any]]] = []
     params = r.any_mapping(matrix.get("parameters", {}), ("matrix", "parameters"), "parameter names to lists")
+    parameter_origins = []
     for key, values in params.items():
-        values = r.items(values, ("matrix", "parameters", key), "values")
+        at = ("matrix", "parameters", key)
+        values = r.items(values, at, "values")
         if not values:
-            raise r.fail(("matrix", "parameters", key), "expected at least one value")
+            raise r.fail(at, "expected at least one value")
         axes.append((key, values))
+        parameter_origins.append((key, (doc.file, doc.line(at), at)))
     faults: list[tuple[dict[str, Any] | None, tuple[Path, int, tuple] | None]] = [(None, None)]
     if "faults" in matrix:
         faults = []
@@ -154,7 +163,7 @@ def load_campaign(path: str | Path) -> Campaign:
                 if "faults" in matrix:
                     labels.append(f"fault={_fault_label(fault)}")
                 case_name = f"{base_name}[{','.join(labels)}]" if labels else str(base_name)
-                cases.append(Case(case_name, file, overrides, fault, force, origin))
+                cases.append(Case(case_name, file, overrides, fault, force, origin, tuple(parameter_origins)))
     seen: set[str] = set()
     for case in cases:
         if case.name in seen:
