@@ -162,3 +162,58 @@ def test_the_summary_reports_the_commands_wall_time(tmp_path):
     wall = float(re.search(r"^wall time ([0-9.]+) s \(start-up, runs, outputs\)$", proc.stdout, re.M)[1])
     assert runs < wall <= measured + 0.05  # (printed to 0.1 s)
     assert wall > measured - 1.0  # all but the interpreter's own start
+
+
+def test_a_vehicle_scenarios_csv_has_simulates_columns_and_its_signals_can_be_judged(tmp_path):
+    """Before: a vehicle scenario's CSV had no v_kmh, x_m, slip, friction or valve column, none of
+    WHEEL_SPEEDS, VEHICLE_MOTION or EMULATOR_TRUTH, and v_kmh was refused as an expectation's signal.
+    One list of signals now: simulate's columns, then the sensors and the bus."""
+    import csv
+
+    from emulator.output import csv_trace
+    from emulator.scenario import report
+    from emulator.scenario.loader import load_scenario
+    from emulator.scenario.runner import run_offline
+
+    path = tmp_path / "stop.yaml"
+    path.write_text(
+        "name: stop\nduration_s: 6\nvehicle: {set: truck-4x2-loaded, road: dry, v0_kmh: 60}\n"
+        'demand: {breakpoints: "0:0,0.5:0,0.5:100"}\n'
+        "expect:\n"
+        "  - {id: v0, kind: within, signal: v_kmh, equals: 60, at: 0}\n"
+        "  - {id: wheel, kind: within, signal: bus.WHEEL_SPEEDS.WheelSpeedFL, min: 59.9, max: 60.1,"
+        " at: 0.2}\n"
+        "  - {id: truth, kind: within, signal: bus.EMULATOR_TRUTH.VehicleSpeed, min: 0, max: 60.1}\n"
+        "  - {id: stop, kind: stops_within, max: 40}\n"
+    )
+    result = run_offline(load_scenario(path))
+    v = {x.id: x for x in result.verdicts}
+    assert all(x.passed for x in result.verdicts), result.verdicts
+    report.write_outputs(result, tmp_path, plot=False, log=False)
+    with open(tmp_path / "stop.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert set(csv_trace.columns(vehicle=True, pedal=True)) <= set(rows[0])
+    for name in (
+        "bus.WHEEL_SPEEDS.WheelSpeedFL",
+        "bus.VEHICLE_MOTION.LongitudinalAccel",
+        "bus.EMULATOR_TRUTH.Distance",
+    ):
+        assert name in rows[0], name
+    # the distance column agrees with the stop verdict's figure (from the first brake demand)
+    x = np.array([float(r["x_m"]) for r in rows])
+    demand = np.flatnonzero(np.array([float(r["pedal_pct"]) for r in rows]) > 0)[0]
+    measured = float(v["stop"].measured.removesuffix(" m"))
+    assert x[-1] - x[demand] == pytest.approx(measured, abs=0.01)
+
+
+def test_a_vehicle_signal_in_a_scenario_without_the_vehicle_is_refused(tmp_path):
+    from emulator.scenario.document import ScenarioError
+    from emulator.scenario.loader import load_scenario
+
+    path = tmp_path / "brake.yaml"
+    path.write_text(
+        'name: brake\nduration_s: 1\ndemand: {breakpoints: "0:50"}\n'
+        "expect:\n  - {id: v, kind: within, signal: v_kmh, max: 1}\n"
+    )
+    with pytest.raises(ScenarioError, match=r"brake.yaml:5: expect\[0\]: v_kmh: a signal of the vehicle"):
+        load_scenario(path)

@@ -35,7 +35,8 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
     """``t_s``, every pressure state ``<state>_kpa`` (gauge), ``x1_mm``..``x4_mm``, valve pistons, input
     (``yh_mm``, and with ``pedal`` the pedal ``pedal_pct`` beside it); with the ``vehicle``: its speed,
     distance and acceleration, then per wheel (fl, fr, rl, rr) its speed, slip, friction, brake torque
-    and the modulator's command bits (1 B, 2 I, 4 E)."""
+    and the modulator's command bits (1 B, 2 I, 4 E). Scenario CSVs and expectations take the same
+    names (:mod:`emulator.scenario.signals`)."""
     out = [
         "t_s",
         *(f"{s.name}_kpa" for s in PRESSURES),
@@ -46,11 +47,36 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
         *(["pedal_pct"] if pedal else []),
         "yr_mm",
     ]
-    if vehicle:
-        out += ["v_kmh", "x_m", "ax_mps2"]
-        for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm", "valves_{}"):
-            out += [quantity.format(w) for w in WHEEL_NAMES]
-    return out
+    return out + (list(VEHICLE_COLUMNS) if vehicle else [])
+
+
+#: The vehicle's columns: its speed, distance and acceleration, then per wheel its speed, slip,
+#: friction, brake torque [kN m] and the modulator's command bits.
+VEHICLE_COLUMNS: tuple[str, ...] = (
+    "v_kmh",
+    "x_m",
+    "ax_mps2",
+    *(
+        quantity.format(w)
+        for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm", "valves_{}")
+        for w in WHEEL_NAMES
+    ),
+)
+
+
+def vehicle_table(y: np.ndarray, truth: np.ndarray, bits: np.ndarray, c: np.ndarray) -> list[np.ndarray]:
+    """The :data:`VEHICLE_COLUMNS` of rows of states ``y``, their :func:`truth_rows` ``truth`` and the
+    modulators' command ``bits`` (rows x 4), with the coefficients ``c`` (the wheels' radius)."""
+    return [
+        stops.speeds_mps(y) * KMH_PER_MPS,
+        y[:, S.dist],
+        truth[:, 12],
+        stops.wheel_speeds_kmh(y, c),
+        truth[:, 0:4],
+        truth[:, 4:8],
+        truth[:, 8:12] / 1e3,
+        bits,
+    ]
 
 
 def table(
@@ -73,16 +99,7 @@ def table(
     if vehicle:
         truth = truth_rows(np.ascontiguousarray(y), c)
         bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
-        parts += [
-            stops.speeds_mps(y) * KMH_PER_MPS,
-            y[:, S.dist],
-            truth[:, 12],
-            stops.wheel_speeds_kmh(y, c),
-            truth[:, 0:4],
-            truth[:, 4:8],
-            truth[:, 8:12] / 1e3,
-            bits,
-        ]  # the bits last: written as integers
+        parts += vehicle_table(y, truth, bits, c)  # the bits last: written as integers
     return np.round(trace.t, 9), np.column_stack(parts)
 
 

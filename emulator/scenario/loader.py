@@ -17,7 +17,7 @@ from emulator.inputs.duration import MAX_DURATION_S
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
-from emulator.scenario import timeline
+from emulator.scenario import signals, timeline
 from emulator.scenario.demand_spec import demand
 from emulator.scenario.document import Document, load
 from emulator.scenario.expectations import VEHICLE_KINDS, expectations
@@ -104,6 +104,12 @@ def parse(
             raise r.fail(
                 ("expect", i, "kind"),
                 f"{e.kind}: judges a stop: the scenario needs vehicle: with v0_kmh above 0",
+            )
+        of_vehicle = [n for n in e.args.get("signals", ()) if n in signals.VEHICLE]
+        if of_vehicle and setup is None:
+            raise r.fail(
+                ("expect", i),
+                f"{of_vehicle[0]}: a signal of the vehicle: the scenario needs vehicle: (or valves:)",
             )
     return Scenario(
         name,

@@ -22,18 +22,28 @@ import numpy as np
 
 from emulator.bus import dbc, indication, j1939, sensors
 from emulator.bus.indication import Indication
+from emulator.model.observables import valve_displacements_rows
 from emulator.model.states import N_STATES, PRESSURES, STROKES
+from emulator.model.wheels import truth_rows
+from emulator.output import csv_trace
 from emulator.output.spill import SpillTable
 from emulator.pipeline.tick import Ecu
 from emulator.scenario import signals
 
 SENSOR_ORDER = sensors.NAMES
+#: The valve pistons' columns: the brake valve's two and the relay valve's.
+PISTONS = ("y1_mm", "y2_mm", "yr_mm")
 #: The ECU's view of the demand in the trace CSV: its state and each rejection count.
 STATUS_COLUMNS = ("status.DemandState", *(f"status.{s}" for s in signals.BUS["EMULATOR_REJECTS"]))
 #: The 10 ms messages' values in the trace CSV, as a receiver decodes them (no counters, CRCs).
 TEN_MS_MESSAGES = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_STROKES")
+VEHICLE_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH")
 BUS_COLUMNS = tuple(
     f"bus.{m}.{s}" for m in TEN_MS_MESSAGES for s in signals.BUS[m] if s not in ("Counter", "CRC")
+)
+#: ... and those of the vehicle's 10 ms messages, in a run with the vehicle.
+VEHICLE_BUS_COLUMNS = tuple(
+    f"bus.{m}.{s}" for m in VEHICLE_MESSAGES for s in signals.BUS[m] if s not in ("Counter", "CRC")
 )
 
 
@@ -45,9 +55,15 @@ COLUMN_CHUNK_ROWS = 65536
 ROW_BLOCK_ROWS = 8192
 #: Data bytes kept per frame in the frame table; a longer (CAN FD) frame keeps the rest aside.
 FRAME_BYTES = 8
+#: Per row of a run with the vehicle, what its truth columns need (emulator.model.wheels.truth_rows):
+#: slips, frictions, brake torques, the acceleration.
+N_TRUTH = 13
 ROW_DTYPE = np.dtype(
     [
         ("y", "f8", (N_STATES,)),
+        ("yh", "f8"),
+        ("pistons", "f8", (3,)),
+        ("truth", "f8", (N_TRUTH,)),
         ("sensors", "f8", (len(SENSOR_ORDER),)),
         ("pedal", "f8"),
         ("valves", "f8", (8,)),
@@ -77,6 +93,14 @@ def bytes_per_row(db, frame_s: float) -> int:
     return ROW_DTYPE.itemsize + frames_per_row(db, frame_s) * FRAME_DTYPE.itemsize
 
 
+NO_TRUTH = np.zeros(N_TRUTH)
+
+
+def _pistons(y: np.ndarray, yh_m: float, c: np.ndarray) -> np.ndarray:
+    """y1, y2, yr [m] at state ``y`` with the plunger at ``yh_m`` [m] (docs/model.md, Valves)."""
+    return valve_displacements_rows(y[None, :], np.array([yh_m]), c)[0]
+
+
 def _inputs(ecu: Ecu) -> tuple[int, ...]:
     return (*ecu.last.valves, *(0 if sp is None else 1 for sp in ecu.last.setpoints_kpa))
 
@@ -95,6 +119,10 @@ class Recording:
     db: object
     faults: list[FaultWindow] = field(default_factory=list)
     p_atm: float = 0.0
+    #: A run with the vehicle: its truth is recorded per row, and its columns are in the trace CSV.
+    vehicle: bool = False
+    #: The coefficients at the start (the wheels' radius, for their speeds in km/h).
+    coefficients: np.ndarray | None = field(default=None, repr=False)
     _rows: SpillTable = field(default_factory=lambda: SpillTable(ROW_DTYPE), repr=False)
     _frames: SpillTable = field(default_factory=lambda: SpillTable(FRAME_DTYPE), repr=False)
     _long_data: dict[int, bytes] = field(default_factory=dict, repr=False)  # frame index: its data
@@ -107,13 +135,22 @@ class Recording:
         r, shown = ecu.readings, ecu.indications
         sensed = [math.nan if n in shown else r[n] for n in SENSOR_ORDER]
         y = ecu.integrator.y.copy()
-        self._rows.append((y, sensed, ecu.last_pedal_pct, _inputs(ecu), ecu.active_faults))
+        c = ecu.integrator.coefficients  # as the faults leave them now (a road change: the friction)
+        if self.coefficients is None:
+            self.coefficients = c.copy()
+        yh = ecu.last.plunger_m
+        truth = truth_rows(y[None, :], c)[0] if self.vehicle else NO_TRUTH
+        row = (y, yh, _pistons(y, yh, c), truth, sensed, ecu.last_pedal_pct, _inputs(ecu), ecu.active_faults)
+        self._rows.append(row)
 
     def next_row(self, ecu: Ecu) -> None:
-        """After a tick: the last row gets the demand applied from it on, then the new row."""
+        """After a tick: the last row gets the demand applied from it on (and the valve pistons that
+        demand sets), then the new row."""
         if len(self._rows):
-            y, sensed, _, _, active = self._rows.last
-            self._rows.replace_last((y, sensed, ecu.last_pedal_pct, _inputs(ecu), active))
+            y, _, _, truth, sensed, _, _, active = self._rows.last
+            yh = ecu.last.plunger_m
+            pistons = _pistons(y, yh, ecu.integrator.coefficients)
+            self._rows.replace_last((y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active))
         self.row(ecu)
 
     def clear_rows(self) -> None:
@@ -223,6 +260,10 @@ class Recording:
         return values[rows]
 
     def _field(self, name: str, table: np.ndarray) -> np.ndarray:
+        if name in PISTONS:
+            return table["pistons"][:, PISTONS.index(name)] * 1e3
+        if name == "yh_mm":
+            return table["yh"] * 1e3
         if name.endswith("_kpa") and not name.startswith(("bus.", "status.", "sensor.")):
             i = next(int(s) for s in PRESSURES if f"{s.name}_kpa" == name)
             return (table["y"][:, i] - self.p_atm) / 1e3
@@ -231,6 +272,13 @@ class Recording:
             return table["y"][:, i] * 1e3
         if name == "pedal_pct":
             return table["pedal"]
+        if name in csv_trace.VEHICLE_COLUMNS:
+            if not self.vehicle:
+                raise KeyError(f"{name}: a run without the vehicle has no such column")
+            parts = csv_trace.vehicle_table(
+                table["y"], table["truth"], table["valves"][:, :4], self.coefficients
+            )
+            return np.column_stack(parts)[:, csv_trace.VEHICLE_COLUMNS.index(name)]
         if name == "active_faults":
             return table["active"]
         if name.startswith("sensor."):
@@ -327,19 +375,19 @@ class Recording:
         return np.concatenate(out) if out else np.zeros(0)
 
     def model_names(self) -> list[str]:
-        """The columns of the trace CSV, grouped: time; the model (pressures, strokes, the pedal
-        applied); the sensors; the faults active; the ECU's view of the demand (DemandState, the
+        """The columns of the trace CSV, grouped: time; the model as ``simulate`` writes it
+        (pressures, strokes, valve pistons, the plunger and the pedal applied; with the vehicle its
+        speed, distance, acceleration and per wheel speed, slip, friction, brake torque, command
+        bits); the sensors; the faults active; the ECU's view of the demand (DemandState, the
         rejections by reason); and the values as sent on the bus (after the bus faults; empty
-        until a message is first seen)."""
+        until a message is first seen), the vehicle's 10 ms messages too in a run with it."""
         return [
-            "t_s",
-            *(f"{s.name}_kpa" for s in PRESSURES),
-            *(f"{s.name}_mm" for s in STROKES),
-            "pedal_pct",
+            *csv_trace.columns(vehicle=self.vehicle, pedal=True),  # simulate's columns, in its order
             *(f"sensor.{n}" for n in SENSOR_ORDER),
             "active_faults",
             *STATUS_COLUMNS,
             *BUS_COLUMNS,
+            *(VEHICLE_BUS_COLUMNS if self.vehicle else ()),
         ]
 
     def model_chunks(self, chunk_rows: int | None = None) -> Iterator[np.ndarray]:

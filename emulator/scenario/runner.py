@@ -87,7 +87,9 @@ def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: HeldCommands | TimelineS
 
 
 def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
-    rec = Recording(ecu.integrator.frame_s, db, p_atm=scn.params.si("air.p_a"))
+    rec = Recording(
+        ecu.integrator.frame_s, db, p_atm=scn.params.si("air.p_a"), vehicle=scn.vehicle is not None
+    )
     rec.faults = [FaultWindow(f.id, f.kind, f.start_s, f.end_s) for f in scn.faults]
     return rec
 

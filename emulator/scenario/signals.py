@@ -1,7 +1,10 @@
 """The signals expectations can name, at the three levels of a run.
 
-- model: ``<state>_kpa`` (every pressure, gauge), ``x1_mm``..``x4_mm``,
-  ``pedal_pct`` (the demand the ECU applied), ``active_faults``;
+- model: the columns of ``simulate``'s CSV (:func:`emulator.output.csv_trace.columns`):
+  ``<state>_kpa`` (every pressure, gauge), ``x1_mm``..``x4_mm``, the valve pistons
+  ``y1_mm``, ``y2_mm``, ``yr_mm``, the plunger ``yh_mm``, ``pedal_pct`` (the demand the
+  ECU applied); with the vehicle ``v_kmh``, ``x_m``, ``ax_mps2`` and per wheel
+  ``w_<w>_kmh``, ``slip_<w>``, ``mu_<w>``, ``tb_<w>_knm``, ``valves_<w>``; and ``active_faults``;
 - sensor: ``sensor.<name>`` (``sensor.pk4``: what the rear-right pressure
   sensor reads, after sensor faults; NaN while it sends an indication);
 - bus: ``bus.<MESSAGE>.<Signal>`` (the last value on the bus, after bus
@@ -14,14 +17,11 @@ from __future__ import annotations
 from emulator.bus import dbc, sensors
 from emulator.bus.transmit import STATUS_MESSAGES
 from emulator.faults.catalogue import MESSAGES
-from emulator.model.states import PRESSURES, STROKES
+from emulator.output import csv_trace
 
-MODEL: tuple[str, ...] = (
-    *(f"{s.name}_kpa" for s in PRESSURES),
-    *(f"{s.name}_mm" for s in STROKES),
-    "pedal_pct",
-    "active_faults",
-)
+MODEL: tuple[str, ...] = (*csv_trace.columns(vehicle=True, pedal=True)[1:], "active_faults")
+#: The model signals of a run with the vehicle only (speed, distance, per wheel slip, ...).
+VEHICLE: tuple[str, ...] = csv_trace.VEHICLE_COLUMNS
 SENSORS: tuple[str, ...] = tuple(f"sensor.{n}" for n in sensors.NAMES)
 
 BUS: dict[str, tuple[str, ...]] = {
@@ -29,8 +29,9 @@ BUS: dict[str, tuple[str, ...]] = {
 }
 STATUS_SIGNALS: tuple[str, ...] = tuple(s for m in STATUS_MESSAGES for s in BUS[m])
 HELP = (
-    "<state>_kpa, x1_mm..x4_mm, pedal_pct, active_faults, sensor.<name>, bus.<MESSAGE>.<Signal>, "
-    "status.<Signal>"
+    "<state>_kpa, x1_mm..x4_mm, y1_mm, y2_mm, yr_mm, yh_mm, pedal_pct, active_faults; with the "
+    "vehicle v_kmh, x_m, ax_mps2, w_<wheel>_kmh, slip_<wheel>, mu_<wheel>, tb_<wheel>_knm, "
+    "valves_<wheel>; sensor.<name>, bus.<MESSAGE>.<Signal>, status.<Signal>"
 )
 
 
