@@ -217,3 +217,25 @@ def test_a_vehicle_signal_in_a_scenario_without_the_vehicle_is_refused(tmp_path)
     )
     with pytest.raises(ScenarioError, match=r"brake.yaml:5: expect\[0\]: v_kmh: a signal of the vehicle"):
         load_scenario(path)
+
+
+def test_a_scenarios_figure_draws_each_expectation_in_its_kinds_style_labelled_by_id():
+    """Before: every expectation the same black dashed line, each labelled "expect <id>" alike."""
+    import matplotlib.pyplot as plt
+
+    from emulator.scenario import report
+    from emulator.scenario.loader import load_scenario
+    from emulator.scenario.runner import run_offline
+
+    scn = load_scenario(REPO / "scenarios" / "chamber_leak.yaml")
+    fig = report.figure(run_offline(scn))
+    try:
+        marks = {c.get_label(): c for c in fig.axes[0].collections if "(" in str(c.get_label())}
+        drawn = {e.id: e.kind for e in scn.expectations if e.kind in report.KIND_STYLES}
+        assert set(marks) == {f"{i} ({k})" for i, k in drawn.items()} and len(drawn) >= 3
+        style = {k: tuple(map(str, marks[f"{i} ({k})"].get_linestyle())) for i, k in drawn.items()}
+        assert style["within"] != style["reaches"]
+        colors = {tuple(c.get_colors()[0]) for c in marks.values()}
+        assert len(colors) == len(marks)  # one colour each
+    finally:
+        plt.close(fig)

@@ -157,3 +157,55 @@ def test_offline_and_the_bus_refuse_the_same_command_bits(db):
         on_the_bus = {b for b in commands.BITS if signal.minimum <= b <= signal.maximum}
         offline = {b for b in commands.BITS if commands.refusal(b) is None}
         assert offline == on_the_bus == {0, 1, 2, 3, 4, 5}
+
+
+def test_the_figure_tells_left_from_right_names_the_commands_and_keeps_legends_off_the_traces(params):
+    """Defect 13: coinciding left and right traces hid each other, the title named only the parameter
+    set, legends sat on the 770 kPa traces, the commands were bits / 8, and there was no deceleration
+    or slip panel."""
+    from conftest import pedal_rows
+
+    from emulator.cli.simulate import _vehicle_title
+    from emulator.output import plot
+    from emulator.runner.offline import AT_REST, simulate
+    from emulator.testers.abs import ReferenceAbs
+    from emulator.vehicle import stops
+    from emulator.vehicle.parameters import load_vehicle, road
+    from emulator.vehicle.setup import VehicleSetup
+
+    setup = VehicleSetup(load_vehicle("truck-4x2-unloaded"), road("wet"), v0_kmh=60.0)
+    rows = pedal_rows(params, FULL, 6.0)
+    trace = simulate(
+        params,
+        rows,
+        coeffs=setup.coefficients(params),
+        v0_mps=setup.v0_mps,
+        reference_abs=ReferenceAbs(0.01),
+        until=AT_REST,
+    )
+    stop = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs)
+    title = _vehicle_title(setup, "reference", stop)
+    assert title.startswith("truck-4x2-unloaded on wet, v0 60 km/h, grade 0 %, ABS reference: stopped in ")
+    assert f"{stop.distance_m:.2f} m, MFDD {stop.mfdd_mps2:.2f} m/s^2" in title
+    fig = plot.figure(trace, "run\n" + title, vehicle=True)
+    try:
+        axes = fig.axes
+        labels = [a.get_ylabel() for a in axes]
+        assert any("deceleration" in x for x in labels) and "slip [1]" in labels
+        chambers = axes[0].get_lines()
+        styles = {line.get_label(): (line.get_linestyle(), line.get_linewidth()) for line in chambers}
+        assert styles["S1 front left"] != styles["S2 front right"]  # one drawn over the other stays seen
+        assert styles["S3 rear left"] != styles["S4 rear right"]
+        for a in axes:  # every legend beside its panel, never over a trace
+            legend = a.get_legend()
+            if legend is not None:
+                box = legend.get_bbox_to_anchor().transformed(a.transAxes.inverted())
+                assert box.x0 >= 1.0, a.get_ylabel()
+        commands = next(a for a in axes if a.get_ylabel().startswith("modulator"))
+        states = {t.get_text() for t in commands.get_legend().get_texts()}
+        assert {"hold", "dump"} <= states <= {"hold", "apply", "dump", "other bits"}  # the ABS cycled
+        assert [t.get_text() for t in commands.get_yticklabels()] == ["fl", "fr", "rl", "rr"]
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)

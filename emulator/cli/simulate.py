@@ -169,6 +169,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
             f"{params.name}: long pipes {params.si('pipes.pipe5_length'):g} m, supply "
             f"{params.si('supply.p_s') / 1e3:g} kPa, relay exhaust {params.option('relay_valve.exhaust')}"
         )
+        if setup is not None:
+            title += "\n" + _vehicle_title(setup, args.abs, meter.result())
         plot.write(
             _joined(kept, frame_s * every),
             args.plot,
@@ -180,6 +182,20 @@ def _do_simulate(args: argparse.Namespace) -> int:
     if setup is not None:
         print(_stop_line(meter.result()))
     return 0
+
+
+def _vehicle_title(setup: VehicleSetup, abs_: str | None, stop: stops.Stop) -> str:
+    """The figure's second line: the vehicle, the road, v0, the grade, the ABS, and the stop."""
+    left, right = setup.road.left.name, setup.road.right.name
+    road = left if left == right else f"{left} left / {right} right"
+    line = (
+        f"{setup.vehicle.name} on {road}, v0 {setup.v0_kmh:g} km/h, grade {setup.grade_pct:g} %, "
+        f"ABS {abs_ or 'none'}"
+    )
+    if stop.distance_m is not None:
+        mfdd = "" if stop.mfdd_mps2 is None else f", MFDD {stop.mfdd_mps2:.2f} m/s^2"
+        line += f": stopped in {stop.distance_m:.2f} m{mfdd}"
+    return line
 
 
 def _stop_line(stop: stops.Stop) -> str:

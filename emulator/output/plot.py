@@ -13,6 +13,7 @@ import numpy as np
 from emulator.model.coefficients import K
 from emulator.model.states import WHEEL_NAMES, S
 from emulator.model.units import KMH_PER_MPS
+from emulator.model.wheels import truth_rows
 from emulator.output.files import atomic_write
 from emulator.output.plot_format import plot_format
 from emulator.output.trace import Trace
@@ -28,10 +29,32 @@ CIRCUIT = (
 )
 RESERVOIRS = ((S.pz1, "Z1"), (S.pz2, "Z2"), (S.pz3, "Z3"))
 
+#: How a left and a right trace are told apart where they coincide (a symmetric brake: most of the
+#: time): the left solid and wide, the right dashed and narrow on top of it, so both stay visible.
+LEFT = {"ls": "-", "lw": 2.4, "alpha": 0.8}
+RIGHT = {"ls": (0, (4, 2)), "lw": 1.2}
+#: Three traces that may coincide (the reservoirs): solid, dashed, dotted, narrower each.
+THREE = ({"ls": "-", "lw": 2.6, "alpha": 0.7}, {"ls": (0, (5, 2)), "lw": 1.6}, {"ls": ":", "lw": 1.4})
+
+#: The modulator's named states by command bits (1 B, 2 I, 4 E; docs/model.md, Modulator), and the
+#: colour each is drawn in; "pass" (0: de-energised, the pedal brakes) is left blank.
+STATES = {1: ("hold", "tab:orange"), 3: ("apply", "tab:green"), 5: ("dump", "tab:red")}
+OTHER_STATE = ("other bits", "tab:gray")
+
+
+def _side(j: int) -> dict:
+    """The style of wheel (or chamber) ``j``: fl, rl left; fr, rr right."""
+    return LEFT if j % 2 == 0 else RIGHT
+
+
+def _legend(ax, x: float = 1.01) -> None:
+    """The legend beside the panel (``x``: its left edge, in the panel's widths), never on a trace."""
+    ax.legend(loc="upper left", bbox_to_anchor=(x, 1.0), fontsize=8, borderaxespad=0)
+
 
 def figure(trace: Trace, title: str, vehicle: bool = False):
-    """A matplotlib figure of ``trace``; with the ``vehicle``, a panel of wheel and vehicle speeds
-    and one of the modulators' command bits under it."""
+    """A matplotlib figure of ``trace``; with the ``vehicle``, panels of wheel and vehicle speeds,
+    deceleration, slip, and the modulators' commands as named states under them."""
     t = trace.t
     pa = trace.coefficients[K.PA]
     y = trace.y
@@ -39,64 +62,92 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
     def kpa(s: S):
         return (y[:, s] - pa) / 1e3
 
-    rows = 6 if vehicle else 4
+    ratios = [3, 3, 3, 3] + ([3, 2, 2, 2] if vehicle else [])
     fig, axes = plt.subplots(
-        rows,
+        len(ratios),
         1,
         sharex=True,
-        figsize=(10, 11 + 4 * vehicle),
+        figsize=(11, 11 + 7 * vehicle),
         constrained_layout=True,
-        gridspec_kw={"height_ratios": [3, 3, 3, 3, 3, 2][:rows]},
+        gridspec_kw={"height_ratios": ratios},
     )
     ax = axes[0]
-    for s, label in FRONT:
-        ax.plot(t, kpa(s), label=label)
-    for s, label in REAR:
-        ax.plot(t, kpa(s), "--", label=label)
+    for j, (s, label) in enumerate((*FRONT, *REAR)):
+        ax.plot(t, kpa(s), color=f"C{j}", label=label, **_side(j))
     ax.set_ylabel("chamber pressure\n[kPa gauge]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax = axes[1]
-    for s, label in CIRCUIT:
-        ax.plot(t, kpa(s), label=label)
+    for j, (s, label) in enumerate(CIRCUIT):
+        ax.plot(t, kpa(s), color=f"C{j}", label=label, **_side(j))
     ax.set_ylabel("circuit pressure\n[kPa gauge]")
     ax = axes[2]
-    for s, label in RESERVOIRS:
-        ax.plot(t, kpa(s), label=label)
+    for j, (s, label) in enumerate(RESERVOIRS):
+        ax.plot(t, kpa(s), color=f"C{j}", label=label, **THREE[j])
     ax.set_ylabel("reservoir pressure\n[kPa gauge]")
     ax = axes[3]
     for j, s in enumerate((S.x1, S.x2, S.x3, S.x4)):
-        ax.plot(t, y[:, s] * 1e3, "-" if j < 2 else "--", label=f"x{j + 1} rod S{j + 1}")
+        ax.plot(t, y[:, s] * 1e3, color=f"C{j}", label=f"x{j + 1} rod S{j + 1}", **_side(j))
     ax.set_ylabel("rod stroke [mm]")
-    ax.set_xlabel("time [s]")
     pedal = ax.twinx()
     yh_full = trace.params.si("input.yh_full")
     pedal.step(t, trace.yh_m / yh_full * 100.0, where="post", color="k", lw=1, label="pedal")
     pedal.set_ylabel("pedal [%]")
     pedal.set_ylim(-5, 105)
     if vehicle:
-        _vehicle_panels(trace, axes[4], axes[5])
-        axes[3].set_xlabel("")
-        axes[5].set_xlabel("time [s]")
+        _vehicle_panels(trace, *axes[4:8])
+    axes[-1].set_xlabel("time [s]")
     for a in axes:
         a.grid(True, alpha=0.3)
-        a.legend(loc="upper right", fontsize=8)
-    pedal.legend(loc="center right", fontsize=8)
+        if a.get_legend_handles_labels()[0]:
+            _legend(a, 1.08 if a is axes[3] else 1.01)  # beyond the pedal's axis on the rods' panel
+    pedal.legend(loc="lower left", bbox_to_anchor=(1.08, 0.0), fontsize=8, borderaxespad=0)
     return fig
 
 
-def _vehicle_panels(trace: Trace, speeds, valves) -> None:
-    """Wheel speeds (w r) and the vehicle's speed [km/h]; each wheel's command bits (1 B, 2 I, 4 E)."""
-    t, y = trace.t, trace.y
+def _vehicle_panels(trace: Trace, speeds, decel, slips, commands) -> None:
+    """Wheel speeds (w r) and the vehicle's speed [km/h]; its deceleration [m/s^2]; each wheel's slip;
+    each wheel's modulator command as a named state (pass, hold, apply, dump)."""
+    t, y, c = trace.t, trace.y, trace.coefficients
     speeds.plot(t, stops.speeds_mps(y) * KMH_PER_MPS, color="k", lw=2, label="vehicle")
-    wheels = stops.wheel_speeds_kmh(y, trace.coefficients)
+    wheels = stops.wheel_speeds_kmh(y, c)
     for j, name in enumerate(WHEEL_NAMES):
-        speeds.plot(t, wheels[:, j], "-" if j < 2 else "--", lw=1, label=f"wheel {name}")
+        speeds.plot(t, wheels[:, j], color=f"C{j}", label=f"wheel {name}", **_side(j))
     speeds.set_ylabel("speed [km/h]")
+    truth = truth_rows(np.ascontiguousarray(y), c)
+    decel.plot(t, -truth[:, 12], color="k", lw=1.2, label="deceleration")
+    decel.set_ylabel("deceleration\n[m/s^2]")
+    for j, name in enumerate(WHEEL_NAMES):
+        slips.plot(t, truth[:, j], color=f"C{j}", label=f"slip {name}", **_side(j))
+    slips.set_ylabel("slip [1]")
+    slips.set_ylim(-0.05, 1.05)
     bits = np.zeros((len(t), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
-    for j, name in enumerate(WHEEL_NAMES):  # one band per wheel: 0 pass, 1 hold, 5 dump, 3 apply
-        valves.step(t, bits[:, j] / 8.0 + 3 - j, where="post", lw=1, label=f"{name}")
-    valves.set_yticks([3 - j for j in range(4)], list(WHEEL_NAMES))
-    valves.set_ylabel("commands\n(bits / 8 per wheel)")
+    command_states(commands, t, bits)
+
+
+def command_states(ax, t: np.ndarray, bits: np.ndarray) -> None:
+    """Each wheel's command bits over time ``t`` as spans of named states, one row per wheel (fl on
+    top), with a legend of the states; ``bits``: rows x 4 (fl, fr, rl, rr)."""
+    shown: set[str] = set()
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.01
+    for j in range(4):
+        b = bits[:, j].astype(int)
+        edges = np.flatnonzero(np.diff(b)) + 1
+        for start, stop in zip(np.r_[0, edges], np.r_[edges, len(b)], strict=True):
+            value = int(b[start])
+            if value == 0:
+                continue
+            name, colour = STATES.get(value, OTHER_STATE)
+            end = t[stop] if stop < len(t) else t[-1] + dt
+            ax.broken_barh(
+                [(t[start], end - t[start])],
+                (3 - j - 0.4, 0.8),
+                facecolors=colour,
+                label=None if name in shown else name,
+            )
+            shown.add(name)
+    ax.set_ylim(-0.6, 3.6)
+    ax.set_yticks([3 - j for j in range(4)], list(WHEEL_NAMES))
+    ax.set_ylabel("modulator\n(blank: pass)")
 
 
 def save(fig, path: str | Path) -> None:

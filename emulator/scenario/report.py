@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from emulator.model.states import WHEEL_NAMES
 from emulator.output.files import atomic_write
-from emulator.scenario import record
+from emulator.scenario import record, verdicts
 from emulator.scenario.runner import Result
 from emulator.scenario.verdicts import Outcome
 
@@ -51,41 +52,60 @@ CHAMBER_SIGNALS = frozenset(f"{k}_kpa" for k in ("pk1", "pk2", "pk3", "pk4")) | 
     f"sensor.pk{j}" for j in range(1, 5)
 }
 CIRCUIT_SIGNALS = frozenset(f"{k}_kpa" for k in ("pz1", "pz2", "pz3", "p12", "p22", "p2"))
+#: ... and, with the vehicle, its speeds and the wheels' slips.
+VEHICLE_SPEED_SIGNALS = frozenset({"v_kmh", *(f"w_{w}_kmh" for w in WHEEL_NAMES)})
+SLIP_SIGNALS = frozenset(f"slip_{w}" for w in WHEEL_NAMES)
 
 
-def _expectation_marks(scn, rec, chambers, circuits) -> None:
-    """Each bound of a within / never_exceeds / reaches expectation on the panel of its signals, over
-    its window (dashed), labelled with its id."""
+#: How each kind of expectation is drawn: a line style of its own (the colour is the expectation's).
+KIND_STYLES = {
+    "within": {"linestyles": "-", "lw": 1.3},
+    "status": {"linestyles": "-", "lw": 1.3},
+    "never_exceeds": {"linestyles": "-.", "lw": 1.3},
+    "reaches": {"linestyles": ":", "lw": 1.8},
+}
+
+
+def _expectation_marks(scn, rec, panels: dict[frozenset[str], object]) -> None:
+    """Each bound of a within / never_exceeds / reaches expectation on the panel whose signals it names
+    (``panels``: signals -> axes), over its window, in its kind's style and a colour of its own,
+    labelled with its id and kind; a reaches also marks its deadline (the event plus ``within``)."""
+    import matplotlib.pyplot as plt
+
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     t_end = (rec.n_rows - 1) * rec.frame_s
+    drawn = 0
     for e in getattr(scn, "expectations", ()):
         a = e.args
         names = set(a.get("signals", ()))
-        ax = (
-            chambers
-            if names and names <= CHAMBER_SIGNALS
-            else circuits
-            if names and names <= CIRCUIT_SIGNALS
-            else None
-        )
-        if ax is None:
+        ax = next((ax for group, ax in panels.items() if names and names <= group), None)
+        if ax is None or e.kind not in KIND_STYLES:
             continue
         if "at" in a:
             t0 = t1 = a["at"]
         else:
             t0, t1 = a.get("during", (0.0, t_end))
         levels = [a[k] for k in ("min", "max", "equals") if k in a]
-        if e.kind == "reaches" and "value" in a:
-            levels, t1 = [a["value"]], t_end
+        deadline = None
+        if e.kind == "reaches":
+            if "value" not in a:
+                continue
+            event = verdicts.event_time(rec, scn, a["after"])
+            levels, t0, t1 = [a["value"]], (event or 0.0), t_end
+            deadline = None if event is None else event + a["within"]
+        color = colors[(drawn + 5) % len(colors)]
+        drawn += 1
         for i, level in enumerate(levels):
             ax.hlines(
                 level,
                 t0,
                 max(t1, t0 + rec.frame_s),
-                colors="k",
-                linestyles="--",
-                lw=0.8,
-                label=f"expect {e.id}" if i == 0 else None,
+                colors=color,
+                **KIND_STYLES[e.kind],
+                label=f"{e.id} ({e.kind})" if i == 0 else None,
             )
+        if deadline is not None:
+            ax.axvline(deadline, color=color, ls=":", lw=1.0)
 
 
 #: Points per trace in a figure at most: a longer run is drawn as each bucket's minimum and maximum.
@@ -116,38 +136,70 @@ def _trace(rec, t: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_plot(result: Result, path: Path) -> None:
+    """The PNG of :func:`figure`, written whole or not at all."""
+    import matplotlib.pyplot as plt
+
+    fig = figure(result)
+    try:
+        with atomic_write(path, "wb") as f:
+            fig.savefig(f, format="png", dpi=100)
+    finally:
+        plt.close(fig)
+
+
+def figure(result: Result):
+    """The figure of a scenario's run: chambers (model and sensor), reservoirs and circuits, the
+    pedal; with a vehicle its speeds, slips and the modulators' commands; the fault windows shaded,
+    each expectation's bound in its kind's style, labelled with its id."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from emulator.output import plot
+
     rec, scn = result.recording, result.scenario
     t = rec.t
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 9), constrained_layout=True)
+    ratios = [3, 3, 2] + ([3, 2, 2] if rec.vehicle else [])
+    fig, axes = plt.subplots(
+        len(ratios),
+        1,
+        sharex=True,
+        figsize=(11, 9 + 6 * rec.vehicle),
+        constrained_layout=True,
+        gridspec_kw={"height_ratios": ratios},
+    )
     labels = {"pk1": "S1 front left", "pk2": "S2 front right", "pk3": "S3 rear left", "pk4": "S4 rear right"}
     ax = axes[0]
-    for i, (k, label) in enumerate(labels.items()):
-        style = "-" if i < 2 else "--"
-        line = ax.plot(*_trace(rec, t, f"{k}_kpa"), style, label=f"{label} (model)")[0]
-        ax.plot(*_trace(rec, t, f"sensor.{k}"), ":", color=line.get_color(), lw=2, label=f"{k} sensor")
+    for j, (k, label) in enumerate(labels.items()):
+        ax.plot(*_trace(rec, t, f"{k}_kpa"), color=f"C{j}", label=f"{label} (model)", **plot._side(j))
+        ax.plot(*_trace(rec, t, f"sensor.{k}"), ls=":", color=f"C{j}", lw=1.0, label=f"{k} sensor")
     ax.set_ylabel("chamber pressure\n[kPa gauge]")
     ax.set_title(f"{scn.name}: {'PASS' if result.passed else 'FAIL'}")
     ax = axes[1]
-    for name, label in (
-        ("pz1", "Z1"),
-        ("pz2", "Z2"),
-        ("pz3", "Z3"),
-        ("p12", "p12"),
-        ("p22", "p22"),
-        ("p2", "p2"),
-    ):
-        ax.plot(*_trace(rec, t, f"{name}_kpa"), label=label)
+    for j, name in enumerate(("pz1", "pz2", "pz3")):
+        ax.plot(*_trace(rec, t, f"{name}_kpa"), color=f"C{j}", label=name.replace("pz", "Z"), **plot.THREE[j])
+    for j, name in enumerate(("p12", "p22", "p2")):
+        ax.plot(*_trace(rec, t, f"{name}_kpa"), color=f"C{j + 3}", label=name, **plot.THREE[j])
     ax.set_ylabel("reservoir and circuit\n[kPa gauge]")
     ax = axes[2]
     ax.step(*_trace(rec, t, "pedal_pct"), where="post", color="k", label="demand applied")
     ax.set_ylabel("pedal [%]")
     ax.set_ylim(-5, 105)
-    ax.set_xlabel("simulated time [s]")
+    panels = {CHAMBER_SIGNALS: axes[0], CIRCUIT_SIGNALS: axes[1]}
+    if rec.vehicle:
+        speeds, slips, commands = axes[3:6]
+        speeds.plot(*_trace(rec, t, "v_kmh"), color="k", lw=2, label="vehicle")
+        for j, w in enumerate(WHEEL_NAMES):
+            speeds.plot(*_trace(rec, t, f"w_{w}_kmh"), color=f"C{j}", label=f"wheel {w}", **plot._side(j))
+            slips.plot(*_trace(rec, t, f"slip_{w}"), color=f"C{j}", label=f"slip {w}", **plot._side(j))
+        speeds.set_ylabel("speed [km/h]")
+        slips.set_ylabel("slip [1]")
+        slips.set_ylim(-0.05, 1.05)
+        bits = np.column_stack([rec.column(f"valves_{w}", cached=False) for w in WHEEL_NAMES])
+        plot.command_states(commands, t, bits)
+        panels |= {VEHICLE_SPEED_SIGNALS: speeds, SLIP_SIGNALS: slips}
+    axes[-1].set_xlabel("simulated time [s]")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for j, w in enumerate(rec.faults):
         end = w.end_s if w.end_s is not None else t[-1]
@@ -159,17 +211,14 @@ def write_plot(result: Result, path: Path) -> None:
                 alpha=0.12,
                 label=f"fault {w.id} ({w.kind})" if a is axes[0] else None,
             )
-    _expectation_marks(scn, rec, axes[0], axes[1])
+    _expectation_marks(scn, rec, panels)
     for a in axes:
         a.grid(True, alpha=0.3)
-        a.legend(
-            loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0
-        )  # beside: never on a trace
-    try:
-        with atomic_write(path, "wb") as f:
-            fig.savefig(f, format="png", dpi=100)
-    finally:
-        plt.close(fig)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(
+                loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0
+            )  # not on a trace
+    return fig
 
 
 #: What the trace CSV and the candump log take, about: per value, and per frame [bytes].
