@@ -661,3 +661,26 @@ def test_mfdd_comes_from_the_rows_where_the_speed_falls_through_0_8_and_0_1_of_v
     assert stop.mfdd_mps2 == pytest.approx(decel, rel=1e-6) and stop.braking_from_s == 0.0
     assert stop.stopped_at_s == pytest.approx(v0 / decel, abs=0.011)
     assert stop.distance_m == pytest.approx(v0**2 / (2 * decel), rel=1e-6)
+
+
+def test_on_split_mu_the_ice_sides_refills_draw_the_dry_side_down_through_the_shared_line():
+    """Defect 4: with the reference ABS on split-mu the dry-side chamber swung 440-740 kPa while its
+    valves passed, and the stop was longer than without ABS. The cause is the brake's: each axle's two
+    chambers hang on one line, and the ice-side chamber refilling after a dump draws it down. The dry
+    side's pressure falls in the frames the ice side's modulator passes (refills), rises in those it
+    holds or dumps, and its torque, so the stop, is less than without the ABS."""
+    setup = VehicleSetup(v0_kmh=80.0, road=vp.road("dry", "ice"))
+    with_abs, without = _run(setup, APPLY, 15.0, abs_=True), _run(setup, APPLY, 15.0)
+    fl, fr, tee = _gauge_kpa(with_abs, S.pk1), with_abs.valve_inputs[:, 1], _gauge_kpa(with_abs, S.pw)
+    v = with_abs.y[:, S.vx] / KMH
+    braking = (with_abs.t > 1.0) & (v > 15.0)
+    rows = np.flatnonzero(braking[:-1])
+    refills = rows[fr[rows] == 0]  # the ice side's modulator passes: its chamber fills from the line
+    others = rows[fr[rows] != 0]  # it holds or dumps: the line fills the dry side back up
+    assert len(refills) > 50 and len(others) > 50
+    assert np.diff(fl)[refills].mean() < -10.0 < 1.0 < np.diff(fl)[others].mean()
+    assert (with_abs.valve_inputs[rows, 0] == 0).mean() > 0.95  # the dry side's own valves pass
+    assert np.corrcoef(fl[rows], tee[rows])[0, 1] > 0.99  # the chamber follows the shared line
+    no_abs_fl = _gauge_kpa(without, S.pk1)[(without.t > 1.0) & (without.y[:, S.vx] / KMH > 15.0)]
+    assert fl[braking].mean() < no_abs_fl.mean() - 100.0
+    assert _stop(with_abs).distance_m > _stop(without).distance_m
