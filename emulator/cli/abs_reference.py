@@ -9,8 +9,9 @@ import threading
 from emulator.bus import dbc
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS
 from emulator.cli import early_stop
-from emulator.cli.bus_args import add_bus_arguments, describe, open_bus, source_address
+from emulator.cli.bus_args import add_bus_arguments, describe, open_bus
 from emulator.cli.commands import help_of
+from emulator.cli.common_args import add_dbc, add_duration, add_source_address
 from emulator.inputs.duration import check_duration
 from emulator.testers.abs_client import AbsClient
 
@@ -26,15 +27,9 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "closing its loop over the bus. Ends after --duration or on SIGINT/SIGTERM (exit 0, summary).",
     )
     add_bus_arguments(p)
-    p.add_argument("--duration", type=float, metavar="S", help="run this long (default: until stopped)")
-    p.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
-    p.add_argument(
-        "--source-address",
-        type=source_address,
-        default=TESTER_SOURCE_ADDRESS,
-        metavar="SA",
-        help="J1939 source address of the commands (default 0x0B, the EBS)",
-    )
+    add_duration(p)
+    add_dbc(p)
+    add_source_address(p, TESTER_SOURCE_ADDRESS, "the commands (the EBS's)")
     p.add_argument(
         "--trace", action="store_true", help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s"
     )

@@ -7,8 +7,10 @@ import argparse
 import yaml
 
 from emulator.bus import dbc, e2e
-from emulator.cli.bus_args import source_address, whole_number
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS
+from emulator.cli.bus_args import whole_number
 from emulator.cli.commands import help_of
+from emulator.cli.common_args import add_source_address
 from emulator.faults import control
 from emulator.faults.catalogue import CATALOGUE
 from emulator.faults.params import FaultError
@@ -41,13 +43,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         metavar="S",
         help="active for S seconds (default 0: until cleared)",
     )
-    p.add_argument(
-        "--source-address",
-        type=source_address,
-        default=0x0B,
-        metavar="SA",
-        help="source address of the frame (default 0x0B)",
-    )
+    add_source_address(p, TESTER_SOURCE_ADDRESS, "the frame")
     counter = whole_number(0, e2e.COUNTER_MODULUS - 1, "an alive counter", "3")
     p.add_argument(
         "--counter",

@@ -6,8 +6,8 @@ import argparse
 
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, DemandSender
-from emulator.cli.bus_args import source_address
 from emulator.cli.commands import help_of
+from emulator.cli.common_args import add_dbc, add_source_address
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -19,14 +19,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "`while :; do for f in $(emulator demand --pedal 50); do cansend vcan0 $f; sleep 0.01; done; done`.",
     )
     p.add_argument("--pedal", type=float, required=True, metavar="PCT", help="pedal position [%%] 0-100")
-    p.add_argument(
-        "--source-address",
-        type=source_address,
-        default=TESTER_SOURCE_ADDRESS,
-        metavar="SA",
-        help="source address of the frames (default 0x0B)",
-    )
-    p.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
+    add_source_address(p, TESTER_SOURCE_ADDRESS, "the frames")
+    add_dbc(p)
     p.set_defaults(func=_do_demand)
 
 

@@ -15,6 +15,7 @@ from emulator.bus.protected import ProtectedReceiver
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, log_channel, open_bus, source_address
 from emulator.cli.commands import help_of
+from emulator.cli.common_args import add_dbc, add_duration, add_source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments, vehicle_from_namespace
 from emulator.faults.control import DEFAULT_SOURCES, ControlConfig
@@ -40,14 +41,8 @@ EXIT_ADDRESS_LOST = 3
 def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
     """Options of the ECU shared by ``run`` and ``demo``."""
     g = p.add_argument_group("ECU")
-    g.add_argument("--dbc", metavar="PATH", help="the DBC (default: dbc/brake_emulator.dbc)")
-    g.add_argument(
-        "--source-address",
-        type=source_address,
-        default=DEFAULT_SOURCE_ADDRESS,
-        metavar="SA",
-        help="J1939 source address of the emulator's frames (default 0x80)",
-    )
+    add_dbc(g)
+    add_source_address(g, DEFAULT_SOURCE_ADDRESS, "the emulator's frames")
     g.add_argument(
         "--timeout-ms",
         type=int,
@@ -174,7 +169,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "(exit 0, log complete) and prints the period-jitter statistics.",
     )
     add_bus_arguments(p)
-    p.add_argument("--duration", type=float, metavar="S", help="run this long (default: until stopped)")
+    add_duration(p)
     p.add_argument(
         "--cpu",
         default="auto",

@@ -10,6 +10,7 @@ import numpy as np
 
 from emulator.cli import vehicle_args
 from emulator.cli.commands import help_of
+from emulator.cli.common_args import add_duration
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments
 from emulator.inputs import profile, valve_timeline
@@ -42,7 +43,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "--pressure-demand it may be left out: no pedal)",
     )
     demand.add_argument("--plunger-mm", metavar="T:MM,...", help="plunger travel yh breakpoints 'seconds:mm'")
-    p.add_argument("--duration", type=float, required=True, metavar="S", help="simulated time [s]")
+    add_duration(p, required=True)
     p.add_argument(
         "--frame-ms",
         type=float,

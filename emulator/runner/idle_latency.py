@@ -21,6 +21,8 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 
+from emulator.runner import auto_spec
+
 #: The kernel's PM QoS request for CPU wake-up latency (Documentation/power/pm_qos_interface.rst).
 DEVICE = Path("/dev/cpu_dma_latency")
 #: What ``auto`` asks for: idle CPUs that wake at once (they poll) [µs].
@@ -45,12 +47,10 @@ class LatencyRequest:
 
 def parse(spec: str) -> int | None:
     """The microseconds ``spec`` asks for (``auto``: AUTO_US), None for ``none``; ValueError if bad."""
-    if spec == "none":
+    value = auto_spec.parse(spec, "--cpu-dma-latency", "microseconds")
+    if value is None:
         return None
-    try:
-        us = AUTO_US if spec == "auto" else int(spec)
-    except ValueError:
-        raise ValueError(f"--cpu-dma-latency {spec!r}: expected auto, none or microseconds") from None
+    us = AUTO_US if value == auto_spec.AUTO else int(value)
     if not 0 <= us <= _MAX_US:
         raise ValueError(f"--cpu-dma-latency {us}: expected 0 to {_MAX_US} microseconds")
     return us

@@ -27,13 +27,12 @@ import can
 
 from emulator.bus.j1939.network import CLAIM_WAIT_S, State
 from emulator.pipeline.tick import Ecu, frames_now, tick
-from emulator.runner import heap
+from emulator.runner import auto_spec, heap
 from emulator.runner.histogram import DeviationHistogram
 
 NS = 1_000_000_000
-#: Sleep until this long before a deadline, then spin. On this machine time.sleep(9 ms) overshot by
-#: p50 0.17 ms, p99 0.6-0.8 ms, max 3-4 ms (a VM): the margin must cover the p99 (it costs ~20 % of
-#: one core at a 10 ms period).
+#: Sleep until this long before a deadline, then spin: the margin must cover time.sleep's overshoot at
+#: its p99 on the machine (measured, and what the spin costs: docs/benchmarks.md, "the spin margin").
 SPIN_NS = 2_000_000
 #: After sending, the loop sleeps this long before it drains and computes: the CPU is free when the
 #: receivers wake for the frames just sent, as python-can's send_periodic leaves it (see docs/bus.md).
@@ -336,23 +335,17 @@ def scheduling_kept() -> Iterator[None]:
 
 def pin_cpu(spec: str) -> int | None:
     """Pin this process to one CPU: ``auto`` (the highest of its CPUs, if it has two or more), a number,
-    or ``none``. Returns the CPU, or None if not pinned.
-
-    Measured here, with a tester process on the other core: the send-period deviation went from
-    p99 0.8-2.7 ms unpinned to p99 0.01-0.03 ms pinned (the scheduler no longer migrates the loop).
-    """
-    if spec == "none":
+    or ``none``. Returns the CPU, or None if not pinned (why it helps: docs/benchmarks.md, pinning)."""
+    value = auto_spec.parse(spec, "--cpu", "a CPU number")
+    if value is None:
         return None
     cpus = sorted(os.sched_getaffinity(0))
-    if spec == "auto":
+    if value == auto_spec.AUTO:
         if len(cpus) < 2:
             return None
         cpu = cpus[-1]
     else:
-        try:
-            cpu = int(spec)
-        except ValueError:
-            raise ValueError(f"--cpu {spec!r}: expected auto, none or a CPU number") from None
+        cpu = int(value)
         if cpu not in cpus:
             raise ValueError(f"--cpu {cpu}: not one of this process's CPUs {cpus}")
     os.sched_setaffinity(0, {cpu})
@@ -366,17 +359,11 @@ DEFAULT_RT_PRIORITY = 10
 
 def realtime_priority(spec: str) -> int | None:
     """Run this process under SCHED_FIFO: ``auto`` (priority 10 if permitted), a priority, or ``none``.
-
-    Pinned and FIFO, with a tester on the same machine, the send-period deviation was p99
-    0.007-0.18 ms here; pinned only, a waking tester on the same CPU preempted the loop for 3.6 ms.
-    Returns the priority, or None if the process stays an ordinary one.
-    """
-    if spec == "none":
+    Returns the priority, or None if the process stays an ordinary one (why: docs/benchmarks.md)."""
+    value = auto_spec.parse(spec, "--rt-priority", "1-99")
+    if value is None:
         return None
-    try:
-        prio = DEFAULT_RT_PRIORITY if spec == "auto" else int(spec)
-    except ValueError:
-        raise ValueError(f"--rt-priority {spec!r}: expected auto, none or 1-99") from None
+    prio = DEFAULT_RT_PRIORITY if value == auto_spec.AUTO else int(value)
     if not 1 <= prio <= 99:
         raise ValueError(f"--rt-priority {prio}: SCHED_FIFO priorities are 1-99")
     try:
