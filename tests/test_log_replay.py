@@ -333,3 +333,25 @@ def test_replay_counts_the_ticks_as_the_run_did(tmp_path):
     replayed = run_emulator("replay", str(log), timeout=120)
     assert replayed.returncode == 0, replayed.stdout + replayed.stderr
     assert f": {ticks} ticks replayed, " in replayed.stdout and "every one as logged" in replayed.stdout
+
+
+@pytest.mark.realtime
+def test_a_runs_log_keeps_its_options_so_replay_needs_none_retyped(tmp_path):
+    """Before: `emulator replay` of a run with --vehicle ... --v0-kmh differed unless every option was
+    typed again. The run keeps them beside its log; an option given to replay still wins."""
+    from helpers import run_emulator
+
+    log = tmp_path / "r.log"
+    options = ["--vehicle", "truck-4x2-unloaded", "--road", "wet", "--v0-kmh", "50"]
+    run = run_emulator("run", "--interface", "virtual", "--duration", "1", "--log", str(log), *options)
+    assert run.returncode == 0, run.stderr
+    sidecar = log.with_name("r.log.options.json")
+    assert sidecar.exists()
+    plain = run_emulator("replay", str(log))
+    assert plain.returncode == 0, plain.stdout + plain.stderr
+    assert f"the run's options from {sidecar}: --vehicle --road --v0-kmh" in plain.stdout
+    assert "every one as logged" in plain.stdout
+    ignored = run_emulator("replay", str(log), "--ignore-recorded-options")
+    assert ignored.returncode == 1 and "differ" in ignored.stdout  # the default truck, standing
+    overridden = run_emulator("replay", str(log), "--v0-kmh", "60")
+    assert overridden.returncode == 1 and "--vehicle --road" in overridden.stdout

@@ -15,7 +15,7 @@ from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
 from emulator.cli.commands import help_of
-from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace
+from emulator.cli.run import add_common_ecu_arguments, ecu_from_namespace, ecu_options
 from emulator.inputs import profile
 from emulator.output.buslog import BusLog
 from emulator.output.files import check_output_folder
@@ -103,7 +103,7 @@ def _do_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "demo.log"
-    logger = BusLog(log_path, channel=label)
+    logger = BusLog(log_path, channel=label, options=ecu_options(args))
     log, lock = locked(logger)
     stop = threading.Event()
     loop = RealTimeLoop(ecu, ecu_bus, stop=stop, on_frame=log, spin_ns=0)  # threads share the GIL: no spin

@@ -21,7 +21,7 @@ from emulator.bus import dbc
 from emulator.bus.tester import WHEELS, DemandSender, decode, drive
 from emulator.cli.bus_args import BusError
 from emulator.cli.demo import buses, candump, locked
-from emulator.cli.run import ecu_from_namespace
+from emulator.cli.run import ecu_from_namespace, ecu_options
 from emulator.output.buslog import BusLog
 from emulator.runner.realtime import RealTimeLoop
 from emulator.testers.abs import BACKUP, DUMP, HOLD, INLET, PASS
@@ -59,7 +59,7 @@ def run_abs_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log_path, png = out / "demo_abs.log", out / "demo_abs.png"
-    logger = BusLog(log_path, channel=label)
+    logger = BusLog(log_path, channel=label, options=ecu_options(args))
     log, lock = locked(logger)
     previous_switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)

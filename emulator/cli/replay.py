@@ -14,8 +14,13 @@ import can
 
 from emulator.bus.tester import message_of
 from emulator.cli.commands import help_of
-from emulator.cli.run import add_common_ecu_arguments, add_control_arguments, ecu_from_namespace
-from emulator.output import mf4, progress
+from emulator.cli.run import (
+    add_common_ecu_arguments,
+    add_control_arguments,
+    ecu_from_namespace,
+    recorded_options,
+)
+from emulator.output import buslog, mf4, progress
 from emulator.pipeline.tick import Ecu
 from emulator.runner import log_replay
 
@@ -31,13 +36,20 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         description="Builds the ECU as `emulator run` did (give the run's ECU, vehicle and model options), "
         "runs each tick on the frames the live loop took in it, in the order taken, and compares every "
         "frame the run sent, byte for byte. Exit 0: all alike; 1: they differ (the first differences "
-        "are printed). EMULATOR_STATUS's overrun count is taken from the log.",
+        "are printed). EMULATOR_STATUS's overrun count is taken from the log. The run's ECU options are "
+        "read from LOG.options.json, which `run --log` and `demo` write beside the log; an option given "
+        "here wins.",
     )
     p.add_argument(
         "log", type=Path, help="the run's log: candump .log (or no suffix), .asc, .blf, .mf4 or .trc"
     )
     p.add_argument(
         "--show", type=int, default=5, metavar="N", help="print the first N differences (default 5)"
+    )
+    p.add_argument(
+        "--ignore-recorded-options",
+        action="store_true",
+        help="build the ECU from this command line's options alone, not from LOG.options.json",
     )
     add_control_arguments(p)
     add_common_ecu_arguments(p)
@@ -81,6 +93,10 @@ def _do_replay(args: argparse.Namespace) -> int:
     if args.show < 0:
         raise ValueError(f"--show {args.show}: must be 0 or more")
     messages = _messages(args.log)
+    recorded = None if args.ignore_recorded_options else buslog.read_options(args.log)
+    if recorded is not None:  # the run kept its options beside its log: no need to type them again
+        taken = recorded_options(args, recorded)
+        print(f"the run's options from {buslog.options_path(args.log)}: {' '.join(taken) or 'the defaults'}")
     ecu = ecu_from_namespace(args)
     ticks = log_replay.read_ticks(messages, log_replay.batch_order(ecu))
     try:

@@ -235,6 +235,33 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_do_run)
 
 
+def _ecu_actions() -> list[argparse.Action]:
+    """The options that build the ECU (those ``replay`` takes): the ECU's, the model's, the vehicle's
+    and EMULATOR_CONTROL's."""
+    p = argparse.ArgumentParser(add_help=False)
+    add_common_ecu_arguments(p)
+    add_control_arguments(p)
+    return [a for a in p._actions if a.dest != "help"]
+
+
+def ecu_options(ns: argparse.Namespace) -> dict:
+    """What the options that build the ECU are in ``ns``: kept beside a run's log for its replay."""
+    return {a.dest: getattr(ns, a.dest) for a in _ecu_actions() if hasattr(ns, a.dest)}
+
+
+def recorded_options(ns: argparse.Namespace, recorded: dict) -> list[str]:
+    """Take the ``recorded`` options of a run into ``ns``, but for those given on this command line
+    (a value other than its default); the names of those taken."""
+    taken = []
+    for action in _ecu_actions():
+        if action.dest in recorded and getattr(ns, action.dest, action.default) == action.default:
+            value = recorded[action.dest]
+            if value != action.default:
+                setattr(ns, action.dest, value)
+                taken.append(action.option_strings[0])
+    return taken
+
+
 def ecu_from_namespace(ns: argparse.Namespace) -> pipeline.Ecu:
     params = params_from_namespace(ns)
     db = dbc.load(ns.dbc)
@@ -325,7 +352,9 @@ def _do_run(args: argparse.Namespace) -> int:
 def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     cpu = pin_cpu(args.cpu)
     prio = realtime_priority(args.rt_priority)
-    logger = BusLog(args.log, channel=log_channel(args)) if args.log else None  # before the bus: no leak
+    logger = (  # before the bus: no leak
+        BusLog(args.log, channel=log_channel(args), options=ecu_options(args)) if args.log else None
+    )
     bus = open_bus(args)
     stop = threading.Event()
 

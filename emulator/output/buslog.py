@@ -10,13 +10,16 @@ every output file of the emulator (:mod:`emulator.output.files`).
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
 import can
 from can.util import channel2int
 
+from emulator import __version__
 from emulator.output import mf4
+from emulator.output.files import atomic_write
 
 #: Suffix -> python-can writer.
 WRITERS: dict[str, type[can.Listener]] = {
@@ -49,8 +52,12 @@ class BusLogError(ValueError):
 class BusLog:
     """A listener that writes every frame it is called with; :meth:`close` puts the file in place."""
 
-    def __init__(self, path: str | Path, *, channel: str, option: str = "--log") -> None:
+    def __init__(
+        self, path: str | Path, *, channel: str, option: str = "--log", options: dict | None = None
+    ) -> None:
         self.path = Path(path)
+        #: The options that built the ECU, written beside the log when it closes (:func:`options_path`).
+        self.options = options
         suffix = self.path.suffix.lower() or DEFAULT_SUFFIX
         writer = WRITERS.get(suffix)
         if writer is None:
@@ -83,6 +90,29 @@ class BusLog:
         self.frames += 1
 
     def close(self) -> None:
-        """Flush and close the writer, then give the file its name."""
+        """Flush and close the writer, then give the file its name; the run's options beside it."""
         self._writer.stop()
         os.replace(self._tmp, self.path)
+        if self.options is not None:
+            with atomic_write(options_path(self.path)) as f:
+                json.dump({"emulator": __version__, "options": self.options}, f, indent=1, default=str)
+                f.write("\n")
+
+
+def options_path(log: str | Path) -> Path:
+    """Where the options of the run that wrote ``log`` are kept: ``<log>.options.json`` beside it, so
+    that ``emulator replay`` builds the ECU as the run did without their being typed again."""
+    log = Path(log)
+    return log.with_name(log.name + ".options.json")
+
+
+def read_options(log: str | Path) -> dict | None:
+    """The options kept beside ``log`` (:func:`options_path`), or None if there are none."""
+    path = options_path(log)
+    if not path.exists():
+        return None
+    try:
+        document = json.loads(path.read_text())
+        return dict(document["options"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise BusLogError(f"{path}: not the options of a run ({exc})") from None
