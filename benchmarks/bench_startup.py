@@ -24,6 +24,21 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
+#: A 60 s run of bench_physics.py's 10 s cycle, six times over: what --csv costs through the command line.
+CYCLE = "0:0,0.5:0,0.6:100,2:100,2.1:0,3:0,3.2:40,4.5:40,4.7:0,5.5:0,5.6:70,7:70,7.3:20,8:20,8.1:0,10:0"
+SIMULATE_CYCLE = [
+    sys.executable,
+    "-m",
+    "emulator",
+    "simulate",
+    "--duration",
+    "60",
+    "--pedal",
+    ",".join(
+        f"{float(t) + 10 * k:g}:{v}" for k in range(6) for t, v in (p.split(":") for p in CYCLE.split(","))
+    ),
+]
+
 CASES = {
     "import numpy": [sys.executable, "-c", "import numpy"],
     "import numba": [sys.executable, "-c", "import numba"],
@@ -65,6 +80,11 @@ def main() -> int:
     print(
         f"simulate --duration 1 / numba:    {median['simulate --duration 1'] / median['import numba']:.2f}x"
         " (goal <= 2x)"
+    )
+    run = median["simulate 60 s cycle"] - median["simulate --duration 1"]
+    csv = median["simulate 60 s cycle --csv"] - median["simulate 60 s cycle"]
+    print(
+        f"--csv through the command line: {csv:.3f} s more for 60 s simulated, {csv / run:.2f}x the run's own"
     )
     return 0
 

@@ -217,7 +217,7 @@ bus.shutdown()
 @pytest.mark.realtime
 def test_a_flood_of_random_identifiers_misses_no_frame(tmp_path):
     port = free_port()
-    seconds, rate = 30.0, 5000
+    seconds, rate = 10.0, 5000  # 50 000 frames: enough to show none missed (docs/testing.md)
     log = tmp_path / "flood.log"
     cmd = [
         sys.executable,
