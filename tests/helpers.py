@@ -37,3 +37,8 @@ def start_emulator(*args: str, **kwargs: Any) -> subprocess.Popen:
     """``emulator ARGS`` started in the repository (the caller waits for it or stops it)."""
     options: dict[str, Any] = {"cwd": REPO, "text": True}
     return subprocess.Popen([*EMULATOR, *args], **(options | kwargs))
+
+
+def udp_bus(port: int) -> list[str]:
+    """The command line's options of a udp_multicast bus on :data:`GROUP` and ``port``."""
+    return ["--interface", "udp_multicast", "--channel", GROUP, "--bus-kwargs", f"port={port}"]

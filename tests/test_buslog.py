@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import itertools
 import subprocess
-import sys
 from pathlib import Path
 
 import can
 import pytest
-from helpers import REPO
+from helpers import EMULATOR, REPO
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
@@ -22,9 +21,7 @@ DB = dbc.load()
 
 def _run(log: Path, *extra: str) -> subprocess.CompletedProcess:
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
         "--interface",
         "virtual",
@@ -90,9 +87,7 @@ def test_a_run_given_no_channel_logs_under_the_bus_it_opened(tmp_path):
     stopped with an AttributeError traceback, the channel not yet resolved)."""
     log = tmp_path / "run.log"
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
         "--interface",
         "virtual",
@@ -138,9 +133,7 @@ def test_bad_log_paths_are_refused_naming_the_option(tmp_path):
 def test_a_bad_channel_says_one_thing():
     r = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "run",
             "--interface",
             "udp_multicast",

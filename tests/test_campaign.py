@@ -11,7 +11,7 @@ from pathlib import Path
 
 import distributed
 import pytest
-from helpers import REPO, free_port
+from helpers import EMULATOR, REPO, free_port
 
 from emulator.scenario.campaign import load_campaign, run_dask, run_local, verdict_table
 from emulator.scenario.document import ScenarioError
@@ -144,9 +144,7 @@ def test_campaign_cli_table_junit_and_exit_status(tmp_path):
     path = _campaign(tmp_path, SMALL)
     result = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "campaign",
             str(path),
             "--junit",
@@ -171,9 +169,7 @@ def test_campaign_out_writes_each_cases_outputs_and_a_junit(tmp_path):
     out = tmp_path / "out"
     result = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "campaign",
             str(path),
             "--workers",

@@ -4,14 +4,13 @@ processes; refused and counted without --allow-control or from a source address 
 from __future__ import annotations
 
 import subprocess
-import sys
 import threading
 import time
 from functools import partial
 
 import can
 import pytest
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode
@@ -151,16 +150,9 @@ def test_encode_refuses_what_the_frame_cannot_carry():
 
 def _run_emulator(port: int, *extra: str) -> subprocess.Popen:
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
         "--duration",
         "8",
         *extra,
@@ -178,9 +170,7 @@ def _inject_over_the_bus(allow: bool) -> tuple[list[dict], list[dict], str]:
     proc = _run_emulator(port, *(["--allow-control"] if allow else []))
     line = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "control",
             "inject",
             "sensor_stuck",

@@ -14,7 +14,7 @@ import can
 import numpy as np
 import pytest
 from e2e_model import QUERY, model_used
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.demand import DemandConfig
@@ -220,16 +220,9 @@ def test_a_flood_of_random_identifiers_misses_no_frame(tmp_path):
     seconds, rate = 10.0, 5000  # 50 000 frames: enough to show none missed (docs/testing.md)
     log = tmp_path / "flood.log"
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
         "--duration",
         f"{seconds + 2}",
         "--log",

@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 import struct
 import subprocess
-import sys
 import time
 
 import pytest
+from helpers import EMULATOR
 
 from emulator.cli.main import main
 from emulator.runner import idle_latency
@@ -84,9 +84,7 @@ def test_emulator_run_holds_its_request_while_it_runs_and_not_after():
     if before <= ask:
         pytest.skip(f"another process already holds the latency at {before} µs")
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
         "--interface",
         "virtual",

@@ -5,14 +5,13 @@ no one here wrote, running as a separate node on udp_multicast."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import threading
 import time
 
 import can
 import j1939 as other  # python-can-j1939: the independent stack
 import pytest
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc, j1939
 from emulator.bus.j1939 import diagnostics as dm
@@ -230,16 +229,9 @@ def live():
     dm1 = other.Dm1(ca)
     dm1.subscribe(lambda sa, lamp, dtc_list, ts: dtcs.append(dtc_list) if sa == EMU else None)
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
         "--duration",
         "20",
         "--allow-control",

@@ -18,7 +18,7 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc, e2e
 from emulator.bus.tester import DemandSender, decode, drive
@@ -88,16 +88,9 @@ def test_live_on_the_virtual_bus(params, db):
 
 def _emulator(*args: str, log: Path | None = None, port: int) -> subprocess.Popen:
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
         *args,
     ]
     if log is not None:
@@ -184,9 +177,7 @@ def test_sigterm_during_start_up_ends_cleanly(tmp_path, after_s, signum):
     by Ctrl-C as by SIGTERM (before, SIGINT there printed a KeyboardInterrupt traceback)."""
     log = tmp_path / "start.log"
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "run",
         "--interface",
         "virtual",
@@ -267,9 +258,7 @@ def test_missing_vcan_says_how_to_create_it_or_what_to_use_instead():
     channel = "vcannope9"
     proc = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "run",
             "--interface",
             "socketcan",

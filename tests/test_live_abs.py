@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
@@ -309,9 +309,7 @@ def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_
     files = [REPO / "scenarios" / "stop_wet_unloaded_abs.yaml", REPO / "scenarios" / "electronic_apply.yaml"]
     port = free_port()
     cmd = [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "scenario",
         *map(str, files),
         "--live",

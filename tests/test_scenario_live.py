@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import can
 import pytest
-from helpers import GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender
@@ -18,9 +18,7 @@ from emulator.bus.tester import DemandSender
 
 def _scenario_cmd(port: int, *args: str) -> list[str]:
     return [
-        sys.executable,
-        "-m",
-        "emulator",
+        *EMULATOR,
         "scenario",
         *args,
         "--live",

@@ -9,7 +9,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from helpers import REPO
+from helpers import EMULATOR, REPO
 
 from emulator.cli.main import main
 from emulator.model.states import N_STATES
@@ -73,9 +73,7 @@ def test_plot_in_the_format_of_its_suffix(tmp_path, suffix, magic):
 def test_plot_suffix_refused_before_the_run(tmp_path, name):
     r = subprocess.run(
         [
-            sys.executable,
-            "-m",
-            "emulator",
+            *EMULATOR,
             "simulate",
             "--pedal",
             PEDAL,
