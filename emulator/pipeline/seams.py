@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from emulator.faults import dtc
 from emulator.faults.injector import FaultSet
 from emulator.pipeline.context import Frame
-from emulator.pipeline.stage import Model, Receive, Sensors, Transmit
+from emulator.pipeline.stage import Model, Receive, Sensors, Stage, Transmit
 
 
 @dataclass
@@ -67,3 +67,13 @@ class FaultedTransmit:
     def run(self, frame: Frame) -> None:
         self.inner.run(frame)
         frame.out = self.faults.outgoing(frame.out, frame.n, frame.t_s)
+
+
+#: The wrapper of each stage, in the stages' order (receive, model, sensors, status, transmit:
+#: :mod:`emulator.pipeline.stage`); the status has no seam.
+WRAPPERS = (FaultedReceive, FaultedModel, FaultedSensors, None, FaultedTransmit)
+
+
+def wrapped(stages: list[Stage], faults: FaultSet) -> list[Stage]:
+    """``stages`` (in that order), each wrapped at its seam."""
+    return [s if w is None else w(s, faults) for s, w in zip(stages, WRAPPERS, strict=True)]

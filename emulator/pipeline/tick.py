@@ -187,16 +187,11 @@ def build(
         commands_rx if valves is None else valves,
     )
     transmit = TransmitStage(tx, network)
-    inputs: list[Stage] = [receive, model]
-    outputs: list[Stage] = [sensors, status, transmit]
+    stages: list[Stage] = [receive, model, sensors, status, transmit]  # the one order (pipeline.stage)
     if fault_set.faults or control_rx.config.enabled:
-        inputs = [seams.FaultedReceive(receive, fault_set), seams.FaultedModel(model, fault_set)]
-        outputs = [
-            seams.FaultedSensors(sensors, fault_set),
-            status,
-            seams.FaultedTransmit(transmit, fault_set),
-        ]
-    return Ecu(receive, model, status, transmit, fault_set, [*inputs, *outputs], outputs, log)
+        stages = seams.wrapped(stages, fault_set)
+    outputs = stages[2:]  # those after the model's: the frames of a state, before the first tick
+    return Ecu(receive, model, status, transmit, fault_set, stages, outputs, log)
 
 
 def _carry(ecu: Ecu, frame: Frame, stages: list[Stage]) -> list[can.Message]:
