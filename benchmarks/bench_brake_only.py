@@ -39,7 +39,7 @@ for _ in range(int(sys.argv[1])):
     t0 = time.perf_counter()
     trace = simulate(params, rows)
     walls.append(time.perf_counter() - t0)
-from emulator.solver.integrator import make_integrator
+from emulator.runner.offline import make_integrator
 integ = make_integrator(params, frame_s=0.01)
 frame_ms = []
 for yh in rows[:-1]:

@@ -19,12 +19,13 @@ from __future__ import annotations
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: A 60 s run of bench_physics.py's 10 s cycle, six times over: what --csv costs through the command line.
+#: A 600 s run of bench_physics.py's 10 s cycle, sixty times over: what --csv costs through the command line.
 CYCLE = "0:0,0.5:0,0.6:100,2:100,2.1:0,3:0,3.2:40,4.5:40,4.7:0,5.5:0,5.6:70,7:70,7.3:20,8:20,8.1:0,10:0"
 SIMULATE_CYCLE = [
     sys.executable,
@@ -32,10 +33,10 @@ SIMULATE_CYCLE = [
     "emulator",
     "simulate",
     "--duration",
-    "60",
+    "600",
     "--pedal",
     ",".join(
-        f"{float(t) + 10 * k:g}:{v}" for k in range(6) for t, v in (p.split(":") for p in CYCLE.split(","))
+        f"{float(t) + 10 * k:g}:{v}" for k in range(60) for t, v in (p.split(":") for p in CYCLE.split(","))
     ),
 ]
 
@@ -53,6 +54,12 @@ CASES = {
         "0:50",
         "--duration",
         "1",
+    ],
+    "simulate 600 s cycle": SIMULATE_CYCLE,
+    "simulate 600 s cycle --csv": [
+        *SIMULATE_CYCLE,
+        "--csv",
+        str(Path(tempfile.gettempdir()) / "bench_startup.csv"),
     ],
 }
 
@@ -81,10 +88,10 @@ def main() -> int:
         f"simulate --duration 1 / numba:    {median['simulate --duration 1'] / median['import numba']:.2f}x"
         " (goal <= 2x)"
     )
-    run = median["simulate 60 s cycle"] - median["simulate --duration 1"]
-    csv = median["simulate 60 s cycle --csv"] - median["simulate 60 s cycle"]
+    run = median["simulate 600 s cycle"] - median["simulate --duration 1"]
+    csv = median["simulate 600 s cycle --csv"] - median["simulate 600 s cycle"]
     print(
-        f"--csv through the command line: {csv:.3f} s more for 60 s simulated, {csv / run:.2f}x the run's own"
+        f"--csv through the command line: {csv:.3f} s more for 600 s simulated, {csv / run:.2f}x the run's own"
     )
     return 0
 
