@@ -208,7 +208,11 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_130(after_s):
     time.sleep(after_s)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert (proc.returncode, err) == (130, "emulator: interrupted\n")
+    assert proc.returncode == 130 and err.endswith("emulator: interrupted\n") and "Traceback" not in err
+    others = err.splitlines()[:-1]  # at most the run's estimate of its wall time, said once
+    assert len(others) <= 1 and all(
+        line.startswith("simulate: 100000 s of simulated time") for line in others
+    )
 
 
 @pytest.mark.realtime
