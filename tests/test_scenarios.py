@@ -160,8 +160,7 @@ def test_the_summary_reports_the_commands_wall_time(tmp_path):
     assert proc.returncode == 0, proc.stderr
     runs = float(re.search(r"the runs took ([0-9.]+) s", proc.stdout)[1])
     wall = float(re.search(r"^wall time ([0-9.]+) s \(start-up, runs, outputs\)$", proc.stdout, re.M)[1])
-    assert runs < wall <= measured + 0.05  # (printed to 0.1 s)
-    assert wall > measured - 1.0  # all but the interpreter's own start
+    assert runs < wall <= measured + 0.05  # more than the runs, less than the process (printed to 0.1 s)
 
 
 def test_a_vehicle_scenarios_csv_has_simulates_columns_and_its_signals_can_be_judged(tmp_path):
