@@ -91,7 +91,8 @@ def main() -> int:
     run = median["simulate 600 s cycle"] - median["simulate --duration 1"]
     csv = median["simulate 600 s cycle --csv"] - median["simulate 600 s cycle"]
     print(
-        f"--csv through the command line: {csv:.3f} s more for 600 s simulated, {csv / run:.2f}x the run's own"
+        f"--csv through the command line: {csv:.3f} s more for 600 s simulated, "
+        f"{csv / run:.2f}x the run's own"
     )
     return 0
 
