@@ -32,11 +32,13 @@ PYTEST := $(BIN)/python -m pytest --durations=20
 check: $(STAMP)
 	$(PYTEST) -q -n auto -m "not vcan and not realtime and not soak"
 
-# Everything, as CI: all but the SocketCAN tests in parallel, the wall-clock ones one after another
-# on one worker (--dist loadgroup, tests/conftest.py); then the SocketCAN tests by name: natively on
+# Everything, as CI: the tests that wait on no wall clock in parallel (--dist loadgroup: a module's
+# shared fixture made once, tests/conftest.py); then the wall-clock ones alone, one after another, so
+# that no busy core makes a live process miss a frame; then the SocketCAN tests by name: natively on
 # vcan0, else in a virtme-ng guest, else skipped with the reason.
 test: $(STAMP)
-	$(PYTEST) -q -n auto --dist loadgroup -m "not vcan"
+	$(PYTEST) -q -n auto --dist loadgroup -m "not vcan and not realtime"
+	$(PYTEST) -q -m "realtime and not vcan"
 	$(PYTEST) -v -rs -m vcan
 
 # Only the SocketCAN tests.

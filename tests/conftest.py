@@ -99,20 +99,11 @@ def no_bus_leaks(monkeypatch):
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    """With ``--dist loadgroup`` (make test): the wall-clock tests in one xdist group, so that they run
-    one after another on one worker, each with a core of its own, while the other workers take the
-    rest; and the tests of a module that share a module-scoped fixture of that module (all the bundled
-    scenarios run once, a campaign's results) on one worker, so that the fixture is made once."""
+    """With ``--dist loadgroup`` (make test): the tests of a module that share a module-scoped fixture
+    of that module (all the bundled scenarios run once, a campaign's results) on one worker, so that
+    the fixture is made once, not once per worker."""
     for item in items:
-        if item.get_closest_marker("realtime") is not None:
-            item.add_marker(pytest.mark.xdist_group("realtime"))
-            continue
         defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
-        shared = [
-            d
-            for ds in defs.values()
-            for d in ds
-            if d.scope == "module" and d.baseid == item.nodeid.split("::")[0]
-        ]
-        if shared:
+        module = item.nodeid.split("::")[0]
+        if any(d.scope == "module" and d.baseid == module for ds in defs.values() for d in ds):
             item.add_marker(pytest.mark.xdist_group(f"module-fixture:{item.module.__name__}"))
