@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 import numpy as np
 import pytest
-from helpers import EMULATOR, GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
@@ -313,12 +313,7 @@ def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_
         "scenario",
         *map(str, files),
         "--live",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
         "--out",
         str(tmp_path),
         "--no-plot",

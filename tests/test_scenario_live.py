@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 import can
 import pytest
-from helpers import EMULATOR, GROUP, REPO, free_port
+from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender
@@ -22,12 +22,7 @@ def _scenario_cmd(port: int, *args: str) -> list[str]:
         "scenario",
         *args,
         "--live",
-        "--interface",
-        "udp_multicast",
-        "--channel",
-        GROUP,
-        "--bus-kwargs",
-        f"port={port}",
+        *udp_bus(port),
     ]
 
 

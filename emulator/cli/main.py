@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = command_in(argv)
     debug = "--debug" in (argv[: argv.index(command)] if command else argv)  # an option before the command
     try:
-        return _main(argv)
+        return _main(argv, command)
     except KeyboardInterrupt:  # Ctrl-C, at any moment of any command but those that end on it themselves
         print("emulator: interrupted", file=sys.stderr)
         return 130
@@ -70,8 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         mf4.undefer()
 
 
-def _main(argv: list[str]) -> int:
-    command = command_in(argv)
+def _main(argv: list[str], command: str | None) -> int:
     args = build_parser([] if command is None else [command]).parse_args(argv)
     if args.command not in STOPPABLE:
         early_stop.release()

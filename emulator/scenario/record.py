@@ -129,6 +129,10 @@ class Recording:
     _last_t: float = field(default=-math.inf, repr=False)
     _columns: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
     _indications: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: The vehicle's columns of the last block of rows read ((first row, rows), the columns).
+    _vehicle_block: tuple[tuple[int, int], np.ndarray] = field(
+        default=((-1, 0), np.zeros((0, 0))), repr=False
+    )
 
     def row(self, ecu: Ecu) -> None:
         """Record the ECU's state at its current frame boundary."""
@@ -149,7 +153,7 @@ class Recording:
         if len(self._rows):
             y, _, _, truth, sensed, _, _, active = self._rows.last
             yh = ecu.last.plunger_m
-            pistons = _pistons(y, yh, ecu.integrator.coefficients)
+            pistons = _pistons(y, yh, ecu.integrator.coefficients)  # as the frame's faults left them
             self._rows.replace_last((y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active))
         self.row(ecu)
 
@@ -159,6 +163,7 @@ class Recording:
         self._frames.clear()
         self._long_data.clear()
         self._last_t = -math.inf
+        self._vehicle_block = ((-1, 0), np.zeros((0, 0)))
 
     def frames(self, t_s: float, msgs: list[can.Message]) -> None:
         """Frames on the bus at ``t_s`` [s]; times never go back (the columns rely on the order)."""
@@ -252,14 +257,15 @@ class Recording:
             out = np.empty(max(0, r1 - r0))
             for b0 in range(r0, r1, ROW_BLOCK_ROWS):
                 b1 = min(r1, b0 + ROW_BLOCK_ROWS)
-                out[b0 - r0 : b1 - r0] = self._field(name, self._rows.array()[b0:b1])
+                out[b0 - r0 : b1 - r0] = self._field(name, self._rows.array()[b0:b1], b0)
                 self._rows.release()
             return out
         message, signal = signals.bus_of(name)
         values, _ = self._bus_column(message, signal)
         return values[rows]
 
-    def _field(self, name: str, table: np.ndarray) -> np.ndarray:
+    def _field(self, name: str, table: np.ndarray, first_row: int = 0) -> np.ndarray:
+        """Signal ``name`` on the rows ``table`` of the recording (from row ``first_row`` on)."""
         if name in PISTONS:
             return table["pistons"][:, PISTONS.index(name)] * 1e3
         if name == "yh_mm":
@@ -275,10 +281,13 @@ class Recording:
         if name in csv_trace.VEHICLE_COLUMNS:
             if not self.vehicle:
                 raise KeyError(f"{name}: a run without the vehicle has no such column")
-            parts = csv_trace.vehicle_table(
-                table["y"], table["truth"], table["valves"][:, :4], self.coefficients
-            )
-            return np.column_stack(parts)[:, csv_trace.VEHICLE_COLUMNS.index(name)]
+            key = (first_row, len(table))
+            if self._vehicle_block[0] != key:  # every vehicle column of a block, made once for all
+                parts = csv_trace.vehicle_table(
+                    table["y"], table["truth"], table["valves"][:, :4], self.coefficients
+                )
+                self._vehicle_block = (key, np.column_stack(parts))
+            return self._vehicle_block[1][:, csv_trace.VEHICLE_COLUMNS.index(name)]
         if name == "active_faults":
             return table["active"]
         if name.startswith("sensor."):

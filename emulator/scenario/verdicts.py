@@ -290,7 +290,7 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
         stop = stops.StopMeter() if e.kind == "wheel_locks" else None
         _fold(rec, stop, locks)
     if e.kind == "no_wheel_locked":
-        if not _moved_above(rec, slice(0, rec.n_rows), a["above_kmh"]):  # nothing that could lock
+        if not locks.moved_above:  # nothing that could lock
             return False, f"never above {a['above_kmh']:g} km/h", "a run that moves above that speed"
         spans = locks.spans_s()
         worst = max(a["wheels"], key=lambda j: spans[j])
@@ -320,13 +320,6 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
     if not judged:  # no row to judge: not a pass
         return False, f"never above {a['above_kmh']:g} km/h{_where(a)}", bound
     return worst <= a["max"] + EPS, f"max slip {worst:.3f}", bound
-
-
-def _moved_above(rec: Recording, rows: slice, kmh: float) -> bool:
-    """Whether the vehicle went faster than ``kmh`` on any of ``rows``."""
-    return any(
-        bool((stops.speeds_mps(y) * stops.KMH_PER_MPS > kmh).any()) for _, y, _, _ in rec.vehicle_blocks(rows)
-    )
 
 
 def judge(scn: Scenario, rec: Recording) -> list[Verdict]:

@@ -162,11 +162,14 @@ class LockMeter:
         self.run = np.zeros(4, dtype=np.int64)  # rows locked up to the last row seen
         self.longest = np.zeros(4, dtype=np.int64)
         self.first_locked_s: list[float | None] = [None] * 4
+        #: Whether any row so far had the vehicle faster than ``above_kmh`` (a wheel could lock there).
+        self.moved_above = False
 
     def add(self, t: np.ndarray, y: np.ndarray) -> None:
         """The next rows: times [s] and states."""
         locked = slips(y, self.c) > LOCK_SLIP
         fast = speeds(y[:, S.vx]) * KMH_PER_MPS > self.above_kmh
+        self.moved_above |= bool(fast.any())
         for j in range(4):
             rows = np.flatnonzero(locked[:, j])
             if self.first_locked_s[j] is None and len(rows):
