@@ -40,14 +40,15 @@ def test_the_scenario_docs_count_the_bundled_files():
     assert said is not None and int(said[1]) == len(list((REPO / "scenarios").glob("*.yaml")))
 
 
-def test_each_live_timing_figure_of_the_readme_says_its_conditions_and_a_command_that_runs():
+def test_each_live_timing_figure_says_its_conditions_and_a_command_that_runs():
     """Defect 12: a p99 without the bus, the machine's steal or the command could not be reproduced."""
     import shlex
 
     from emulator.cli.main import build_parser
 
-    text = (REPO / "README.md").read_text()
-    table = text.split("### Live timing, and what moves it", 1)[1].split("\n\n")[2]
+    text = (REPO / "docs" / "benchmarks.md").read_text()  # (the README's speed table points there)
+    assert "docs/benchmarks.md#live-timing-and-what-moves-it" in (REPO / "README.md").read_text()
+    table = text.split("## Live timing, and what moves it", 1)[1].split("\n\n")[2]
     rows = [r for r in table.splitlines()[2:] if r.startswith("|")]
     buses = {r.split("|")[1].strip() for r in rows}
     assert {"embedded (`virtual`)", "udp_multicast"} <= buses
