@@ -12,7 +12,7 @@ OURS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_
 #: The EBS's commands to the emulator, and the emulator's wheel and vehicle messages (the EBS interface).
 COMMANDS = ("VALVE_COMMANDS", "PRESSURE_DEMAND")
 WHEEL_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH")
-FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", *COMMANDS)
+FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", "SIM_STEP_DONE", *COMMANDS)
 
 
 def test_loads_strictly_with_every_message(db):
@@ -51,7 +51,16 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
         m
         for m in db.messages
         if m.name
-        in ("BRAKE_DEMAND", *OURS, *COMMANDS, *WHEEL_MESSAGES, "EMULATOR_STATUS", "EMULATOR_CONTROL")
+        in (
+            "BRAKE_DEMAND",
+            *OURS,
+            *COMMANDS,
+            *WHEEL_MESSAGES,
+            "EMULATOR_STATUS",
+            "EMULATOR_CONTROL",
+            "SIM_STEP",
+            "SIM_STEP_DONE",
+        )
     ]
     for m in proprietary_b:
         assert 0xFF00 <= j1939.pgn(m.frame_id) <= 0xFFFF, m.name

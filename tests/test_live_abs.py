@@ -18,7 +18,6 @@ from helpers import EMULATOR, GROUP, REPO, free_port, udp_bus
 
 from emulator.bus import dbc
 from emulator.bus.tester import DemandSender, decode, drive
-from emulator.bus.valve_inputs import HeldCommands
 from emulator.cli.main import build_parser
 from emulator.cli.run import ecu_from_namespace
 from emulator.inputs.profile import plunger_m
@@ -26,6 +25,7 @@ from emulator.model import parameters
 from emulator.runner import log_replay
 from emulator.runner.offline import AT_REST, simulate
 from emulator.testers.abs import ReferenceAbs, controller
+from emulator.testers.abs_client import AbsClient
 from emulator.vehicle import stops
 from emulator.vehicle.parameters import load_vehicle, road
 from emulator.vehicle.setup import VehicleSetup
@@ -244,24 +244,22 @@ def test_the_abs_demo_stops_with_the_abs_cycling_and_writes_its_log_and_plot(tmp
     assert len(valve_frames) > 300  # the ABS's commands, every 10 ms, logged as the ECU received them
 
 
-class _DelayedCommands(HeldCommands):
-    """The in-process ABS's commands, each answer acting ``delays[n]`` frames later than the offline
-    loop's one frame of latency (frame n takes the answer set ``delays[n]`` answers before the last)."""
+class _DelayedAbs:
+    """The in-process reference ABS, each answer acting ``delays[n]`` frames later than the offline
+    loop's one frame of latency: tick n gets the VALVE_COMMANDS not yet delivered up to the one
+    ``delays[n]`` answers before the last (none, if that one was delivered already: the ECU holds the
+    last commands, as it does when an answer misses its tick live)."""
 
-    def __init__(self, delays: np.ndarray) -> None:
-        super().__init__()
-        self.delays, self.answers = delays, []
+    def __init__(self, db, delays: np.ndarray) -> None:
+        self.client = AbsClient(None, db)
+        self.delays, self.answers, self.delivered = delays, [], 0
 
-    def __setattr__(self, name: str, value) -> None:
-        if name == "bits" and hasattr(self, "answers"):
-            self.answers.append(value)
-        super().__setattr__(name, value)
-
-    def at(self, n: int):
-        if not self.answers:
-            return self.bits, self.setpoints
+    def answer_frame(self, n: int, received: list) -> list:
+        self.answers += self.client.answer_frame(n, received)
         d = int(self.delays[n]) if n < len(self.delays) else 0
-        return self.answers[max(0, len(self.answers) - 1 - d)], self.setpoints
+        upto = max(self.delivered, len(self.answers) - d)
+        out, self.delivered = self.answers[self.delivered : upto], upto
+        return out
 
 
 def _scenario_delays(log: Path, db, frame_s: float) -> np.ndarray:
@@ -338,7 +336,7 @@ def test_the_vehicle_scenarios_run_live_with_the_abs_in_another_process_and_the_
             delays = _scenario_delays(log, db, 0.01)
             assert delays.min() >= 0, delays
             with monkeypatch.context() as m:
-                m.setattr(runner, "valve_source", lambda _scn, d=delays: _DelayedCommands(d))
+                m.setattr(runner, "abs_client", lambda _scn, db, d=delays: _DelayedAbs(db, d))
                 verdicts = runner.run_offline(scn).verdicts
             late = f"{np.count_nonzero(delays)} answers late, by up to {delays.max()} frames"
         for v in verdicts:

@@ -7,6 +7,7 @@ import signal
 import threading
 
 from emulator.bus import dbc
+from emulator.bus.lockstep import LockstepTimeout
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, open_bus
@@ -16,6 +17,8 @@ from emulator.inputs.duration import check_duration
 from emulator.testers.abs_client import AbsClient
 
 TRACE_EVERY_S = 0.5
+#: Exit status when the ECU stopped sending SIM_STEP (as ``emulator run``'s for a silent client).
+EXIT_LOCKSTEP_TIMEOUT = 4
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> None:
@@ -30,6 +33,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     add_duration(p)
     add_dbc(p)
     add_source_address(p, TESTER_SOURCE_ADDRESS, "the commands (the EBS's)")
+    p.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="a lock-step client of `emulator run --clock lockstep`: READY, then each SIM_STEP answered "
+        "with VALVE_COMMANDS and SIM_STEP_DONE from --source-address; ends with the ECU's last frame",
+    )
     p.add_argument(
         "--trace", action="store_true", help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s"
     )
@@ -57,14 +66,19 @@ def _do_abs(args: argparse.Namespace) -> int:
             )
             print(f"  WHEEL_SPEEDS {text}", flush=True)
 
-    client = AbsClient(bus, db, args.source_address, on_step=trace if args.trace else None)
+    client = AbsClient(
+        bus, db, args.source_address, on_step=trace if args.trace else None, lockstep=args.lockstep
+    )
     print(
         f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
-        f"{args.source_address:#04x}",
+        f"{args.source_address:#04x}" + (", in lock-step (SIM_STEP)" if args.lockstep else ""),
         flush=True,
     )
     try:
         stats = client.run(stop, args.duration)
+    except LockstepTimeout as exc:
+        print(f"error: lock-step: {exc}: the ECU is gone", flush=True)
+        return EXIT_LOCKSTEP_TIMEOUT
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

@@ -47,6 +47,13 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "options say otherwise) with the reference ABS as a bus client; writes demo_abs.log and "
         "demo_abs.png",
     )
+    p.add_argument(
+        "--clock",
+        choices=("wall", "lockstep"),
+        default="wall",
+        help="with --abs: wall (default), in real time; lockstep, each frame once the ABS has answered "
+        "(SIM_STEP), as fast as it goes: the offline stop, frame for frame",
+    )
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_demo)
 
@@ -90,6 +97,8 @@ def candump(msg: can.Message, channel: str, text: str) -> str:
 
 def _do_demo(args: argparse.Namespace) -> int:
     check_output_folder(args.out, "--out")
+    if args.clock == "lockstep" and not args.abs:
+        raise ValueError("--clock lockstep: with --abs (the demo's closed loop)")
     if args.abs:
         from emulator.cli.demo_abs import run_abs_demo
 

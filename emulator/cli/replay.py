@@ -98,6 +98,7 @@ def _do_replay(args: argparse.Namespace) -> int:
         taken = recorded_options(args, recorded)
         print(f"the run's options from {buslog.options_path(args.log)}: {' '.join(taken) or 'the defaults'}")
     ecu = ecu_from_namespace(args)
+    messages = log_replay.without_clock(messages, ecu.status.db)  # (a lock-step run's SIM_STEP frames)
     ticks = log_replay.read_ticks(messages, log_replay.batch_order(ecu))
     try:
         with progress.bar(ticks, unit="tick", desc=args.log.name) as counted:

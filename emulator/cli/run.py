@@ -7,6 +7,8 @@ import signal
 import sys
 import threading
 
+import can
+
 from emulator.bus import dbc
 from emulator.bus.commands import CommandConfig
 from emulator.bus.demand import DemandConfig, Policy, Source
@@ -14,6 +16,12 @@ from emulator.bus.j1939.name import DEFAULT_IDENTITY, Name
 from emulator.bus.protected import ProtectedReceiver
 from emulator.cli import early_stop
 from emulator.cli.bus_args import add_bus_arguments, describe, log_channel, open_bus, source_address
+from emulator.cli.clock_args import (
+    DEFAULT_LOCKSTEP_CLIENT,
+    EXIT_LOCKSTEP_TIMEOUT,
+    add_clock_arguments,
+    check_clock,
+)
 from emulator.cli.commands import help_of
 from emulator.cli.common_args import add_dbc, add_duration, add_source_address
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
@@ -23,6 +31,7 @@ from emulator.inputs.duration import check_duration
 from emulator.output.buslog import BusLog
 from emulator.pipeline import tick as pipeline
 from emulator.runner import idle_latency
+from emulator.runner.lockstep import LockstepLoop
 from emulator.runner.realtime import (
     RT_SCOPES,
     SPIN_NS,
@@ -230,6 +239,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="log the bus traffic with python-can's writers, by suffix: candump .log (also with no "
         "suffix), .asc, .blf, .mf4 (ASAM MDF4), .csv, .trc; written whole when the run ends",
     )
+    add_clock_arguments(p)
     add_control_arguments(p)
     add_common_ecu_arguments(p)
     p.set_defaults(func=_do_run)
@@ -343,8 +353,11 @@ def _do_run(args: argparse.Namespace) -> int:
     if not 0 <= args.spin_us <= 5000:
         raise ValueError(f"--spin-us {args.spin_us}: expected 0 to 5000 (half a 10 ms frame)")
     check_lead(args.compute_lead_us)
+    check_clock(args)
     idle_latency.parse(args.cpu_dma_latency)  # refused before this process is pinned or made FIFO
     ecu = ecu_from_namespace(args)
+    if args.clock == "lockstep":
+        return _run_lockstep(args, ecu)
     with scheduling_kept():  # a caller in-process (a test, a script) gets its CPUs and policy back
         return _run_pinned(args, ecu)
 
@@ -421,4 +434,58 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     if args.log:
         print(f"wrote {args.log}", flush=True)
     sys.stdout.flush()
+    return EXIT_ADDRESS_LOST if stats.address_lost else 0
+
+
+def make_lockstep_loop(
+    args: argparse.Namespace, ecu: pipeline.Ecu, bus: can.BusABC, stop: threading.Event, **kw: object
+) -> LockstepLoop:
+    """The lock-step loop of ``args`` (``--lockstep-*``) around ``ecu`` on ``bus``."""
+    return LockstepLoop(
+        ecu,
+        bus,
+        args.duration,
+        stop,
+        clients=args.lockstep_clients or (DEFAULT_LOCKSTEP_CLIENT,),
+        timeout_ms=args.lockstep_timeout_ms,
+        start_timeout_s=args.lockstep_start_timeout_s,
+        **kw,
+    )
+
+
+def _run_lockstep(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
+    """``run --clock lockstep``: no deadlines, so no pinning, SCHED_FIFO or idle-state request."""
+    logger = BusLog(args.log, channel=log_channel(args), options=ecu_options(args)) if args.log else None
+    bus = open_bus(args)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    if early_stop.received():
+        stop.set()
+    try:
+        loop = make_lockstep_loop(args, ecu, bus, stop, on_frame=logger, on_log=_print_log)
+        if not stop.is_set():
+            ecu.integrator.warm_up()
+        clients = ", ".join(f"{c:#04x}" for c in loop.clients)
+        print(
+            f"emulator on {describe(args)}, lock-step with {clients}: {', '.join(ecu.tx.names)} and "
+            f"SIM_STEP (source address {args.source_address:#04x}); waiting for READY",
+            flush=True,
+        )
+        stats = loop.run()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if logger is not None:
+            logger.close()
+        bus.shutdown()
+    if stats.address_lost:
+        print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME", flush=True)
+    if stats.timed_out is None and stats.ticks == 0 and not stats.address_lost and stop.is_set():
+        print("lock-step: stopped before frame 0", flush=True)
+    print(stats.summary(), flush=True)
+    print("commands: " + "; ".join(_stream_summary(s) for s in ecu.commands.streams), flush=True)
+    if args.log:
+        print(f"wrote {args.log}", flush=True)
+    if stats.timed_out is not None:
+        return EXIT_LOCKSTEP_TIMEOUT
     return EXIT_ADDRESS_LOST if stats.address_lost else 0

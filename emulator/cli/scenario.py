@@ -12,9 +12,11 @@ from pathlib import Path
 from emulator.bus import dbc
 from emulator.cli import wall_time_s
 from emulator.cli.bus_args import add_bus_arguments, log_channel, open_bus
+from emulator.cli.clock_args import lockstep_clients
 from emulator.cli.commands import help_of
 from emulator.output import progress
 from emulator.output.files import check_output_file, check_output_folder
+from emulator.runner.lockstep import TIMEOUT_MS
 from emulator.scenario import report
 from emulator.scenario.document import ScenarioError
 from emulator.scenario.live import START_TIMEOUT_S
@@ -50,10 +52,28 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--clock",
-        choices=("start", "first-demand"),
+        choices=("start", "first-demand", "lockstep"),
         default="start",
-        help="live, external demand: the scenario's t = 0 is the start (default) or the first BRAKE_DEMAND "
-        "the ECU takes into use (first-demand; the ECU runs and sends meanwhile, the vehicle held at v0)",
+        help="live: the wall clock from the start (default); first-demand, with an external demand: t = 0 "
+        "is the first BRAKE_DEMAND the ECU takes into use (it runs and sends meanwhile, the vehicle held "
+        "at v0); lockstep: each frame once the scenario's tester, its reference ABS and any "
+        "--lockstep-clients have answered SIM_STEP, as fast as they go, the offline run frame for frame",
+    )
+    p.add_argument(
+        "--lockstep-clients",
+        type=lockstep_clients,
+        default=(),
+        metavar="SA[,SA...]",
+        help="with --clock lockstep: further clients that must answer each SIM_STEP (the EBS under test's "
+        "address; the scenario's tester answers in this process, the reference ABS from 0x0b)",
+    )
+    p.add_argument(
+        "--lockstep-timeout-ms",
+        type=int,
+        default=TIMEOUT_MS,
+        metavar="MS",
+        help=f"with --clock lockstep: a client silent this long (wall) ends the run, exit 2 "
+        f"(default {TIMEOUT_MS})",
     )
     p.add_argument(
         "--start-timeout",
@@ -86,9 +106,10 @@ def _abs_runner(scn, args: argparse.Namespace, db):
         return None
     from emulator.scenario.live import AbsProcess, AbsThread
 
+    lockstep = args.clock == "lockstep"
     if args.interface == "virtual":
-        return AbsThread(open_bus(args), db)
-    return AbsProcess(functools.partial(open_bus, args))
+        return AbsThread(open_bus(args), db, lockstep=lockstep)
+    return AbsProcess(functools.partial(open_bus, args), lockstep=lockstep)
 
 
 def _check_disk(scenarios, db, out: Path, args: argparse.Namespace) -> None:
@@ -144,6 +165,13 @@ def _do_scenario(args: argparse.Namespace) -> int:
     if args.demand == "external" and not args.live:
         raise ValueError("--demand external needs --live: offline, nobody else is on the bus")
     first_demand = args.clock == "first-demand"
+    lockstep = args.clock == "lockstep"
+    if lockstep and not args.live:
+        raise ValueError("--clock lockstep needs --live: offline, a scenario runs in simulated time already")
+    if not lockstep and (args.lockstep_clients or args.lockstep_timeout_ms != TIMEOUT_MS):
+        raise ValueError("--lockstep-clients, --lockstep-timeout-ms: only with --clock lockstep")
+    if not 1 <= args.lockstep_timeout_ms <= 3_600_000:
+        raise ValueError(f"--lockstep-timeout-ms {args.lockstep_timeout_ms}: expected 1 to 3600000")
     if first_demand:
         if not args.live:
             raise ValueError("--clock first-demand needs --live: offline, the scenario's demand starts at 0")
@@ -163,7 +191,24 @@ def _do_scenario(args: argparse.Namespace) -> int:
     _check_disk(scenarios, db, out, args)
     results: list[Result] = []
     for scn in scenarios:
-        if args.live:
+        if lockstep:
+            from emulator.scenario.live import run_lockstep
+
+            bus = open_bus(args)
+            try:
+                result = run_lockstep(
+                    scn,
+                    bus,
+                    db,
+                    external=args.demand == "external",
+                    on_log=lambda line: print(line, flush=True),
+                    abs_runner=_abs_runner(scn, args, db),
+                    clients=args.lockstep_clients,
+                    timeout_ms=args.lockstep_timeout_ms,
+                )
+            finally:
+                bus.shutdown()
+        elif args.live:
             from emulator.scenario.live import run_live
 
             bus = open_bus(args)

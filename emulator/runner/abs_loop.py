@@ -2,8 +2,9 @@
 
 Frame by frame, exactly as :func:`emulator.runner.offline.stream` runs the ABS as an in-process
 client (bit for bit: ``tests/test_vehicle.py`` checks it): the wheel-speed sensors read the state
-at the end of a frame, the ABS answers, and its commands are the modulators' inputs over the next
-frame (the bus's one frame of latency). Without returning to Python between frames, a wet ABS
+at the end of a frame, rounded as WHEEL_SPEEDS carries them (what the ABS on the bus reads), the
+ABS answers, and its commands are the modulators' inputs over the next frame (the bus's one frame
+of latency). Without returning to Python between frames, a wet ABS
 stop runs about 1.4x faster (docs/benchmarks.md).
 """
 
@@ -15,15 +16,16 @@ from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.kernel import kernel
 from emulator.solver import rodas
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
-from emulator.testers.abs import ReferenceAbs, abs_step
+from emulator.testers.abs import ReferenceAbs, abs_step, as_carried, speed_format
 
 
 @kernel
-def _read_wheels(y, c, out) -> None:
-    """The wheel-speed sensors' readings [km/h] into ``out`` (fl, fr, rl, rr)."""
+def _read_wheels(y, c, fmt, out) -> None:
+    """The wheel-speed sensors' readings [km/h] into ``out`` (fl, fr, rl, rr), as WHEEL_SPEEDS carries
+    them (``fmt``: :func:`emulator.testers.abs.speed_format`)."""
     w = wheel_speeds_kmh(y, c)
     for i in range(4):
-        out[i] = w[i]
+        out[i] = as_carried(w[i], fmt)
 
 
 @kernel
@@ -36,6 +38,7 @@ def _frames(
     li,
     abs_x,
     abs_s,
+    fmt,
     pending,
     first,
     y_out,
@@ -53,7 +56,7 @@ def _frames(
     y = state[0].y[:]  # a plain view, as rodas.advance takes it
     readings = np.empty(4)
     if first:
-        _read_wheels(y, c, readings)
+        _read_wheels(y, c, fmt, readings)
         abs_step(abs_x, abs_s, frame_s, readings, pending)
     for k in range(yh_frames.shape[0]):
         for i in range(N_INPUTS):
@@ -71,7 +74,7 @@ def _frames(
             return status, k
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
-        _read_wheels(y, c, readings)
+        _read_wheels(y, c, fmt, readings)
         abs_step(abs_x, abs_s, frame_s, readings, pending)
         if stop_index >= 0 and y[stop_index] <= stop_at:
             return rodas.OK, k + 1
@@ -81,8 +84,9 @@ def _frames(
 class ClosedLoop:
     """The reference ABS ``abs_`` around ``integrator``'s model, run a block of frames at a time."""
 
-    def __init__(self, integrator: Integrator, abs_: ReferenceAbs) -> None:
+    def __init__(self, integrator: Integrator, abs_: ReferenceAbs, fmt: np.ndarray | None = None) -> None:
         self.integrator, self.abs = integrator, abs_
+        self.fmt = speed_format() if fmt is None else fmt
         self._pending = np.zeros(4, dtype=np.int64)
         self._first = True
 
@@ -109,6 +113,7 @@ class ClosedLoop:
             li,
             a.state,
             a.settings_array,
+            self.fmt,
             self._pending,
             self._first,
             y_out,

@@ -15,6 +15,10 @@ address claim's: those received then are given to the J1939 stage, as the loop d
 J1939 frames the ECU sent before its first DBC message (its Address Claimed, any it sent in answer, then
 the first batch's DM1) are compared with the stage's, and the first batch's DBC messages with the tick's.
 
+A lock-step run's log (``emulator run --clock lockstep``) has the clock's own frames, SIM_STEP sent
+after each batch and the clients' SIM_STEP_DONE received, which no tick takes: :func:`without_clock`
+leaves them out, and the rest replays as a wall-clock run's does.
+
 A log must begin where the run began, with its address claim: a tick's frames depend on every tick
 before it. It may end part way through a tick's sends (a log cut short): that tick is compared on the
 frames it has, and the rest is counted as not in the log.
@@ -31,6 +35,7 @@ import can
 from emulator.bus import dbc
 from emulator.bus.j1939.ids import pgn
 from emulator.bus.j1939.network import PGN_ADDRESS_CLAIMED
+from emulator.bus.lockstep import Codec
 from emulator.pipeline.tick import Ecu, frames_now, tick
 
 #: The place of the J1939 node's frames in a batch: before the DBC's messages.
@@ -121,6 +126,12 @@ def read_ticks(messages: Iterable[can.Message], order: dict[int, int]) -> Iterat
             "`emulator run --log` (a candump capture or a scenario's log has no directions)"
         )
     yield current  # (what was drained after it went to a tick whose frames were never sent)
+
+
+def without_clock(messages: Iterable[can.Message], db) -> Iterator[can.Message]:
+    """``messages`` without the lock-step clock's SIM_STEP and SIM_STEP_DONE (the tick takes neither)."""
+    codec = Codec(db)
+    return (m for m in messages if not (codec.is_step(m) or codec.is_done(m)))
 
 
 def split(messages: Iterable[can.Message], order: dict[int, int]) -> Session:

@@ -165,7 +165,7 @@ class RealTimeLoop:
     def run(self) -> LoopStats:
         ecu = self.ecu
         period_ns = ecu.frame_ms * 1_000_000
-        stats = self.stats = LoopStats(period_ns)
+        stats = self.stats = self._new_stats(period_ns)
         self._sent.clear()
         limit = None if self.duration_s is None else round(self.duration_s * 1000 / ecu.frame_ms)
         if self.stop.is_set():  # stopped before it started
@@ -190,8 +190,15 @@ class RealTimeLoop:
                 stats.log_dropped = printer.dropped
         return stats
 
+    def _new_stats(self, period_ns: int) -> LoopStats:
+        return LoopStats(period_ns)
+
+    def _stamp(self) -> float:
+        """The time a frame sent or received now is logged at: the wall clock's [s]."""
+        return time.time()
+
     def _send(self, stats: LoopStats, msg: can.Message, wall: float | None = None) -> None:
-        msg.timestamp = time.time() if wall is None else wall
+        msg.timestamp = self._stamp() if wall is None else wall
         try:
             self.bus.send(msg)
         except (can.CanError, OSError) as exc:
@@ -226,6 +233,8 @@ class RealTimeLoop:
                 continue
             stats.received += 1
             msg.is_rx = True  # received, whoever made it (see _drain)
+            if not self._during_claim(msg):
+                continue
             if self.on_frame is not None:
                 self.on_frame(msg)
             if stage.handles(msg):
@@ -245,6 +254,11 @@ class RealTimeLoop:
             f"J1939: address {node.address:#04x} claimed (NAME {node.name.value:#018x}); "
             f"the 10 ms loop starts {stats.claim_ms:.0f} ms after the claim"
         )
+        return True
+
+    def _during_claim(self, msg: can.Message) -> bool:
+        """A frame received while the address claim waits: False drops it unlogged (the lock-step loop
+        takes its clients' READY so); the J1939 stage sees the rest."""
         return True
 
     def _loop(self, stats: LoopStats, pending: list[can.Message], limit: int | None, period_ns: int) -> None:

@@ -35,13 +35,15 @@ from typing import Protocol
 import can
 
 from emulator.bus import dbc
-from emulator.bus.tester import CommandSender, DemandSender, drive
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender, drive
 from emulator.faults.injector import Fault
 from emulator.pipeline.tick import Ecu
+from emulator.runner.lockstep import START_TIMEOUT_S as LOCKSTEP_START_TIMEOUT_S
+from emulator.runner.lockstep import TIMEOUT_MS, LockstepLoop
 from emulator.runner.realtime import RealTimeLoop
 from emulator.scenario import timeline
 from emulator.scenario.record import Recording
-from emulator.scenario.runner import Result, TimelineSource, make_ecu, new_recording
+from emulator.scenario.runner import Result, Tester, TimelineSource, make_ecu, new_recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import judge
 from emulator.testers.abs_client import AbsClient
@@ -133,9 +135,9 @@ class AbsRunner(Protocol):
 class AbsThread:
     """The reference ABS in a thread, on a handle of its own (a bus that does not cross processes)."""
 
-    def __init__(self, bus: can.BusABC, db) -> None:
+    def __init__(self, bus: can.BusABC, db, lockstep: bool = False) -> None:
         self._bus, self._stop = bus, threading.Event()
-        self._client = AbsClient(bus, db)
+        self._client = AbsClient(bus, db, lockstep=lockstep)
         self._thread = threading.Thread(target=self._client.run, args=(self._stop,), daemon=True)
 
     def start(self) -> None:
@@ -148,10 +150,12 @@ class AbsThread:
         return self._client.stats.summary()
 
 
-def _abs_child(open_bus: Callable[[], can.BusABC], dbc_path: str | None, ready, stop, out) -> None:
+def _abs_child(
+    open_bus: Callable[[], can.BusABC], dbc_path: str | None, ready, stop, out, lockstep: bool
+) -> None:
     bus = open_bus()
     try:
-        client = AbsClient(bus, dbc.load(dbc_path))
+        client = AbsClient(bus, dbc.load(dbc_path), lockstep=lockstep)
         ready.set()
         out.put(client.run(stop).summary())
     finally:
@@ -162,10 +166,12 @@ class AbsProcess:
     """The reference ABS in a process of its own (``open_bus`` must be picklable and open a bus that
     crosses processes: socketcan, udp_multicast)."""
 
-    def __init__(self, open_bus: Callable[[], can.BusABC], dbc_path: str | None = None) -> None:
+    def __init__(
+        self, open_bus: Callable[[], can.BusABC], dbc_path: str | None = None, lockstep: bool = False
+    ) -> None:
         ctx = multiprocessing.get_context("spawn")  # not fork: the parent has threads and compiled code
         self._ready, self._stop, self._out = ctx.Event(), ctx.Event(), ctx.Queue()
-        args = (open_bus, dbc_path, self._ready, self._stop, self._out)
+        args = (open_bus, dbc_path, self._ready, self._stop, self._out, lockstep)
         self._proc = ctx.Process(target=_abs_child, args=args, daemon=True)
 
     def start(self) -> None:
@@ -292,4 +298,77 @@ def run_live(
             f"{scn.file}: no valid BRAKE_DEMAND within {start_timeout_s:g} s: nothing was judged "
             "(the scenario's clock starts at the first valid demand)"
         )
+    return Result(scn, judge(scn, rec), wall, log, recording=rec)
+
+
+class LockstepFailed(RuntimeError):
+    """A lock-step scenario ended before its end: a client did not answer (the line says which)."""
+
+
+def run_lockstep(
+    scn: Scenario,
+    bus: can.BusABC,
+    db,
+    *,
+    external: bool = False,
+    on_log: Callable[[str], None] | None = None,
+    abs_runner: AbsRunner | None = None,
+    clients: tuple[int, ...] = (),
+    timeout_ms: int = TIMEOUT_MS,
+    start_timeout_s: float = LOCKSTEP_START_TIMEOUT_S,
+) -> Result:
+    """Run ``scn`` on ``bus`` in lock-step (docs/bus.md, Lock-step). The tester is a client in this
+    process: it answers each frame with the frames the offline tester gives the tick, sent on the
+    bus. The reference ABS (``abs_runner``, built with ``lockstep=True``) answers from 0x0B, and
+    ``clients`` (an external EBS) with theirs. The recording is the offline one, frame for frame.
+    :class:`LockstepFailed` if a client went silent."""
+    closed = scn.valves is not None
+    with_abs = closed and scn.valves.abs
+    if with_abs and abs_runner is None:
+        raise ValueError(f"{scn.file}: valves: abs: reference needs the reference ABS on the bus")
+    external = external or scn.demand.form == "external"
+    faults = scn.make_faults(db)
+    ecu = make_ecu(scn, db, faults=faults)
+    rec = new_recording(scn, ecu, db)
+    n_frames = round(scn.duration_s / ecu.integrator.frame_s)
+    names = [TESTER_SOURCE_ADDRESS] if with_abs else []
+    names += [c for c in clients if c not in names]
+    local = () if external else (Tester(scn, db, n_frames),)
+    if not names and not local:
+        raise ValueError(f"{scn.file}: an external demand in lock-step needs --lockstep-clients (the EBS)")
+    ecu.integrator.warm_up()  # before any client waits on it
+    stop = threading.Event()
+    loop = LockstepLoop(
+        ecu,
+        bus,
+        scn.duration_s,
+        stop,
+        on_frame=lambda m: rec.frames(ecu.t, [m]),
+        on_tick=rec.next_row,
+        on_log=on_log,
+        clients=tuple(names),
+        timeout_ms=timeout_ms,
+        start_timeout_s=start_timeout_s,
+        local=local,
+    )
+    if with_abs:
+        abs_runner.start()
+    t0 = time.perf_counter()
+    try:
+        stats = loop.run()
+    finally:
+        stop.set()
+    wall = time.perf_counter() - t0
+    log = list(ecu.log)
+    if with_abs:
+        log.append("reference ABS: " + abs_runner.stop())
+        if on_log is not None:
+            on_log(log[-1])
+    log.append(stats.summary())
+    if on_log is not None:
+        on_log(log[-1])
+    if stats.timed_out is not None:
+        raise LockstepFailed(f"{scn.file}: {stats.timed_out.describe()}")
+    if stats.ticks < n_frames:
+        raise LockstepFailed(f"{scn.file}: stopped after {stats.ticks} of {n_frames} frames")
     return Result(scn, judge(scn, rec), wall, log, recording=rec)

@@ -1,9 +1,11 @@
 """Running a scenario: offline in simulated time, through the same tick as the live ECU.
 
 Offline, the scenario's tester puts a BRAKE_DEMAND frame (counter, CRC) in
-front of every tick, or the recorded frames of a candump log at their times;
-the ECU's frames go to the recording. Nothing reads a clock, so the same
-file gives bit-identical traces and the same verdicts.
+front of every tick, or the recorded frames of a candump log at their times,
+and a valve timeline's VALVE_COMMANDS and PRESSURE_DEMAND; the reference ABS
+answers each frame's WHEEL_SPEEDS with VALVE_COMMANDS. The ECU's frames go to
+the recording. Nothing reads a clock, so the same file gives bit-identical
+traces and the same verdicts, and a lock-step run over the bus the same frames.
 """
 
 from __future__ import annotations
@@ -16,9 +18,7 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy
-from emulator.bus.sensors import WHEEL_SENSORS
-from emulator.bus.tester import DemandSender
-from emulator.bus.valve_inputs import HeldCommands
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender
 from emulator.faults.injector import Fault
 from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
@@ -26,7 +26,7 @@ from emulator.scenario import timeline
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome, judge
-from emulator.testers.abs import ReferenceAbs
+from emulator.testers.abs_client import AbsClient
 
 #: Frames between two progress reports of :func:`run_offline`.
 PROGRESS_FRAMES = 100
@@ -51,16 +51,7 @@ class TimelineSource:
         return bits, tuple(row[8 + j] / 1e3 if row[4 + j] else None for j in range(4))
 
 
-def valve_source(scn: Scenario) -> HeldCommands | TimelineSource | None:
-    """Where the scenario's modulator commands come from (the ABS sets a held one each frame)."""
-    if scn.valves is None:
-        return None
-    if scn.valves.abs:
-        return HeldCommands()
-    return TimelineSource(scn.valves.timeline, timeline.FRAME_S)
-
-
-def make_ecu(scn: Scenario, db, valves=None, faults: list[Fault] | None = None, **kwargs) -> Ecu:
+def make_ecu(scn: Scenario, db, faults: list[Fault] | None = None, **kwargs) -> Ecu:
     """The ECU of a scenario: its parameters, initial state, demand settings, faults (``faults``: these
     objects of ``scn.make_faults``, to move their windows; default fresh ones) and vehicle."""
     config = DemandConfig(timeout_ms=scn.demand.timeout_ms, policy=Policy(scn.demand.policy))
@@ -72,18 +63,8 @@ def make_ecu(scn: Scenario, db, valves=None, faults: list[Fault] | None = None, 
         drained=scn.drained,
         faults=faults,
         vehicle=scn.vehicle,
-        valves=valves,
         **kwargs,
     )
-
-
-def abs_step(ecu: Ecu, abs_: ReferenceAbs | None, held: HeldCommands | TimelineSource | None) -> None:
-    """The reference ABS, a client: this frame's wheel-speed readings (after the sensor faults) set
-    the next frame's commands, as over the bus."""
-    if abs_ is None or not isinstance(held, HeldCommands):
-        return
-    r = ecu.readings
-    held.bits = abs_.step(tuple(r.get(n, 0.0) for n in WHEEL_SENSORS))
 
 
 def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
@@ -94,40 +75,68 @@ def new_recording(scn: Scenario, ecu: Ecu, db) -> Recording:
     return rec
 
 
-def demand_frames(scn: Scenario, db, n_frames: int) -> Callable[[int], list[can.Message]]:
-    """The BRAKE_DEMAND frames the offline tester sends in tick n (each made when its tick comes: a soak
-    run's would not fit in memory made at once)."""
-    d = scn.demand
-    if d.form == "external":
-        return lambda n: []
-    if d.replay is not None:
-        ticks = d.replay.ticks()
-        return lambda n: ticks.get(n, [])
-    pedal = d.pedal_per_frame(n_frames)
-    sender = DemandSender(db)
-    return lambda n: [sender.frame(float(pedal[n]))] if n < len(pedal) else []
+class Tester:
+    """The scenario's tester, a client of the ECU: for frame k, the BRAKE_DEMAND of its pedal (or the
+    candump frames of tick k), then a valve timeline's VALVE_COMMANDS and PRESSURE_DEMAND, as an EBS
+    sends them (each made when its frame comes: a soak run's would not fit in memory made at once).
+
+    Offline it is called before each tick; in lock-step (``scenario --live --clock lockstep``) it
+    answers each SIM_STEP from a source address of its own, with the same frames."""
+
+    def __init__(self, scn: Scenario, db, n_frames: int, source_address: int = TESTER_SOURCE_ADDRESS) -> None:
+        d = scn.demand
+        self._ticks = d.replay.ticks() if d.replay is not None else None
+        self._pedal = None if d.form == "external" or d.replay is not None else d.pedal_per_frame(n_frames)
+        self._demand = DemandSender(db, source_address)
+        line = scn.valves.timeline if scn.valves is not None else None
+        self._timeline = None if line is None else TimelineSource(line, timeline.FRAME_S)
+        self._commands = CommandSender(db, source_address)
+
+    def __call__(self, k: int, received: list[can.Message] | None = None) -> list[can.Message]:
+        if self._ticks is not None:
+            out = list(self._ticks.get(k, []))
+        elif self._pedal is not None and k < len(self._pedal):
+            out = [self._demand.frame(float(self._pedal[k]))]
+        else:
+            out = []
+        if self._timeline is not None:
+            bits, setpoints = self._timeline.at(k)
+            out += [self._commands.valves(bits), self._commands.setpoints(setpoints)]
+        return out
+
+
+def abs_client(scn: Scenario, db) -> AbsClient | None:
+    """The reference ABS of a scenario with ``valves: {abs: reference}``, in process: it answers the
+    ECU's WHEEL_SPEEDS of frame k with the VALVE_COMMANDS for frame k, as over the bus."""
+    if scn.valves is None or not scn.valves.abs:
+        return None
+    return AbsClient(None, db)
 
 
 def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
-    """Run ``scn`` in simulated time; ``progress(k)`` is told of every k frames done."""
+    """Run ``scn`` in simulated time; ``progress(k)`` is told of every k frames done.
+
+    The clients (the tester, the reference ABS) are called as a lock-step run calls them over the
+    bus: after frame k's frames, with them, and what they answer is frame k's input. The ECU reads
+    it from the bus's frames, as live (E2E checks, timeouts and the DBC's resolution included), so
+    a lock-step run of the scenario gives the same frames, bit for bit."""
     db = db or dbc.load()
-    source = valve_source(scn)
-    ecu = make_ecu(scn, db, valves=source)
-    abs_ = ReferenceAbs(ecu.integrator.frame_s) if scn.valves is not None and scn.valves.abs else None
+    ecu = make_ecu(scn, db)
     rec = new_recording(scn, ecu, db)
     n_frames = round(scn.duration_s / ecu.integrator.frame_s)
-    feed = demand_frames(scn, db, n_frames)
+    clients: list[Callable[[int, list[can.Message]], list[can.Message]]] = [Tester(scn, db, n_frames)]
+    abs_ = abs_client(scn, db)
+    if abs_ is not None:
+        clients.append(abs_.answer_frame)
     t0 = time.perf_counter()
     pending = frames_now(ecu)
     rec.row(ecu)
     rec.frames(0.0, pending)
-    abs_step(ecu, abs_, source)
     for n in range(n_frames):
-        rx = feed(n)
+        rx = [m for answer in clients for m in answer(n, pending)]
         rec.frames(n * ecu.integrator.frame_s, rx)
         pending = tick(ecu, rx)
         rec.next_row(ecu)
-        abs_step(ecu, abs_, source)
         rec.frames(ecu.t, pending)
         if progress is not None and (n + 1) % PROGRESS_FRAMES == 0:
             progress(PROGRESS_FRAMES)

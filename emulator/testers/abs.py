@@ -36,8 +36,10 @@ from __future__ import annotations
 
 from dataclasses import astuple, dataclass, field
 
+import cantools
 import numpy as np
 
+from emulator.bus import dbc
 from emulator.bus.sensors import positive_part, wheel_speeds_kmh
 from emulator.kernel import kernel
 from emulator.model.units import KMH_PER_MPS
@@ -103,6 +105,32 @@ X_FRAMES, X_STANDING, X_HELD = 5, 6, 7
 #: 1 once a reading has been seen; the last readings [m/s] (4); the wheels taken as failed (4, 0 or 1)
 X_HAS_LAST, X_LAST, X_FAILED = 8, 9, 13
 N_STATE = 17
+
+
+#: The wheel-speed signals of WHEEL_SPEEDS, fl, fr, rl, rr: what an EBS reads.
+SPEED_SIGNALS = ("WheelSpeedFL", "WheelSpeedFR", "WheelSpeedRL", "WheelSpeedRR")
+
+
+def speed_format(db: cantools.database.can.Database | None = None) -> np.ndarray:
+    """How WHEEL_SPEEDS carries a reading: [scale, offset, lowest raw, highest raw] (the DBC's; the
+    four signals must agree), for :func:`as_carried`."""
+    db = db or dbc.default()
+    m = dbc.message(db, "WHEEL_SPEEDS")
+    raws = {dbc.Raw.of(m.get_signal_by_name(n)) for n in SPEED_SIGNALS}
+    if len(raws) != 1:
+        raise dbc.DbcError(f"{dbc.path_of(db)}: WHEEL_SPEEDS: the wheel speeds differ in scaling or range")
+    raw = raws.pop()
+    return np.array([raw.scale, raw.offset, raw.low, raw.high], dtype=np.float64)
+
+
+@kernel
+def as_carried(kmh: float, fmt) -> float:
+    """A reading [km/h] as the client decodes it from WHEEL_SPEEDS: rounded to the signal's raw
+    value (half to even, as the transmitter's ``round``), clamped to its range, scaled back
+    (``fmt``: :func:`speed_format`). The offline ABS reads what the ABS on the bus reads."""
+    raw = np.rint((kmh - fmt[1]) / fmt[0])
+    raw = min(max(raw, fmt[2]), fmt[3])
+    return raw * fmt[0] + fmt[1]
 
 
 @kernel
@@ -223,12 +251,14 @@ class ReferenceAbs:
         return int(o[0]), int(o[1]), int(o[2]), int(o[3])
 
 
-def controller(abs_: ReferenceAbs):
+def controller(abs_: ReferenceAbs, fmt: np.ndarray | None = None):
     """The reference ABS as an offline runner's in-process client (:func:`emulator.runner.offline.stream`):
-    it reads the wheel-speed sensors of the state, nothing else, and returns the next frame's inputs."""
+    it reads the wheel-speed sensors of the state as WHEEL_SPEEDS carries them (``fmt``, default
+    the bundled DBC's: :func:`speed_format`), nothing else, and returns the next frame's inputs."""
     none = (None, None, None, None)
+    fmt = speed_format() if fmt is None else fmt
 
     def step(y, c):
-        return abs_.step(wheel_speeds_kmh(y, c)), none
+        return abs_.step(tuple(as_carried(w, fmt) for w in wheel_speeds_kmh(y, c))), none
 
     return step

@@ -16,6 +16,11 @@ loop"), built on python-can and cantools alone:
 - if it stops sending for longer than the command timeout (100 ms), the
   emulator de-energises every solenoid: the pedal brakes without ABS.
 
+With ``lockstep`` it is a lock-step client (docs/bus.md, Lock-step): it answers
+each ``SIM_STEP`` with the VALVE_COMMANDS for the WHEEL_SPEEDS of that frame, then
+``SIM_STEP_DONE``, and the ECU waits for it: the run is the offline one, bit for
+bit, at the speed the two processes manage.
+
 The controller is :class:`emulator.testers.abs.ReferenceAbs`, the same object
 the offline runner closes the loop with.
 """
@@ -31,10 +36,13 @@ import can
 import cantools
 
 from emulator.bus import dbc, e2e, j1939
+from emulator.bus.lockstep import Follower
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, WHEELS, CommandSender
 from emulator.testers.abs import AbsSettings, ReferenceAbs
 
 WHEEL_SPEEDS = "WHEEL_SPEEDS"
+#: Lock-step: no SIM_STEP for this long [s] (wall) after the first, and the ECU is taken as gone.
+CLIENT_TIMEOUT_S = 10.0
 
 
 @dataclass
@@ -60,19 +68,27 @@ class ClientStats:
 class AbsClient:
     """The reference ABS closing the loop over ``bus``."""
 
-    bus: can.BusABC
+    #: None: an in-process client (the offline scenario runner's), called with the ECU's frames.
+    bus: can.BusABC | None
     db: cantools.database.can.Database
     source_address: int = TESTER_SOURCE_ADDRESS
     settings: AbsSettings = field(default_factory=AbsSettings)
     #: Called with (wheel speeds [km/h], commands) for each frame answered (a trace, a plot).
     on_step: Callable[[tuple[float, ...], tuple[int, int, int, int]], None] | None = None
     stats: ClientStats = field(default_factory=ClientStats)
+    #: Answer SIM_STEP as a lock-step client (``emulator abs-reference --lockstep``).
+    lockstep: bool = False
 
     def __post_init__(self) -> None:
         m = dbc.message(self.db, WHEEL_SPEEDS)
         self._message = m
         self._key = j1939.pgn_key(m.frame_id)
-        self.bus.set_filters(self.receive_filters())
+        lockstep = self.lockstep and self.bus is not None
+        self.follower = (
+            Follower(self.bus, self.db, self.source_address, self.answer_frame) if lockstep else None
+        )
+        if self.bus is not None:
+            self.bus.set_filters(self.receive_filters())
         self._signals = tuple(f"WheelSpeed{w}" for w in WHEELS)
         self.abs = ReferenceAbs(dbc.frame_ms(self.db) / 1e3, self.settings)
         self.abs.warm_up()  # before the first frame, not on it
@@ -83,7 +99,23 @@ class AbsClient:
     def receive_filters(self) -> list[can.typechecking.CanFilter]:
         """The bus filter passing ``WHEEL_SPEEDS`` from any source address and at any priority."""
         key_bits = j1939.pgn_key(~0) << 8  # data page, PF and PS: the bits pgn_key compares
-        return [{"can_id": self._message.frame_id & key_bits, "can_mask": key_bits, "extended": True}]
+        speeds: can.typechecking.CanFilter = {
+            "can_id": self._message.frame_id & key_bits,
+            "can_mask": key_bits,
+            "extended": True,
+        }
+        return [speeds] if self.follower is None else [speeds, self.follower.step_filter()]
+
+    def answer_frame(self, frame: int, received: list[can.Message]) -> list[can.Message]:
+        """Lock-step: the VALVE_COMMANDS for the frame's WHEEL_SPEEDS (the last one received; none
+        received: the last commands again, so that the command stream stays alive)."""
+        speeds = [m for m in received if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == self._key]
+        if not speeds:
+            return [self.sender.valves(self.commands)]
+        out = None
+        for msg in speeds:
+            out = self.answer(msg)
+        return [out]
 
     def answer(self, msg: can.Message) -> can.Message | None:
         """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame)."""
@@ -110,7 +142,12 @@ class AbsClient:
         return self.sender.valves(self.commands)
 
     def run(self, stop: threading.Event, duration_s: float | None = None) -> ClientStats:
-        """Answer every WHEEL_SPEEDS frame until ``stop`` is set or ``duration_s`` has passed."""
+        """Answer every WHEEL_SPEEDS frame until ``stop`` is set or ``duration_s`` has passed (lock-step:
+        until the ECU's last SIM_STEP or ``stop``; ``duration_s`` is then the ECU's)."""
+        if self.follower is not None:
+            self.stats.started_ns = time.monotonic_ns()
+            self.follower.run(stop, CLIENT_TIMEOUT_S)
+            return self.stats
         t0 = time.monotonic()
         self.stats.started_ns = time.monotonic_ns()
         while not stop.is_set() and (duration_s is None or time.monotonic() - t0 < duration_s):
