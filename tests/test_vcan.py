@@ -423,3 +423,74 @@ def test_candump_piped_into_cantools_decode_decodes_the_ebs_interface(session, d
     assert {"WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH", "VALVE_COMMANDS"} <= set(names), names
     sample = next(line for line in lines if "WHEEL_SPEEDS(" in line)
     assert "WheelSpeedFL:" in sample and "km/h" in sample
+
+
+#: Run D's valve pattern, as examples/lockstep_client.c has it: the front axle applied electronically
+#: (B + I) over these frames, then dumped (B + E), then passed; the rear passes throughout.
+C_APPLY, C_DUMP, C_PASS = 50, 150, 200
+APPLY, DUMP = 3, 5
+
+
+def _c_pattern(k: int) -> tuple[int, int, int, int]:
+    front = APPLY if C_APPLY <= k < C_DUMP else DUMP if C_DUMP <= k < C_PASS else 0
+    return (front, front, 0, 0)
+
+
+def test_a_c_client_drives_the_ecu_in_lockstep_on_vcan0(session, db):
+    """Run D: examples/lockstep_client.c, on a raw CAN socket, answers every SIM_STEP of an
+    `emulator run --clock lockstep` on vcan0 with its valve pattern. Both end cleanly after the
+    run's frames; each VALVE_COMMANDS it sent (CRC, counter, bits) is the pattern's for its frame;
+    the ECU's frames are those of the same commands through the tick offline, byte for byte; and
+    the run's log replays. The speed on this vcan0 is printed (docs/benchmarks.md)."""
+    from emulator.bus.lockstep import Codec
+    from emulator.bus.tester import CommandSender
+    from emulator.cli.main import build_parser
+    from emulator.cli.run import ecu_from_namespace
+    from emulator.pipeline.tick import frames_now, tick
+
+    ecu_rc, client_rc = (int(x) for x in (session / "d_rc.txt").read_text().split())
+    ecu_out = (session / "d_emulator.txt").read_text()
+    frames = round(harness.LOCKSTEP_DURATION_S / 0.01)
+    assert (ecu_rc, client_rc) == (0, 0), ecu_out + (session / "d_client.txt").read_text()
+    assert f"lock-step: {frames} ticks" in ecu_out and "0 stale or repeated" in ecu_out, ecu_out
+    assert f"{frames + 1} frames answered, 0 SIM_STEP" in (session / "d_client.txt").read_text()
+    logged = list(can.CanutilsLogReader(session / "d_run.log"))
+    codec, valves_id = Codec(db), dbc.message(db, "VALVE_COMMANDS").frame_id
+    commands = [m for m in logged if m.is_rx and m.arbitration_id == valves_id]
+    assert len(commands) == frames + 1
+    sender = CommandSender(db)  # the same frames from Python: CRC, counters and bits
+    for k, m in enumerate(commands):
+        assert bytes(m.data) == bytes(sender.valves(_c_pattern(k)).data), k
+    # the same commands, frame k's into tick k, through the ECU offline: the frames the ECU logged
+    args = build_parser(["run"]).parse_args(["run", *harness.LOCKSTEP_ECU])
+    ecu = ecu_from_namespace(args)
+    ecu.j1939.node.claim()  # as the live one claimed (its claim is not compared here)
+    ecu.j1939.node.settle()
+    offline, sender = [frames_now(ecu)], CommandSender(db)
+    for k in range(frames):
+        offline.append(tick(ecu, [sender.valves(_c_pattern(k))]))
+    names = ("CHAMBER_PRESSURES", "EMULATOR_TRUTH", "CIRCUIT_PRESSURES_1")
+    ids = {dbc.message(db, n).frame_id & ~0xFF: n for n in names}
+
+    def payloads(msgs) -> dict[str, list[bytes]]:
+        out: dict[str, list[bytes]] = {n: [] for n in names}
+        for m in msgs:
+            if not m.is_rx and (m.arbitration_id & ~0xFF) in ids and not codec.is_step(m):
+                out[ids[m.arbitration_id & ~0xFF]].append(bytes(m.data))
+        return out
+
+    want = payloads(m for batch in offline for m in batch)
+    assert payloads(logged) == want
+    chambers = np.array(
+        [
+            [v for k, v in db.decode_message("CHAMBER_PRESSURES", d).items() if k in CHAMBERS]
+            for d in want["CHAMBER_PRESSURES"]
+        ]
+    )
+    assert (
+        chambers[C_DUMP - 1, :2].min() > 300 and chambers[C_DUMP - 1, 2:].max() < RELEASED_KPA
+    )  # front applied
+    assert chambers[C_PASS - 1, :2].max() < RELEASED_KPA  # and dumped
+    assert int((session / "d_replay_rc.txt").read_text()) == 0, (session / "d_replay.txt").read_text()
+    speed = re.search(r"lock-step: .*?\(([\d.]+) s simulated in ([\d.]+) s", ecu_out)
+    print(f"run D ({PLACE.kind}): {speed.group(1)} s simulated in {speed.group(2)} s on vcan0")

@@ -66,6 +66,12 @@ COMMAND_TIMEOUT_MS = {"native": 100, "vm": 2500}
 DUMP_FRAMES = 20
 #: Braking again on the pedal alone, after the fallback: every chamber above this [kPa gauge].
 REAPPLIED_KPA = 300.0
+#: Run D, lock-step: the C client of examples/ (built here with cc) drives an ECU on vcan0 for this
+#: long [s] of simulated time, from its own source address; the ECU takes another address than
+#: the other runs' (it starts during run B's replay and waits for the client's READY).
+LOCKSTEP_C_CLIENT = REPO / "examples" / "lockstep_client.c"
+LOCKSTEP_DURATION_S = 3.0
+LOCKSTEP_ECU = ("--source-address", "0x81", "--j1939-identity", "0x1940")
 
 
 @dataclass(frozen=True)
@@ -187,7 +193,23 @@ def prepare(out: Path, place: Place) -> None:
         "abs_demand_timeout_ms": ABS_DEMAND_TIMEOUT_MS,
         "reapplied_kpa": REAPPLIED_KPA,
     }
+    config |= {
+        "lockstep_client": str(build_c_client(out)),
+        "lockstep_duration_s": LOCKSTEP_DURATION_S,
+        "lockstep_ecu": list(LOCKSTEP_ECU),
+    }
     (out / "config.json").write_text(json.dumps(config, indent=1) + "\n")
+
+
+def build_c_client(out: Path) -> Path:
+    """examples/lockstep_client.c built with the host's ``cc``, warnings as errors (the guest runs it)."""
+    cc = shutil.which("cc")
+    if cc is None:
+        raise RuntimeError("no C compiler (cc) for examples/lockstep_client.c: apt-get install gcc")
+    binary = out / "lockstep_client"
+    cmd = [cc, "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(binary), str(LOCKSTEP_C_CLIENT)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=120)
+    return binary
 
 
 def _precompile(out: Path) -> None:

@@ -33,6 +33,11 @@ out (before the demand), the pedal brakes again, the pneumatic backup. A
 second ``candump | cantools decode`` pipe, filtered to the EBS interface's
 messages, decodes them over those cansend frames.
 
+Run D: lock-step. An ``emulator run --clock lockstep`` started during run B's
+replay waits for its client; then examples/lockstep_client.c (built on the
+host with cc) answers every SIM_STEP with its fixed valve pattern on a raw CAN
+socket. The ECU's ``--log`` is replayed with ``emulator replay``.
+
 Captures are written to the machine's own /tmp (not a guest's shared folder, which
 is slow to write) and copied to OUT at the end, whatever happens.
 """
@@ -437,12 +442,53 @@ class Session:
         self.finish(dump, capture, None, "run B")
         record_losses("b", drops)
         note(f"run B: {len(capture.frames)} frames captured")
+        # run D's ECU starts now, beside the replay (neither runs in real time), and waits for its client
+        self.start_lockstep_ecu()
         # the run's own log through the tick again, on this machine (pytest judges the result)
         with open(OUT / "b_replay.txt", "w") as out:
             replay = [PYTHON, "-m", "emulator", "replay", str(run_log), *ECU_OPTIONS, "--show", "3"]
             rc = subprocess.run(replay, stdout=out, stderr=subprocess.STDOUT, timeout=STEP_LIMIT_S).returncode
         (OUT / "b_replay_rc.txt").write_text(f"{rc}\n")
         note(f"run B: its log replayed, exit {rc}")
+
+    def start_lockstep_ecu(self) -> None:
+        """Run D's ECU: ``emulator run --clock lockstep`` on vcan0, waiting for the C client's READY."""
+        log = self.file(OUT / "d_emulator.txt")
+        cmd = [PYTHON, "-m", "emulator", "run", "--interface", "socketcan", "--channel", "vcan0"]
+        cmd += [
+            "--clock",
+            "lockstep",
+            "--lockstep-clients",
+            "0x0B",
+            "--duration",
+            str(CONFIG["lockstep_duration_s"]),
+        ]
+        cmd += [*CONFIG["lockstep_ecu"], "--lockstep-start-timeout-s", str(3 * STEP_LIMIT_S)]
+        cmd += ["--lockstep-timeout-ms", str(1000 * STEP_LIMIT_S), "--log", str(self.work / "d_run.log")]
+        self.lockstep_ecu = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+        self.procs.append(self.lockstep_ecu)
+        note("run D: the lock-step ECU started")
+
+    def run_d(self) -> None:
+        """Run D: the C client (examples/lockstep_client.c) in lock-step with the ECU started in run B."""
+        client_log = self.file(OUT / "d_client.txt")
+        t0 = time.monotonic()
+        client = subprocess.Popen(
+            [CONFIG["lockstep_client"], "vcan0"], stdout=client_log, stderr=subprocess.STDOUT
+        )
+        self.procs.append(client)
+        rc = self.lockstep_ecu.wait(timeout=3 * STEP_LIMIT_S)
+        crc = client.wait(timeout=STEP_LIMIT_S)
+        note(
+            f"run D: the ECU exited {rc}, the C client {crc}, "
+            f"{time.monotonic() - t0:.1f} s after the client started"
+        )
+        (OUT / "d_rc.txt").write_text(f"{rc} {crc}\n")
+        with open(OUT / "d_replay.txt", "w") as out:
+            replay = [PYTHON, "-m", "emulator", "replay", str(self.work / "d_run.log"), "--show", "3"]
+            rc = subprocess.run(replay, stdout=out, stderr=subprocess.STDOUT, timeout=STEP_LIMIT_S).returncode
+        (OUT / "d_replay_rc.txt").write_text(f"{rc}\n")
+        note(f"run D: its log replayed, exit {rc}")
 
     def run_c(self) -> None:
         drops = softnet_drops()
@@ -519,6 +565,7 @@ def main() -> int:
         vcan0_up()
         session.run_a()
         session.run_b()
+        session.run_d()
         session.run_c()
     except (Failed, subprocess.SubprocessError, OSError) as exc:
         note(f"FAILED: {exc}")

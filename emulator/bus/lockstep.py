@@ -11,8 +11,8 @@ after it), so that no client misses the start.
 
 Both messages carry an alive counter and a CRC-8/SAE-J1850 in byte 7, as the
 other 10 ms messages do; the ECU ignores (and counts) an answer whose CRC
-fails. The counter of ``SIM_STEP_DONE`` is not checked: ``Frame`` orders the
-answers.
+fails. The counter of ``SIM_STEP_DONE`` is not checked (``Frame`` orders the
+answers); it counts the answers from 0 at frame 0's, the READYs on their own.
 """
 
 from __future__ import annotations
@@ -51,7 +51,10 @@ class Codec:
         self.step_key = j1939.pgn_key(self.step_msg.frame_id)
         self.done_key = j1939.pgn_key(self.done_msg.frame_id)
         self._step_counter = 0
+        #: The answers' counter (0 on frame 0's), and the READYs' own: however many READYs the start
+        #: took, the answers are the same frames.
         self._done_counter = 0
+        self._ready_counter = 0
 
     def step(self, frame: int, last: bool, source_address: int) -> can.Message:
         """The next SIM_STEP for ``frame`` (counter +1 mod 16, CRC set)."""
@@ -70,8 +73,12 @@ class Codec:
 
     def done(self, frame: int, source_address: int) -> can.Message:
         """The next SIM_STEP_DONE for ``frame`` (or :data:`READY`) from ``source_address``."""
-        data = bytearray(self.done_msg.encode({"Frame": frame, "Counter": self._done_counter, "CRC": 0}))
-        self._done_counter = (self._done_counter + 1) % e2e.COUNTER_MODULUS
+        counter = self._ready_counter if frame == READY else self._done_counter
+        data = bytearray(self.done_msg.encode({"Frame": frame, "Counter": counter, "CRC": 0}))
+        if frame == READY:
+            self._ready_counter = (counter + 1) % e2e.COUNTER_MODULUS
+        else:
+            self._done_counter = (counter + 1) % e2e.COUNTER_MODULUS
         return can.Message(
             arbitration_id=j1939.with_source(self.done_msg.frame_id, source_address),
             is_extended_id=True,

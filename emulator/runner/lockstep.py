@@ -12,6 +12,9 @@ order, stamped with simulated time, so that two runs give the same log and ``emu
 reruns it. A client's READYs (it repeats them until the first ``SIM_STEP``, as many times as the
 start took) are counted, not logged: the log would differ from run to run by how many.
 
+Frames that come before frame 0 are not applied (no tick takes them): they are logged and
+the J1939 node answers its own, as during the address claim.
+
 A client that does not answer within ``timeout_ms`` (wall) ends the run: :attr:`LockstepStats.timed_out`
 says which, at which frame, and what it last sent. An answer from a sender not named, with a bad
 CRC, for a frame already answered, or for one not yet asked is ignored and counted.
@@ -73,6 +76,7 @@ class LockstepStats(LoopStats):
     unasked: int = 0  # answers for a frame not yet sent
     foreign: int = 0  # SIM_STEP_DONE from a source address not among the clients
     bad_answers: int = 0  # SIM_STEP_DONE with a bad length or CRC
+    before_start: int = 0  # other frames received before frame 0 (no tick takes them)
     timed_out: Silence | None = None
     wall_s: float = 0.0
 
@@ -92,6 +96,7 @@ class LockstepStats(LoopStats):
             f"errors, {self.receive_errors} receive errors; answers ignored: {self.stale} stale or "
             f"repeated, {self.unasked} for a frame not asked, {self.foreign} from other senders, "
             f"{self.bad_answers} with a bad CRC"
+            + (f"; {self.before_start} frames before frame 0 not applied" if self.before_start else "")
             + (f"; {self.log_dropped} log lines dropped (stdout too slow)" if self.log_dropped else "")
         )
 
@@ -294,6 +299,23 @@ class LockstepLoop(RealTimeLoop):
                 batch.last[sa] = (name, self.ecu.frame)
             if self._codec.is_done(msg):
                 self._answer(msg, frame)
+            elif frame == READY:
+                self._before_start(stats, msg)
             else:
                 batch.add(sa, msg)
         return True
+
+    def _before_start(self, stats: LockstepStats, msg: can.Message) -> None:
+        """A frame received before frame 0 (not a READY): logged, as during the address claim, and
+        given to the J1939 node if it is the node's; no tick takes it (only what comes after a
+        SIM_STEP acts on the next frame). ``emulator replay`` reads it as it reads the claim's."""
+        stats.before_start += 1
+        msg.timestamp = self._sim_t
+        if self.on_frame is not None:
+            self.on_frame(msg)
+        stage = self.ecu.j1939
+        if stage.handles(msg):
+            for line in stage.receive(msg):
+                self.ecu.log.append(line)
+            for out in stage.take_frames():
+                self._send(stats, out)
