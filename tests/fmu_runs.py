@@ -1,0 +1,110 @@
+"""FMPy runs of the plant's FMU, one to a process (``python tests/fmu_runs.py RUN FMU [JSON]``, which
+prints its result as JSON): pythonfmu 0.7 crashes a process that instantiates one of its FMUs again
+after an instance was freed (docs/fmu.md), so tests/test_fmu.py starts each run afresh, as a tool
+that runs one simulation a process does."""
+
+from __future__ import annotations
+
+import json
+import sys
+from ctypes import byref
+
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
+
+from emulator.testers.abs import ReferenceAbs, as_carried, speed_format
+
+FRAME_S = 0.01
+WHEELS = ("FL", "FR", "RL", "RR")
+
+
+def _instance(fmu: str, name: str, logged: list | None = None) -> tuple[FMU2Slave, dict[str, int]]:
+    """An instance of ``fmu`` in initialization mode; with ``logged``, its log messages go there as
+    (status, text)."""
+    md = read_model_description(fmu)
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(fmu),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name,
+    )
+    messages = [] if logged is None else logged
+
+    def log(_env, _instance, status, _category, message) -> None:
+        messages.append((status, message.decode()))
+
+    callbacks = fmi2CallbackFunctions()  # (FMPy's defaults without a logger fail to instantiate it)
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    slave.callbacks_kept = (callbacks, log)  # alive as long as the instance
+    slave.instantiate(callbacks=callbacks, loggingOn=True)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    return slave, refs
+
+
+def r13(fmu: str, frames: int) -> dict:
+    """``fmpy.simulate_fmu`` with full pedal from t = 0 (the parameters' start values: the FMU's)."""
+    res = simulate_fmu(
+        fmu, stop_time=frames * FRAME_S, step_size=FRAME_S, output_interval=FRAME_S,
+        start_values={"PedalPosition": 100.0},
+    )  # fmt: skip
+    return {name: res[name].tolist() for name in res.dtype.names}
+
+
+def abs_loop(fmu: str, vehicle: str, road: str, v0_kmh: float, frames: int) -> dict:
+    """The reference ABS as a Python function closing the loop around the FMU: each step it reads the
+    wheel speeds (as WHEEL_SPEEDS carries them), sets the four commands, steps 10 ms; to the stop."""
+    slave, refs = _instance(fmu, "abs")
+    slave.setString([refs["vehicle"], refs["road"]], [vehicle, road])
+    slave.setReal([refs["v0_kmh"], refs["PedalPosition"]], [v0_kmh, 100.0])
+    slave.exitInitializationMode()
+    abs_, fmt = ReferenceAbs(FRAME_S), speed_format()
+    speeds = [refs[f"WheelSpeed{w}"] for w in WHEELS]
+    valves = [refs[f"Valves{w}"] for w in WHEELS]
+    commands, distance, t = [], [], 0.0
+    for _ in range(frames):
+        bits = abs_.step(tuple(as_carried(v, fmt) for v in slave.getReal(speeds)))
+        commands.append(list(bits))
+        slave.setInteger(valves, list(bits))
+        slave.doStep(t, FRAME_S)
+        t += FRAME_S
+        distance.append(slave.getReal([refs["Distance"]])[0])
+        if slave.getInteger([refs["Stopped"]])[0]:
+            break
+    slave.terminate()
+    return {"commands": commands, "distance": distance}
+
+
+def refused(fmu: str, setting: dict, step: float) -> dict:
+    """One step of ``step`` [s] with the inputs of ``setting``: the error FMPy raised, and the log."""
+    logged: list = []
+    slave, refs = _instance(fmu, "refused", logged)
+    slave.exitInitializationMode()
+    for name, value in setting.items():
+        (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name]], [value])
+    try:
+        slave.doStep(0.0, step)
+        error = None
+    except FMICallException as exc:
+        error = str(exc)
+    return {"error": error, "logged": logged}
+
+
+if __name__ == "__main__":
+    run, fmu, *rest = sys.argv[1:]
+    kwargs = json.loads(rest[0]) if rest else {}
+    print(json.dumps({"r13": r13, "abs_loop": abs_loop, "refused": refused}[run](fmu, **kwargs)))
