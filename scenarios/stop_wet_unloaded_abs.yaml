@@ -4,10 +4,9 @@ description: >
   on the wheel-speed sensors: ECE R13 Annex 13 asks that no wheel lock above
   15 km/h (here: not for longer than 0.1 s), and the stop is no longer than the
   locked one (58.5 m in stop-wet-unloaded-no-abs). Above 20 km/h it holds the
-  slip under 0.5 (0.30 offline); nearer 15 km/h the same wheel-speed
-  differences are a larger share of the speed, and the last cycle's peak
-  (0.47 offline at 15.4 km/h, up to 0.62 live with answers a frame late)
-  turns on the frame one dump comes in.
+  slip under 0.5 (0.275 offline and in lock-step, which give the same frames;
+  up to 0.62 near 15 km/h live on the wall clock, with answers a frame late,
+  so the bound starts at 20 km/h).
 duration_s: 8.0
 vehicle: {set: truck-4x2-unloaded, road: wet, v0_kmh: 80}
 valves: {abs: reference}
