@@ -1,8 +1,14 @@
 """Lock-step speed: the wet ABS stop from 80 km/h with the reference ABS as a process of its own.
 
-Runs ``emulator scenario scenarios/stop_wet_unloaded_abs.yaml --live --clock lockstep`` on
-udp_multicast ``N`` times, alternated with the same scenario offline (``run_offline`` in a
-process of its own, the same commands' start-up), and prints, as medians over the runs:
+Two ways, each ``N`` times, alternated with the same stop offline (``run_offline`` in a process
+of its own), on udp_multicast:
+
+- ``scenario``: ``emulator scenario scenarios/stop_wet_unloaded_abs.yaml --live --clock lockstep``,
+  the ECU with the scenario's tester in one process (recording every frame), the ABS in another;
+- ``run``: ``emulator run --clock lockstep`` (no log), ``emulator abs-reference --lockstep`` and a
+  driver (this script, a lock-step client at 0xF9 sending the full pedal): three processes.
+
+It prints, as medians over the runs:
 
 - how many times faster than real time the lock-step loop ran (8 s simulated over its wall time,
   from frame 0 to the last, as the ECU's summary line reports it), and the offline run's;
@@ -49,6 +55,36 @@ def lockstep_once(out: Path) -> tuple[float, float, float]:
     return float(m.group(4)), float(m.group(5)), float(m.group(6))
 
 
+DRIVER = (
+    "import sys, threading, can; from emulator.bus import dbc; from emulator.bus.lockstep import Follower; "
+    "from emulator.bus.tester import DemandSender; db = dbc.load(); "
+    "bus = can.Bus(interface='udp_multicast', channel='239.74.163.2', port=int(sys.argv[1])); "
+    "s = DemandSender(db, 0xF9); "
+    "Follower(bus, db, 0xF9, lambda k, rx: [s.frame(100.0 if k >= 10 else 0.0)]).run(threading.Event(), 30); "
+    "bus.shutdown()"
+)
+ECU_OPTIONS = ["--vehicle", "truck-4x2-unloaded", "--road", "wet", "--v0-kmh", "80", "--duration", "8"]
+
+
+def run_once() -> tuple[float, float, float]:
+    """The ECU, the ABS and the driver as three processes (the ECU's summary gives the figures)."""
+    port = free_port()
+    emulator = [sys.executable, "-m", "emulator"]
+    cmd = [*emulator, "run", "--clock", "lockstep", "--lockstep-clients", "0x0B,0xF9", *ECU_OPTIONS]
+    cmd += udp_bus(port)
+    ecu = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": REPO}
+    abs_ = subprocess.Popen([*emulator, "abs-reference", "--lockstep", *udp_bus(port)], **quiet)
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER, str(port)], cwd=REPO)
+    out, err = ecu.communicate(timeout=600)
+    abs_.wait(timeout=60)
+    driver.wait(timeout=60)
+    m = SUMMARY.search(out)
+    if ecu.returncode != 0 or m is None:
+        raise SystemExit(f"lock-step run failed ({ecu.returncode}):\n{out}\n{err}")
+    return float(m.group(4)), float(m.group(5)), float(m.group(6))
+
+
 def offline_once() -> float:
     proc = subprocess.run(
         [sys.executable, "-c", OFFLINE, str(SCENARIO)], capture_output=True, text=True, cwd=REPO, timeout=600
@@ -57,23 +93,27 @@ def offline_once() -> float:
 
 
 def main(n: int) -> None:
-    speeds, p50s, p99s, offline = [], [], [], []
+    figures: dict[str, list[tuple[float, float, float]]] = {"scenario": [], "run": []}
+    offline = []
     with tempfile.TemporaryDirectory() as tmp:
         lockstep_once(Path(tmp))  # compile (or load) once before timing
         for k in range(n):
-            speed, p50, p99 = lockstep_once(Path(tmp) / str(k))
-            speeds.append(speed)
-            p50s.append(p50)
-            p99s.append(p99)
+            figures["scenario"].append(lockstep_once(Path(tmp) / str(k)))
+            figures["run"].append(run_once())
             offline.append(offline_once())
-            print(f"run {k + 1}: lock-step {speed:.1f}x real time (round trip p50 {p50:.3f} ms, p99 "
-                  f"{p99:.3f} ms); offline {offline[-1]:.1f}x", flush=True)
+            line = "; ".join(
+                f"{way} {f[-1][0]:.1f}x (round trip p50 {f[-1][1]:.3f}, p99 {f[-1][2]:.3f} ms)"
+                for way, f in figures.items()
+            )
+            print(f"run {k + 1}: lock-step {line}; offline {offline[-1]:.1f}x", flush=True)
     med = statistics.median
-    print(
-        f"median of {n}: lock-step {med(speeds):.1f}x real time, round trip p50 {med(p50s):.3f} ms, "
-        f"p99 {med(p99s):.3f} ms; offline {med(offline):.1f}x; lock-step / offline "
-        f"{med(speeds) / med(offline):.2f} (goal: lock-step >= 10x)"
-    )
+    for way, f in figures.items():
+        speed, p50, p99 = (med(x[i] for x in f) for i in range(3))
+        print(
+            f"median of {n}, {way}: lock-step {speed:.1f}x real time, round trip p50 {p50:.3f} ms, "
+            f"p99 {p99:.3f} ms; lock-step / offline {speed / med(offline):.2f}"
+        )
+    print(f"offline (the scenario runner, recording): {med(offline):.1f}x; goal: lock-step >= 10x")
 
 
 if __name__ == "__main__":

@@ -59,9 +59,12 @@ def _instance(fmu: str, name: str, logged: list | None = None) -> tuple[FMU2Slav
 def r13(fmu: str, frames: int) -> dict:
     """``fmpy.simulate_fmu`` with full pedal from t = 0 (the parameters' start values: the FMU's)."""
     res = simulate_fmu(
-        fmu, stop_time=frames * FRAME_S, step_size=FRAME_S, output_interval=FRAME_S,
+        fmu,
+        stop_time=frames * FRAME_S,
+        step_size=FRAME_S,
+        output_interval=FRAME_S,
         start_values={"PedalPosition": 100.0},
-    )  # fmt: skip
+    )
     return {name: res[name].tolist() for name in res.dtype.names}
 
 

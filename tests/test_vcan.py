@@ -15,6 +15,7 @@ rate, not jitter.
 from __future__ import annotations
 
 import re
+import subprocess
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -24,6 +25,7 @@ import numpy as np
 import pytest
 import vcan_harness as harness
 from conftest import run_pedal
+from helpers import EMULATOR
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.demand import DemandState
@@ -491,6 +493,9 @@ def test_a_c_client_drives_the_ecu_in_lockstep_on_vcan0(session, db):
         chambers[C_DUMP - 1, :2].min() > 300 and chambers[C_DUMP - 1, 2:].max() < RELEASED_KPA
     )  # front applied
     assert chambers[C_PASS - 1, :2].max() < RELEASED_KPA  # and dumped
-    assert int((session / "d_replay_rc.txt").read_text()) == 0, (session / "d_replay.txt").read_text()
+    replayed = subprocess.run(
+        [*EMULATOR, "replay", str(session / "d_run.log")], capture_output=True, text=True, timeout=600
+    )
+    assert replayed.returncode == 0 and "every one as logged" in replayed.stdout, replayed.stdout
     speed = re.search(r"lock-step: .*?\(([\d.]+) s simulated in ([\d.]+) s", ecu_out)
     print(f"run D ({PLACE.kind}): {speed.group(1)} s simulated in {speed.group(2)} s on vcan0")

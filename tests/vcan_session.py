@@ -36,7 +36,7 @@ messages, decodes them over those cansend frames.
 Run D: lock-step. An ``emulator run --clock lockstep`` started during run B's
 replay waits for its client; then examples/lockstep_client.c (built on the
 host with cc) answers every SIM_STEP with its fixed valve pattern on a raw CAN
-socket. The ECU's ``--log`` is replayed with ``emulator replay``.
+socket. pytest replays the ECU's ``--log`` with ``emulator replay``, on the host.
 
 Captures are written to the machine's own /tmp (not a guest's shared folder, which
 is slow to write) and copied to OUT at the end, whatever happens.
@@ -483,12 +483,7 @@ class Session:
             f"run D: the ECU exited {rc}, the C client {crc}, "
             f"{time.monotonic() - t0:.1f} s after the client started"
         )
-        (OUT / "d_rc.txt").write_text(f"{rc} {crc}\n")
-        with open(OUT / "d_replay.txt", "w") as out:
-            replay = [PYTHON, "-m", "emulator", "replay", str(self.work / "d_run.log"), "--show", "3"]
-            rc = subprocess.run(replay, stdout=out, stderr=subprocess.STDOUT, timeout=STEP_LIMIT_S).returncode
-        (OUT / "d_replay_rc.txt").write_text(f"{rc}\n")
-        note(f"run D: its log replayed, exit {rc}")
+        (OUT / "d_rc.txt").write_text(f"{rc} {crc}\n")  # (pytest replays its log, on the host: faster)
 
     def run_c(self) -> None:
         drops = softnet_drops()

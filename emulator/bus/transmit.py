@@ -123,6 +123,16 @@ class _Outgoing:
     fields: dict[str, _Field]
     e2e: bool
     counter: int = 0
+    #: What :meth:`Transmitter.pack` walks, made once: per signal but the counter and CRC (which it
+    #: sets itself), (name, start bit, all ones of its width, scale, offset, lowest, highest raw).
+    plan: tuple[tuple[str, int, int, float, float, int, int], ...] = ()
+
+    def __post_init__(self) -> None:
+        self.plan = tuple(
+            (sig, f.start, (1 << f.bits) - 1, f.raw.scale, f.raw.offset, f.raw.low, f.raw.high)
+            for sig, f in self.fields.items()
+            if not (self.e2e and sig in ("Counter", "CRC"))
+        )
 
 
 def indication_raw(f: _Field, indication: Indication) -> int:
@@ -174,16 +184,15 @@ class Transmitter:
         """Payload of ``name`` from physical ``values`` (and ``raw`` overrides), counter and CRC set."""
         o = self._out[name]
         word = (1 << (8 * o.length)) - 1  # J1939: bits no signal covers are sent as ones
-        for sig, f in o.fields.items():
-            if sig in ("Counter", "CRC") and o.e2e:
-                continue
+        for sig, start, ones, scale, offset, low, high in o.plan:
             if raw is not None and sig in raw:
-                r = raw[sig] & ((1 << f.bits) - 1)
-            elif sig in values:
-                r = f.raw.encode(values[sig])
+                r = raw[sig] & ones
+            elif sig in values:  # dbc.Raw.encode, inline: the transmitter's hot loop
+                r = round((values[sig] - offset) / scale)
+                r = low if r < low else high if r > high else r
             else:
-                r = (1 << f.bits) - 1  # J1939: not available
-            word = (word & ~(((1 << f.bits) - 1) << f.start)) | (r << f.start)
+                r = ones  # J1939: not available
+            word = (word & ~(ones << start)) | (r << start)
         if o.e2e:
             c = o.fields["Counter"]
             word &= ~(((1 << c.bits) - 1) << c.start)
