@@ -18,6 +18,7 @@ import pytest
 from helpers import EMULATOR, REPO, free_port, udp_bus
 
 from emulator.bus import dbc, e2e, j1939
+from emulator.bus.commands import CommandConfig
 from emulator.bus.lockstep import READY, Codec
 from emulator.bus.tester import DemandSender
 from emulator.model import parameters
@@ -113,20 +114,27 @@ def _ecu(db):
     return build(parameters.load(), db, claimed=True, vehicle=VehicleSetup(v0_kmh=80.0))
 
 
+#: The client's commands stop after this frame: the command stream times out 10 frames (100 ms of
+#: simulated time) later, whatever the wall clock did meanwhile.
+COMMANDS_UNTIL = 80
+
+
 class _Driver:
-    """A client: full pedal from frame 20 (BRAKE_DEMAND from 0xF9) and the reference ABS's commands
-    for the frame's wheel speeds."""
+    """A client: full pedal from frame 20 (BRAKE_DEMAND from 0xF9) and, up to frame
+    :data:`COMMANDS_UNTIL`, the reference ABS's commands for the frame's wheel speeds."""
 
     def __init__(self, db) -> None:
         self.sender = DemandSender(db, 0xF9)
         self.abs = AbsClient(None, db, source_address=0xF9)
 
     def __call__(self, k: int, received: list[can.Message]) -> list[can.Message]:
-        return [self.sender.frame(100.0 if k >= 20 else 0.0), *self.abs.answer_frame(k, received)]
+        commands = self.abs.answer_frame(k, received) if k <= COMMANDS_UNTIL else []
+        return [self.sender.frame(100.0 if k >= 20 else 0.0), *commands]
 
 
-def _offline(db, frames: int) -> list[can.Message]:
-    """The frames of ``frames`` ticks with :class:`_Driver` answering in process, then the last state's."""
+def _offline(db, frames: int) -> tuple[list[can.Message], list[str]]:
+    """The frames of ``frames`` ticks with :class:`_Driver` answering in process, then the last
+    state's; and the ECU's log."""
     ecu = _ecu(db)
     driver = _Driver(db)
     sent = frames_now(ecu)
@@ -134,7 +142,11 @@ def _offline(db, frames: int) -> list[can.Message]:
     for k in range(frames):
         sent = tick(ecu, driver(k, sent))
         out += sent
-    return out
+    return out, list(ecu.log)
+
+
+def _timed_out(log: list[str]) -> list[str]:
+    return [line for line in log if "VALVE_COMMANDS timed out" in line]
 
 
 def _misbehaving_client(bus: can.BusABC, db, sa: int, stop: threading.Event, seed: int = 1) -> None:
@@ -173,14 +185,16 @@ def _misbehaving_client(bus: can.BusABC, db, sa: int, stop: threading.Event, see
 def test_lockstep_with_wall_jitter_and_bad_answers_gives_the_offline_frames(db):
     """A client on the bus that answers each frame after a random wait and adds a repeated answer, an
     answer to a frame not asked, one with a bad CRC and one from another address: the ECU's frames are
-    the offline run's, byte for byte, and each bad answer is ignored and counted."""
+    the offline run's, byte for byte, and each bad answer is ignored and counted. Its commands stop
+    at frame 80: they time out at frame 90 (frames are counted, not wall time), as offline."""
     frames = 120
-    want = _offline(db, frames)
+    want, offline_log = _offline(db, frames)
     channel = f"lockstep-{uuid.uuid4()}"
     ecu_bus, client_bus = (can.Bus(interface="virtual", channel=channel) for _ in range(2))
     got: list[can.Message] = []
     stop = threading.Event()
-    loop = LockstepLoop(_ecu(db), ecu_bus, frames * 0.01, stop, on_frame=got.append, clients=(0xF9,))
+    ecu = _ecu(db)
+    loop = LockstepLoop(ecu, ecu_bus, frames * 0.01, stop, on_frame=got.append, clients=(0xF9,))
     client = threading.Thread(target=_misbehaving_client, args=(client_bus, db, 0xF9, stop), daemon=True)
     client.start()
     try:
@@ -194,6 +208,13 @@ def test_lockstep_with_wall_jitter_and_bad_answers_gives_the_offline_frames(db):
     sent = [m for m in got if not m.is_rx]
     assert _compared(db, sent) == _compared(db, want)
     assert len(_compared(db, sent)["EMULATOR_TRUTH"]) == frames + 1
+    assert ecu.commands.streams[0].machine.timeouts == 1
+    # the last commands came in tick 80; 100 ms (10 frames) on they are too old: in tick 91
+    frame = COMMANDS_UNTIL + CommandConfig().timeout_ms // 10 + 1
+    expected = (
+        f"t={frame * 0.01:.2f} s: VALVE_COMMANDS timed out: its wheels fall back to the pneumatic backup"
+    )
+    assert _timed_out(list(ecu.log)) == _timed_out(offline_log) == [expected]
     # frames 0 .. frames-1 each drew one of each bad kind (the last frame's are not sent): the repeat
     # comes in the next frame's wait (stale), the one five ahead is read before its frame (not asked)
     assert (stats.bad_answers, stats.foreign, stats.stale) == (frames, frames, frames)
