@@ -40,7 +40,7 @@ SUMMARY = re.compile(
 OFFLINE = (
     "import time, sys; from emulator.scenario.loader import load_scenario; "
     "from emulator.scenario.runner import run_offline; s = load_scenario(sys.argv[1]); "
-    "t = time.perf_counter(); r = run_offline(s); w = time.perf_counter() - t; "
+    "run_offline(s); t = time.perf_counter(); r = run_offline(s); w = time.perf_counter() - t; "
     "print(f'offline {s.duration_s / w:.2f}')"
 )
 

@@ -316,3 +316,38 @@ def test_a_lockstep_scenario_in_one_process_is_the_offline_one(db):
     assert _compared(db, [m for _t, m in got.recording.bus]) == _compared(
         db, [m for _t, m in want.recording.bus]
     )
+
+
+def test_on_udp_multicast_own_frames_are_skipped_and_others_unpacked_as_python_can_does():
+    """The lock-step loop's receiver (emulator/runner/udp_echo.py): a frame this process sent comes
+    back as ECHO, one another handle sent as python-can's own receive path gives it."""
+    from emulator.runner.udp_echo import ECHO, EchoSkippingReceiver
+
+    port = free_port()
+    ours, theirs, reference = (can.Bus(**_udp_kwargs(port)) for _ in range(3))
+    receiver = EchoSkippingReceiver(ours)
+    try:
+        mine = can.Message(
+            arbitration_id=0x0CFF2080, data=bytes(range(8)), is_extended_id=True, timestamp=1.5
+        )
+        ours.send(mine)
+        receiver.sent(mine)
+        assert receiver.recv(5.0) is ECHO
+        other = can.Message(
+            arbitration_id=0x0CFF110B, data=bytes([5, 0, 0, 0, 0, 0, 3, 9]), is_extended_id=True
+        )
+        theirs.send(other)
+        got, want = receiver.recv(5.0), None
+        while want is None or want.arbitration_id != other.arbitration_id:  # (the reference also sees ours)
+            want = reference.recv(5.0)
+        assert isinstance(got, can.Message)
+        assert (got.arbitration_id, bytes(got.data), got.is_extended_id) == (
+            want.arbitration_id,
+            bytes(want.data),
+            want.is_extended_id,
+        )
+        assert receiver.recv(0.05) is None
+    finally:
+        receiver.close()
+        for bus in (ours, theirs, reference):
+            bus.shutdown()

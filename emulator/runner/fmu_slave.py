@@ -140,9 +140,7 @@ class BrakePlantSlave(Fmi2Slave):
         if self._plant is None:
             return self._refuse("do_step before the initialization ended")
         bits = tuple(int(getattr(self, f"Valves{w}")) for w in WHEELS)
-        setpoints = tuple(
-            None if (sp := float(getattr(self, f"Setpoint{w}"))) < 0 else sp for w in WHEELS
-        )
+        setpoints = tuple(None if (sp := float(getattr(self, f"Setpoint{w}"))) < 0 else sp for w in WHEELS)
         try:
             self._plant.step(whole, float(self.PedalPosition), bits, setpoints)  # type: ignore[arg-type]
         except (PlantInputError, RuntimeError) as exc:  # (RuntimeError: the solver failed)
@@ -160,4 +158,3 @@ class BrakePlantSlave(Fmi2Slave):
     def _publish(self) -> None:
         for name, value in self._plant.outputs().items():
             setattr(self, name, int(value) if name == "Stopped" else value)
-

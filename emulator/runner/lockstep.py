@@ -32,6 +32,7 @@ from emulator.bus.lockstep import READY, Answer, Codec
 from emulator.pipeline.tick import tick
 from emulator.runner.histogram import DeviationHistogram
 from emulator.runner.realtime import NS, LoopStats, RealTimeLoop
+from emulator.runner.udp_echo import ECHO, EchoSkippingReceiver
 
 #: Default wall time a client has to answer a SIM_STEP [ms] (``--lockstep-timeout-ms``).
 TIMEOUT_MS = 2000
@@ -158,6 +159,9 @@ class LockstepLoop(RealTimeLoop):
         self._batch = _Batch(self.clients)
         self._sim_t = 0.0
         self._ready: set[int] = set()
+        #: On udp_multicast, our own frames are dropped before they are unpacked (the echoes of a
+        #: frame's batch would otherwise delay the clients' answers behind them).
+        self._fast = EchoSkippingReceiver(self.bus) if EchoSkippingReceiver.usable(self.bus) else None
 
     def _names(self) -> str:
         return ", ".join(f"{c:#04x}" for c in self.clients)
@@ -167,6 +171,11 @@ class LockstepLoop(RealTimeLoop):
 
     def _stamp(self) -> float:
         return self._sim_t
+
+    def _send(self, stats: LoopStats, msg: can.Message, wall: float | None = None) -> None:
+        super()._send(stats, msg, wall)
+        if self._fast is not None:
+            self._fast.sent(msg)
 
     def _during_claim(self, msg: can.Message) -> bool:
         msg.timestamp = self._sim_t
@@ -236,17 +245,22 @@ class LockstepLoop(RealTimeLoop):
                     return
         finally:
             st.wall_s = time.perf_counter() - t0
+            if self._fast is not None:
+                self._fast.close()
 
     def _answer_locally(self, stats: LockstepStats, frame: int, sent: list[can.Message]) -> None:
         """The local clients' answers to ``frame`` (whose frames were ``sent``): on the bus, and first
         in the tick (logged with what is received, as input)."""
         for answer in self.local:
             for msg in answer(frame, sent):
+                msg.timestamp = self._sim_t
                 try:
                     self.bus.send(msg)
                 except (can.CanError, OSError):
                     stats.send_errors += 1  # (the tick still takes it: it is this process's input)
                 self._sent.append((msg.arbitration_id, bytes(msg.data)))
+                if self._fast is not None:
+                    self._fast.sent(msg)
                 msg.is_rx = True
                 self._batch.local.append(msg)
 
@@ -283,14 +297,16 @@ class LockstepLoop(RealTimeLoop):
                 self.ecu.log.append(stats.timed_out.line())
                 self._take()  # what did come is logged
                 return False
+            wait_s = min(left, NS // 10) / NS
             try:
-                msg = self.bus.recv(timeout=min(left, NS // 10) / NS)
+                msg = self.bus.recv(timeout=wait_s) if self._fast is None else self._fast.recv(wait_s)
             except Exception:  # as in the wall-clock loop: a backend's error must not end the run
                 stats.receive_errors += 1
                 continue
-            if msg is None or (msg.arbitration_id, bytes(msg.data)) in self._sent:
-                if msg is not None:
-                    stats.echoes += 1
+            if msg is ECHO or (msg is not None and (msg.arbitration_id, bytes(msg.data)) in self._sent):
+                stats.echoes += 1
+                continue
+            if msg is None:
                 continue
             msg.is_rx = True
             sa = j1939.source_address(msg.arbitration_id) if msg.is_extended_id else None
