@@ -319,20 +319,24 @@ def test_a_lockstep_scenario_in_one_process_is_the_offline_one(db):
 
 
 def test_on_udp_multicast_own_frames_are_skipped_and_others_unpacked_as_python_can_does():
-    """The lock-step loop's receiver (emulator/runner/udp_echo.py): a frame this process sent comes
-    back as ECHO, one another handle sent as python-can's own receive path gives it."""
-    from emulator.runner.udp_echo import ECHO, EchoSkippingReceiver
+    """The lock-step loop's path on udp_multicast (emulator/runner/udp_echo.py): a frame it sent
+    reaches another handle as bus.send's would, and comes back to it as ECHO; one another handle sent
+    it gives as python-can's own receive path does."""
+    from emulator.runner.udp_echo import ECHO, UdpPath
 
     port = free_port()
     ours, theirs, reference = (can.Bus(**_udp_kwargs(port)) for _ in range(3))
-    receiver = EchoSkippingReceiver(ours)
+    receiver = UdpPath(ours)
     try:
         mine = can.Message(
             arbitration_id=0x0CFF2080, data=bytes(range(8)), is_extended_id=True, timestamp=1.5
         )
-        ours.send(mine)
-        receiver.sent(mine)
+        receiver.send(mine)
         assert receiver.recv(5.0) is ECHO
+        sent = None
+        while sent is None or sent.arbitration_id != mine.arbitration_id:  # the datagram bus.send makes
+            sent = reference.recv(5.0)
+        assert (bytes(sent.data), sent.is_extended_id) == (bytes(mine.data), True)  # (stamped on arrival)
         other = can.Message(
             arbitration_id=0x0CFF110B, data=bytes([5, 0, 0, 0, 0, 0, 3, 9]), is_extended_id=True
         )

@@ -32,7 +32,7 @@ from emulator.bus.lockstep import READY, Answer, Codec
 from emulator.pipeline.tick import tick
 from emulator.runner.histogram import DeviationHistogram
 from emulator.runner.realtime import NS, LoopStats, RealTimeLoop
-from emulator.runner.udp_echo import ECHO, EchoSkippingReceiver
+from emulator.runner.udp_echo import ECHO, UdpPath
 
 #: Default wall time a client has to answer a SIM_STEP [ms] (``--lockstep-timeout-ms``).
 TIMEOUT_MS = 2000
@@ -159,9 +159,9 @@ class LockstepLoop(RealTimeLoop):
         self._batch = _Batch(self.clients)
         self._sim_t = 0.0
         self._ready: set[int] = set()
-        #: On udp_multicast, our own frames are dropped before they are unpacked (the echoes of a
-        #: frame's batch would otherwise delay the clients' answers behind them).
-        self._fast = EchoSkippingReceiver(self.bus) if EchoSkippingReceiver.usable(self.bus) else None
+        #: On udp_multicast, our frames are packed once, and dropped before they are unpacked when
+        #: they come back (the echoes of a frame's batch would delay the clients' answers).
+        self._fast = UdpPath(self.bus) if UdpPath.usable(self.bus) else None
 
     def _names(self) -> str:
         return ", ".join(f"{c:#04x}" for c in self.clients)
@@ -172,10 +172,11 @@ class LockstepLoop(RealTimeLoop):
     def _stamp(self) -> float:
         return self._sim_t
 
-    def _send(self, stats: LoopStats, msg: can.Message, wall: float | None = None) -> None:
-        super()._send(stats, msg, wall)
-        if self._fast is not None:
-            self._fast.sent(msg)
+    def _transmit(self, msg: can.Message) -> None:
+        if self._fast is None:
+            self.bus.send(msg)
+        else:
+            self._fast.send(msg)
 
     def _during_claim(self, msg: can.Message) -> bool:
         msg.timestamp = self._sim_t
@@ -255,12 +256,10 @@ class LockstepLoop(RealTimeLoop):
             for msg in answer(frame, sent):
                 msg.timestamp = self._sim_t
                 try:
-                    self.bus.send(msg)
+                    self._transmit(msg)
                 except (can.CanError, OSError):
                     stats.send_errors += 1  # (the tick still takes it: it is this process's input)
                 self._sent.append((msg.arbitration_id, bytes(msg.data)))
-                if self._fast is not None:
-                    self._fast.sent(msg)
                 msg.is_rx = True
                 self._batch.local.append(msg)
 

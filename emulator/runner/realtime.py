@@ -200,7 +200,7 @@ class RealTimeLoop:
     def _send(self, stats: LoopStats, msg: can.Message, wall: float | None = None) -> None:
         msg.timestamp = self._stamp() if wall is None else wall
         try:
-            self.bus.send(msg)
+            self._transmit(msg)
         except (can.CanError, OSError) as exc:
             if stats.send_errors == 0:  # the first one is told; the summary counts them all
                 self.ecu.log.append(
@@ -213,6 +213,10 @@ class RealTimeLoop:
         self._sent.append((msg.arbitration_id, bytes(msg.data)))
         if self.on_frame is not None:
             self.on_frame(msg)
+
+    def _transmit(self, msg: can.Message) -> None:
+        """Put ``msg`` on the bus (its errors are the caller's)."""
+        self.bus.send(msg)
 
     def _claim(self, stats: LoopStats) -> bool:
         """J1939-81 start-up: the Address Claimed frame before anything else, then CLAIM_WAIT_S for a
