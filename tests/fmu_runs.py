@@ -20,6 +20,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     free,
 )
+from fmpy.fmi3 import FMU3Slave
 from fmpy.logging import addLoggerProxy
 
 from emulator.testers.abs import ReferenceAbs, as_carried, speed_format
@@ -56,6 +57,45 @@ def _instance(fmu: str, name: str, logged: list | None = None) -> tuple[FMU2Slav
     return slave, refs
 
 
+class _Fmi3:
+    """An FMI 3.0 instance with the FMI 2.0 calls this module makes (FMPy names them by type)."""
+
+    def __init__(self, fmu: str, name: str, logged: list | None) -> None:
+        md = read_model_description(fmu)
+        self.refs = {v.name: v.valueReference for v in md.modelVariables}
+        self.slave = FMU3Slave(
+            guid=md.guid,
+            unzipDirectory=extract(fmu),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        messages = [] if logged is None else logged
+
+        def log(_env, status, _category, message) -> None:
+            messages.append((int(status), message.decode()))
+
+        self.slave.instantiate(loggingOn=True, logMessage=log)
+        self.slave.enterInitializationMode(startTime=0.0)
+        self.getReal, self.getInteger = self.slave.getFloat64, self.slave.getInt32
+        self.setReal, self.setInteger, self.setString = (
+            self.slave.setFloat64,
+            self.slave.setInt32,
+            self.slave.setString,
+        )
+        self.exitInitializationMode, self.terminate = self.slave.exitInitializationMode, self.slave.terminate
+
+    def doStep(self, t: float, h: float) -> None:
+        self.slave.doStep(t, h)
+
+
+def _open(fmu: str, name: str, logged: list | None = None):
+    """An instance of ``fmu`` in initialization mode, FMI 2.0 or 3.0 alike, and its references."""
+    if read_model_description(fmu).fmiVersion.startswith("3"):
+        slave = _Fmi3(fmu, name, logged)
+        return slave, slave.refs
+    return _instance(fmu, name, logged)
+
+
 def r13(fmu: str, frames: int) -> dict:
     """``fmpy.simulate_fmu`` with full pedal from t = 0 (the parameters' start values: the FMU's)."""
     res = simulate_fmu(
@@ -71,7 +111,7 @@ def r13(fmu: str, frames: int) -> dict:
 def abs_loop(fmu: str, vehicle: str, road: str, v0_kmh: float, frames: int) -> dict:
     """The reference ABS as a Python function closing the loop around the FMU: each step it reads the
     wheel speeds (as WHEEL_SPEEDS carries them), sets the four commands, steps 10 ms; to the stop."""
-    slave, refs = _instance(fmu, "abs")
+    slave, refs = _open(fmu, "abs")
     slave.setString([refs["vehicle"], refs["road"]], [vehicle, road])
     slave.setReal([refs["v0_kmh"], refs["PedalPosition"]], [v0_kmh, 100.0])
     slave.exitInitializationMode()
@@ -95,7 +135,7 @@ def abs_loop(fmu: str, vehicle: str, road: str, v0_kmh: float, frames: int) -> d
 def refused(fmu: str, setting: dict, step: float) -> dict:
     """One step of ``step`` [s] with the inputs of ``setting``: the error FMPy raised, and the log."""
     logged: list = []
-    slave, refs = _instance(fmu, "refused", logged)
+    slave, refs = _open(fmu, "refused", logged)
     slave.exitInitializationMode()
     for name, value in setting.items():
         (slave.setInteger if isinstance(value, int) else slave.setReal)([refs[name]], [value])

@@ -30,10 +30,22 @@ REL = 1e-9
 WHEELS = ("FL", "FR", "RL", "RR")
 
 
-@pytest.fixture(scope="module")
-def fmu(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp("fmu") / "brake.fmu"
-    assert main(["fmu", "--out", str(path), "--vehicle", "truck-4x2-loaded", "--v0-kmh", "80"]) == 0
+@pytest.fixture(scope="module", params=["2", "3"], ids=["fmi2", "fmi3"])
+def fmu(request, tmp_path_factory) -> str:
+    """The FMU of each FMI version (pythonfmu, pythonfmu3), the loaded truck at 80 km/h."""
+    path = tmp_path_factory.mktemp(f"fmi{request.param}") / "brake.fmu"
+    argv = [
+        "fmu",
+        "--fmi",
+        request.param,
+        "--out",
+        str(path),
+        "--vehicle",
+        "truck-4x2-loaded",
+        "--v0-kmh",
+        "80",
+    ]
+    assert main(argv) == 0
     return str(path)
 
 
@@ -49,7 +61,8 @@ def test_the_fmu_passes_fmpys_validation_and_lists_its_variables(fmu, capsys):
     assert validate_fmu(fmu) == []
     dump(fmu)
     text = capsys.readouterr().out
-    assert "FMI Version        2.0" in text and "Co-Simulation" in text
+    version = read_model_description(fmu).fmiVersion
+    assert f"FMI Version        {version}" in text and "Co-Simulation" in text
     md = read_model_description(fmu)
     by = {v.name: v for v in md.modelVariables}
     assert {by[n].causality for n in ("PedalPosition", "ValvesFL", "SetpointRR")} == {"input"}
@@ -113,10 +126,12 @@ def test_the_abs_loop_closed_in_fmpy_is_simulate_abs_reference(fmu):
     ],
 )
 def test_a_step_or_an_input_the_plant_refuses_is_logged_as_an_error(fmu, setting, step, reason):
-    """The step is refused (pythonfmu answers fmi2Discard: docs/fmu.md), its reason logged with status
-    fmi2Error (3)."""
+    """The step is refused, its reason logged with status Error (3): FMI 3.0's step returns fmi3Error,
+    FMI 2.0's fmi2Discard (pythonfmu 0.7 has no way to return fmi2Error: docs/fmu.md)."""
     got = _fmpy("refused", fmu, setting=setting, step=step)
-    assert got["error"] is not None and "fmi2DoStep failed with status 2" in got["error"]
+    v3 = read_model_description(fmu).fmiVersion.startswith("3")
+    expected = "fmi3DoStep failed with status 3" if v3 else "fmi2DoStep failed with status 2"
+    assert got["error"] is not None and expected in got["error"]
     assert any(status == 3 and reason in text for status, text in got["logged"]), got["logged"]
 
 
