@@ -355,3 +355,22 @@ def test_on_udp_multicast_own_frames_are_skipped_and_others_unpacked_as_python_c
         receiver.close()
         for bus in (ours, theirs, reference):
             bus.shutdown()
+
+
+def test_demo_abs_in_lockstep_is_the_same_stop_every_time(tmp_path, capsys):
+    """`emulator demo --abs --clock lockstep` on the embedded bus: the ABS dumps and the truck stops,
+    and a second run writes the same log, byte for byte (the wall clock is not in it)."""
+    from emulator.cli.main import main
+
+    logs, stops = [], []
+    for k in range(2):
+        out = tmp_path / str(k)
+        assert main(["demo", "--abs", "--clock", "lockstep", "--embedded", "--out", str(out)]) == 0
+        text = capsys.readouterr().out
+        stops.append(next(line for line in text.splitlines() if line.startswith("stopped ")))
+        logs.append((out / "demo_abs.log").read_bytes())
+    assert logs[0] == logs[1] and stops[0] == stops[1]
+    frames = list(can.CanutilsLogReader(tmp_path / "0" / "demo_abs.log"))
+    valves = dbc.message(dbc.load(), "VALVE_COMMANDS").frame_id
+    commands = [bytes(m.data) for m in frames if m.arbitration_id == valves]
+    assert len(commands) > 300 and any(d[0] & 0b111 == 5 for d in commands)  # FL dumped at some frame

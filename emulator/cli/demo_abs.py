@@ -202,7 +202,8 @@ def _wall(ecu, db, ecu_bus, abs_bus, driver_bus, watch: StopWatch, log):
 
 def _lockstep(args, ecu, db, ecu_bus, abs_bus, label: str, watch: StopWatch, log):
     """The demo in lock-step: the driver answers each frame in the ECU's process, the ABS on the bus
-    from 0x0B (a process of its own where the bus crosses processes)."""
+    from 0x0B (a process of its own where the bus crosses processes). The driver watches every frame
+    the ECU sends and takes (the ABS's commands among them), at its simulated time."""
     from emulator.scenario.live import AbsProcess, AbsThread
 
     frame_s = ecu.integrator.frame_s
@@ -211,8 +212,6 @@ def _lockstep(args, ecu, db, ecu_bus, abs_bus, label: str, watch: StopWatch, log
 
     def driver(frame: int, received: list[can.Message]) -> list[can.Message]:
         t = frame * frame_s
-        for msg in received:
-            watch.received(t, msg)
         if watch.over(t) or t >= MAX_S:
             stop.set()  # the next frame is the last
         return [sender.frame(_pedal(t))]
@@ -223,8 +222,12 @@ def _lockstep(args, ecu, db, ecu_bus, abs_bus, label: str, watch: StopWatch, log
     else:
         abs_bus.shutdown()  # the process opens its own
         runner = AbsProcess(functools.partial(can.Bus, interface="socketcan", channel=label), lockstep=True)
+    def seen(msg: can.Message) -> None:  # every frame, sent or taken, stamped with simulated time
+        log(msg)
+        watch.received(msg.timestamp, msg)
+
     loop = LockstepLoop(  # (no duration: the driver ends it)
-        ecu, ecu_bus, None, stop, on_frame=log, clients=(TESTER_SOURCE_ADDRESS,), local=(driver,)
+        ecu, ecu_bus, None, stop, on_frame=seen, clients=(TESTER_SOURCE_ADDRESS,), local=(driver,)
     )
     runner.start()
     try:
