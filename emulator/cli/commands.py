@@ -25,7 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "abs_reference",
         "the reference ABS as a bus client: WHEEL_SPEEDS in, VALVE_COMMANDS out",
     ),
-    "fmu": ("fmu", "build the plant as an FMI 2.0 co-simulation FMU (pythonfmu), for Simulink, FMPy, ..."),
+    "fmu": ("fmu", "build the plant as an FMI 2.0 or 3.0 co-simulation FMU, for Simulink, FMPy, ..."),
 }
 
 

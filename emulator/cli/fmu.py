@@ -38,10 +38,11 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "fmu",
         help=help_of("fmu"),
-        description="Packs the air brake, the modulators and the vehicle as an FMI 2.0 co-simulation FMU "
-        "(pythonfmu): inputs the pedal and per wheel the command bits and pressure setpoint, outputs every "
-        "sensor the DBC carries and the truth, parameters v0, vehicle, road. The vehicle options give the "
-        "parameters' start values. The FMU runs where Python and this package are installed.",
+        description="Packs the air brake, the modulators and the vehicle as an FMI 2.0 (pythonfmu) or, "
+        "with --fmi 3, FMI 3.0 (pythonfmu3) co-simulation FMU: inputs the pedal and per wheel the command "
+        "bits and pressure setpoint, outputs every sensor the DBC carries and the truth, parameters v0, "
+        "vehicle, road. The vehicle options give the parameters' start values. The FMU runs where Python "
+        "and this package are installed.",
     )
     p.add_argument("--out", required=True, metavar="PATH.fmu", help="the FMU to write")
     p.add_argument(
