@@ -222,6 +222,7 @@ def _lockstep(args, ecu, db, ecu_bus, abs_bus, label: str, watch: StopWatch, log
     else:
         abs_bus.shutdown()  # the process opens its own
         runner = AbsProcess(functools.partial(can.Bus, interface="socketcan", channel=label), lockstep=True)
+
     def seen(msg: can.Message) -> None:  # every frame, sent or taken, stamped with simulated time
         log(msg)
         watch.received(msg.timestamp, msg)
