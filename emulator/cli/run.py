@@ -370,13 +370,7 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     )
     bus = open_bus(args)
     stop = threading.Event()
-
-    def _stop(signum: int, _frame: object) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
-    if early_stop.received():  # SIGTERM while starting up: end as from the loop
-        stop.set()
+    previous = _stop_on_signals(stop)
     idle = None
     try:
         idle = idle_latency.request(args.cpu_dma_latency)  # held until the finally below
@@ -407,13 +401,33 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
         )
         stats = loop.run()
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        _restore_signals(previous)
         if logger is not None:
             logger.close()
         if idle is not None:
             idle.close()
         bus.shutdown()
+    _report(args, ecu, stats)
+    return EXIT_ADDRESS_LOST if stats.address_lost else 0
+
+
+def _stop_on_signals(stop: threading.Event) -> dict:
+    """SIGINT and SIGTERM set ``stop`` (one that came while starting up already has); the handlers
+    they had, for :func:`_restore_signals`."""
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    if early_stop.received():  # SIGTERM while starting up: end as from the loop
+        stop.set()
+    return previous
+
+
+def _restore_signals(previous: dict) -> None:
+    for s, handler in previous.items():
+        signal.signal(s, handler)
+
+
+def _report(args: argparse.Namespace, ecu: pipeline.Ecu, stats) -> None:
+    """The lines a run ends with: a lost address, the loop's summary, the demand's and the commands'
+    counts, the log written."""
     if stats.address_lost:
         print(
             f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME: "
@@ -434,7 +448,6 @@ def _run_pinned(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     if args.log:
         print(f"wrote {args.log}", flush=True)
     sys.stdout.flush()
-    return EXIT_ADDRESS_LOST if stats.address_lost else 0
 
 
 def make_lockstep_loop(
@@ -458,9 +471,7 @@ def _run_lockstep(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
     logger = BusLog(args.log, channel=log_channel(args), options=ecu_options(args)) if args.log else None
     bus = open_bus(args)
     stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    if early_stop.received():
-        stop.set()
+    previous = _stop_on_signals(stop)
     try:
         loop = make_lockstep_loop(args, ecu, bus, stop, on_frame=logger, on_log=_print_log)
         if not stop.is_set():
@@ -473,19 +484,13 @@ def _run_lockstep(args: argparse.Namespace, ecu: pipeline.Ecu) -> int:
         )
         stats = loop.run()
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        _restore_signals(previous)
         if logger is not None:
             logger.close()
         bus.shutdown()
-    if stats.address_lost:
-        print(f"error: J1939 address {args.source_address:#04x} lost to a node with a lower NAME", flush=True)
     if stats.timed_out is None and stats.ticks == 0 and not stats.address_lost and stop.is_set():
         print("lock-step: stopped before frame 0", flush=True)
-    print(stats.summary(), flush=True)
-    print("commands: " + "; ".join(_stream_summary(s) for s in ecu.commands.streams), flush=True)
-    if args.log:
-        print(f"wrote {args.log}", flush=True)
+    _report(args, ecu, stats)
     if stats.timed_out is not None:
         return EXIT_LOCKSTEP_TIMEOUT
     return EXIT_ADDRESS_LOST if stats.address_lost else 0

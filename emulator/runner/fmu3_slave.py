@@ -7,18 +7,16 @@ refuse) returns fmi3Error, its reason logged (docs/fmu.md).
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 from pythonfmu3 import Float64, Fmi3Causality, Fmi3Slave, Fmi3Variability, Int32, String
 from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.fmi3slave import Fmi3StepResult
 
-from emulator.runner.fmu_interface import PlantModel, variables
+from emulator.runner.fmu_interface import PlantModel
 
-_KINDS = {"real": Float64, "integer": Int32, "string": String}
-_CAUSALITY = {
-    "parameter": Fmi3Causality.parameter,
-    "input": Fmi3Causality.input,
-    "output": Fmi3Causality.output,
-}
+_TYPES = {"real": Float64, "integer": Int32, "string": String}
+_ENUMS = SimpleNamespace(causality=Fmi3Causality, variability=Fmi3Variability)
 
 
 class BrakePlantSlave3(PlantModel, Fmi3Slave):
@@ -26,6 +24,7 @@ class BrakePlantSlave3(PlantModel, Fmi3Slave):
 
     author = "virtual air-brake ECU"
     description = "Truck dual-circuit air brake, ABS modulators and longitudinal vehicle (FMI 3.0 CS)"
+    ERROR = Fmi3Status.error
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__(**kwargs)
@@ -34,22 +33,7 @@ class BrakePlantSlave3(PlantModel, Fmi3Slave):
         self.register_variable(
             Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous)
         )
-        for v in variables():
-            if v.causality == "parameter":
-                variability = Fmi3Variability.fixed
-            elif v.kind == "real":
-                variability = Fmi3Variability.continuous
-            else:
-                variability = Fmi3Variability.discrete
-            role = {"causality": _CAUSALITY[v.causality], "variability": variability}
-            self.register_variable(_KINDS[v.kind](v.name, description=v.description, **role))
-
-    def exit_initialization_mode(self) -> None:
-        try:
-            self.build_plant()
-        except (ValueError, OSError, KeyError) as exc:
-            self.log(f"the plant cannot be built: {exc}", Fmi3Status.error)
-            raise
+        self.register_all(_TYPES, _ENUMS, Fmi3Variability.continuous)
 
     def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:
         reason = self.step(current_time, step_size)

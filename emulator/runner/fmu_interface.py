@@ -93,6 +93,29 @@ class PlantModel:
         self._plant: Plant | None = None
         self._frame_s = dbc.frame_ms() / 1e3
 
+    def register_all(self, types: dict[str, type], library: object, continuous: object) -> None:
+        """Register :func:`variables` with the FMI library's variable ``types`` (by kind), causalities
+        and variabilities (``library``: its Causality and Variability enums as ``causality`` and
+        ``variability``); ``continuous``: its variability of a real input or output."""
+        causality, variability = library.causality, library.variability
+        for v in variables():
+            if v.causality == "parameter":
+                var = variability.fixed
+            else:
+                var = continuous if v.kind == "real" else variability.discrete
+            role = {"causality": getattr(causality, v.causality), "variability": var}
+            self.register_variable(types[v.kind](v.name, description=v.description, **role))
+
+    #: The library's status of an error (the slaves set it).
+    ERROR: ClassVar[object] = None
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self.build_plant()
+        except (ValueError, OSError, KeyError) as exc:
+            self.log(f"the plant cannot be built: {exc}", self.ERROR)
+            raise
+
     def build_plant(self) -> None:
         """The plant of the parameters' values (at the end of initialization); its outputs published."""
         own = None if self.resources is None else Path(self.resources) / PARAMS_RESOURCE

@@ -9,19 +9,16 @@ as is an input the bus would refuse. pythonfmu 0.7 returns the refusal as fmi2Di
 
 from __future__ import annotations
 
+from types import SimpleNamespace
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from emulator.runner.fmu_interface import PlantModel, variables
+from emulator.runner.fmu_interface import PlantModel
 
-_KINDS = {"real": Real, "integer": Integer, "string": String}
-_CAUSALITY = {
-    "parameter": Fmi2Causality.parameter,
-    "input": Fmi2Causality.input,
-    "output": Fmi2Causality.output,
-}
+_TYPES = {"real": Real, "integer": Integer, "string": String}
+_ENUMS = SimpleNamespace(causality=Fmi2Causality, variability=Fmi2Variability)
 
 
 class BrakePlantSlave(PlantModel, Fmi2Slave):
@@ -29,19 +26,12 @@ class BrakePlantSlave(PlantModel, Fmi2Slave):
 
     author = "virtual air-brake ECU"
     description = "Truck dual-circuit air brake, ABS modulators and longitudinal vehicle (FMI 2.0 CS)"
+    ERROR = Fmi2Status.error
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__(**kwargs)
         self.start_values()
-        for v in variables():
-            if v.causality == "parameter":
-                variability = Fmi2Variability.fixed
-            elif v.kind == "real":
-                variability = None  # continuous, pythonfmu's default
-            else:
-                variability = Fmi2Variability.discrete  # (FMI 2.0: an Integer is never continuous)
-            role = {"causality": _CAUSALITY[v.causality], "variability": variability}
-            self.register_variable(_KINDS[v.kind](v.name, description=v.description, **role))
+        self.register_all(_TYPES, _ENUMS, None)  # None: continuous, pythonfmu's default
 
     def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
         """pythonfmu's model description, with the ModelStructure's InitialUnknowns FMI 2.0 asks for
@@ -54,13 +44,6 @@ class BrakePlantSlave(PlantModel, Fmi2Slave):
             for unknown in outputs:
                 SubElement(initial, "Unknown", attrib={"index": unknown.get("index")})
         return root
-
-    def exit_initialization_mode(self) -> None:
-        try:
-            self.build_plant()
-        except (ValueError, OSError, KeyError) as exc:
-            self.log(f"the plant cannot be built: {exc}", Fmi2Status.error)
-            raise
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         reason = self.step(current_time, step_size)

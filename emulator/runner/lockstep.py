@@ -237,12 +237,7 @@ class LockstepLoop(RealTimeLoop):
                     return
                 pending = tick(ecu, rx, 0)
                 st.ticks += 1
-                if self.on_tick is not None:
-                    self.on_tick(ecu)
-                if ecu.j1939.node.silent:  # lost the address: send the Cannot Claim, then stop
-                    for msg in pending:
-                        self._send(st, msg)
-                    st.address_lost = True
+                if self._ticked(st, pending):
                     return
         finally:
             st.wall_s = time.perf_counter() - t0

@@ -288,16 +288,24 @@ class RealTimeLoop:
             stats.ticks += 1
             if fifo is not None:
                 os.sched_setscheduler(0, os.SCHED_FIFO, fifo)
-            if self.on_tick is not None:
-                self.on_tick(ecu)
-            if ecu.j1939.node.silent:  # lost the address: send the Cannot Claim, then stop
-                for msg in pending:
-                    self._send(stats, msg)
-                stats.address_lost = True
+            if self._ticked(stats, pending):
                 return
             due += period_ns
             if time.perf_counter_ns() > due:
                 stats.overruns += 1
+
+    def _ticked(self, stats: LoopStats, pending: list[can.Message]) -> bool:
+        """After a tick: the recorder told; True if the node lost its address (its Cannot Claim, in
+        ``pending``, is sent, and the loop stops)."""
+        ecu = self.ecu
+        if self.on_tick is not None:
+            self.on_tick(ecu)
+        if not ecu.j1939.node.silent:
+            return False
+        for msg in pending:
+            self._send(stats, msg)
+        stats.address_lost = True
+        return True
 
     def _drain(self) -> list[can.Message]:
         rx: list[can.Message] = []
