@@ -1,5 +1,6 @@
-"""An independent model of the E2E state machine, written from the rules as the README states them,
-as a pure function of the whole history. It never looks at the implementation's state."""
+"""An independent model of the E2E state machine, written from the rules as the README and
+docs/bus.md state them, as a pure function of the whole history. It never looks at the
+implementation's state."""
 
 from __future__ import annotations
 

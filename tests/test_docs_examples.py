@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from helpers import REPO
 
-#: The docs whose ```python blocks are whole programs (the README's is a fragment of a client).
+#: The docs whose ```python blocks are whole programs (bus.md's is a fragment of a client).
 RUNNABLE = ["docs/simulate.md"]
 
 
