@@ -14,7 +14,7 @@ from typing import ClassVar
 
 from emulator.bus import dbc
 from emulator.model import parameters
-from emulator.runner.plant import OUTPUTS, Plant, PlantInputError
+from emulator.runner.plant import OUTPUTS, TRUTH, Plant, PlantInputError
 from emulator.vehicle.parameters import DEFAULT_SURFACE, DEFAULT_VEHICLE, load_vehicle, road
 from emulator.vehicle.setup import VehicleSetup
 
@@ -58,10 +58,11 @@ def variables() -> list[Variable]:
     for w in WHEELS:
         out.append(Variable(f"Valves{w}", "integer", "input", bits))
         out.append(Variable(f"Setpoint{w}", "real", "input", setpoint))
-    for name in (*OUTPUTS, "VehicleSpeed", "Distance"):
+    stopped = TRUTH[-1]  # (an integer; the rest are reals with units)
+    for name in (*OUTPUTS, *TRUTH[:-1]):
         unit = next(u for k, u in UNITS.items() if name.startswith(k))
         out.append(Variable(name, "real", "output", f"[{unit}]"))
-    out.append(Variable("Stopped", "integer", "output", "1: the vehicle is at rest"))
+    out.append(Variable(stopped, "integer", "output", "1: the vehicle is at rest"))
     return out
 
 
@@ -152,4 +153,4 @@ class PlantModel:
 
     def publish(self) -> None:
         for name, value in self._plant.outputs().items():
-            setattr(self, name, int(value) if name == "Stopped" else value)
+            setattr(self, name, int(value) if name == TRUTH[-1] else value)

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from emulator.bus import sensors
 from emulator.bus.transmit import LAYOUT
 from emulator.inputs.profile import PEDAL_FULL_PCT, plunger_m
@@ -67,10 +65,6 @@ class Plant:
         c = self.integrator.coefficients
         self._held = c[INPUTS_AT : INPUTS_AT + N_INPUTS]  # a view: writing it sets the model's inputs
 
-    @property
-    def frame(self) -> int:
-        return self.integrator.frame_index
-
     def step(
         self,
         frames: int,
@@ -92,7 +86,3 @@ class Plant:
         out = {sig: float(readings[src]) for sig, src in OUTPUTS.items()}
         out.update(sensors.truth(y, c))
         return out
-
-    @property
-    def state(self) -> np.ndarray:
-        return self.integrator.y
