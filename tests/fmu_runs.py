@@ -5,7 +5,9 @@ that runs one simulation a process does."""
 
 from __future__ import annotations
 
+import gc
 import json
+import os
 import sys
 from ctypes import byref
 
@@ -54,6 +56,10 @@ def _instance(fmu: str, name: str, logged: list | None = None) -> tuple[FMU2Slav
     slave.instantiate(callbacks=callbacks, loggingOn=True)
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
+    # The host's garbage collected here, in the host: pythonfmu runs the FMU's Python in this same
+    # interpreter, and a collection that starts inside one of its calls (exitInitializationMode
+    # loading the compiled model) and finalizes the host's ctypes objects crashes it (docs/fmu.md).
+    gc.collect()
     return slave, refs
 
 
@@ -150,4 +156,7 @@ def refused(fmu: str, setting: dict, step: float) -> dict:
 if __name__ == "__main__":
     run, fmu, *rest = sys.argv[1:]
     kwargs = json.loads(rest[0]) if rest else {}
-    print(json.dumps({"r13": r13, "abs_loop": abs_loop, "refused": refused}[run](fmu, **kwargs)))
+    print(json.dumps({"r13": r13, "abs_loop": abs_loop, "refused": refused}[run](fmu, **kwargs)), flush=True)
+    # Out without the interpreter's teardown: pythonfmu's instance, freed by it, can crash the
+    # process after the run is complete (docs/fmu.md); the run's answer is out.
+    os._exit(0)

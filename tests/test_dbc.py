@@ -43,10 +43,14 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
         assert db.get_message_by_name(name).cycle_time == 100
     for name in ("B", "AIR1"):
         assert db.get_message_by_name(name).cycle_time == 1000
+    for name in ("DRIVER_INPUT", "VDC2", "EMULATOR_TRUTH_PLANE", "EMULATOR_TRUTH_POSITION"):
+        assert db.get_message_by_name(name).cycle_time == 10
+    addresses = {"EBS": 0x0B, "EMU": 0x80, "DRV": 0xF9}
     for m in db.messages:
-        sender = "EBS" if m.name in FROM_EBS else "EMU"
+        sender = "EBS" if m.name in FROM_EBS else "DRV" if m.name == "DRIVER_INPUT" else "EMU"
         assert m.senders == [sender], m.name
-        assert j1939.source_address(m.frame_id) == (0x0B if sender == "EBS" else 0x80)
+        assert j1939.source_address(m.frame_id) == addresses[sender]
+    assert j1939.pgn(db.get_message_by_name("VDC2").frame_id) == 61449  # J1939-71's VDC2
     proprietary_b = [
         m
         for m in db.messages
@@ -60,6 +64,9 @@ def test_j1939_identifiers_senders_and_cycle_times(db):
             "EMULATOR_CONTROL",
             "SIM_STEP",
             "SIM_STEP_DONE",
+            "DRIVER_INPUT",
+            "EMULATOR_TRUTH_PLANE",
+            "EMULATOR_TRUTH_POSITION",
         )
     ]
     for m in proprietary_b:

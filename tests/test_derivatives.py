@@ -30,8 +30,14 @@ TYPICAL = np.r_[
     1.0,
     10.0,
     1.0,  # wheels [rad/s], v, x, a_f
-    np.full(12, 1e3),
-]  # valves
+    np.full(12, 1e3),  # valves
+    1.0,
+    0.1,
+    1.0,
+    10.0,
+    10.0,
+    1.0,  # the plane: v_y [m/s], r [rad/s], psi [rad], X, Y [m], a_yf [m/s^2]
+]
 
 FAULTS = {
     "healthy": None,

@@ -64,7 +64,11 @@ def test_colors_share_no_row_and_are_few():
     for g in range(structure.n_colors):
         cols = structure.group_cols[structure.group_ptr[g] : structure.group_ptr[g + 1]]
         assert p[:, cols].sum(axis=1).max() <= 1
-    assert structure.n_colors <= 8
+    # Every column of a row needs its own color, so the densest row bounds them from below: the
+    # vehicle in the plane, whose nine states (four wheels, v_x, v_y, r and both lags) every tyre
+    # force depends on. The greedy coloring needs at most two more.
+    densest = int(p.sum(axis=1).max())
+    assert densest <= structure.n_colors <= densest + 2
 
 
 def test_colored_jacobian_matches_column_by_column(params):

@@ -22,6 +22,7 @@ from emulator.pipeline.integrate import set_valve_inputs
 from emulator.runner.offline import AT_REST, CHUNK_FRAMES, simulate
 from emulator.solver.integrator import SolverSettings, valve_input_row
 from emulator.testers.abs import DUMP, HOLD, ReferenceAbs, controller
+from emulator.testers.driver import driver_for
 from emulator.vehicle import parameters as vp
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
@@ -36,12 +37,24 @@ FULL = BRAKE.si("input.yh_full")
 
 
 def _run(
-    setup: VehicleSetup, pedal: str, duration: float, *, abs_: bool = False, valves=None, until_stop=True
+    setup: VehicleSetup,
+    pedal: str,
+    duration: float,
+    *,
+    abs_: bool = False,
+    valves=None,
+    until_stop=True,
+    driver: str | None = None,
 ):
-    """A run of ``duration`` s with a pedal profile; valves: a function (frame) -> (bits, setpoints)."""
+    """A run of ``duration`` s with a pedal profile; valves: a function (frame) -> (bits, setpoints);
+    driver: a path the driver of the testers steers along (with abs_, the ABS closed in compiled code)."""
     yh = pedal_rows(BRAKE, pedal, duration)
     kw: dict = {"coeffs": setup.coefficients(BRAKE), "v0_mps": setup.v0_mps}
-    if abs_:
+    if driver is not None:
+        kw["driver"] = driver_for(driver, setup.vehicle, 1000.0)
+        if abs_:
+            kw["reference_abs"] = ReferenceAbs(0.01)
+    elif abs_:
         kw["controller"] = controller(ReferenceAbs(0.01))
     if valves is not None:
         kw["valve_rows"] = lambda a, b: np.array([valve_input_row(*valves(n)) for n in range(a, b)])
@@ -472,11 +485,11 @@ def test_on_ice_the_brakes_cannot_hold_the_truck_on_the_downhill():
 def test_the_analytic_jacobian_matches_central_differences_held_at_rest_on_a_grade():
     """Held, the rates of v and w are 0 and stay 0 for any change of the other states (the pressures,
     the pitch lag): those columns are checked. The speeds' own columns are not derivatives on the
-    branch: held means v and every w exactly 0, and any step off 0 leaves it."""
+    branch: held means v, v_y, r and every w exactly 0, and any step off 0 leaves it."""
     c = VehicleSetup(grade_pct=DOWNHILL_PCT).coefficients(BRAKE)
     y = _branch_state(vx=0.0, w1=0.0, w2=0.0, w3=0.0, w4=0.0, af=0.5)
     assert held_at_rest(y, c)
-    speeds = [int(S.vx), *WHEELS]
+    speeds = [int(S.vx), *WHEELS, int(S.vy), int(S.r)]
     for i in speeds:
         off = y.copy()
         off[i] = 1e-9
@@ -668,19 +681,21 @@ def test_on_split_mu_the_ice_sides_refills_draw_the_dry_side_down_through_the_sh
     valves passed, and the stop was longer than without ABS. The cause is the brake's: each axle's two
     chambers hang on one line, and the ice-side chamber refilling after a dump draws it down. The dry
     side's pressure falls in the frames the ice side's modulator passes (refills), rises in those it
-    holds or dumps, and its torque, so the stop, is less than without the ABS."""
-    setup = VehicleSetup(v0_kmh=80.0, road=vp.road("dry", "ice"))
-    with_abs, without = _run(setup, APPLY, 15.0, abs_=True), _run(setup, APPLY, 15.0)
+    holds or dumps, and its torque, so the stop, is less than without the ABS. (From 50 km/h, the
+    driver holding the lane: the truck yaws toward the dry side, and from 80 km/h it spins.)"""
+    setup = VehicleSetup(v0_kmh=50.0, road=vp.road("dry", "ice"))
+    with_abs = _run(setup, APPLY, 15.0, abs_=True, driver="straight")
+    without = _run(setup, APPLY, 15.0, driver="straight")
     fl, fr, tee = _gauge_kpa(with_abs, S.pk1), with_abs.valve_inputs[:, 1], _gauge_kpa(with_abs, S.pw)
     v = with_abs.y[:, S.vx] / KMH
     braking = (with_abs.t > 1.0) & (v > 15.0)
     rows = np.flatnonzero(braking[:-1])
     refills = rows[fr[rows] == 0]  # the ice side's modulator passes: its chamber fills from the line
     others = rows[fr[rows] != 0]  # it holds or dumps: the line fills the dry side back up
-    assert len(refills) > 50 and len(others) > 50
+    assert len(refills) > 15 and len(others) > 50
     assert np.diff(fl)[refills].mean() < -10.0 < 1.0 < np.diff(fl)[others].mean()
     assert (with_abs.valve_inputs[rows, 0] == 0).mean() > 0.95  # the dry side's own valves pass
-    assert np.corrcoef(fl[rows], tee[rows])[0, 1] > 0.99  # the chamber follows the shared line
+    assert np.corrcoef(fl[rows], tee[rows])[0, 1] > 0.98  # the chamber follows the shared line
     no_abs_fl = _gauge_kpa(without, S.pk1)[(without.t > 1.0) & (without.y[:, S.vx] / KMH > 15.0)]
-    assert fl[braking].mean() < no_abs_fl.mean() - 100.0
+    assert fl[braking].mean() < no_abs_fl.mean() - 50.0
     assert _stop(with_abs).distance_m > _stop(without).distance_m

@@ -8,10 +8,13 @@ the DBC says. Sensor faults (the fault issue) act on these readings.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.planar import wheel_loads
 from emulator.model.states import N_STATES, S
 from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import vehicle_rates
@@ -39,13 +42,27 @@ APPLICATION = "application"
 WHEEL_SENSORS: dict[str, S] = {"wfl": S.w1, "wfr": S.w2, "wrl": S.w3, "wrr": S.w4}
 #: The longitudinal accelerometer [m/s^2]: dv/dt + g sin(theta) (gravity along a grade included).
 ACCELERATION = "ax"
+#: The steering-angle and yaw sensor cluster (J1939 VDC2): the steering-wheel angle [rad] and its
+#: whole turns, the yaw rate [rad/s] and the lateral acceleration [m/s^2], positive to the left.
+STEERING, STEERING_TURNS, YAW_RATE, LATERAL = "steer", "steer_turns", "yaw", "ay"
+PLANE_SENSORS: tuple[str, ...] = (STEERING, STEERING_TURNS, YAW_RATE, LATERAL)
 #: Every sensor of the sensor stage, in the order the recording, the signals and the faults use.
-NAMES: tuple[str, ...] = (*PRESSURE_SENSORS, *STROKE_SENSORS, APPLICATION, *WHEEL_SENSORS, ACCELERATION)
+NAMES: tuple[str, ...] = (
+    *PRESSURE_SENSORS,
+    *STROKE_SENSORS,
+    APPLICATION,
+    *WHEEL_SENSORS,
+    ACCELERATION,
+    *PLANE_SENSORS,
+)
 RADIUS = vehicle_slot(KV.R)
 #: The wheel states of WHEEL_SENSORS, in its order, for compiled code.
 WHEEL_STATES = np.array([int(s) for s in WHEEL_SENSORS.values()], dtype=np.int64)
 SIN_GRADE = vehicle_slot(KV.SIN_GRADE)
 GRAVITY = vehicle_slot(KV.G)
+STEER = vehicle_slot(KV.STEER)
+STEER_RATIO = vehicle_slot(KV.STEER_RATIO)
+ROLL_GAIN = vehicle_slot(KV.ROLL_GAIN)
 
 Readings = dict[str, float]
 
@@ -58,15 +75,46 @@ def read(y: np.ndarray, c: np.ndarray) -> Readings:
     readings[APPLICATION] = max(readings["pk1"], readings["pk2"], readings["pk3"], readings["pk4"])
     readings.update(zip(WHEEL_SENSORS, wheel_speeds_kmh(y, c), strict=True))
     readings[ACCELERATION] = acceleration_mps2(y, c)
+    steer = c[STEER] * c[STEER_RATIO]
+    readings[STEERING] = steer
+    readings[STEERING_TURNS] = float(math.trunc(steer / (2.0 * math.pi)))
+    readings[YAW_RATE] = float(y[S.r])
+    readings[LATERAL] = lateral_acceleration_mps2(y, c)
     return readings
 
 
+def lateral_acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:
+    """The lateral accelerometer [m/s^2]: a_y = dv_y/dt + v_x r, the centre of gravity's, positive to
+    the left (docs/model.md, The vehicle in the plane)."""
+    rates = np.zeros(N_STATES)
+    vehicle_rates(y, c, rates)
+    return float(rates[S.vy] + y[S.vx] * y[S.r])
+
+
 def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
-    """EMULATOR_TRUTH's signals: the vehicle's speed [km/h] and distance [m], and whether it stands
-    (v = 0: the model holds a stopped vehicle exactly at rest). For test verdicts, never for control."""
+    """The truth messages' signals: the vehicle's speed [km/h] and distance [m], whether it stands
+    (v = 0: the model holds a stopped vehicle exactly at rest); its heading (wrapped), side slip and
+    roll [deg], each wheel's lift, its lateral acceleration [m/s^2] and its place X, Y [m]. For test
+    verdicts, never for control."""
     v = float(y[S.vx])
     stopped = 1.0 if v <= 0.0 else 0.0
-    return {"VehicleSpeed": v * KMH_PER_MPS, "Distance": float(y[S.dist]), "Stopped": stopped}
+    heading = math.degrees(math.remainder(float(y[S.psi]), 2.0 * math.pi))
+    slip = 0.0 if v == 0.0 and y[S.vy] == 0.0 else math.degrees(math.atan2(y[S.vy], v))
+    loads = wheel_loads(y, c)
+    out = {
+        "VehicleSpeed": v * KMH_PER_MPS,
+        "Distance": float(y[S.dist]),
+        "Stopped": stopped,
+        "Heading": heading,
+        "SideSlip": slip,
+        "Roll": math.degrees(c[ROLL_GAIN] * y[S.ayf]),
+        "LateralAccel": lateral_acceleration_mps2(y, c),
+        "X": float(y[S.X]),
+        "Y": float(y[S.Y]),
+    }
+    for j, w in enumerate(("FL", "FR", "RL", "RR")):
+        out[f"Lift{w}"] = 1.0 if loads[j] == 0.0 else 0.0
+    return out
 
 
 @kernel
@@ -90,8 +138,8 @@ def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float,
 
 
 def acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:
-    """The longitudinal accelerometer [m/s^2]: -a + g sin(theta), a = -dv/dt the deceleration at
-    state ``y`` (docs/model.md, Sensors)."""
+    """The longitudinal accelerometer [m/s^2]: a_x + g sin(theta), a_x = dv_x/dt - v_y r the centre
+    of gravity's acceleration at state ``y`` (docs/model.md, Sensors)."""
     rates = np.zeros(N_STATES)
     vehicle_rates(y, c, rates)
-    return float(rates[S.vx]) + c[GRAVITY] * c[SIN_GRADE]
+    return float(rates[S.vx] - y[S.vy] * y[S.r]) + c[GRAVITY] * c[SIN_GRADE]

@@ -16,6 +16,7 @@ import can
 import cantools
 
 from emulator.bus import dbc, e2e, j1939
+from emulator.bus.driver_input import DRIVER_INPUT, DRIVER_SOURCE_ADDRESS
 
 TESTER_SOURCE_ADDRESS = 0x0B
 
@@ -128,3 +129,27 @@ def drive(
             msg = bus.recv(timeout=left)
             if msg is not None:
                 on_receive(time.monotonic() - t0, msg)
+
+
+@dataclass
+class SteeringSender:
+    """DRIVER_INPUT as a driver node sends it: the steering-wheel angle [deg], counter +1 mod 16, CRC."""
+
+    db: cantools.database.can.Database
+    source_address: int = DRIVER_SOURCE_ADDRESS
+    counter: int = 0
+    _msg: cantools.database.can.Message = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._msg = dbc.message(self.db, DRIVER_INPUT)
+
+    def frame(self, steering_wheel_deg: float) -> can.Message:
+        """The next DRIVER_INPUT frame with the angle ``steering_wheel_deg`` (positive to the left)."""
+        values = {"SteeringWheelAngle": steering_wheel_deg, "Counter": self.counter, "CRC": 0}
+        data = bytearray(self._msg.encode(values))
+        self.counter = (self.counter + 1) % e2e.COUNTER_MODULUS
+        return can.Message(
+            arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
+            is_extended_id=True,
+            data=e2e.seal(data),
+        )

@@ -18,23 +18,28 @@ import cantools
 
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.indication import Indication, raw_of
-from emulator.bus.sensors import APPLICATION, Readings
+from emulator.bus.sensors import APPLICATION, LATERAL, STEERING, STEERING_TURNS, YAW_RATE, Readings
 
 
 @dataclass(frozen=True)
 class Derived:
-    """A value the ECU computes from its sensors' readings: sum of weight * reading."""
+    """A value the ECU computes from its sensors' readings: ``constant`` + sum of weight * reading."""
 
     terms: tuple[tuple[str, float], ...]
+    constant: float = 0.0
 
     def of(self, readings: Readings) -> float:
-        return sum(w * readings[s] for s, w in self.terms)
+        return self.constant + sum(w * readings[s] for s, w in self.terms)
 
 
 #: J1939 EBC2 (SPN 904): the front axle speed, the mean of its wheels; the relative speeds are each
 #: wheel's reading minus it (SPN 905-908). CCVS1 (SPN 84): the rear (driven) axle's mean.
 FRONT_AXLE = Derived((("wfl", 0.5), ("wfr", 0.5)))
 REAR_AXLE = Derived((("wrl", 0.5), ("wrr", 0.5)))
+
+
+#: VDC2's SPN 1813, a constant: the sensor measures the absolute angle (1), not a relative one.
+ABSOLUTE_SENSOR = Derived((), 1.0)
 
 
 def relative_to_front(sensor: str) -> Derived:
@@ -95,9 +100,17 @@ LAYOUT: dict[str, dict[str, str | Derived | None]] = {
         "RelativeSpeedRearAxle2RightWheel": None,
     },
     "CCVS1": {"WheelBasedVehicleSpeed": REAR_AXLE},
+    "VDC2": {
+        "SteerWheelAngle": STEERING,
+        "SteerWheelTurnCounter": STEERING_TURNS,
+        "SteerWheelAngleSensorType": ABSOLUTE_SENSOR,
+        "YawRate": YAW_RATE,
+        "LateralAcceleration": LATERAL,
+        "LongitudinalAcceleration": "ax",
+    },
 }
 #: The model's own state, for test verdicts (the sensor stage's truth values).
-TRUTH_MESSAGES = ("EMULATOR_TRUTH",)
+TRUTH_MESSAGES = ("EMULATOR_TRUTH", "EMULATOR_TRUTH_PLANE", "EMULATOR_TRUTH_POSITION")
 STATUS_MESSAGES = (
     "EMULATOR_STATUS",
     "EMULATOR_REJECTS",

@@ -13,7 +13,7 @@ from emulator.cli.commands import help_of
 from emulator.cli.common_args import add_duration
 from emulator.cli.model_args import add_model_arguments, params_from_namespace
 from emulator.cli.vehicle_args import add_vehicle_arguments
-from emulator.inputs import profile, valve_timeline
+from emulator.inputs import profile, steering, valve_timeline
 from emulator.inputs.duration import check_duration
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
@@ -23,7 +23,8 @@ from emulator.output.files import check_output_file
 from emulator.output.plot_format import plot_format
 from emulator.output.trace import Trace
 from emulator.runner.offline import default_frame_s, stream
-from emulator.testers.abs import ReferenceAbs
+from emulator.testers import driver
+from emulator.testers.abs import AbsSettings, ReferenceAbs
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
 
@@ -58,6 +59,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="close the loop with the reference ABS (a client reading the wheel-speed sensors)",
     )
     veh.add_argument(
+        "--yaw-limit",
+        action="store_true",
+        help="with --abs reference: its yaw-moment limitation on split-mu (the high-mu front wheel's "
+        "pressure built up slowly, the rear axle select-low)",
+    )
+    veh.add_argument(
         "--valves",
         metavar="FILE",
         help="per-wheel command bits: a CSV t_s,fl,fr,rl,rr (0-7: "
@@ -70,6 +77,18 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         default=[],
         help="a pressure setpoint profile for wheels fl, fr, rl, rr, front, rear or all "
         "(joined with +); repeatable",
+    )
+    veh.add_argument(
+        "--steer",
+        metavar="T:DEG,...",
+        help="steering-wheel angle breakpoints 'seconds:degrees' (positive to the left), linear between; "
+        f"at most {steering.MAX_ANGLE_DEG:g} deg and {steering.MAX_RATE_DEG_S:g} deg/s",
+    )
+    veh.add_argument(
+        "--driver",
+        metavar="PATH",
+        help="a driver who steers along a path by pure pursuit: straight, circle:R (radius R m, left for "
+        "R > 0) or lane-change (ISO 3888-2); instead of --steer",
     )
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
     p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
@@ -87,7 +106,7 @@ def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
     """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
     if not (
         vehicle_args.given(args)
-        or any(getattr(args, k) is not None for k in ("abs", "valves"))
+        or any(getattr(args, k) is not None for k in ("abs", "valves", "steer", "driver"))
         or args.pressure_demand
     ):
         return None
@@ -115,6 +134,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
         args.frame_ms = default_frame_s() * 1e3
     if not (math.isfinite(args.frame_ms) and 0.1 <= args.frame_ms <= 1000):
         raise ValueError(f"--frame-ms {args.frame_ms}: must be between 0.1 and 1000 ms")
+    if args.yaw_limit and not args.abs:
+        raise ValueError("--yaw-limit is the reference ABS's: give --abs reference with it")
     if args.csv:
         check_output_file(args.csv, "--csv")
     if args.plot:
@@ -136,10 +157,22 @@ def _do_simulate(args: argparse.Namespace) -> int:
                 raise ValueError(
                     "--abs reference commands the valves itself: leave out --valves and --pressure-demand"
                 )
-            extra["reference_abs"] = ReferenceAbs(frame_s)  # closed in compiled code (runner.abs_loop)
+            settings = AbsSettings(yaw_limit=1.0 if args.yaw_limit else 0.0)
+            extra["reference_abs"] = ReferenceAbs(
+                frame_s, settings
+            )  # closed in compiled code (runner.abs_loop)
         elif args.valves or args.pressure_demand:
             line = valve_timeline.timeline(args.valves, args.pressure_demand)
             extra["valve_rows"] = lambda a, b: line.rows(a, b, frame_s)
+        ratio = setup.vehicle.si("steering.ratio")
+        if args.steer is not None and args.driver is not None:
+            raise ValueError("--steer and --driver both steer: give one")
+        if args.steer is not None:
+            extra["steer_rows"] = steering.road_wheel_rows(steering.parse(args.steer), ratio, frame_s)
+        if args.driver is not None:
+            extra["driver"] = driver.driver_for(
+                args.driver, setup.vehicle, setup.v0_mps * args.duration + 100.0
+            )
     chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
     meter = stops.StopMeter()  # the stop's figures, folded chunk by chunk (memory does not grow)
     with contextlib.ExitStack() as stack:

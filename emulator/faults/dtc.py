@@ -2,7 +2,8 @@
 
 SPNs: the standard one where J1939 has the quantity (EBC3's brake application
 pressures 1091-1094, the circuit air pressures 1087/1088, the supply pressure
-46, the brake application pressure 116, the J1939 network 639); elsewhere one
+46, the brake application pressure 116, VDC2's steering angle 1807, its turns
+1812, the yaw rate 1808 and the accelerations 1809/1810, the J1939 network 639); elsewhere one
 from the manufacturer-assigned range 520192-524287 (:data:`PROPRIETARY`).
 FMIs from J1939-73's table, per kind (:data:`KINDS`).
 """
@@ -31,6 +32,11 @@ STANDARD_SPN: dict[str, int] = {
     "wfr": 790,
     "wrl": 791,
     "wrr": 792,  # wheel sensor ABS axle 1 left ... axle 2 right
+    sensors.STEERING: 1807,  # steering wheel angle (VDC2)
+    sensors.STEERING_TURNS: 1812,  # steering wheel turn counter
+    sensors.YAW_RATE: 1808,  # yaw rate
+    sensors.LATERAL: 1809,  # lateral acceleration
+    sensors.ACCELERATION: 1810,  # longitudinal acceleration
 }
 SPN_J1939_NETWORK_1 = 639
 #: Proprietary SPN blocks, by what they name.

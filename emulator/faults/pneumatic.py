@@ -23,6 +23,7 @@ from emulator.model.coefficients import (
     K,
     chamber_slot,
     leak_psi,
+    set_surface,
     vehicle_slot,
 )
 from emulator.model.states import PRESSURES, WHEEL_NAMES, S
@@ -164,9 +165,7 @@ class RoadChange:
         s = vehicle_parameters.surface(name)
         for j, side in enumerate(("left", "right", "left", "right")):
             if only in ("", side):
-                c[vehicle_slot(KV.C1_0, j)] = s.c1
-                c[vehicle_slot(KV.C2_0, j)] = s.c2
-                c[vehicle_slot(KV.C3_0, j)] = s.c3
+                set_surface(c, j, s)
 
 
 def road_names(surfaces: tuple[str, ...]) -> tuple[str, ...]:

@@ -169,11 +169,21 @@ class KV(IntEnum):
     CMD0 = 39  # the wheel's command bits (1 B, 2 I, 4 E) as a number 0-7, four
     MODE0 = 43  # 1.0: the wheel follows its pressure setpoint; 0.0: its command bits, four
     PSET0 = 47  # pressure setpoint, gauge [Pa], four
+    STEER = 51  # the front wheels' steer angle [rad], positive to the left
     # Faults: a valve's opening held (-1: free), at STUCK0 + 3 j + (0 B, 1 I, 2 E)
-    STUCK0 = 51
+    STUCK0 = 52
+    # The road plane (docs/model.md, The vehicle in the plane)
+    TF = 64  # front track [m]
+    TR = 65  # rear track [m]
+    IZ = 66  # yaw inertia [kg m^2]
+    KAPPA0 = 67  # weight of the lateral slip in the resultant slip, c_alpha / mu'(0), four [P-4]
+    TAU_Y = 71  # lag of the lateral load transfer [s]
+    HY = 72  # lever of the lateral load transfer, h_roll h [m]
+    ROLL_GAIN = 73  # roll angle per lateral acceleration [rad/(m/s^2)], truth only
+    STEER_RATIO = 74  # steering-wheel angle per road-wheel angle [1]
     # Set by the integrator at each frame's start: 1.0 while the vehicle stands with every valve idle,
     # when the vehicle's rates are exact zeros and the right-hand side skips them
-    IDLE = 63
+    IDLE = 75
 
 
 #: First slot of the vehicle's block.
@@ -226,21 +236,51 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
         (KV.PSI_E, leak_psi(c, v("modulator.d_exhaust"))),
         (KV.TAU_V, v("modulator.tau_v")),
         (KV.DELTA, v("modulator.delta")),
+        (KV.TF, v("vehicle.t_f")),
+        (KV.TR, v("vehicle.t_r")),
+        (KV.IZ, v("vehicle.I_z")),
+        (KV.TAU_Y, v("vehicle.tau_roll")),
+        (KV.HY, v("vehicle.h_roll") * v("vehicle.h")),
+        (KV.ROLL_GAIN, v("vehicle.roll_gain")),
+        (KV.STEER_RATIO, v("steering.ratio")),
     ):
         c[vehicle_slot(slot)] = value
     for j in range(4):
         axle = "front" if j < 2 else "rear"
         c[vehicle_slot(KV.J0, j)] = v(f"wheels.J_{axle}")
         c[vehicle_slot(KV.KT0, j)] = v(f"brakes.k_T_{axle}")
-    set_road(c, road)
+    c_alpha = (v("tyre.c_alpha_front"),) * 2 + (v("tyre.c_alpha_rear"),) * 2
+    set_road(c, road, c_alpha)
 
 
-def set_road(c: np.ndarray, road: Road) -> None:
-    """Write the surfaces under the wheels into ``c``, in place."""
+def set_road(c: np.ndarray, road: Road, c_alpha: Sequence[float]) -> None:
+    """Write the surfaces under the wheels into ``c``, in place, with each wheel's cornering
+    stiffness per load ``c_alpha`` [1/rad] (fl, fr, rl, rr) [P-4]."""
     for j, surface in enumerate(road.per_wheel()):
-        c[vehicle_slot(KV.C1_0, j)] = surface.c1
-        c[vehicle_slot(KV.C2_0, j)] = surface.c2
-        c[vehicle_slot(KV.C3_0, j)] = surface.c3
+        set_surface(c, j, surface, c_alpha[j])
+
+
+def set_surface(c: np.ndarray, j: int, surface: Surface, c_alpha: float | None = None) -> None:
+    """Put wheel ``j`` on ``surface``, in place: its Burckhardt coefficients, and the weight of its
+    lateral slip kappa = c_alpha / mu'(0) [P-4], so that its cornering stiffness per load is
+    ``c_alpha`` [1/rad] on every surface (None: the one it has, kept as the road changes)."""
+    if c_alpha is None:
+        c_alpha = c[vehicle_slot(KV.KAPPA0, j)] * initial_slope(c, j)
+    c[vehicle_slot(KV.C1_0, j)] = surface.c1
+    c[vehicle_slot(KV.C2_0, j)] = surface.c2
+    c[vehicle_slot(KV.C3_0, j)] = surface.c3
+    slope = initial_slope(c, j)
+    if not slope > 0.0:
+        raise ValueError(
+            f"a surface with c1 c2 <= c3 (c1 {surface.c1}, c2 {surface.c2}, c3 {surface.c3}) has no grip"
+        )
+    c[vehicle_slot(KV.KAPPA0, j)] = c_alpha / slope
+
+
+def initial_slope(c: np.ndarray, j: int) -> float:
+    """mu'(0) = k_mu (c1 c2 - c3) of the surface under wheel ``j`` in ``c`` [1], eq. (V5) at 0."""
+    c1, c2, c3 = (c[vehicle_slot(slot, j)] for slot in (KV.C1_0, KV.C2_0, KV.C3_0))
+    return c[vehicle_slot(KV.KMU)] * (c1 * c2 - c3)
 
 
 def build(params: ParameterSet, vehicle: ParameterSet, road: Road, grade_pct: float = 0.0) -> np.ndarray:

@@ -10,7 +10,7 @@ import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
-from emulator.model.coefficients import K
+from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.rhs import valve_flows
 from emulator.model.states import CHAMBERS, PRESSURES, STROKES, S
 
@@ -85,3 +85,16 @@ def volumes(y: np.ndarray, c: np.ndarray) -> np.ndarray:
 def air_mass_kg(y: np.ndarray, c: np.ndarray, r_gas_t: float) -> float:
     """Total air mass sum p V / (R T) [kg] over all chambers (docs/model.md, Checks)."""
     return float(np.dot(y[: len(PRESSURES)], volumes(y, c)) / r_gas_t)
+
+
+def side_slip(y: np.ndarray) -> np.ndarray:
+    """The side slip angle beta = atan2(v_y, v_x) [rad] of rows of states ``y`` (docs/model.md, The
+    vehicle in the plane); 0 where the truck stands."""
+    vx, vy = y[..., S.vx], y[..., S.vy]
+    return np.where((vx == 0.0) & (vy == 0.0), 0.0, np.arctan2(vy, vx))
+
+
+def roll_angle(y: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The body's roll angle phi = g_phi a_yf [rad] of rows of states ``y``, [P-7] (positive: rolled
+    to the right, outward in a left turn). Truth only: nothing in the model depends on it."""
+    return c[VEHICLE0 + KV.ROLL_GAIN] * y[..., S.ayf]

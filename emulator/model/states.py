@@ -1,8 +1,10 @@
-"""The 55 states of docs/model.md, States, their order, units and initial values.
+"""The 61 states of docs/model.md, States, their order, units and initial values.
 
 The seed's 36 (pressures, rod strokes and speeds) first, then the vehicle's 19:
 four wheel speeds, the vehicle's speed, distance and lagged deceleration, and
-the openings of the twelve solenoid valves (B, I, E at each wheel).
+the openings of the twelve solenoid valves (B, I, E at each wheel); then the
+road plane's 6: lateral velocity, yaw rate, heading, position X and Y, and the
+lagged lateral acceleration.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import numpy as np
 
 class S(IntEnum):
     """State indices. Pressures are absolute [Pa], x [m], v [m/s]; wheel speeds w [rad/s], vehicle
-    speed vx [m/s], distance dist [m], lagged deceleration af [m/s^2], valve openings s [1]."""
+    speed vx [m/s], distance dist [m], lagged deceleration af [m/s^2], valve openings s [1]; lateral
+    velocity vy [m/s], yaw rate r [rad/s], heading psi [rad], position X, Y [m], lagged lateral
+    acceleration ayf [m/s^2]."""
 
     pz1 = 0
     pz2 = 1
@@ -71,6 +75,12 @@ class S(IntEnum):
     se2 = 52
     se3 = 53
     se4 = 54
+    vy = 55  # lateral velocity, body frame, positive to the left [m/s]
+    r = 56  # yaw rate, positive to the left (counter-clockwise from above) [rad/s]
+    psi = 57  # heading [rad]
+    X = 58  # position of the centre of gravity on the road [m], X along the start's heading
+    Y = 59  # ... and Y to its left
+    ayf = 60  # lateral acceleration, lagged (lateral load transfer) [m/s^2]
 
 
 N_STATES = len(S)
@@ -86,6 +96,10 @@ BACKUP: tuple[S, ...] = (S.sb1, S.sb2, S.sb3, S.sb4)
 INLET: tuple[S, ...] = (S.si1, S.si2, S.si3, S.si4)
 EXHAUST: tuple[S, ...] = (S.se1, S.se2, S.se3, S.se4)
 VALVES: tuple[S, ...] = BACKUP + INLET + EXHAUST
+#: The road plane's states; :data:`PLACE` of them are quadratures (where the truck is, not how it
+#: moves): nothing depends on them but themselves.
+PLANAR: tuple[S, ...] = (S.vy, S.r, S.psi, S.X, S.Y, S.ayf)
+PLACE: tuple[S, ...] = (S.psi, S.X, S.Y)
 #: The wheel names, in the order of the chambers and wheel states.
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 

@@ -37,7 +37,9 @@ UNITS: dict[str, dict[str, float]] = {
     "density": {"kg/m^3": 1.0},
     "acceleration": {"m/s^2": 1.0},
     "velocity": {"m/s": 1.0, "km/h": 1.0 / 3.6},
-    "angular_velocity": {"rad/s": 1.0},
+    "angular_velocity": {"rad/s": 1.0, "deg/s": 3.141592653589793 / 180.0},
+    "per_angle": {"1/rad": 1.0, "1/deg": 180.0 / 3.141592653589793},  # cornering stiffness per load
+    "angle_per_acceleration": {"rad/(m/s^2)": 1.0, "deg/(m/s^2)": 3.141592653589793 / 180.0},
     "inertia": {"kg m^2": 1.0, "kg*m^2": 1.0},
     "torque_per_pressure": {"N m/kPa": 1e-3, "N*m/kPa": 1e-3, "N m/Pa": 1.0, "N m/bar": 1e-5},
 }

@@ -13,6 +13,15 @@ import numpy as np
 from emulator.kernel import kernel
 from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.modulator import CHAMBER_OF_WHEEL
+from emulator.model.planar import (
+    combined_forces,
+    contact_velocity,
+    lateral_slip,
+    long_slip,
+    position,
+    steer_angle,
+    wheel_loads,
+)
 from emulator.model.states import S
 
 
@@ -62,22 +71,64 @@ def axle_loads(m: float, g: float, l_f: float, length: float, h: float, a_f: flo
 
 @kernel(inline="always")
 def normal_loads(y, c) -> tuple[float, float]:
-    """(V7) at state ``y``: the normal load of one front and one rear wheel [N]."""
+    """(V7) at state ``y``: the normal load of one front and one rear wheel [N], the lateral load
+    transfer left out (the stick rule at rest, where there is none)."""
     b = VEHICLE0
     return axle_loads(c[b + KV.M], c[b + KV.G], c[b + KV.LF], c[b + KV.L], c[b + KV.H], y[S.af])
 
 
 @kernel(inline="always")
 def wheel_terms(y, c, j: int):
-    """Wheel ``j``'s brake torque (V2), slip (V4), friction (V5) and brake sign (V3) at state ``y``,
-    each with its derivative: (T_b, dT_b/dp, lambda, dlambda/dv, dlambda/dw, mu, dmu/dlambda, sgn,
-    dsgn/dw)."""
+    """Wheel ``j``'s brake torque (V2), slip (P2), friction (V5) at its resultant slip (P4) and
+    brake sign (V3) at state ``y``: (T_b, lambda, mu, sgn)."""
     b = VEHICLE0
-    tb, dtb = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
-    lam, dl_dv, dl_dw = slip(y[S.vx], y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
-    mu, dmu = burckhardt(lam, c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
-    sg, dsg = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
-    return tb, dtb, lam, dl_dv, dl_dw, mu, dmu, sg, dsg
+    tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+    v_l, v_s, _, _, _, _, _, _ = contact_velocity(y, c, j)
+    lam, _, _ = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
+    s, _, _ = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
+    ks = c[b + KV.KAPPA0 + j] * s
+    sigma = math.sqrt(lam * lam + ks * ks)
+    mu, _ = burckhardt(
+        min(sigma, 1.0), c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU]
+    )
+    sg, _ = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
+    return tb, lam, (mu if lam >= 0.0 else -mu), sg
+
+
+@kernel(inline="always")
+def tyre_forces(y, c, j: int):
+    """Wheel ``j``'s tyre forces per unit normal load along and across it, eqs. (P1)-(P5), with
+    their derivatives over v_x, v_y, r and the wheel's own speed w:
+    (f_l, f_s, dfl_vx, dfl_vy, dfl_r, dfl_w, dfs_vx, dfs_vy, dfs_r, dfs_w)."""
+    b = VEHICLE0
+    v_l, v_s, l_vx, l_vy, l_r, s_vx, s_vy, s_r = contact_velocity(y, c, j)
+    lam, dl_dvl, dl_dw = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
+    s, ds_dvl, ds_dvs = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
+    fl, fs, a11, a12, a21, a22 = combined_forces(
+        lam,
+        s,
+        c[b + KV.KAPPA0 + j],
+        c[b + KV.C1_0 + j],
+        c[b + KV.C2_0 + j],
+        c[b + KV.C3_0 + j],
+        c[b + KV.KMU],
+    )
+    lam_vx, lam_vy, lam_r = dl_dvl * l_vx, dl_dvl * l_vy, dl_dvl * l_r
+    s_dvx = ds_dvl * l_vx + ds_dvs * s_vx
+    s_dvy = ds_dvl * l_vy + ds_dvs * s_vy
+    s_dr = ds_dvl * l_r + ds_dvs * s_r
+    return (
+        fl,
+        fs,
+        a11 * lam_vx + a12 * s_dvx,
+        a11 * lam_vy + a12 * s_dvy,
+        a11 * lam_r + a12 * s_dr,
+        a11 * dl_dw,
+        a21 * lam_vx + a22 * s_dvx,
+        a21 * lam_vy + a22 * s_dvy,
+        a21 * lam_r + a22 * s_dr,
+        a21 * dl_dw,
+    )
 
 
 @kernel(inline="always")
@@ -104,13 +155,13 @@ def holds(y, c) -> bool:
     whichever gives first."""
     b = VEHICLE0
     need = downhill_force(c)
-    fz_front, fz_rear = normal_loads(y, c)
+    loads = wheel_loads(y, c)
     r = c[b + KV.R]
     can = 0.0
     for j in range(4):
         tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
         mu_s = static_friction(c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
-        can += min(tb / r, mu_s * (fz_front if j < 2 else fz_rear))
+        can += min(tb / r, mu_s * loads[j])
     return can >= need
 
 
@@ -118,7 +169,7 @@ def holds(y, c) -> bool:
 def held_at_rest(y, c) -> bool:
     """The vehicle is held at rest on a downhill (exact stick, [V-10]): it and every wheel stand
     exactly still (as :func:`settle` leaves them), the grade pulls, and the brakes can hold it."""
-    if y[S.vx] != 0.0 or downhill_force(c) <= 0.0:
+    if y[S.vx] != 0.0 or y[S.vy] != 0.0 or y[S.r] != 0.0 or downhill_force(c) <= 0.0:
         return False
     for j in range(4):
         if y[S.w1 + j] != 0.0:
@@ -128,13 +179,13 @@ def held_at_rest(y, c) -> bool:
 
 @kernel
 def settle(y, c) -> None:
-    """At a frame's start, the vehicle comes to rest (v and every w set to 0 in place, [V-10]) if every
-    wheel is slower than v_stick and either
+    """At a frame's start, the vehicle comes to rest (v_x, v_y, r and every w set to 0 in place,
+    [V-10]) if every wheel and every contact point is slower than v_stick and either
 
     - it is on a downhill, slower than v_stick, and its brakes can hold it (V9): the regularised brake
       sign (V3) and slip (V4) alone would leave it creeping down at the speed where their viscous
       forces balance the grade (millimetres a second), never at rest; or
-    - nothing pulls it downhill and it has stopped (v <= 0): the step that brought it to a stop may
+    - nothing pulls it downhill and it has stopped (v_x <= 0): the step that brought it to a stop may
       overshoot to a speed just below 0, which (V6)'s no-reverse rule would then hold, the truck
       creeping backwards at it (fractions of a millimetre a second) with its wheels turning back."""
     b = VEHICLE0
@@ -142,42 +193,96 @@ def settle(y, c) -> None:
     for j in range(4):
         if abs(y[S.w1 + j]) * c[b + KV.R] > v_stick:
             return
+    reach = max(c[b + KV.LF], c[b + KV.L] - c[b + KV.LF]) + 0.5 * max(c[b + KV.TF], c[b + KV.TR])
+    if abs(y[S.vy]) > v_stick or abs(y[S.r]) * reach > v_stick:
+        return
     if downhill_force(c) <= 0.0:
         if y[S.vx] > 0.0:
             return
     elif y[S.vx] > v_stick or not holds(y, c):
         return
     y[S.vx] = 0.0  # (at rest already, it stays so: the same zeros)
+    y[S.vy] = 0.0
+    y[S.r] = 0.0
     for j in range(4):
         y[S.w1 + j] = 0.0
 
 
 @kernel
 def vehicle_rates(y, c, out) -> None:
-    """dy/dt of the wheels (V1), the vehicle's speed (V6), distance and lagged deceleration (V8);
-    held at rest on a grade ([V-10]), the wheels and the speed stand still."""
+    """dy/dt of the wheels (V1), the vehicle in the plane (P6), its distance, heading and position,
+    and the lagged accelerations (V8), (P8); held at rest on a grade ([V-10]), the wheels and the
+    vehicle stand still."""
     b = VEHICLE0
-    v, a_f, r = y[S.vx], y[S.af], c[b + KV.R]
+    vx, vy, yaw = y[S.vx], y[S.vy], y[S.r]
+    a_f, r = y[S.af], c[b + KV.R]
     if held_at_rest(y, c):
         for j in range(4):
             out[S.w1 + j] = 0.0
-        out[S.vx] = 0.0
-        out[S.dist] = 0.0
+        for i in (S.vx, S.dist, S.vy, S.r, S.psi, S.X, S.Y):
+            out[i] = 0.0
         out[S.af] = -a_f / c[b + KV.TAU_P]
+        out[S.ayf] = -y[S.ayf] / c[b + KV.TAU_Y]
         return
-    fz_front, fz_rear = normal_loads(y, c)
-    forces = 0.0
+    loads = wheel_loads(y, c)
+    fx_sum = 0.0
+    fy_sum = 0.0
+    moment = 0.0
     for j in range(4):
-        tb, _, _, _, _, mu, _, sg, _ = wheel_terms(y, c, j)
-        fx = mu * (fz_front if j < 2 else fz_rear)
-        out[S.w1 + j] = (fx * r - tb * sg) / c[b + KV.J0 + j]
-        forces += fx
-    dv = -(forces + resistance(v, c)) / c[b + KV.M]
-    if v <= 0.0 and dv < 0.0:  # it stops; it does not reverse
-        dv = 0.0
-    out[S.vx] = dv
-    out[S.dist] = v if v > 0.0 else 0.0  # a step's overshoot below 0 is no way back (V6)
-    out[S.af] = (-dv - a_f) / c[b + KV.TAU_P]
+        fz = loads[j]
+        tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+        sg, _ = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
+        f = tyre_forces(y, c, j)
+        fl, fs = fz * f[0], fz * f[1]
+        d = steer_angle(c, j)
+        cd, sd = math.cos(d), math.sin(d)
+        fx, fy = fl * cd - fs * sd, fl * sd + fs * cd
+        out[S.w1 + j] = (-fl * r - tb * sg) / c[b + KV.J0 + j]
+        x_j, y_j = position(c, j)
+        fx_sum += fx
+        fy_sum += fy
+        moment += x_j * fy - y_j * fx
+    m = c[b + KV.M]
+    a_x = (fx_sum - resistance(vx, c)) / m
+    dvx = a_x + vy * yaw
+    if stops_here(vx, vy, yaw, dvx):
+        dvx = 0.0
+    a_y = fy_sum / m
+    out[S.vx] = dvx
+    out[S.vy] = a_y - vx * yaw
+    out[S.r] = moment / c[b + KV.IZ]
+    out[S.dist] = path_speed(vx, vy)
+    cp, sp = math.cos(y[S.psi]), math.sin(y[S.psi])
+    out[S.psi] = yaw
+    out[S.X] = vx * cp - vy * sp
+    out[S.Y] = vx * sp + vy * cp
+    out[S.af] = (-(dvx - vy * yaw) - a_f) / c[b + KV.TAU_P]
+    out[S.ayf] = (a_y - y[S.ayf]) / c[b + KV.TAU_Y]
+
+
+#: Lateral motion below these is the rounding of a straight run (the lateral rows couple into the
+#: solver's linear algebra: v_y and r of order 1e-20 where they are 0 exactly): still straight.
+STRAIGHT_MPS = 1e-9
+STRAIGHT_RAD_S = 1e-9
+
+
+@kernel(inline="always")
+def stops_here(vx: float, vy: float, yaw: float, dvx: float) -> bool:
+    """A truck going straight stops; it does not reverse (V6): at v_x <= 0 a deceleration is cut
+    off, since a step that brought it to a stop may overshoot below 0, where the braked wheels'
+    regularised torque would push it back. A truck sliding or spinning in the plane (v_y or r
+    beyond :data:`STRAIGHT_MPS`, :data:`STRAIGHT_RAD_S`) has no such rule: its tyres' forces oppose
+    whatever way its wheels move over the ground."""
+    return vx <= 0.0 and dvx < 0.0 and abs(vy) <= STRAIGHT_MPS and abs(yaw) <= STRAIGHT_RAD_S
+
+
+@kernel(inline="always")
+def path_speed(vx: float, vy: float) -> float:
+    """The speed along the path, dx/dt = |(v_x, v_y)| [m/s]; going straight, v_x while forward and 0
+    at or below 0 (a step's overshoot below 0 is no way back, (V6))."""
+    if vy == 0.0:
+        return vx if vx > 0.0 else 0.0
+    return math.sqrt(vx * vx + vy * vy)
 
 
 @kernel(inline="always")
@@ -191,72 +296,190 @@ def resistance(v: float, c) -> float:
 
 @kernel
 def vehicle_jacobian(y, c, jac) -> None:
-    """Rows of the wheels, the vehicle's speed, distance and lagged deceleration in d(rhs)/dy."""
+    """Rows of the wheels and the vehicle in the plane in d(rhs)/dy: (V1), (V6)-(V8), (P1)-(P8)
+    differentiated (one-sided on the kinks, as the right-hand side takes them)."""
     b = VEHICLE0
     m, r = c[b + KV.M], c[b + KV.R]
-    v = y[S.vx]
-    if held_at_rest(y, c):  # [V-10]: every rate but the pitch lag's is 0 where it holds
-        _held_jacobian(c, jac)
+    vx, vy, yaw = y[S.vx], y[S.vy], y[S.r]
+    if held_at_rest(y, c):  # [V-10]: every rate but the lags' is 0 where it holds
+        _held_jacobian(y, c, jac)
         return
-    fz_front, fz_rear = normal_loads(y, c)
-    dfz = 0.5 * m * c[b + KV.H] / c[b + KV.L]  # d F_z / d a_f of a front wheel (a rear one: -)
-    forces = 0.0
-    df_dv = 0.0
-    df_daf = 0.0
+    loads = wheel_loads(y, c)
+    # sums of the body-frame forces and the yaw moment, and their partials over (vx, vy, r, af, ayf)
+    fx_sum = fy_sum = 0.0
+    x_vx = x_vy = x_r = x_af = x_ay = 0.0
+    y_vx = y_vy = y_r = y_af = y_ay = 0.0
+    z_vx = z_vy = z_r = z_af = z_ay = 0.0
     for j in range(4):
         wi = S.w1 + j
-        k = CHAMBER_OF_WHEEL[j]
-        tb, dtb, _, dl_dv, dl_dw, mu, dmu, sg, dsg = wheel_terms(y, c, j)
-        fz, dfz_j = (fz_front, dfz) if j < 2 else (fz_rear, -dfz)
+        fz, fz_af, fz_ay = loads[j], loads[4 + j], loads[8 + j]
+        tb, dtb = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
+        sg, dsg = regularised_sign(y[wi], c[b + KV.EPS_W])
+        fl1, fs1, l_vx, l_vy, l_r, l_w, s_vx, s_vy, s_r, s_w = tyre_forces(y, c, j)
+        d = steer_angle(c, j)
+        cd, sd = math.cos(d), math.sin(d)
+        x_j, y_j = position(c, j)
         inv_j = 1.0 / c[b + KV.J0 + j]
-        jac[wi, k] = -dtb * sg * inv_j
-        jac[wi, wi] = (r * fz * dmu * dl_dw - tb * dsg) * inv_j
-        jac[wi, S.vx] = r * fz * dmu * dl_dv * inv_j
-        jac[wi, S.af] = r * mu * dfz_j * inv_j
-        forces += mu * fz
-        jac[S.vx, wi] = fz * dmu * dl_dw  # d F_x / d w, scaled below
-        df_dv += fz * dmu * dl_dv
-        df_daf += mu * dfz_j
-    dv = -(forces + resistance(v, c)) / m
-    held = v <= 0.0 and dv < 0.0
-    inv_m = 0.0 if held else 1.0 / m
+        jac[wi, CHAMBER_OF_WHEEL[j]] = -dtb * sg * inv_j
+        jac[wi, wi] = (-r * fz * l_w - tb * dsg) * inv_j
+        jac[wi, S.vx] = -r * fz * l_vx * inv_j
+        jac[wi, S.vy] = -r * fz * l_vy * inv_j
+        jac[wi, S.r] = -r * fz * l_r * inv_j
+        jac[wi, S.af] = -r * fl1 * fz_af * inv_j
+        jac[wi, S.ayf] = -r * fl1 * fz_ay * inv_j
+        # body-frame partials of this wheel's force: (d fx, d fy) = rotation of (d fl, d fs)
+        fx, fy = fz * (fl1 * cd - fs1 * sd), fz * (fl1 * sd + fs1 * cd)
+        ex_vx, ey_vx = fz * (l_vx * cd - s_vx * sd), fz * (l_vx * sd + s_vx * cd)
+        ex_vy, ey_vy = fz * (l_vy * cd - s_vy * sd), fz * (l_vy * sd + s_vy * cd)
+        ex_r, ey_r = fz * (l_r * cd - s_r * sd), fz * (l_r * sd + s_r * cd)
+        ex_w, ey_w = fz * (l_w * cd - s_w * sd), fz * (l_w * sd + s_w * cd)
+        ux, uy = fl1 * cd - fs1 * sd, fl1 * sd + fs1 * cd  # per unit load
+        fx_sum += fx
+        fy_sum += fy
+        x_vx += ex_vx
+        x_vy += ex_vy
+        x_r += ex_r
+        x_af += ux * fz_af
+        x_ay += ux * fz_ay
+        y_vx += ey_vx
+        y_vy += ey_vy
+        y_r += ey_r
+        y_af += uy * fz_af
+        y_ay += uy * fz_ay
+        z_vx += x_j * ey_vx - y_j * ex_vx
+        z_vy += x_j * ey_vy - y_j * ex_vy
+        z_r += x_j * ey_r - y_j * ex_r
+        z_af += (x_j * uy - y_j * ux) * fz_af
+        z_ay += (x_j * uy - y_j * ux) * fz_ay
+        jac[S.vx, wi] = ex_w  # scaled below
+        jac[S.vy, wi] = ey_w
+        jac[S.r, wi] = x_j * ey_w - y_j * ex_w
+    a_x = (fx_sum - resistance(vx, c)) / m
+    held = stops_here(vx, vy, yaw, a_x + vy * yaw)
+    inv_m = 1.0 / m
+    inv_iz = 1.0 / c[b + KV.IZ]
     inv_tau = 1.0 / c[b + KV.TAU_P]
+    inv_tau_y = 1.0 / c[b + KV.TAU_Y]
+    ax_vx = (x_vx - 2.0 * c[b + KV.DRAG] * abs(vx)) * inv_m
     for j in range(4):
-        df_dw = jac[S.vx, S.w1 + j]
-        jac[S.vx, S.w1 + j] = -df_dw * inv_m
-        jac[S.af, S.w1 + j] = df_dw * inv_m * inv_tau
-    dv_dv = -(df_dv + 2.0 * c[b + KV.DRAG] * abs(v)) * inv_m
-    dv_daf = -df_daf * inv_m
-    jac[S.vx, S.vx] = dv_dv
-    jac[S.vx, S.af] = dv_daf
-    jac[S.dist, S.vx] = 1.0 if v > 0.0 else 0.0
+        wi = S.w1 + j
+        ex_w = jac[S.vx, wi] * inv_m
+        ey_w = jac[S.vy, wi] * inv_m
+        jac[S.vx, wi] = 0.0 if held else ex_w
+        jac[S.af, wi] = 0.0 if held else -ex_w * inv_tau
+        jac[S.vy, wi] = ey_w
+        jac[S.ayf, wi] = ey_w * inv_tau_y
+        jac[S.r, wi] *= inv_iz
+    if held:  # dv_x/dt = 0; the pitch lag follows -a_x = v_y r
+        for col in (S.vx, S.vy, S.r, S.af, S.ayf):
+            jac[S.vx, col] = 0.0
+        jac[S.af, S.vx] = 0.0
+        jac[S.af, S.vy] = yaw * inv_tau
+        jac[S.af, S.r] = vy * inv_tau
+        jac[S.af, S.af] = -inv_tau
+        jac[S.af, S.ayf] = 0.0
+    else:
+        jac[S.vx, S.vx] = ax_vx
+        jac[S.vx, S.vy] = x_vy * inv_m + yaw
+        jac[S.vx, S.r] = x_r * inv_m + vy
+        jac[S.vx, S.af] = x_af * inv_m
+        jac[S.vx, S.ayf] = x_ay * inv_m
+        jac[S.af, S.vx] = -ax_vx * inv_tau
+        jac[S.af, S.vy] = -x_vy * inv_m * inv_tau
+        jac[S.af, S.r] = -x_r * inv_m * inv_tau
+        jac[S.af, S.af] = (-x_af * inv_m - 1.0) * inv_tau
+        jac[S.af, S.ayf] = -x_ay * inv_m * inv_tau
+    jac[S.vy, S.vx] = y_vx * inv_m - yaw
+    jac[S.vy, S.vy] = y_vy * inv_m
+    jac[S.vy, S.r] = y_r * inv_m - vx
+    jac[S.vy, S.af] = y_af * inv_m
+    jac[S.vy, S.ayf] = y_ay * inv_m
+    jac[S.r, S.vx] = z_vx * inv_iz
+    jac[S.r, S.vy] = z_vy * inv_iz
+    jac[S.r, S.r] = z_r * inv_iz
+    jac[S.r, S.af] = z_af * inv_iz
+    jac[S.r, S.ayf] = z_ay * inv_iz
+    jac[S.ayf, S.vx] = y_vx * inv_m * inv_tau_y
+    jac[S.ayf, S.vy] = y_vy * inv_m * inv_tau_y
+    jac[S.ayf, S.r] = y_r * inv_m * inv_tau_y
+    jac[S.ayf, S.af] = y_af * inv_m * inv_tau_y
+    jac[S.ayf, S.ayf] = (y_ay * inv_m - 1.0) * inv_tau_y
+    speed = path_speed(vx, vy)
+    jac[S.dist, S.vx] = (1.0 if vx > 0.0 else 0.0) if vy == 0.0 else vx / speed
+    jac[S.dist, S.vy] = 0.0 if vy == 0.0 else vy / speed
     jac[S.dist, S.dist] = 0.0
-    jac[S.af, S.vx] = -dv_dv * inv_tau
-    jac[S.af, S.af] = (-dv_daf - 1.0) * inv_tau
+    _place_jacobian(y, jac)
+
+
+@kernel(inline="always")
+def _place_jacobian(y, jac) -> None:
+    """Rows of the heading and the position: dpsi/dt = r, dX/dt = v_x cos psi - v_y sin psi,
+    dY/dt = v_x sin psi + v_y cos psi, (P6)."""
+    cp, sp = math.cos(y[S.psi]), math.sin(y[S.psi])
+    vx, vy = y[S.vx], y[S.vy]
+    jac[S.psi, S.r] = 1.0
+    jac[S.psi, S.psi] = 0.0
+    jac[S.X, S.vx] = cp
+    jac[S.X, S.vy] = -sp
+    jac[S.X, S.psi] = -vx * sp - vy * cp
+    jac[S.X, S.X] = 0.0
+    jac[S.Y, S.vx] = sp
+    jac[S.Y, S.vy] = cp
+    jac[S.Y, S.psi] = vx * cp - vy * sp
+    jac[S.Y, S.Y] = 0.0
 
 
 @kernel
-def _held_jacobian(c, jac) -> None:
-    """:func:`vehicle_jacobian` while :func:`held_at_rest`: dv/dt = dw/dt = 0, dx/dt = v,
-    da_f/dt = -a_f / tau_p; the idle vehicle's zeros but for those two."""
+def _held_jacobian(y, c, jac) -> None:
+    """:func:`vehicle_jacobian` while :func:`held_at_rest`: every rate 0 but the lags', -a_f / tau_p
+    and -a_yf / tau_y; dx/dt = v (the idle vehicle's zeros but for those)."""
     zero_vehicle_rows(None, jac)
     jac[S.dist, S.vx] = 1.0
     jac[S.af, S.af] = -1.0 / c[VEHICLE0 + KV.TAU_P]
+    jac[S.ayf, S.ayf] = -1.0 / c[VEHICLE0 + KV.TAU_Y]
+    _place_jacobian(y, jac)
+
+
+#: Columns of :func:`truth_rows`, per wheel fl, fr, rl, rr where four.
+TRUTH_SLIP, TRUTH_MU, TRUTH_TB, TRUTH_AX, TRUTH_AY, TRUTH_ALPHA, TRUTH_FY, TRUTH_FZ = (
+    0,
+    4,
+    8,
+    12,
+    13,
+    14,
+    18,
+    22,
+)
+N_TRUTH = 26
 
 
 @kernel
-def truth_rows(y, c):
-    """Per row of states ``y`` (rows x states), per wheel: slip lambda, friction mu and brake torque
-    T_b [N m], eqs. (V2), (V4), (V5): columns 0-3 lambda, 4-7 mu, 8-11 T_b (fl, fr, rl, rr); column
-    12 the vehicle's acceleration dv/dt [m/s^2], eq. (V6)."""
-    out = np.empty((y.shape[0], 13))
+def truth_rows(y, c, steer):
+    """Per row of states ``y`` (rows x states): per wheel slip lambda, friction mu (signed as
+    lambda) and brake torque T_b [N m], eqs. (V2), (P2), (P4); the centre of gravity's
+    accelerations a_x = dv_x/dt - v_y r and a_y = dv_y/dt + v_x r [m/s^2], (P6); per wheel the slip
+    angle atan2(v_s, v_l) [rad], the lateral force on the vehicle f_y [N] (body frame) and the
+    normal load F_z [N], (P5), (P8). Columns as :data:`TRUTH_SLIP` ... ``steer``: each row's
+    road-wheel steer angle [rad]."""
+    out = np.empty((y.shape[0], N_TRUTH))
     rates = np.zeros(y.shape[1])
+    c = c.copy()
     for n in range(y.shape[0]):
+        c[VEHICLE0 + KV.STEER] = steer[n]
         vehicle_rates(y[n], c, rates)
-        out[n, 12] = rates[S.vx]
+        out[n, TRUTH_AX] = rates[S.vx] - y[n, S.vy] * y[n, S.r]
+        out[n, TRUTH_AY] = rates[S.vy] + y[n, S.vx] * y[n, S.r]
+        loads = wheel_loads(y[n], c)
         for j in range(4):
-            tb, _, lam, _, _, mu, _, _, _ = wheel_terms(y[n], c, j)
-            out[n, j], out[n, 4 + j], out[n, 8 + j] = lam, mu, tb
+            tb, lam, mu, _ = wheel_terms(y[n], c, j)
+            out[n, TRUTH_SLIP + j], out[n, TRUTH_MU + j], out[n, TRUTH_TB + j] = lam, mu, tb
+            v_l, v_s, _, _, _, _, _, _ = contact_velocity(y[n], c, j)
+            out[n, TRUTH_ALPHA + j] = math.atan2(v_s, v_l) if v_s != 0.0 else 0.0
+            f = tyre_forces(y[n], c, j)
+            d = steer_angle(c, j)
+            out[n, TRUTH_FY + j] = loads[j] * (f[0] * math.sin(d) + f[1] * math.cos(d))
+            out[n, TRUTH_FZ + j] = loads[j]
     return out
 
 
@@ -267,6 +490,8 @@ def vehicle_idle(y, c) -> float:
     is an exact zero, and stays so over a frame whose inputs are held. Else 0.0."""
     b = VEHICLE0
     if y[S.vx] != 0.0 or y[S.af] != 0.0 or resistance(0.0, c) < 0.0:
+        return 0.0
+    if y[S.vy] != 0.0 or y[S.r] != 0.0 or y[S.ayf] != 0.0:
         return 0.0
     for j in range(4):
         if y[S.w1 + j] != 0.0 or c[b + KV.CMD0 + j] != 0.0 or c[b + KV.MODE0 + j] != 0.0:
@@ -284,23 +509,30 @@ def zero_vehicle_rows(out, jac) -> None:
     """The vehicle's rates (into ``out``, or None) and Jacobian rows (into ``jac``, or None) while it
     is idle: zeros, and the valves' own lag on their diagonals' behalf left to :func:`valve_jacobian`."""
     if out is not None:
-        for i in range(S.w1, S.se4 + 1):
+        for i in range(S.w1, S.ayf + 1):
             out[i] = 0.0
     if jac is not None:
         for j in range(4):
             wi = S.w1 + j
             jac[wi, CHAMBER_OF_WHEEL[j]] = 0.0
             jac[wi, wi] = 0.0
-            jac[wi, S.vx] = 0.0
-            jac[wi, S.af] = 0.0
-            jac[S.vx, wi] = 0.0
-            jac[S.af, wi] = 0.0
-        jac[S.vx, S.vx] = 0.0
-        jac[S.vx, S.af] = 0.0
+            for col in (S.vx, S.af, S.vy, S.r, S.ayf):
+                jac[wi, col] = 0.0
+            for row in (S.vx, S.af, S.vy, S.r, S.ayf):
+                jac[row, wi] = 0.0
+        for row in (S.vx, S.af, S.vy, S.r, S.ayf):
+            for col in (S.vx, S.af, S.vy, S.r, S.ayf):
+                jac[row, col] = 0.0
         jac[S.dist, S.vx] = 0.0
+        jac[S.dist, S.vy] = 0.0
         jac[S.dist, S.dist] = 0.0
-        jac[S.af, S.vx] = 0.0
-        jac[S.af, S.af] = 0.0
+        jac[S.psi, S.r] = 0.0
+        jac[S.psi, S.psi] = 0.0
+        for row in (S.X, S.Y):
+            jac[row, S.vx] = 0.0
+            jac[row, S.vy] = 0.0
+            jac[row, S.psi] = 0.0
+            jac[row, row] = 0.0
 
 
 def vehicle_at(y: np.ndarray, c: np.ndarray, v_mps: float) -> None:

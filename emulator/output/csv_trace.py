@@ -15,11 +15,21 @@ from typing import IO
 import numpy as np
 
 from emulator.inputs.profile import PEDAL_FULL_PCT
-from emulator.model.coefficients import K
-from emulator.model.observables import valve_displacements_rows
+from emulator.model.coefficients import KV, K, vehicle_slot
+from emulator.model.observables import roll_angle, side_slip, valve_displacements_rows
 from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, S
 from emulator.model.units import KMH_PER_MPS
-from emulator.model.wheels import truth_rows
+from emulator.model.wheels import (
+    TRUTH_ALPHA,
+    TRUTH_AX,
+    TRUTH_AY,
+    TRUTH_FY,
+    TRUTH_FZ,
+    TRUTH_MU,
+    TRUTH_SLIP,
+    TRUTH_TB,
+    truth_rows,
+)
 from emulator.output import fixed_point
 from emulator.output.files import atomic_write
 from emulator.output.trace import Trace
@@ -50,31 +60,63 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
     return out + (list(VEHICLE_COLUMNS) if vehicle else [])
 
 
-#: The vehicle's columns: its speed, distance and acceleration, then per wheel its speed, slip,
-#: friction, brake torque [kN m] and the modulator's command bits.
+#: The vehicle's columns: its speed, distance and acceleration, per wheel its speed, slip,
+#: friction and brake torque [kN m]; the vehicle in the plane (lateral velocity, yaw rate, heading,
+#: position, lateral acceleration, side slip, roll, steering-wheel angle) and per wheel its slip
+#: angle, lateral force, normal load [kN] and lift (1: off the ground); last the modulators'
+#: command bits.
 VEHICLE_COLUMNS: tuple[str, ...] = (
     "v_kmh",
     "x_m",
     "ax_mps2",
+    *(quantity.format(w) for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm") for w in WHEEL_NAMES),
+    "vy_mps",
+    "r_degps",
+    "psi_deg",
+    "X_m",
+    "Y_m",
+    "ay_mps2",
+    "beta_deg",
+    "roll_deg",
+    "delta_sw_deg",
     *(
         quantity.format(w)
-        for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm", "valves_{}")
+        for quantity in ("alpha_{}_deg", "fy_{}_kn", "fz_{}_kn", "lift_{}", "valves_{}")
         for w in WHEEL_NAMES
     ),
 )
 
 
-def vehicle_table(y: np.ndarray, truth: np.ndarray, bits: np.ndarray, c: np.ndarray) -> list[np.ndarray]:
-    """The :data:`VEHICLE_COLUMNS` of rows of states ``y``, their :func:`truth_rows` ``truth`` and the
-    modulators' command ``bits`` (rows x 4), with the coefficients ``c`` (the wheels' radius)."""
+def vehicle_table(
+    y: np.ndarray, truth: np.ndarray, bits: np.ndarray, c: np.ndarray, steer_rad: np.ndarray | None = None
+) -> list[np.ndarray]:
+    """The :data:`VEHICLE_COLUMNS` of rows of states ``y``, their :func:`truth_rows` ``truth``, the
+    modulators' command ``bits`` (rows x 4) and the road-wheel steer angle ``steer_rad`` [rad] (None:
+    straight), with the coefficients ``c`` (the wheels' radius, the steering ratio, the roll gain)."""
+    deg = np.degrees
+    steer = np.zeros(len(y)) if steer_rad is None else steer_rad
+    fz = truth[:, TRUTH_FZ : TRUTH_FZ + 4]
     return [
         stops.speeds_mps(y) * KMH_PER_MPS,
         y[:, S.dist],
-        truth[:, 12],
+        truth[:, TRUTH_AX],
         stops.wheel_speeds_kmh(y, c),
-        truth[:, 0:4],
-        truth[:, 4:8],
-        truth[:, 8:12] / 1e3,
+        truth[:, TRUTH_SLIP : TRUTH_SLIP + 4],
+        truth[:, TRUTH_MU : TRUTH_MU + 4],
+        truth[:, TRUTH_TB : TRUTH_TB + 4] / 1e3,
+        y[:, S.vy],
+        deg(y[:, S.r]),
+        deg(y[:, S.psi]),
+        y[:, S.X],
+        y[:, S.Y],
+        truth[:, TRUTH_AY],
+        deg(side_slip(y)),
+        deg(roll_angle(y, c)),
+        deg(steer * c[vehicle_slot(KV.STEER_RATIO)]),
+        deg(truth[:, TRUTH_ALPHA : TRUTH_ALPHA + 4]),
+        truth[:, TRUTH_FY : TRUTH_FY + 4] / 1e3,
+        fz / 1e3,
+        (fz == 0.0).astype(float),
         bits,
     ]
 
@@ -97,9 +139,9 @@ def table(
         valves[:, 2],
     ]
     if vehicle:
-        truth = truth_rows(np.ascontiguousarray(y), c)
+        truth = truth_rows(np.ascontiguousarray(y), c, trace.steer_rad)
         bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
-        parts += vehicle_table(y, truth, bits, c)  # the bits last: written as integers
+        parts += vehicle_table(y, truth, bits, c, trace.steer_rad)  # the bits last: written as integers
     return np.round(trace.t, 9), np.column_stack(parts)
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from emulator.model.coefficients import K
 from emulator.model.states import WHEEL_NAMES, S
 from emulator.model.units import KMH_PER_MPS
-from emulator.model.wheels import truth_rows
+from emulator.model.wheels import TRUTH_AX, truth_rows
 from emulator.output.files import atomic_write
 from emulator.output.plot_format import plot_format
 from emulator.output.trace import Trace
@@ -113,8 +113,8 @@ def _vehicle_panels(trace: Trace, speeds, decel, slips, commands) -> None:
     for j, name in enumerate(WHEEL_NAMES):
         speeds.plot(t, wheels[:, j], color=f"C{j}", label=f"wheel {name}", **_side(j))
     speeds.set_ylabel("speed [km/h]")
-    truth = truth_rows(np.ascontiguousarray(y), c)
-    decel.plot(t, -truth[:, 12], color="k", lw=1.2, label="deceleration")
+    truth = truth_rows(np.ascontiguousarray(y), c, trace.steer_rad)
+    decel.plot(t, -truth[:, TRUTH_AX], color="k", lw=1.2, label="deceleration")
     decel.set_ylabel("deceleration\n[m/s^2]")
     for j, name in enumerate(WHEEL_NAMES):
         slips.plot(t, truth[:, j], color=f"C{j}", label=f"slip {name}", **_side(j))

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emulator.model.parameters import ParameterSet
+from emulator.solver.integrator import STEER_INPUT
 
 
 @dataclass
@@ -31,9 +32,17 @@ class Trace:
     coefficients: np.ndarray
     params: ParameterSet
     first_row: int = 0
-    #: The modulators' inputs held from each row on (:func:`valve_input_row`), for a run with them.
+    #: The frame's inputs held from each row on (:func:`valve_input_row`: the modulators', and the
+    #: steer angle), for a run with them.
     valve_inputs: np.ndarray | None = None
 
     @property
     def t(self) -> np.ndarray:
         return (self.first_row + np.arange(len(self.y))) * self.frame_s
+
+    @property
+    def steer_rad(self) -> np.ndarray:
+        """The road-wheel steer angle held from each row on [rad] (0 for a run without inputs)."""
+        if self.valve_inputs is None:
+            return np.zeros(len(self.y))
+        return np.ascontiguousarray(self.valve_inputs[:, STEER_INPUT])

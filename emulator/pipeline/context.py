@@ -34,6 +34,8 @@ class Frame:
     #: (1 B, 2 I, 4 E) and the pressure setpoints [kPa gauge] (None: the command bits apply).
     valves: tuple[int, int, int, int] = (0, 0, 0, 0)
     setpoints_kpa: tuple[float | None, float | None, float | None, float | None] = (None, None, None, None)
+    #: The steering-wheel angle over this frame [rad], positive to the left (DRIVER_INPUT).
+    steering_wheel_rad: float = 0.0
     #: The vehicle restarted at this speed at the start of this frame [km/h] (EMULATOR_CONTROL).
     restart_kmh: float | None = None
     #: What the sensors read of the state, after the sensor faults; sensors sending an indication.

@@ -8,9 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from emulator.bus.events import EventLog
+from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.units import KMH_PER_MPS
 from emulator.pipeline.context import Frame
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator, SolverError, write_inputs
+
+#: Where the coefficients hold the front wheels' steer angle and the steering ratio.
+STEER_SLOT = vehicle_slot(KV.STEER)
+RATIO_SLOT = vehicle_slot(KV.STEER_RATIO)
 
 
 def set_valve_inputs(c: np.ndarray, valves: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
@@ -28,7 +33,9 @@ class ModelStage:
     def run(self, frame: Frame) -> None:
         if frame.restart_kmh is not None:
             self.integrator.restart_vehicle(frame.restart_kmh / KMH_PER_MPS)
-        set_valve_inputs(self.integrator.coefficients, frame.valves, frame.setpoints_kpa)
+        c = self.integrator.coefficients
+        set_valve_inputs(c, frame.valves, frame.setpoints_kpa)
+        c[STEER_SLOT] = frame.steering_wheel_rad / c[RATIO_SLOT]
         try:
             self.integrator.advance(frame.plunger_m)
         except SolverError as exc:  # keep the loop and simulated time going; the state stays where it got

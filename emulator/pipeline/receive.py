@@ -1,11 +1,12 @@
 """The receive stage: frames in, routed by identifier; the demand to apply over this frame out.
 
 BRAKE_DEMAND (or EBC1) goes to the demand receiver, VALVE_COMMANDS and
-PRESSURE_DEMAND to the command receivers, EMULATOR_CONTROL to the control
-receiver, address claims and requests to the J1939 node; anything else is
-counted and ignored. Then the demand receiver says what to apply, and the
-command receivers (or, offline, a scenario's valve source instead) what each
-wheel's modulator does.
+PRESSURE_DEMAND to the command receivers, DRIVER_INPUT to the driver's
+receiver, EMULATOR_CONTROL to the control receiver, address claims and
+requests to the J1939 node; anything else is counted and ignored. Then the
+demand receiver says what to apply, the command receivers (or, offline, a
+scenario's valve source instead) what each wheel's modulator does, and the
+driver's receiver where the steering wheel is.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 
 from emulator.bus.commands import BusCommands
 from emulator.bus.demand import DemandReceiver
+from emulator.bus.driver_input import DriverInputReceiver
 from emulator.bus.events import EventLog
 from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.valve_inputs import ValveSource
@@ -38,6 +40,8 @@ class ReceiveStage:
     ignored: int = 0
     #: Offline: where the modulators' commands come from instead of the bus (a timeline, a client).
     valves: ValveSource | None = None
+    #: DRIVER_INPUT from the bus: the steering wheel (None: no driver node; the wheel stays straight).
+    driver: DriverInputReceiver | None = None
 
     def run(self, frame: Frame) -> None:
         n, t = frame.n, frame.t_s
@@ -46,6 +50,8 @@ class ReceiveStage:
                 self.demand.receive(msg, n)
             elif (stream := self.commands.handles(msg)) is not None:
                 stream.receive(msg, n)
+            elif self.driver is not None and self.driver.handles(msg):
+                self.driver.receive(msg, n)
             elif self.control.handles(msg):
                 self.control.receive(msg, n, self.faults, t, self.log)
             elif self.network.handles(msg):
@@ -57,5 +63,7 @@ class ReceiveStage:
         frame.pedal_pct = self.demand.pedal_pct(n)
         frame.plunger_m = plunger_m(frame.pedal_pct, self.yh_full_m)
         frame.valves, frame.setpoints_kpa = (self.commands if self.valves is None else self.valves).at(n)
+        if self.driver is not None:
+            frame.steering_wheel_rad = self.driver.steering_wheel_rad(n)
         for line in self.commands.transitions(n):
             self.log.append(f"t={t:.2f} s: {line}")

@@ -23,6 +23,7 @@ import cantools
 from emulator.bus import dbc
 from emulator.bus.commands import BusCommands, CommandConfig
 from emulator.bus.demand import DemandConfig, DemandReceiver
+from emulator.bus.driver_input import DriverConfig, DriverInputReceiver
 from emulator.bus.events import EventLog
 from emulator.bus.indication import Indication
 from emulator.bus.j1939.name import Name
@@ -142,6 +143,7 @@ def build(
     vehicle: VehicleSetup | None = None,
     valves: ValveSource | None = None,
     commands: CommandConfig | None = None,
+    driver: DriverConfig | None = None,
 ) -> Ecu:
     """An ECU at rest (reservoirs in ``drained`` empty): the model's initial state, no demand yet.
 
@@ -150,7 +152,8 @@ def build(
     faults; with them, or with EMULATOR_CONTROL enabled, the stages are wrapped at their seams.
     ``vehicle``: the vehicle, road, grade and initial speed (default: the loaded truck standing on
     a dry road); ``valves``: where the modulators' commands come from offline (default: the bus's
-    VALVE_COMMANDS and PRESSURE_DEMAND, checked as ``commands`` says).
+    VALVE_COMMANDS and PRESSURE_DEMAND, checked as ``commands`` says); DRIVER_INPUT is checked as
+    ``driver`` says.
     """
     tx = Transmitter(db, source_address)
     log = EventLog()
@@ -171,8 +174,17 @@ def build(
     demand_rx = DemandReceiver(db, demand or DemandConfig(), tx.period_ms)
     control_rx = ControlReceiver(db, control or ControlConfig())
     commands_rx = BusCommands(db, commands or CommandConfig(), tx.period_ms)
+    driver_rx = DriverInputReceiver(db, driver or DriverConfig(), tx.period_ms)
     receive = ReceiveStage(
-        demand_rx, control_rx, network, fault_set, log, params.si("input.yh_full"), commands_rx, valves=valves
+        demand_rx,
+        control_rx,
+        network,
+        fault_set,
+        log,
+        params.si("input.yh_full"),
+        commands_rx,
+        valves=valves,
+        driver=driver_rx,
     )
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)

@@ -15,8 +15,9 @@ import numpy as np
 from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.kernel import kernel
 from emulator.solver import rodas
-from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator
-from emulator.testers.abs import ReferenceAbs, abs_step, as_carried, speed_format
+from emulator.solver.integrator import INPUTS_AT, N_INPUTS, N_VALVE_INPUTS, STEER_INPUT, Integrator
+from emulator.testers.abs import ReferenceAbs, abs_step, as_carried, chamber_pressures_kpa, speed_format
+from emulator.testers.driver import Driver, driver_step
 
 
 @kernel
@@ -26,6 +27,21 @@ def _read_wheels(y, c, fmt, out) -> None:
     w = wheel_speeds_kmh(y, c)
     for i in range(4):
         out[i] = as_carried(w[i], fmt)
+
+
+@kernel(inline="always")
+def _pressures(y, c, out):
+    """The chamber pressure sensors [kPa] into ``out``, as CHAMBER_PRESSURES carries them."""
+    p = chamber_pressures_kpa(y, c)
+    for i in range(4):
+        out[i] = p[i]
+    return out
+
+
+#: No steering input: the coefficients' own angle stays; no driver.
+NO_STEER = np.zeros(0)
+NO_DRIVER_STATE = np.zeros(2)
+NO_PATH = np.zeros((0, 2))
 
 
 @kernel
@@ -41,6 +57,11 @@ def _frames(
     fmt,
     pending,
     first,
+    steer_frames,
+    has_abs,
+    drv_x,
+    drv_s,
+    drv_points,
     y_out,
     steps_out,
     rows_out,
@@ -51,18 +72,30 @@ def _frames(
     (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
+    ``steer_frames``: the road-wheel steer angle of each frame [rad] (none: the coefficients' own).
     ``stop_index`` >= 0: end after the first frame whose end state has ``y[stop_index] <= stop_at``.
     Returns (OK or the failed frame's status, frames run)."""
     y = state[0].y[:]  # a plain view, as rodas.advance takes it
     readings = np.empty(4)
+    pressures = np.empty(4)
+    has_driver = drv_points.shape[0] > 0
+    steer = c[INPUTS_AT + STEER_INPUT]
     if first:
-        _read_wheels(y, c, fmt, readings)
-        abs_step(abs_x, abs_s, frame_s, readings, pending)
+        if has_abs:
+            _read_wheels(y, c, fmt, readings)
+            abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
+        if has_driver:
+            steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
     for k in range(yh_frames.shape[0]):
-        for i in range(N_INPUTS):
-            c[INPUTS_AT + i] = 0.0  # pass the setpoints: the bits rule
-        for i in range(4):
-            c[INPUTS_AT + i] = pending[i]
+        if has_abs:
+            for i in range(N_VALVE_INPUTS):
+                c[INPUTS_AT + i] = 0.0  # pass the setpoints: the bits rule
+            for i in range(4):
+                c[INPUTS_AT + i] = pending[i]
+        if has_driver:
+            c[INPUTS_AT + STEER_INPUT] = steer
+        elif steer_frames.shape[0] > 0:
+            c[INPUTS_AT + STEER_INPUT] = steer_frames[k]
         for i in range(N_INPUTS):
             rows_out[k, i] = c[INPUTS_AT + i]
         status = rodas.advance(state, yh_frames[k], frame_s, c, ji, li)
@@ -74,35 +107,48 @@ def _frames(
             return status, k
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
-        _read_wheels(y, c, fmt, readings)
-        abs_step(abs_x, abs_s, frame_s, readings, pending)
+        if has_abs:
+            _read_wheels(y, c, fmt, readings)
+            abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
+        if has_driver:
+            steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
         if stop_index >= 0 and y[stop_index] <= stop_at:
             return rodas.OK, k + 1
     return rodas.OK, yh_frames.shape[0]
 
 
 class ClosedLoop:
-    """The reference ABS ``abs_`` around ``integrator``'s model, run a block of frames at a time."""
+    """The reference ABS ``abs_`` and/or the driver ``driver`` around ``integrator``'s model, run a
+    block of frames at a time (without the ABS, the modulators' inputs are the coefficients' own)."""
 
-    def __init__(self, integrator: Integrator, abs_: ReferenceAbs, fmt: np.ndarray | None = None) -> None:
-        self.integrator, self.abs = integrator, abs_
+    def __init__(
+        self,
+        integrator: Integrator,
+        abs_: ReferenceAbs | None,
+        fmt: np.ndarray | None = None,
+        driver: Driver | None = None,
+    ) -> None:
+        self.integrator, self.abs, self.driver = integrator, abs_, driver
         self.fmt = speed_format() if fmt is None else fmt
         self._pending = np.zeros(4, dtype=np.int64)
         self._first = True
+        self._no_abs = ReferenceAbs(integrator.frame_s)
 
     def run(
-        self, yh_m: np.ndarray, stop: tuple[int, float] | None = None
+        self, yh_m: np.ndarray, stop: tuple[int, float] | None = None, steer_rad: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One frame per entry of ``yh_m`` [m]: (end states, (accepted, rejected) steps, the inputs
-        each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`).
-        ``stop``: as :meth:`Integrator.advance_many`'s (fewer rows returned)."""
+        """One frame per entry of ``yh_m`` [m] (and of ``steer_rad``, the road-wheel angle [rad], if
+        given): (end states, (accepted, rejected) steps, the inputs each frame ran with, as rows of
+        :func:`emulator.solver.integrator.valve_input_row`). ``stop``: as
+        :meth:`Integrator.advance_many`'s (fewer rows returned)."""
         it = self.integrator
         state, frame_s, c, ji, li = it.kernel_args()
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
         y_out = np.empty((len(yh), len(it.y)))
         steps = np.zeros((len(yh), 3), dtype=np.int64)
         rows = np.empty((len(yh), N_INPUTS))
-        a = self.abs
+        a = self.abs or self._no_abs
+        d = self.driver
         stop_index, stop_at = (-1, 0.0) if stop is None else (int(stop[0]), float(stop[1]))
         status, frames = _frames(
             state,
@@ -116,6 +162,11 @@ class ClosedLoop:
             self.fmt,
             self._pending,
             self._first,
+            NO_STEER if steer_rad is None else np.ascontiguousarray(steer_rad, dtype=np.float64),
+            self.abs is not None,
+            NO_DRIVER_STATE if d is None else d.state,
+            NO_DRIVER_STATE if d is None else d.settings_array,
+            NO_PATH if d is None else d.points,
             y_out,
             steps,
             rows,

@@ -20,6 +20,7 @@ from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
     INPUTS_AT,
     N_INPUTS,
+    STEER_INPUT,
     Integrator,
     SolverSettings,
     make_integrator,
@@ -27,6 +28,7 @@ from emulator.solver.integrator import (
     write_inputs,
 )
 from emulator.testers.abs import ReferenceAbs
+from emulator.testers.driver import Driver
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
@@ -52,6 +54,8 @@ def stream(
     controller: Controller | None = None,
     reference_abs: ReferenceAbs | None = None,
     until: Below | None = None,
+    steer_rows: Callable[[int, int], np.ndarray] | None = None,
+    driver: Driver | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
@@ -64,7 +68,9 @@ def stream(
     ``reference_abs``: the reference ABS as that client, run with the model in compiled code
     (:mod:`.abs_loop`: the same frames bit for bit as ``controller=controller(reference_abs)``, faster).
     ``until`` (:data:`AT_REST`: the vehicle has stopped): the run ends early, at the first row
-    whose state meets it; no frame after it is computed.
+    whose state meets it; no frame after it is computed. ``steer_rows(a, b)``: the front wheels'
+    steer angle [rad] of rows a..b-1 (None: straight ahead); or ``driver``, who steers from each
+    frame's end state (in compiled code, with the reference ABS if given).
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
     integrator = make_integrator(
@@ -75,20 +81,33 @@ def stream(
     start = 0
     if reference_abs is not None and (controller is not None or valve_rows is not None):
         raise ValueError("reference_abs commands the valves itself: no controller or valve_rows with it")
-    loop = None if reference_abs is None else ClosedLoop(integrator, reference_abs)
-    with_inputs = valve_rows is not None or controller is not None or loop is not None
+    if driver is not None and (steer_rows is not None or controller is not None or valve_rows is not None):
+        raise ValueError(
+            "the driver steers, with the reference ABS or alone: no steer_rows, controller or valve_rows"
+        )
+    closed = reference_abs is not None or driver is not None
+    loop = ClosedLoop(integrator, reference_abs, driver=driver) if closed else None
+    with_inputs = (
+        valve_rows is not None or controller is not None or loop is not None or steer_rows is not None
+    )
     compiled_stop = None if until is None else (until.index, until.value)
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
+        steer = None if steer_rows is None else np.asarray(steer_rows(start, stop), dtype=np.float64)
         y0 = integrator.y.copy()
         if loop is not None:
-            y_end, steps, rows = loop.run(yh, compiled_stop)
+            y_end, steps, rows = loop.run(yh, compiled_stop, steer)
         elif controller is None:
-            rows = None if valve_rows is None else np.asarray(valve_rows(start, stop), dtype=np.float64)
+            rows = None if valve_rows is None else np.array(valve_rows(start, stop), dtype=np.float64)
+            if steer is not None:
+                rows = np.zeros((len(yh), N_INPUTS)) if rows is None else rows
+                rows[:, STEER_INPUT] = steer
             y_end, steps = integrator.advance_many(yh, rows, compiled_stop)
         else:
-            y_end, steps, rows, inputs = _controlled(integrator, controller, yh, start == 0, inputs, until)
+            y_end, steps, rows, inputs = _controlled(
+                integrator, controller, yh, start == 0, inputs, until, steer
+            )
         frames = len(y_end)
         yh, rows = yh[:frames], None if rows is None else rows[:frames]
         y = np.empty((frames, states.N_STATES))
@@ -119,13 +138,17 @@ def stream(
     zeros = np.zeros(1, dtype=np.int64)
     tail = None
     if with_inputs:
-        if loop is not None:
+        if loop is not None and reference_abs is not None:
             inputs = (loop.pending, (None, None, None, None))
         if valve_rows is not None:
-            tail = np.asarray(valve_rows(start, start + 1))
+            tail = np.array(valve_rows(start, start + 1), dtype=np.float64)
         else:
             tail = valve_input_row(*inputs)
         tail = tail.reshape(1, -1)
+        if driver is not None:
+            tail[:, STEER_INPUT] = driver.state[0] / driver.ratio
+        if steer_rows is not None:
+            tail[:, STEER_INPUT] = np.asarray(steer_rows(start, start + 1), dtype=np.float64)
     yield Trace(frame_s, y_last[None, :], last, zeros, zeros.copy(), c, params, start, tail)
 
 
@@ -158,6 +181,7 @@ def _controlled(
     first: bool,
     inputs: tuple,
     until: Below | None,
+    steer: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """The frames of ``yh`` with ``controller`` closing the loop from Python: each frame runs with the
     inputs the controller answered to the previous frame's end state (``inputs`` for the first, or,
@@ -174,6 +198,8 @@ def _controlled(
         inputs = controller(integrator.y, c)
     for k in range(n):
         write_inputs(held, *inputs)
+        if steer is not None:
+            held[STEER_INPUT] = steer[k]
         rows[k] = held
         st = integrator.advance(float(yh[k]))
         steps[k] = st.accepted, st.rejected

@@ -220,6 +220,33 @@ def _slip_within(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[s
     }
 
 
+def _lane(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    return {"max_m": _length(r, m["max"], (*p, "max"))}
+
+
+def _steering_correction(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    """``max`` (the correction allowed) and/or ``min`` (at least this much was needed: a
+    controller that fails a regulation's limit, judged to)."""
+    args: dict[str, Any] = {}
+    for key in ("min", "max"):
+        if key in m:
+            args[f"{key}_deg"] = r.number(m[key], (*p, key), low=0, high=1800, unit="deg", strict_low=True)
+    if not args:
+        raise r.fail(p, "expected max (the correction allowed) or min (what was needed at least)")
+    if "first_s" in m:
+        args["first_s"] = r.number(
+            m["first_s"], (*p, "first_s"), low=0, high=ctx.duration, unit="s", strict_low=True
+        )
+    return args
+
+
+def _wheel_lift(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    lifts = m["lifts"]
+    if not isinstance(lifts, bool):
+        raise r.fail((*p, "lifts"), f"{show(lifts)}: expected true (a wheel lifts) or false (none does)")
+    return {"wheels": _wheels(r, m, p), "lifts": lifts}
+
+
 @dataclass(frozen=True)
 class Kind:
     keys: tuple[str, ...]  # beyond id, kind, at, during
@@ -247,9 +274,22 @@ KINDS: dict[str, Kind] = {
     "no_wheel_locked": Kind(("wheels", "above_kmh", "longer_than_s"), (), _no_wheel_locked, ()),
     "slip_within": Kind(("wheels", "max", "above_kmh"), ("max",), _slip_within, ("during",)),
     "wheel_locks": Kind(("wheels", "within"), ("wheels", "within"), _wheel_locks, ()),
+    # the vehicle in the plane: its lane (|Y|), the driver's steering, its wheels' lift
+    "lane": Kind(("max",), ("max",), _lane, ("during",)),
+    "steering_correction": Kind(("max", "min", "first_s"), (), _steering_correction, ()),
+    "wheel_lift": Kind(("wheels", "lifts"), ("lifts",), _wheel_lift, ("during",)),
 }
-#: The kinds that need the scenario's vehicle.
-VEHICLE_KINDS = ("stops_within", "mfdd_at_least", "no_wheel_locked", "slip_within", "wheel_locks")
+#: The kinds that need the scenario's vehicle moving.
+VEHICLE_KINDS = (
+    "stops_within",
+    "mfdd_at_least",
+    "no_wheel_locked",
+    "slip_within",
+    "wheel_locks",
+    "lane",
+    "steering_correction",
+    "wheel_lift",
+)
 
 
 def expectations(r: Reader, value: Any, duration: float, faults: list[FaultSpec]) -> list[Expectation]:

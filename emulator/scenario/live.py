@@ -233,6 +233,12 @@ def run_live(
     A scenario with ``abs: reference`` needs ``abs_runner`` (:class:`AbsProcess`, :class:`AbsThread`).
     ``first_demand``: the demand is external and the scenario's clock starts at its first valid frame
     (:class:`FirstDemandClock`; :class:`NoDemand` if none came within ``start_timeout_s``)."""
+    if scn.steering is not None and scn.steering.driver is not None:
+        raise ValueError(f"{scn.file}: driver: runs offline (emulator scenario without --live) for now")
+    if scn.valves is not None and scn.valves.yaw_limit:
+        raise ValueError(
+            f"{scn.file}: valves: yaw_limit runs offline (emulator scenario without --live) for now"
+        )
     closed = scn.valves is not None
     if closed and scn.valves.abs and abs_runner is None:
         raise ValueError(f"{scn.file}: valves: abs: reference needs the reference ABS on the bus")
@@ -322,6 +328,12 @@ def run_lockstep(
     bus. The reference ABS (``abs_runner``, built with ``lockstep=True``) answers from 0x0B, and
     ``clients`` (an external EBS) with theirs. The recording is the offline one, frame for frame.
     :class:`LockstepFailed` if a client went silent."""
+    if scn.steering is not None and scn.steering.driver is not None:
+        raise ValueError(f"{scn.file}: driver: runs offline (emulator scenario without --live) for now")
+    if scn.valves is not None and scn.valves.yaw_limit:
+        raise ValueError(
+            f"{scn.file}: valves: yaw_limit runs offline (emulator scenario without --live) for now"
+        )
     closed = scn.valves is not None
     with_abs = closed and scn.valves.abs
     if with_abs and abs_runner is None:

@@ -12,7 +12,7 @@ from typing import Any
 import cantools
 
 from emulator.bus import dbc
-from emulator.inputs import valve_timeline
+from emulator.inputs import steering, valve_timeline
 from emulator.inputs.duration import MAX_DURATION_S
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
@@ -23,7 +23,8 @@ from emulator.scenario.document import Document, load
 from emulator.scenario.expectations import VEHICLE_KINDS, expectations
 from emulator.scenario.fault_spec import faults
 from emulator.scenario.reader import NAME, NAME_TEXT, Reader, show
-from emulator.scenario.spec import Scenario, ValvesSpec
+from emulator.scenario.spec import Scenario, SteeringSpec, ValvesSpec
+from emulator.testers.driver import driver_for
 from emulator.vehicle import parameters as vparams
 from emulator.vehicle.setup import VehicleSetup
 
@@ -39,6 +40,8 @@ TOP_KEYS = (
     "expect",
     "vehicle",
     "valves",
+    "steer",
+    "driver",
 )
 #: As in a campaign file, the description is optional.
 REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
@@ -99,6 +102,7 @@ def parse(
     valves = _valves(r, top["valves"], doc) if "valves" in top else None
     if valves is not None and setup is None:
         setup = VehicleSetup()
+    steer = _steering(r, top, setup)
     for i, e in enumerate(expected):
         if e.kind in VEHICLE_KINDS and (setup is None or setup.v0_kmh <= 0):
             raise r.fail(
@@ -125,6 +129,7 @@ def parse(
         doc,
         setup,
         valves,
+        steer,
     )
 
 
@@ -155,7 +160,11 @@ def _vehicle(r: Reader, value: Any) -> VehicleSetup:
 def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     """``valves:``: ``abs: reference``, or ``file:`` (a CSV t_s,fl,fr,rl,rr) and/or ``pressure_demand:``
     (wheels -> setpoint breakpoints 't:kPa,...')."""
-    m = r.mapping(value, ("valves",), ("abs", "file", "pressure_demand"))
+    m = r.mapping(value, ("valves",), ("abs", "yaw_limit", "file", "pressure_demand"))
+    if "yaw_limit" in m and "abs" not in m:
+        raise r.fail(
+            ("valves", "yaw_limit"), "the yaw-moment limitation is the reference ABS's: give abs: reference"
+        )
     if "abs" in m:
         r.choice(m["abs"], ("valves", "abs"), ("reference",))
         if m.keys() & {"file", "pressure_demand"}:
@@ -163,7 +172,10 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
                 ("valves", "abs"),
                 "the reference ABS commands the valves itself: leave out file and pressure_demand",
             )
-        return ValvesSpec(abs=True)
+        yaw_limit = m.get("yaw_limit", False)
+        if not isinstance(yaw_limit, bool):
+            raise r.fail(("valves", "yaw_limit"), f"{show(yaw_limit)}: expected true or false")
+        return ValvesSpec(abs=True, yaw_limit=yaw_limit)
     path = None
     if "file" in m:
         path = str((doc.file.parent / r.text(m["file"], ("valves", "file"))).resolve())
@@ -177,6 +189,26 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     except ValueError as exc:
         raise r.fail(("valves",), str(exc)) from None
     return ValvesSpec(timeline=line)
+
+
+def _steering(r: Reader, top: dict[str, Any], setup: VehicleSetup | None) -> SteeringSpec | None:
+    """``steer:`` (steering-wheel breakpoints 't:deg,...') or ``driver:`` (straight, circle:R,
+    lane-change): the scenario's driver node. Either needs ``vehicle:``."""
+    if "steer" in top and "driver" in top:
+        raise r.fail(("driver",), "give steer or driver, not both: each steers")
+    key = "steer" if "steer" in top else "driver" if "driver" in top else None
+    if key is None:
+        return None
+    if setup is None:
+        raise r.fail((key,), "steering needs the vehicle: add vehicle:")
+    text = r.text(top[key], (key,), what="steering-wheel breakpoints" if key == "steer" else "a path")
+    try:
+        if key == "steer":
+            return SteeringSpec(profile=steering.parse(text, option="steer"))
+        driver_for(text, setup.vehicle, 1.0)  # the path and its radius checked
+    except ValueError as exc:
+        raise r.fail((key,), str(exc).removeprefix("steer: ").removeprefix(f"--driver {text!r}: ")) from None
+    return SteeringSpec(driver=text)
 
 
 def load_scenario(

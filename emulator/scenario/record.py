@@ -22,9 +22,10 @@ import numpy as np
 
 from emulator.bus import dbc, indication, j1939, sensors
 from emulator.bus.indication import Indication
+from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.observables import valve_displacements_rows
 from emulator.model.states import N_STATES, PRESSURES, STROKES
-from emulator.model.wheels import truth_rows
+from emulator.model.wheels import N_TRUTH, truth_rows
 from emulator.output import csv_trace
 from emulator.output.spill import SpillTable
 from emulator.pipeline.tick import Ecu
@@ -55,9 +56,6 @@ COLUMN_CHUNK_ROWS = 65536
 ROW_BLOCK_ROWS = 8192
 #: Data bytes kept per frame in the frame table; a longer (CAN FD) frame keeps the rest aside.
 FRAME_BYTES = 8
-#: Per row of a run with the vehicle, what its truth columns need (emulator.model.wheels.truth_rows):
-#: slips, frictions, brake torques, the acceleration.
-N_TRUTH = 13
 ROW_DTYPE = np.dtype(
     [
         ("y", "f8", (N_STATES,)),
@@ -68,6 +66,7 @@ ROW_DTYPE = np.dtype(
         ("pedal", "f8"),
         ("valves", "f8", (8,)),
         ("active", "f8"),
+        ("steer", "f8"),
     ]
 )
 FRAME_DTYPE = np.dtype(
@@ -94,6 +93,8 @@ def bytes_per_row(db, frame_s: float) -> int:
 
 
 NO_TRUTH = np.zeros(N_TRUTH)
+#: Where the coefficients hold the road-wheel steer angle.
+STEER_SLOT = vehicle_slot(KV.STEER)
 
 
 def _pistons(y: np.ndarray, yh_m: float, c: np.ndarray) -> np.ndarray:
@@ -143,18 +144,34 @@ class Recording:
         if self.coefficients is None:
             self.coefficients = c.copy()
         yh = ecu.last.plunger_m
-        truth = truth_rows(y[None, :], c)[0] if self.vehicle else NO_TRUTH
-        row = (y, yh, _pistons(y, yh, c), truth, sensed, ecu.last_pedal_pct, _inputs(ecu), ecu.active_faults)
+        truth = truth_rows(y[None, :], c, c[STEER_SLOT : STEER_SLOT + 1])[0] if self.vehicle else NO_TRUTH
+        steer = c[STEER_SLOT]
+        row = (
+            y,
+            yh,
+            _pistons(y, yh, c),
+            truth,
+            sensed,
+            ecu.last_pedal_pct,
+            _inputs(ecu),
+            ecu.active_faults,
+            steer,
+        )
         self._rows.append(row)
 
     def next_row(self, ecu: Ecu) -> None:
         """After a tick: the last row gets the demand applied from it on (and the valve pistons that
         demand sets), then the new row."""
         if len(self._rows):
-            y, _, _, truth, sensed, _, _, active = self._rows.last
+            y, _, _, truth, sensed, _, _, active, _ = self._rows.last
             yh = ecu.last.plunger_m
-            pistons = _pistons(y, yh, ecu.integrator.coefficients)  # as the frame's faults left them
-            self._rows.replace_last((y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active))
+            c = ecu.integrator.coefficients
+            pistons = _pistons(y, yh, c)  # as the frame's faults left them
+            steer = c[STEER_SLOT]  # the steer angle the frame from this row ran with
+            if self.vehicle:
+                truth = truth_rows(y[None, :], c, np.array([steer]))[0]
+            row = (y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active, steer)
+            self._rows.replace_last(row)
         self.row(ecu)
 
     def clear_rows(self) -> None:
@@ -284,7 +301,7 @@ class Recording:
             key = (first_row, len(table))
             if self._vehicle_block[0] != key:  # every vehicle column of a block, made once for all
                 parts = csv_trace.vehicle_table(
-                    table["y"], table["truth"], table["valves"][:, :4], self.coefficients
+                    table["y"], table["truth"], table["valves"][:, :4], self.coefficients, table["steer"]
                 )
                 self._vehicle_block = (key, np.column_stack(parts))
             return self._vehicle_block[1][:, csv_trace.VEHICLE_COLUMNS.index(name)]

@@ -18,7 +18,7 @@ import can
 
 from emulator.bus import dbc
 from emulator.bus.demand import DemandConfig, Policy
-from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender
+from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender, SteeringSender
 from emulator.faults.injector import Fault
 from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
@@ -26,7 +26,10 @@ from emulator.scenario import timeline
 from emulator.scenario.record import FaultWindow, Recording
 from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome, judge
+from emulator.testers.abs import AbsSettings
 from emulator.testers.abs_client import AbsClient
+from emulator.testers.driver import driver_for
+from emulator.testers.driver_client import DriverClient
 
 #: Frames between two progress reports of :func:`run_offline`.
 PROGRESS_FRAMES = 100
@@ -91,6 +94,9 @@ class Tester:
         line = scn.valves.timeline if scn.valves is not None else None
         self._timeline = None if line is None else TimelineSource(line, timeline.FRAME_S)
         self._commands = CommandSender(db, source_address)
+        steer = scn.steering.profile if scn.steering is not None else None
+        self._steer = None if steer is None else steer.per_frame(n_frames, timeline.FRAME_S)
+        self._steering = SteeringSender(db)
 
     def __call__(self, k: int, received: list[can.Message] | None = None) -> list[can.Message]:
         if self._ticks is not None:
@@ -102,6 +108,8 @@ class Tester:
         if self._timeline is not None:
             bits, setpoints = self._timeline.at(k)
             out += [self._commands.valves(bits), self._commands.setpoints(setpoints)]
+        if self._steer is not None:
+            out.append(self._steering.frame(float(self._steer[min(k, len(self._steer) - 1)])))
         return out
 
 
@@ -110,7 +118,16 @@ def abs_client(scn: Scenario, db) -> AbsClient | None:
     ECU's WHEEL_SPEEDS of frame k with the VALVE_COMMANDS for frame k, as over the bus."""
     if scn.valves is None or not scn.valves.abs:
         return None
-    return AbsClient(None, db)
+    return AbsClient(None, db, settings=AbsSettings(yaw_limit=1.0 if scn.valves.yaw_limit else 0.0))
+
+
+def driver_client(scn: Scenario, db) -> DriverClient | None:
+    """The driver of a scenario with ``driver:``, in process: it answers the ECU's truth of frame k
+    with the DRIVER_INPUT for frame k, as a driver node on the bus does."""
+    if scn.steering is None or scn.steering.driver is None:
+        return None
+    length = scn.vehicle.v0_mps * scn.duration_s + 100.0
+    return DriverClient(db, driver_for(scn.steering.driver, scn.vehicle.vehicle, length))
 
 
 def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
@@ -128,6 +145,9 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
     abs_ = abs_client(scn, db)
     if abs_ is not None:
         clients.append(abs_.answer_frame)
+    driver = driver_client(scn, db)
+    if driver is not None:
+        clients.append(driver.answer_frame)
     t0 = time.perf_counter()
     pending = frames_now(ecu)
     rec.row(ecu)

@@ -15,6 +15,7 @@ import numpy as np
 
 from emulator.faults.catalogue import CATALOGUE, message_target, seam_of
 from emulator.faults.injector import Fault
+from emulator.inputs.profile import Profile
 from emulator.inputs.valve_timeline import ValveTimeline
 from emulator.model.parameters import ParameterSet
 from emulator.scenario import timeline
@@ -78,6 +79,17 @@ class ValvesSpec:
 
     abs: bool = False
     timeline: ValveTimeline | None = None
+    #: The reference ABS with its split-mu yaw-moment limitation.
+    yaw_limit: bool = False
+
+
+@dataclass(frozen=True)
+class SteeringSpec:
+    """``steer:`` (a steering-wheel profile [deg], 't:deg,...') or ``driver:`` (a path the driver of
+    the testers follows by pure pursuit): sent as DRIVER_INPUT, as a driver node does."""
+
+    profile: Profile | None = None
+    driver: str | None = None
 
 
 @dataclass
@@ -96,6 +108,7 @@ class Scenario:
     #: The vehicle (None: the brake alone, standing) and where its modulators' commands come from.
     vehicle: VehicleSetup | None = None
     valves: ValvesSpec | None = None
+    steering: SteeringSpec | None = None
 
     def make_faults(self, db) -> list[Fault]:
         """Fresh fault objects (seeded generators, delay lines start empty): one set per run."""

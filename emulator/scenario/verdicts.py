@@ -322,6 +322,47 @@ def _wheels_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool
     return worst <= a["max"] + EPS, f"max slip {worst:.3f}", bound
 
 
+def _plane_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool, str, str]:
+    """The vehicle in the plane: ``lane`` (|Y| within a bound), ``steering_correction`` (the most the
+    steering wheel turned from where it was at the first brake demand, in its first seconds or over
+    the run) and ``wheel_lift`` (whether any of the wheels left the ground)."""
+    a = e.args
+    t = np.arange(rec.n_rows) * rec.frame_s
+    rows = _rows(rec, a)
+    if not len(t[rows]):  # an empty window: nothing to judge is no pass
+        return False, f"no row{_where(a)}", "a window with rows"
+    if e.kind == "lane":
+        y = rec.column("Y_m")[rows]
+        k = int(np.argmax(np.abs(y)))
+        worst = float(abs(y[k]))
+        where = f" at {t[rows][k]:.2f} s" if len(y) else ""
+        return worst <= a["max_m"] + EPS, f"max |Y| {worst:.3f} m{where}", f"<= {a['max_m']:g} m{_where(a)}"
+    if e.kind == "steering_correction":
+        start = _stop(rec).braking_from_s
+        lo, hi = a.get("min_deg", 0.0), a.get("max_deg", math.inf)
+        bound = ">= " + f"{lo:g}" if "min_deg" in a else ""
+        bound = " and ".join(x for x in (bound, f"<= {hi:g}" if "max_deg" in a else "") if x) + " deg"
+        bound += f" in the first {a['first_s']:g} s of braking" if "first_s" in a else " over the run"
+        if start is None:
+            return False, "no brake applied", bound
+        sw = rec.column("delta_sw_deg")
+        k0 = round(start / rec.frame_s)
+        k1 = rec.n_rows if "first_s" not in a else min(rec.n_rows, k0 + round(a["first_s"] / rec.frame_s) + 1)
+        used = np.abs(sw[k0:k1] - sw[k0])
+        worst = float(used.max()) if len(used) else 0.0
+        return lo - EPS <= worst <= hi + EPS, f"{worst:.1f} deg", bound
+    names = [WHEEL_NAMES[j] for j in a["wheels"]]
+    lifted = []
+    for w in names:
+        col = rec.column(f"lift_{w}")[rows]
+        if np.any(col > 0.5):
+            first = t[rows][int(np.argmax(col > 0.5))]
+            lifted.append(f"{w} from {first:.2f} s ({np.count_nonzero(col > 0.5) * rec.frame_s:.2f} s)")
+    measured = "lifted: " + ", ".join(lifted) if lifted else f"none of {', '.join(names)} lifted"
+    bound = ("a wheel lifts" if a["lifts"] else "no wheel lifts") + f" ({', '.join(names)}){_where(a)}"
+    return bool(lifted) == a["lifts"], measured, bound
+
+
 def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
     out = []
     for e in scn.expectations:
@@ -329,6 +370,8 @@ def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
             ok, measured, bound = _stop_verdict(rec, e)
         elif e.kind in ("no_wheel_locked", "slip_within", "wheel_locks"):
             ok, measured, bound = _wheels_verdict(rec, scn, e)
+        elif e.kind in ("lane", "steering_correction", "wheel_lift"):
+            ok, measured, bound = _plane_verdict(rec, scn, e)
         elif e.kind in ("within", "status"):
             ok, measured, bound = _within(rec, e)
         elif e.kind == "never_exceeds":

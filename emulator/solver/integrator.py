@@ -32,22 +32,29 @@ from emulator.solver.jacobian import Structure
 from emulator.vehicle.setup import VehicleSetup
 
 JACOBIANS = ("analytic", "finite-differences")
-#: The modulators' inputs in the coefficient vector: CMD (4), MODE (4), PSET (4), contiguous.
+#: A frame's inputs in the coefficient vector, contiguous: the modulators' CMD (4), MODE (4), PSET
+#: (4), then the front wheels' steer angle [rad].
 INPUTS_AT = coefficients.vehicle_slot(coefficients.KV.CMD0)
-N_INPUTS = 12
+N_VALVE_INPUTS = 12
+STEER_INPUT = int(coefficients.KV.STEER) - int(coefficients.KV.CMD0)
+N_INPUTS = STEER_INPUT + 1
 NO_INPUTS = np.zeros((0, N_INPUTS))
 
 
-def valve_input_row(bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> np.ndarray:
-    """One frame's modulator inputs as :meth:`Integrator.advance_many` takes them: per wheel the
-    command bits, the mode (1: the setpoint rules) and the setpoint [Pa gauge]."""
+def valve_input_row(
+    bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...], steer_rad: float = 0.0
+) -> np.ndarray:
+    """One frame's inputs as :meth:`Integrator.advance_many` takes them: per wheel the command bits,
+    the mode (1: the setpoint rules) and the setpoint [Pa gauge]; the road-wheel steer angle [rad]."""
     row = np.zeros(N_INPUTS)
     write_inputs(row, bits, setpoints_kpa)
+    row[STEER_INPUT] = steer_rad
     return row
 
 
 def write_inputs(row: np.ndarray, bits: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
-    """Fill ``row`` (N_INPUTS entries: a row of inputs, or the coefficients' slice of them) in place.
+    """Fill the modulators' part of ``row`` (a row of inputs, or the coefficients' slice of them) in
+    place; the steer angle stays.
 
     Per wheel, nonzero command bits win over a setpoint (docs/model.md, Modulator, (M3)): the setpoint
     then stays unused."""
@@ -73,6 +80,12 @@ class SolverSettings:
     atol_distance_m: float = 1e-3
     atol_decel_m_s2: float = 1e-4
     atol_opening: float = 1e-4
+    atol_lateral_m_s: float = 1e-5
+    atol_yaw_rate_rad_s: float = 1e-5
+    atol_heading_rad: float = 1e-5
+    #: X and Y are quadratures of the speeds, whose errors the step control holds: this keeps them
+    #: out of it (a straight run's X, which dist already measures, would otherwise change its steps).
+    atol_position_m: float = 1.0
     #: "analytic" (emulator.model.derivatives) or "finite-differences" (colored, emulator.solver.jacobian).
     jacobian: str = "analytic"
     #: Finite-difference step relative to max(|y|, typical); sqrt of machine epsilon.
@@ -100,6 +113,11 @@ class SolverSettings:
         a[S.dist] = self.atol_distance_m
         a[S.af] = self.atol_decel_m_s2
         a[list(VALVES)] = self.atol_opening
+        a[S.vy] = self.atol_lateral_m_s
+        a[S.r] = self.atol_yaw_rate_rad_s
+        a[S.psi] = self.atol_heading_rad
+        a[S.X] = a[S.Y] = self.atol_position_m
+        a[S.ayf] = self.atol_decel_m_s2
         return a
 
 

@@ -21,6 +21,8 @@ from emulator.solver import sparse_lu
 _VALVE = (S.p11, S.p12, S.p13, S.p21, S.p22)
 #: The relay piston follows p4 - p2 (46).
 _RELAY = (S.p4, S.p2)
+#: The vehicle's motion in the plane and its load transfers' lags: every tyre force depends on all.
+_MOTION = (S.vx, S.vy, S.r, S.af, S.ayf)
 
 
 def _chain(*states: S) -> dict[S, set[S]]:
@@ -70,12 +72,15 @@ def dependencies() -> dict[S, set[S]]:
         add(up, b)  # the backup valve scales the pipe's flow
         for valve in (b, i, e):
             add(valve, k)  # (M2), (M3): the lag, and the pressure-demand mode's band
-        add(w, k, S.vx, S.af)  # (V1): brake torque, slip, load
-        add(S.vx, w)  # (V6): the tyre forces
-        add(S.af, w)
-    add(S.vx, S.af)
-    add(S.dist, S.vx)
-    add(S.af, S.vx)
+        add(w, k, *_MOTION)  # (V1), (P1)-(P5): brake torque, slips, loads
+        for s in _MOTION:
+            add(s, w)  # (V6), (P6): the tyre forces, the yaw moment, the accelerations' lags
+    for s in _MOTION:
+        add(s, *_MOTION)
+    add(S.dist, S.vx, S.vy)
+    add(S.psi, S.r)
+    add(S.X, S.vx, S.vy, S.psi)
+    add(S.Y, S.vx, S.vy, S.psi)
     return deps
 
 

@@ -42,6 +42,8 @@ import numpy as np
 from emulator.bus import dbc
 from emulator.bus.sensors import positive_part, wheel_speeds_kmh
 from emulator.kernel import kernel
+from emulator.model.coefficients import K
+from emulator.model.states import S
 from emulator.model.units import KMH_PER_MPS
 
 KMH = 1.0 / KMH_PER_MPS  # [m/s per km/h]
@@ -68,6 +70,9 @@ class AbsSettings:
     implausible_mps2: float = 300.0  # a reading falling faster is a failed sensor [m/s^2]
     rest_s: float = 1.0  # every wheel at 0 for this long: the stop is over [s]
     stale_s: float = 0.3  # every wheel held or dumped for longer: the estimate is too high [s]
+    yaw_limit: float = 0.0  # 1: limit the yaw moment on split-mu (front high side, rear select-low)
+    yaw_ramp_kpa_s: float = 150.0  # the high-mu front wheel: at most the low side's plus this ramp
+    yaw_band_kpa: float = 20.0  # ... held within this band above it, dumped beyond
 
     def as_array(self) -> np.ndarray:
         """The thresholds in field order, as the compiled step reads them (the ST_* slots)."""
@@ -89,7 +94,10 @@ class AbsSettings:
     ST_IMPLAUSIBLE,
     ST_REST_S,
     ST_STALE_S,
-) = range(13)
+    ST_YAW_LIMIT,
+    ST_YAW_RAMP,
+    ST_YAW_BAND,
+) = range(16)
 
 # The controller's state across frames, one float array (compiled code has no None):
 #: 1 once the stop has an estimate and a slope (before: none, as after a reset)
@@ -104,7 +112,32 @@ X_ANCHOR_FRAME, X_ANCHOR_V = 3, 4
 X_FRAMES, X_STANDING, X_HELD = 5, 6, 7
 #: 1 once a reading has been seen; the last readings [m/s] (4); the wheels taken as failed (4, 0 or 1)
 X_HAS_LAST, X_LAST, X_FAILED = 8, 9, 13
-N_STATE = 17
+#: the yaw-moment limitation: the high-mu front wheel (0 none yet, 1 fl, 2 fr) and its frames since
+X_YAW_HIGH, X_YAW_FRAMES = 17, 18
+N_STATE = 19
+
+
+@kernel
+def chamber_pressures_kpa(y, c) -> tuple[float, float, float, float]:
+    """The chamber pressure sensors [kPa gauge] of fl, fr, rl, rr as CHAMBER_PRESSURES carries them
+    (0.25 kPa, 0 to 1000): what the yaw-moment limitation reads."""
+    pa = c[K.PA]
+    return (
+        _carried_kpa((y[S.pk1] - pa) / 1e3),
+        _carried_kpa((y[S.pk2] - pa) / 1e3),
+        _carried_kpa((y[S.pk3] - pa) / 1e3),
+        _carried_kpa((y[S.pk4] - pa) / 1e3),
+    )
+
+
+@kernel(inline="always")
+def _carried_kpa(kpa: float) -> float:
+    return min(max(np.rint(kpa / PRESSURE_RESOLUTION_KPA), 0.0), PRESSURE_RAW_MAX) * PRESSURE_RESOLUTION_KPA
+
+
+#: CHAMBER_PRESSURES' scaling: 0.25 kPa a bit, 0 to 1000 kPa (checked against the DBC by a test).
+PRESSURE_RESOLUTION_KPA = 0.25
+PRESSURE_RAW_MAX = 4000.0
 
 
 #: The wheel-speed signals of WHEEL_SPEEDS, fl, fr, rl, rr: what an EBS reads.
@@ -141,9 +174,10 @@ def _reset(x) -> None:
 
 
 @kernel
-def abs_step(x, s, frame_s: float, wheel_kmh, out) -> None:
+def abs_step(x, s, frame_s: float, wheel_kmh, pressure_kpa, out) -> None:
     """One frame of the reference ABS: the commands (fl, fr, rl, rr) into ``out`` for this frame's
-    wheel-speed readings ``wheel_kmh`` [km/h]; ``x`` its state (X_* slots), ``s`` its settings
+    wheel-speed readings ``wheel_kmh`` [km/h] (and, for the yaw-moment limitation, the chamber
+    pressures ``pressure_kpa`` [kPa gauge]); ``x`` its state (X_* slots), ``s`` its settings
     (ST_* slots), ``frame_s`` the frame [s]. The rules are the module's."""
     top = wheel_kmh[0]
     for i in range(1, 4):
@@ -210,6 +244,37 @@ def abs_step(x, s, frame_s: float, wheel_kmh, out) -> None:
         braked += 1
         all_on = all_on and out[i] != PASS
     x[X_HELD] = x[X_HELD] + 1.0 if braked > 0 and all_on else 0.0
+    if s[ST_YAW_LIMIT] != 0.0:
+        _limit_yaw_moment(x, s, frame_s, pressure_kpa, out)
+
+
+@kernel(inline="always")
+def _limit_yaw_moment(x, s, frame_s: float, pressure_kpa, out) -> None:
+    """The yaw-moment limitation of split-mu (docs/model.md, Reference ABS): when one front wheel
+    goes into regulation while the other still applies, that other one is on the high-mu side; its
+    pressure may then be at most the low side's plus a ramp (``yaw_ramp_kpa_s`` since then): held
+    within ``yaw_band_kpa`` above that, dumped beyond, its own slip's commands kept when they ask
+    for less. The rear axle is select-low: both rear wheels take the command of the one that slips
+    more."""
+    if x[X_YAW_HIGH] == 0.0 and x[X_FAILED] == 0.0 and x[X_FAILED + 1] == 0.0:
+        if out[0] != PASS and out[1] == PASS:
+            x[X_YAW_HIGH], x[X_YAW_FRAMES] = 2.0, 0.0
+        elif out[1] != PASS and out[0] == PASS:
+            x[X_YAW_HIGH], x[X_YAW_FRAMES] = 1.0, 0.0
+    if x[X_YAW_HIGH] != 0.0:
+        high = int(x[X_YAW_HIGH]) - 1
+        low = 1 - high
+        x[X_YAW_FRAMES] += 1.0
+        limit = pressure_kpa[low] + s[ST_YAW_RAMP] * x[X_YAW_FRAMES] * frame_s
+        if out[high] == PASS or out[high] == HOLD:
+            if pressure_kpa[high] > limit + s[ST_YAW_BAND]:
+                out[high] = DUMP
+            elif pressure_kpa[high] > limit:
+                out[high] = HOLD
+    if x[X_FAILED + 2] == 0.0 and x[X_FAILED + 3] == 0.0:
+        rl, rr = out[2], out[3]
+        low = DUMP if rl == DUMP or rr == DUMP else (HOLD if rl == HOLD or rr == HOLD else PASS)
+        out[2] = out[3] = low
 
 
 @dataclass
@@ -227,6 +292,7 @@ class ReferenceAbs:
     def __post_init__(self) -> None:
         self._settings = self.settings.as_array()
         self._readings = np.zeros(4)
+        self._pressures = np.zeros(4)
         self._out = np.zeros(4, dtype=np.int64)
 
     @property
@@ -241,12 +307,23 @@ class ReferenceAbs:
         """Compile (or load from the cache) :meth:`step`'s code, on a scratch state. A process's first
         step would otherwise take it: 0.3 s from the cache, over 1 s cold, longer than the command
         timeout, during which a bus client's commands would stop."""
-        abs_step(np.zeros(N_STATE), self._settings, self.frame_s, np.zeros(4), np.zeros(4, dtype=np.int64))
+        abs_step(
+            np.zeros(N_STATE),
+            self._settings,
+            self.frame_s,
+            np.zeros(4),
+            np.zeros(4),
+            np.zeros(4, dtype=np.int64),
+        )
 
-    def step(self, wheel_kmh: tuple[float, ...]) -> tuple[int, int, int, int]:
-        """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h]."""
+    def step(
+        self, wheel_kmh: tuple[float, ...], pressure_kpa: tuple[float, ...] = (0.0,) * 4
+    ) -> tuple[int, int, int, int]:
+        """The commands (fl, fr, rl, rr) for this frame's wheel-speed readings [km/h] and chamber
+        pressures [kPa gauge] (read by the yaw-moment limitation only)."""
         self._readings[:] = wheel_kmh
-        abs_step(self.state, self._settings, self.frame_s, self._readings, self._out)
+        self._pressures[:] = pressure_kpa
+        abs_step(self.state, self._settings, self.frame_s, self._readings, self._pressures, self._out)
         o = self._out
         return int(o[0]), int(o[1]), int(o[2]), int(o[3])
 
@@ -259,6 +336,7 @@ def controller(abs_: ReferenceAbs, fmt: np.ndarray | None = None):
     fmt = speed_format() if fmt is None else fmt
 
     def step(y, c):
-        return abs_.step(tuple(as_carried(w, fmt) for w in wheel_speeds_kmh(y, c))), none
+        speeds = tuple(as_carried(w, fmt) for w in wheel_speeds_kmh(y, c))
+        return abs_.step(speeds, chamber_pressures_kpa(y, c)), none
 
     return step

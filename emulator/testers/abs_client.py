@@ -41,6 +41,7 @@ from emulator.bus.tester import TESTER_SOURCE_ADDRESS, WHEELS, CommandSender
 from emulator.testers.abs import AbsSettings, ReferenceAbs
 
 WHEEL_SPEEDS = "WHEEL_SPEEDS"
+CHAMBER_PRESSURES = "CHAMBER_PRESSURES"
 #: Lock-step: no SIM_STEP for this long [s] (wall) after the first, and the ECU is taken as gone.
 CLIENT_TIMEOUT_S = 10.0
 
@@ -83,6 +84,11 @@ class AbsClient:
         m = dbc.message(self.db, WHEEL_SPEEDS)
         self._message = m
         self._key = j1939.pgn_key(m.frame_id)
+        #: The yaw-moment limitation reads the chamber pressures too (the EBS's own sensors' values).
+        self._reads_pressures = self.settings.yaw_limit != 0.0
+        self._pressure_message = dbc.message(self.db, CHAMBER_PRESSURES)
+        self._pressure_key = j1939.pgn_key(self._pressure_message.frame_id)
+        self.pressures: tuple[float, ...] = (0.0,) * 4
         lockstep = self.lockstep and self.bus is not None
         self.follower = (
             Follower(self.bus, self.db, self.source_address, self.answer_frame) if lockstep else None
@@ -104,11 +110,18 @@ class AbsClient:
             "can_mask": key_bits,
             "extended": True,
         }
-        return [speeds] if self.follower is None else [speeds, self.follower.step_filter()]
+        out = [speeds]
+        if self._reads_pressures:
+            out.append(
+                {"can_id": self._pressure_message.frame_id & key_bits, "can_mask": key_bits, "extended": True}
+            )
+        return out if self.follower is None else [*out, self.follower.step_filter()]
 
     def answer_frame(self, frame: int, received: list[can.Message]) -> list[can.Message]:
         """Lock-step: the VALVE_COMMANDS for the frame's WHEEL_SPEEDS (the last one received; none
         received: the last commands again, so that the command stream stays alive)."""
+        for m in received:
+            self._take_pressures(m)
         speeds = [m for m in received if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == self._key]
         if not speeds:
             return [self.sender.valves(self.commands)]
@@ -117,8 +130,24 @@ class AbsClient:
             out = self.answer(msg)
         return [out]
 
+    def _take_pressures(self, msg: can.Message) -> bool:
+        """Keep the chamber pressures of a CHAMBER_PRESSURES frame (with a good CRC) for the
+        yaw-moment limitation; True if ``msg`` was one."""
+        if not (self._reads_pressures and msg.is_extended_id):
+            return False
+        if j1939.pgn_key(msg.arbitration_id) != self._pressure_key:
+            return False
+        data = bytes(msg.data)
+        if len(data) == self._pressure_message.length and e2e.crc_ok(data):
+            decoded = self._pressure_message.decode(data, decode_choices=False)
+            self.pressures = tuple(float(decoded[f"Pressure{w}"]) for w in WHEELS)
+        return True
+
     def answer(self, msg: can.Message) -> can.Message | None:
-        """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame)."""
+        """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame; a CHAMBER_PRESSURES
+        frame's pressures are kept for the yaw-moment limitation)."""
+        if self._take_pressures(msg):
+            return None
         if not msg.is_extended_id or j1939.pgn_key(msg.arbitration_id) != self._key:
             return None
         data = bytes(msg.data)
@@ -133,7 +162,7 @@ class AbsClient:
             self.stats.counter_gaps += 1
             return self.sender.valves(self.commands)
         speeds = tuple(float(decoded[s]) for s in self._signals)
-        self.commands = self.abs.step(speeds)
+        self.commands = self.abs.step(speeds, self.pressures)
         self.stats.answered += 1
         self.stats.dumps += sum(1 for c in self.commands if c & 4)
         self.stats.holds += sum(1 for c in self.commands if c == 1)

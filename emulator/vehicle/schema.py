@@ -23,6 +23,12 @@ VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
         "rho": Spec("density", 0.0, 2.0, "air density", low_inclusive=True),
         "g": Spec("acceleration", 9.0, 10.5, "gravity"),
         "tau_pitch": Spec("time", 0.0, 2.0, "lag of the load transfer"),
+        "t_f": Spec("length", 0.5, 4.0, "front track width (between the tyres' centres)"),
+        "t_r": Spec("length", 0.5, 4.0, "rear track width (between the twin tyres' centres)"),
+        "I_z": Spec("inertia", 0.0, 1e7, "yaw inertia about the centre of gravity"),
+        "tau_roll": Spec("time", 0.0, 2.0, "lag of the lateral load transfer (the body's roll)"),
+        "h_roll": Spec("1", 0.5, 3.0, "lever of the lateral load transfer, as a multiple of h"),
+        "roll_gain": Spec("angle_per_acceleration", 0.0, 0.1, "roll angle per lateral acceleration"),
     },
     "wheels": {
         "r": Spec("length", 0.1, 1.5, "rolling radius"),
@@ -34,6 +40,11 @@ VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
     },
     "tyre": {
         "k_mu": Spec("1", 0.0, 2.0, "factor of the tyre's friction on the Burckhardt surfaces"),
+        "c_alpha_front": Spec("per_angle", 0.0, 50.0, "cornering stiffness per normal load, front tyre"),
+        "c_alpha_rear": Spec("per_angle", 0.0, 50.0, "cornering stiffness per normal load, rear twin"),
+    },
+    "steering": {
+        "ratio": Spec("1", 1.0, 100.0, "steering ratio: steering-wheel angle per road-wheel angle"),
     },
     "brakes": {
         "p_thr": Spec("pressure", 0.0, 300e3, "push-out pressure (gauge)", low_inclusive=True),

@@ -41,9 +41,11 @@ def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> np.ndarray:
     return y[:, list(WHEELS)] * c[vehicle_slot(KV.R)] * KMH_PER_MPS
 
 
-def slips(y: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """lambda per row and wheel."""
-    return truth_rows(np.ascontiguousarray(y), c)[:, :4]
+def slips(y: np.ndarray, c: np.ndarray, steer_rad: np.ndarray | None = None) -> np.ndarray:
+    """lambda per row and wheel, with each row's road-wheel steer angle ``steer_rad`` [rad] (None:
+    straight ahead)."""
+    steer = np.zeros(len(y)) if steer_rad is None else np.ascontiguousarray(steer_rad, dtype=np.float64)
+    return truth_rows(np.ascontiguousarray(y), c, steer)[:, :4]
 
 
 def _active(yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> np.ndarray:

@@ -1,0 +1,215 @@
+"""The plane on the bus, through the tick: DRIVER_INPUT in (E2E-checked, held on a timeout), VDC2 and
+the truth messages out, decoded with cantools on the tester's side; the driver client; a scenario
+with a driver."""
+
+from __future__ import annotations
+
+import math
+
+import can
+import numpy as np
+import pytest
+
+from emulator.bus import dbc, e2e
+from emulator.bus.protected import Reason, StreamState
+from emulator.bus.tester import SteeringSender, decode
+from emulator.model import parameters
+from emulator.model.states import S
+from emulator.model.units import KMH_PER_MPS
+from emulator.pipeline.tick import build, tick
+from emulator.scenario.loader import load_scenario
+from emulator.scenario.runner import run_offline
+from emulator.testers.driver import path
+from emulator.vehicle import parameters as vparams
+from emulator.vehicle.setup import VehicleSetup
+
+BRAKE = parameters.load()
+DB = dbc.load()
+
+
+def _ecu(v0_kmh: float = 40.0):
+    return build(BRAKE, DB, vehicle=VehicleSetup(v0_kmh=v0_kmh))
+
+
+def _decoded(frames: list[can.Message]) -> dict[str, dict]:
+    return {d[0]: d[1] for m in frames if (d := decode(DB, m)) is not None}
+
+
+def _steer(ecu, deg: float, frames: int, sender: SteeringSender) -> list[dict[str, dict]]:
+    return [_decoded(tick(ecu, [sender.frame(deg)])) for _ in range(frames)]
+
+
+def test_the_steering_wheel_from_the_bus_turns_the_truck_and_vdc2_reads_it():
+    ecu, sender = _ecu(), SteeringSender(DB)
+    out = _steer(ecu, 90.0, 200, sender)
+    y = ecu.integrator.y
+    assert ecu.receive.driver.state(ecu.frame) is StreamState.VALID
+    vdc2 = out[-1]["VDC2"]
+    res = DB.get_message_by_name("VDC2")
+    angle_res = res.get_signal_by_name("SteerWheelAngle").scale
+    assert vdc2["SteerWheelAngle"] == pytest.approx(math.radians(90.0), abs=angle_res)
+    assert vdc2["SteerWheelTurnCounter"] == 0
+    assert vdc2["SteerWheelAngleSensorType"] == 1
+    # the model's yaw rate and lateral acceleration, at the signals' resolution, positive to the left
+    assert y[S.r] > 0.05
+    assert vdc2["YawRate"] == pytest.approx(y[S.r], abs=res.get_signal_by_name("YawRate").scale)
+    ay = y[S.vx] * y[S.r]  # steady: dv_y/dt ~ 0
+    assert vdc2["LateralAcceleration"] == pytest.approx(ay, rel=0.05)
+    truth = out[-1]["EMULATOR_TRUTH_POSITION"]
+    assert truth["Y"] == pytest.approx(y[S.Y], abs=0.01) and y[S.Y] > 1.0
+    plane = out[-1]["EMULATOR_TRUTH_PLANE"]
+    assert plane["Heading"] == pytest.approx(math.degrees(y[S.psi]), abs=0.01)
+    assert out[-1]["EMULATOR_TRUTH"]["VehicleSpeed"] == pytest.approx(y[S.vx] * KMH_PER_MPS, abs=0.004)
+
+
+def test_a_steering_wheel_beyond_a_turn_counts_its_turns_toward_zero():
+    ecu, sender = _ecu(5.0), SteeringSender(DB)
+    for deg, turns in ((400.0, 1), (-400.0, -1), (-800.0, -2), (300.0, 0)):
+        out = _steer(ecu, deg, 3, sender)
+        assert out[-1]["VDC2"]["SteerWheelTurnCounter"] == turns, deg
+        assert out[-1]["VDC2"]["SteerWheelAngle"] == pytest.approx(math.radians(deg), abs=1e-3)
+
+
+def test_driver_input_is_judged_as_the_demand_and_a_timeout_holds_the_wheel_where_it_was():
+    ecu, sender = _ecu(), SteeringSender(DB)
+    rx = ecu.receive.driver
+    _steer(ecu, 60.0, 5, sender)
+    held = ecu.integrator.coefficients.copy()
+    bad = sender.frame(-60.0)
+    bad.data[7] ^= 0xFF  # a bad CRC
+    tick(ecu, [bad])
+    assert rx.rejected[Reason.CRC] == 1
+    skipped = sender.frame(-60.0)
+    sender.counter = (sender.counter + 5) % e2e.COUNTER_MODULUS  # the counter jumps
+    tick(ecu, [skipped, sender.frame(-60.0)])
+    assert rx.rejected[Reason.JUMPED] >= 1
+    changed = np.flatnonzero(held != ecu.integrator.coefficients)
+    assert len(changed) == 0  # the angle is still the last good one: 60 deg
+    for _ in range(30):  # silence: past the 100 ms timeout
+        tick(ecu, [])
+    assert rx.state(ecu.frame) is StreamState.TIMED_OUT
+    out = _decoded(tick(ecu, []))
+    assert out["VDC2"]["SteerWheelAngle"] == pytest.approx(math.radians(60.0), abs=1e-3)  # hands off
+
+
+def test_out_of_range_steering_is_rejected_by_range():
+    ecu, sender = _ecu(), SteeringSender(DB)
+    _steer(ecu, 10.0, 4, sender)
+    m = DB.get_message_by_name("DRIVER_INPUT")
+    sig = m.get_signal_by_name("SteeringWheelAngle")
+    raw = round((950.0 - sig.offset) / sig.scale)
+    data = bytearray(m.encode({"SteeringWheelAngle": 0.0, "Counter": sender.counter, "CRC": 0}))
+    word = int.from_bytes(data, "little") & ~0xFFFF | raw
+    msg = sender.frame(0.0)
+    msg.data = e2e.seal(bytearray(word.to_bytes(8, "little")))
+    tick(ecu, [msg])
+    assert ecu.receive.driver.rejected[Reason.RANGE] == 1
+
+
+def test_a_scenario_with_the_driver_on_the_bus_keeps_its_lane_through_a_lane_change(tmp_path):
+    """The driver of the testers reads the truth messages and steers by DRIVER_INPUT: through ISO
+    3888-2's lane change at 50 km/h it goes over to the side lane and comes back (pure pursuit with
+    a 1 s preview cuts the corners of so short a change: its largest distance from the path is
+    printed)."""
+    f = tmp_path / "lc.yaml"
+    f.write_text(
+        "name: lane-change\nduration_s: 8.0\n"
+        "vehicle: {set: truck-4x2-unloaded, road: dry, v0_kmh: 50}\n"
+        "driver: lane-change\n"
+        "demand: {breakpoints: '0:0'}\n"
+        "expect:\n  - {id: lane, kind: lane, max: 4.5}\n"
+    )
+    scn = load_scenario(f)
+    result = run_offline(scn, DB)
+    x, y = result.recording.column("X_m"), result.recording.column("Y_m")
+    sw = result.recording.column("delta_sw_deg")
+    assert result.passed, result.verdicts
+    points, _ = path("lane-change", 200.0)
+    off = y - np.interp(x, points[:, 0], points[:, 1])
+    print(f"lane change at 50 km/h: off the path by {np.abs(off).max():.2f} m at most")
+    assert y.max() > 2.5  # it went over to the side lane (3.55 m) ...
+    assert abs(y[-1]) < 1.0 and abs(off[-1]) < 1.0  # ... and came back
+    assert np.abs(sw).max() > 30.0
+    v = result.recording.column("v_kmh")
+    assert v[0] == pytest.approx(50.0) and v[-1] < 50.0
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("driver: circle:3\n", "minimum turning radius"),
+        ("driver: spiral\n", "expected straight, circle:R"),
+        ("steer: '0:0,0.1:400'\n", "deg/s"),
+        ("steer: '0:0'\ndriver: straight\n", "not both"),
+    ],
+)
+def test_bad_steering_in_a_scenario_is_refused_by_name(tmp_path, text, says):
+    f = tmp_path / "bad.yaml"
+    f.write_text(
+        "name: bad\nduration_s: 1.0\nvehicle: {v0_kmh: 30}\n" + text + "demand: {breakpoints: '0:0'}\n"
+        "expect:\n  - {id: lane, kind: lane, max: 4.5}\n"
+    )
+    with pytest.raises(ValueError, match=says):
+        load_scenario(f)
+
+
+def test_the_driver_of_the_testers_refuses_a_circle_below_the_trucks_smallest():
+    from emulator.inputs.steering import min_turning_radius_m
+    from emulator.testers.driver import driver_for
+
+    vehicle = vparams.load_vehicle("truck-4x2-loaded")
+    least = min_turning_radius_m(vehicle)
+    length = vehicle.si("vehicle.L")
+    assert least == pytest.approx(
+        math.hypot(length / math.tan(math.radians(45.0)), length - vehicle.si("vehicle.l_f"))
+    )
+    with pytest.raises(ValueError, match="minimum turning radius"):
+        driver_for(f"circle:{least * 0.9:.3f}", vehicle, 100.0)
+    driver_for(f"circle:-{least * 1.1:.3f}", vehicle, 100.0)  # to the right, just above: fine
+
+
+@pytest.mark.parametrize(
+    ("kind", "params", "spn", "fmi"),
+    [
+        ("sensor_offset", {"sensor": "yaw", "offset": 0.05}, 1808, 13),
+        ("sensor_gain", {"sensor": "yaw", "gain": 1.5}, 1808, 13),
+        ("sensor_stuck", {"sensor": "yaw"}, 1808, 2),
+        ("sensor_noise", {"sensor": "yaw", "sigma": 0.01, "seed": 3}, 1808, 2),
+        ("sensor_offset", {"sensor": "steer", "offset": 0.2}, 1807, 13),
+        ("sensor_stuck", {"sensor": "steer"}, 1807, 2),
+        ("sensor_offset", {"sensor": "ay", "offset": 0.5}, 1809, 13),
+    ],
+)
+def test_the_plane_sensors_faults_act_on_vdc2_and_show_their_j1939_dtc(tmp_path, kind, params, spn, fmi):
+    """A fault of the yaw-rate, steering-angle or lateral-acceleration sensor changes VDC2's value
+    from the truth's and shows J1939's own SPN (1807-1809) in DM1."""
+    from emulator.faults import dtc
+
+    extra = ", ".join(f"{k}: {v}" for k, v in params.items())
+    f = tmp_path / "f.yaml"
+    f.write_text(
+        "name: plane-sensor\nduration_s: 3.0\nvehicle: {v0_kmh: 40}\n"
+        "steer: '0:0,0.5:60,2:60,2.2:0'\n"
+        "demand: {breakpoints: '0:0'}\n"
+        f"faults:\n  - {{id: f, kind: {kind}, {extra}, start: 1.5}}\n"
+        "expect:\n  - {id: lane, kind: lane, max: 100}\n"
+    )
+    scn = load_scenario(f)
+    result = run_offline(scn, DB)
+    rec = result.recording
+    signal = {"yaw": "YawRate", "steer": "SteerWheelAngle", "ay": "LateralAcceleration"}[params["sensor"]]
+    sent = rec.column(f"bus.VDC2.{signal}")
+    truth = {
+        "yaw": np.radians(rec.column("r_degps")),
+        "steer": np.radians(rec.column("delta_sw_deg")),
+        "ay": rec.column("ay_mps2"),
+    }[params["sensor"]]
+    t = np.arange(rec.n_rows) * rec.frame_s
+    before, after = (t > 1.0) & (t < 1.45), (t > 2.6)
+    scale = DB.get_message_by_name("VDC2").get_signal_by_name(signal).scale
+    lag = np.abs(np.diff(truth)).max()  # the sensor frame reads the row before
+    assert np.abs(sent[before] - truth[before]).max() <= scale + lag
+    assert np.abs(sent[after] - truth[after]).max() > 5 * scale
+    (fault,) = scn.make_faults(DB)
+    code = dtc.of(fault)
+    assert (code.spn, code.fmi) == (spn, fmi)
