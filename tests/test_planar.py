@@ -315,3 +315,83 @@ def test_the_driver_follows_a_circle_at_its_radius():
     print(f"circle:50 at 20 km/h: radius {radius.min():.2f}..{radius.max():.2f} m")
     assert np.all(np.abs(radius - 50.0) < 0.5)
     assert trace.y[-1, S.psi] > 0.5  # a left turn, well under way
+
+
+# --- the reference stability controller ------------------------------------------------------------
+
+
+def _esc(vehicle: str = "truck-4x2-unloaded"):
+    from emulator.testers.esc import EscSettings, ReferenceEsc
+
+    return ReferenceEsc(0.01, EscSettings.of(vparams.load_vehicle(vehicle)))
+
+
+def test_the_esc_brakes_the_outer_front_wheel_of_an_oversteer_in_proportion_to_the_error():
+    esc = _esc()
+    s = esc.settings
+    v, sw = 20.0, math.radians(90.0)
+    r_ref = v * (sw / s.steering_ratio) / (s.wheelbase_m + s.understeer_rad_per_mps2 * v * v)
+    ay = 3.0
+    bound = s.mu_bound * max(s.mu_min, ay / s.gravity_mps2) * s.gravity_mps2 / v
+    r_ref = min(r_ref, bound)
+    e = 0.2  # yawing left more than the reference
+    out = esc.step(v, sw, r_ref + e, ay, 0.0)
+    assert out[0] is None and out[2] is None and out[3] is None
+    assert out[1] == pytest.approx(s.gain_kpa_per_rad_s * (e - s.deadband_rad_s))
+    out = esc.step(v, sw, r_ref - e, ay, 0.0)  # yawing less: the left front... unless understeer
+    assert out[1] is None
+    assert out[0] == pytest.approx(s.gain_kpa_per_rad_s * (e - s.deadband_rad_s))
+    # counter-steered or straight, still yawing left: the right front
+    assert esc.step(v, 0.0, 0.3, 0.0, 0.0)[1] == pytest.approx(
+        s.gain_kpa_per_rad_s * (0.3 - s.deadband_rad_s)
+    )
+
+
+def test_the_esc_brakes_the_inner_rear_wheel_of_an_understeer_and_rests_below_15_kmh():
+    esc = _esc()
+    s = esc.settings
+    v, sw = 15.0, math.radians(-120.0)  # a right turn
+    r_ref = v * (sw / s.steering_ratio) / (s.wheelbase_m + s.understeer_rad_per_mps2 * v * v)
+    assert r_ref < -0.1
+    ay = -0.5 * s.rsc_fraction * s.rollover_mps2  # to the right, well below the RSC's limit
+    bound = s.mu_bound * max(s.mu_min, abs(ay) / s.gravity_mps2) * s.gravity_mps2 / v
+    r_ref = max(r_ref, -bound)
+    yaw = 0.5 * r_ref  # turning half as much as asked
+    assert abs(yaw) < abs(r_ref) - s.deadband_rad_s
+    out = esc.step(v, sw, yaw, ay, 0.0)
+    assert out[0] is None and out[1] is None and out[2] is None  # only the inner rear: the right one
+    assert out[3] == pytest.approx(
+        min(s.max_kpa, s.gain_kpa_per_rad_s * (abs(r_ref) - s.deadband_rad_s - abs(yaw)))
+    )
+    slow = 14.0 / 3.6
+    assert esc.step(slow, sw, 1.0, 0.0, 0.0) == (None, None, None, None)
+
+
+def test_the_rsc_brakes_every_wheel_from_the_rise_of_the_lateral_acceleration():
+    esc = _esc("truck-4x2-loaded")
+    s = esc.settings
+    limit = s.rsc_fraction * s.rollover_mps2
+    esc.step(20.0, 0.0, 0.0, limit - 0.2, 0.0)
+    out = esc.step(20.0, 0.0, 0.0, limit - 0.19, 0.0)  # below the limit, but rising at 1 m/s^3
+    judged = limit - 0.19 + s.rsc_preview_s * (0.01 / 0.01)
+    assert judged > limit
+    assert all(p == pytest.approx(s.rsc_gain_kpa_per_mps2 * (judged - limit)) for p in out)
+    assert esc.step(20.0, 0.0, 0.0, limit - 0.19, 0.0) == (None,) * 4  # steady below the limit: nothing
+
+
+def test_the_controllers_read_the_bus_at_the_dbcs_resolution():
+    from emulator.bus import dbc
+    from emulator.testers import abs as abs_module
+    from emulator.testers.esc import VDC2_SIGNALS, vdc2_format
+
+    db = dbc.load()
+    for name in ("CHAMBER_PRESSURES", "PRESSURE_DEMAND"):
+        m = db.get_message_by_name(name)
+        for sig in m.signals:
+            if sig.name.startswith(("Pressure", "Setpoint")):
+                assert sig.scale == abs_module.PRESSURE_RESOLUTION_KPA
+                assert (sig.maximum - sig.offset) / sig.scale == abs_module.PRESSURE_RAW_MAX
+    fmt = vdc2_format(db)
+    m = db.get_message_by_name("VDC2")
+    for row, name in zip(fmt, VDC2_SIGNALS, strict=True):
+        assert (row[0], row[1]) == (m.get_signal_by_name(name).scale, m.get_signal_by_name(name).offset)

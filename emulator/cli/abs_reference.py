@@ -14,7 +14,10 @@ from emulator.cli.bus_args import add_bus_arguments, describe, open_bus
 from emulator.cli.commands import help_of
 from emulator.cli.common_args import add_dbc, add_duration, add_source_address
 from emulator.inputs.duration import check_duration
+from emulator.testers.abs import AbsSettings
 from emulator.testers.abs_client import AbsClient
+from emulator.testers.esc import EscSettings
+from emulator.vehicle.parameters import DEFAULT_VEHICLE, load_vehicle
 
 TRACE_EVERY_S = 0.5
 #: Exit status when the ECU stopped sending SIM_STEP (as ``emulator run``'s for a silent client).
@@ -38,6 +41,23 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="a lock-step client of `emulator run --clock lockstep`: READY, then each SIM_STEP answered "
         "with VALVE_COMMANDS and SIM_STEP_DONE from --source-address; ends with the ECU's last frame",
+    )
+    p.add_argument(
+        "--esc",
+        action="store_true",
+        help="the reference stability controller too (ESC and RSC): reads VDC2 and answers with "
+        "PRESSURE_DEMAND beside VALVE_COMMANDS",
+    )
+    p.add_argument(
+        "--yaw-limit",
+        action="store_true",
+        help="the ABS's split-mu yaw-moment limitation (reads CHAMBER_PRESSURES)",
+    )
+    p.add_argument(
+        "--vehicle",
+        metavar="SET",
+        help="the vehicle set the ESC knows (its wheelbase, understeer gradient, steering ratio, roll-over "
+        "threshold): truck-4x2-loaded (default), truck-4x2-unloaded or a .toml file",
     )
     p.add_argument(
         "--trace", action="store_true", help=f"print the wheel speeds and commands every {TRACE_EVERY_S:g} s"
@@ -66,12 +86,23 @@ def _do_abs(args: argparse.Namespace) -> int:
             )
             print(f"  WHEEL_SPEEDS {text}", flush=True)
 
+    if args.vehicle is not None and not args.esc:
+        raise ValueError("--vehicle is what the ESC knows: give --esc with it")
+    esc = EscSettings.of(load_vehicle(args.vehicle or DEFAULT_VEHICLE)) if args.esc else None
     client = AbsClient(
-        bus, db, args.source_address, on_step=trace if args.trace else None, lockstep=args.lockstep
+        bus,
+        db,
+        args.source_address,
+        settings=AbsSettings(yaw_limit=1.0 if args.yaw_limit else 0.0),
+        on_step=trace if args.trace else None,
+        lockstep=args.lockstep,
+        esc=esc,
     )
     print(
         f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
-        f"{args.source_address:#04x}" + (", in lock-step (SIM_STEP)" if args.lockstep else ""),
+        f"{args.source_address:#04x}"
+        + (" and, with the ESC, PRESSURE_DEMAND from VDC2" if args.esc else "")
+        + (", in lock-step (SIM_STEP)" if args.lockstep else ""),
         flush=True,
     )
     try:

@@ -25,6 +25,7 @@ from emulator.output.trace import Trace
 from emulator.runner.offline import default_frame_s, stream
 from emulator.testers import driver
 from emulator.testers.abs import AbsSettings, ReferenceAbs
+from emulator.testers.esc import EscSettings, ReferenceEsc
 from emulator.vehicle import stops
 from emulator.vehicle.setup import VehicleSetup
 
@@ -57,6 +58,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "--abs",
         choices=("reference",),
         help="close the loop with the reference ABS (a client reading the wheel-speed sensors)",
+    )
+    veh.add_argument(
+        "--esc",
+        choices=("reference",),
+        help="with --abs reference: the reference stability controller (ESC and RSC) too, reading "
+        "VDC2 and braking single wheels by pressure setpoints",
     )
     veh.add_argument(
         "--yaw-limit",
@@ -136,6 +143,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
         raise ValueError(f"--frame-ms {args.frame_ms}: must be between 0.1 and 1000 ms")
     if args.yaw_limit and not args.abs:
         raise ValueError("--yaw-limit is the reference ABS's: give --abs reference with it")
+    if args.esc and not args.abs:
+        raise ValueError("--esc reference works with the reference ABS: give --abs reference with it")
     if args.csv:
         check_output_file(args.csv, "--csv")
     if args.plot:
@@ -158,9 +167,9 @@ def _do_simulate(args: argparse.Namespace) -> int:
                     "--abs reference commands the valves itself: leave out --valves and --pressure-demand"
                 )
             settings = AbsSettings(yaw_limit=1.0 if args.yaw_limit else 0.0)
-            extra["reference_abs"] = ReferenceAbs(
-                frame_s, settings
-            )  # closed in compiled code (runner.abs_loop)
+            extra["reference_abs"] = ReferenceAbs(frame_s, settings)  # closed in compiled code (abs_loop)
+            if args.esc:
+                extra["reference_esc"] = ReferenceEsc(frame_s, EscSettings.of(setup.vehicle))
         elif args.valves or args.pressure_demand:
             line = valve_timeline.timeline(args.valves, args.pressure_demand)
             extra["valve_rows"] = lambda a, b: line.rows(a, b, frame_s)

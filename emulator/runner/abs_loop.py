@@ -16,8 +16,17 @@ from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.kernel import kernel
 from emulator.solver import rodas
 from emulator.solver.integrator import INPUTS_AT, N_INPUTS, N_VALVE_INPUTS, STEER_INPUT, Integrator
-from emulator.testers.abs import ReferenceAbs, abs_step, as_carried, chamber_pressures_kpa, speed_format
+from emulator.testers.abs import (
+    X_V_REF,
+    ReferenceAbs,
+    abs_step,
+    as_carried,
+    carried_kpa,
+    chamber_pressures_kpa,
+    speed_format,
+)
 from emulator.testers.driver import Driver, driver_step
+from emulator.testers.esc import NO_SETPOINT, ReferenceEsc, esc_step, read_vdc2, vdc2_format
 
 
 @kernel
@@ -42,6 +51,9 @@ def _pressures(y, c, out):
 NO_STEER = np.zeros(0)
 NO_DRIVER_STATE = np.zeros(2)
 NO_PATH = np.zeros((0, 2))
+#: No reference ESC.
+NO_ESC = np.zeros(0)
+NO_ESC_FORMAT = np.zeros((4, 4))
 
 
 @kernel
@@ -62,6 +74,10 @@ def _frames(
     drv_x,
     drv_s,
     drv_points,
+    esc_x,
+    esc_s,
+    esc_fmt,
+    setpoints,
     y_out,
     steps_out,
     rows_out,
@@ -73,17 +89,25 @@ def _frames(
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
     ``steer_frames``: the road-wheel steer angle of each frame [rad] (none: the coefficients' own).
+    With the reference ESC (``esc_s`` not empty; ``esc_fmt``: :func:`emulator.testers.esc.vdc2_format`)
+    its ``setpoints`` [kPa] act where the ABS's bits pass, as over the bus.
     ``stop_index`` >= 0: end after the first frame whose end state has ``y[stop_index] <= stop_at``.
     Returns (OK or the failed frame's status, frames run)."""
     y = state[0].y[:]  # a plain view, as rodas.advance takes it
     readings = np.empty(4)
     pressures = np.empty(4)
     has_driver = drv_points.shape[0] > 0
+    has_esc = esc_s.shape[0] > 0
+    vdc2 = np.empty(4)
+    rates = np.zeros(y.shape[0])
     steer = c[INPUTS_AT + STEER_INPUT]
     if first:
         if has_abs:
             _read_wheels(y, c, fmt, readings)
             abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
+        if has_esc:
+            read_vdc2(y, c, esc_fmt, rates, vdc2)
+            esc_step(esc_x, esc_s, frame_s, abs_x[X_V_REF], vdc2[0], vdc2[1], vdc2[2], vdc2[3], setpoints)
         if has_driver:
             steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
     for k in range(yh_frames.shape[0]):
@@ -92,6 +116,11 @@ def _frames(
                 c[INPUTS_AT + i] = 0.0  # pass the setpoints: the bits rule
             for i in range(4):
                 c[INPUTS_AT + i] = pending[i]
+            if has_esc:
+                for j in range(4):
+                    if pending[j] == 0 and setpoints[j] >= 0.0:  # the ABS's bits win where they act
+                        c[INPUTS_AT + 4 + j] = 1.0
+                        c[INPUTS_AT + 8 + j] = carried_kpa(setpoints[j]) * 1e3
         if has_driver:
             c[INPUTS_AT + STEER_INPUT] = steer
         elif steer_frames.shape[0] > 0:
@@ -110,6 +139,9 @@ def _frames(
         if has_abs:
             _read_wheels(y, c, fmt, readings)
             abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
+        if has_esc:
+            read_vdc2(y, c, esc_fmt, rates, vdc2)
+            esc_step(esc_x, esc_s, frame_s, abs_x[X_V_REF], vdc2[0], vdc2[1], vdc2[2], vdc2[3], setpoints)
         if has_driver:
             steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
         if stop_index >= 0 and y[stop_index] <= stop_at:
@@ -127,8 +159,13 @@ class ClosedLoop:
         abs_: ReferenceAbs | None,
         fmt: np.ndarray | None = None,
         driver: Driver | None = None,
+        esc: ReferenceEsc | None = None,
     ) -> None:
-        self.integrator, self.abs, self.driver = integrator, abs_, driver
+        if esc is not None and abs_ is None:
+            raise ValueError("the reference ESC works with the reference ABS: give both")
+        self.integrator, self.abs, self.driver, self.esc = integrator, abs_, driver, esc
+        self._esc_fmt = vdc2_format() if esc is not None else NO_ESC_FORMAT
+        self._setpoints = np.full(4, NO_SETPOINT)
         self.fmt = speed_format() if fmt is None else fmt
         self._pending = np.zeros(4, dtype=np.int64)
         self._first = True
@@ -167,6 +204,10 @@ class ClosedLoop:
             NO_DRIVER_STATE if d is None else d.state,
             NO_DRIVER_STATE if d is None else d.settings_array,
             NO_PATH if d is None else d.points,
+            NO_ESC if self.esc is None else self.esc.state,
+            NO_ESC if self.esc is None else self.esc.settings_array,
+            self._esc_fmt,
+            self._setpoints,
             y_out,
             steps,
             rows,

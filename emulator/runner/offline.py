@@ -29,6 +29,7 @@ from emulator.solver.integrator import (
 )
 from emulator.testers.abs import ReferenceAbs
 from emulator.testers.driver import Driver
+from emulator.testers.esc import ReferenceEsc
 
 #: Frames per call into compiled code (a second of simulated time at 10 ms): a progress bar can follow.
 CHUNK_FRAMES = 100
@@ -56,6 +57,7 @@ def stream(
     until: Below | None = None,
     steer_rows: Callable[[int, int], np.ndarray] | None = None,
     driver: Driver | None = None,
+    reference_esc: ReferenceEsc | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
@@ -70,7 +72,8 @@ def stream(
     ``until`` (:data:`AT_REST`: the vehicle has stopped): the run ends early, at the first row
     whose state meets it; no frame after it is computed. ``steer_rows(a, b)``: the front wheels'
     steer angle [rad] of rows a..b-1 (None: straight ahead); or ``driver``, who steers from each
-    frame's end state (in compiled code, with the reference ABS if given).
+    frame's end state (in compiled code, with the reference ABS if given). ``reference_esc``: the
+    reference stability controller with the reference ABS (its setpoints where the ABS passes).
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
     integrator = make_integrator(
@@ -86,7 +89,7 @@ def stream(
             "the driver steers, with the reference ABS or alone: no steer_rows, controller or valve_rows"
         )
     closed = reference_abs is not None or driver is not None
-    loop = ClosedLoop(integrator, reference_abs, driver=driver) if closed else None
+    loop = ClosedLoop(integrator, reference_abs, driver=driver, esc=reference_esc) if closed else None
     with_inputs = (
         valve_rows is not None or controller is not None or loop is not None or steer_rows is not None
     )

@@ -240,6 +240,18 @@ def _steering_correction(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -
     return args
 
 
+def _yaw_rate_ratio(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
+    args: dict[str, Any] = {
+        "after_s": r.number(m.get("after_s", 1.75), (*p, "after_s"), low=0, unit="s", strict_low=True)
+    }
+    for key in ("min", "max"):
+        if key in m:
+            args[key] = r.number(m[key], (*p, key), low=-10, high=10)
+    if not args.keys() & {"min", "max"}:
+        raise r.fail(p, "expected max (or min): the ratio's bound")
+    return args
+
+
 def _wheel_lift(r: Reader, m: dict[str, Any], p: Path_, ctx: Context) -> dict[str, Any]:
     lifts = m["lifts"]
     if not isinstance(lifts, bool):
@@ -278,6 +290,7 @@ KINDS: dict[str, Kind] = {
     "lane": Kind(("max",), ("max",), _lane, ("during",)),
     "steering_correction": Kind(("max", "min", "first_s"), (), _steering_correction, ()),
     "wheel_lift": Kind(("wheels", "lifts"), ("lifts",), _wheel_lift, ("during",)),
+    "yaw_rate_ratio": Kind(("after_s", "min", "max"), (), _yaw_rate_ratio, ()),
 }
 #: The kinds that need the scenario's vehicle moving.
 VEHICLE_KINDS = (
@@ -289,6 +302,7 @@ VEHICLE_KINDS = (
     "lane",
     "steering_correction",
     "wheel_lift",
+    "yaw_rate_ratio",
 )
 
 

@@ -158,13 +158,19 @@ def _vehicle(r: Reader, value: Any) -> VehicleSetup:
 
 
 def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
-    """``valves:``: ``abs: reference``, or ``file:`` (a CSV t_s,fl,fr,rl,rr) and/or ``pressure_demand:``
-    (wheels -> setpoint breakpoints 't:kPa,...')."""
-    m = r.mapping(value, ("valves",), ("abs", "yaw_limit", "file", "pressure_demand"))
+    """``valves:``: ``abs: reference`` (with ``yaw_limit: true``, ``esc: reference``), or ``file:``
+    (a CSV t_s,fl,fr,rl,rr) and/or ``pressure_demand:`` (wheels -> setpoint breakpoints 't:kPa,...')."""
+    m = r.mapping(value, ("valves",), ("abs", "yaw_limit", "esc", "file", "pressure_demand"))
     if "yaw_limit" in m and "abs" not in m:
         raise r.fail(
             ("valves", "yaw_limit"), "the yaw-moment limitation is the reference ABS's: give abs: reference"
         )
+    if "esc" in m:
+        r.choice(m["esc"], ("valves", "esc"), ("reference",))
+        if "abs" not in m:
+            raise r.fail(
+                ("valves", "esc"), "the reference ESC works with the reference ABS: give abs: reference"
+            )
     if "abs" in m:
         r.choice(m["abs"], ("valves", "abs"), ("reference",))
         if m.keys() & {"file", "pressure_demand"}:
@@ -175,7 +181,7 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
         yaw_limit = m.get("yaw_limit", False)
         if not isinstance(yaw_limit, bool):
             raise r.fail(("valves", "yaw_limit"), f"{show(yaw_limit)}: expected true or false")
-        return ValvesSpec(abs=True, yaw_limit=yaw_limit)
+        return ValvesSpec(abs=True, yaw_limit=yaw_limit, esc="esc" in m)
     path = None
     if "file" in m:
         path = str((doc.file.parent / r.text(m["file"], ("valves", "file"))).resolve())

@@ -30,6 +30,7 @@ from emulator.testers.abs import AbsSettings
 from emulator.testers.abs_client import AbsClient
 from emulator.testers.driver import driver_for
 from emulator.testers.driver_client import DriverClient
+from emulator.testers.esc import EscSettings
 
 #: Frames between two progress reports of :func:`run_offline`.
 PROGRESS_FRAMES = 100
@@ -118,7 +119,8 @@ def abs_client(scn: Scenario, db) -> AbsClient | None:
     ECU's WHEEL_SPEEDS of frame k with the VALVE_COMMANDS for frame k, as over the bus."""
     if scn.valves is None or not scn.valves.abs:
         return None
-    return AbsClient(None, db, settings=AbsSettings(yaw_limit=1.0 if scn.valves.yaw_limit else 0.0))
+    esc = EscSettings.of(scn.vehicle.vehicle) if scn.valves.esc else None
+    return AbsClient(None, db, settings=AbsSettings(yaw_limit=1.0 if scn.valves.yaw_limit else 0.0), esc=esc)
 
 
 def driver_client(scn: Scenario, db) -> DriverClient | None:

@@ -81,6 +81,8 @@ class ValvesSpec:
     timeline: ValveTimeline | None = None
     #: The reference ABS with its split-mu yaw-moment limitation.
     yaw_limit: bool = False
+    #: The reference stability controller (ESC and RSC) beside the reference ABS.
+    esc: bool = False
 
 
 @dataclass(frozen=True)

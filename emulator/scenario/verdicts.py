@@ -363,6 +363,46 @@ def _plane_verdict(rec: Recording, scn: Scenario, e: Expectation) -> tuple[bool,
     return bool(lifted) == a["lifts"], measured, bound
 
 
+#: The steering wheel counts as turned beyond this [deg] (a steer's start and its sign change), and as
+#: back at the centre within this (the steer's end).
+STEERED_DEG = 5.0
+CENTRED_DEG = 0.5
+
+
+def _yaw_rate_ratio(rec: Recording, e: Expectation) -> tuple[bool, str, str]:
+    """FMVSS 126 S5.2's criterion: the yaw rate ``after_s`` after the steer ends, as a fraction of
+    its first peak after the steering changed sign (found from the recorded steering-wheel angle)."""
+    a = e.args
+    lo, hi = a.get("min", -math.inf), a.get("max", math.inf)
+    bound = " and ".join(
+        x for x in (f">= {lo:g}" if "min" in a else "", f"<= {hi:g}" if "max" in a else "") if x
+    )
+    bound += f", {a['after_s']:g} s after the steer ends"
+    sw, r = rec.column("delta_sw_deg"), rec.column("r_degps")
+    turned = np.flatnonzero(np.abs(sw) > STEERED_DEG)
+    if not len(turned):
+        return False, "the wheel never turned", bound
+    first = turned[0]
+    other = np.flatnonzero((np.abs(sw) > STEERED_DEG) & (np.sign(sw) == -np.sign(sw[first])))
+    other = other[other > first]
+    if not len(other):
+        return False, "the steering never changed sign", bound
+    change = other[0]
+    end = int(np.flatnonzero(np.abs(sw) > CENTRED_DEG)[-1]) + 1
+    at = end + round(a["after_s"] / rec.frame_s)
+    if at >= rec.n_rows:
+        return (
+            False,
+            f"the run ends before {a['after_s']:g} s after the steer (at {end * rec.frame_s:.2f} s)",
+            bound,
+        )
+    window = r[change:end]
+    peak = float(window[np.argmax(np.abs(window))])
+    ratio = float(r[at] / peak) if peak != 0.0 else math.inf
+    measured = f"{ratio:.3f} ({r[at]:.2f} deg/s at {at * rec.frame_s:.2f} s; peak {peak:.2f} deg/s)"
+    return lo - EPS <= ratio <= hi + EPS, measured, bound
+
+
 def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
     out = []
     for e in scn.expectations:
@@ -372,6 +412,8 @@ def judge(scn: Scenario, rec: Recording) -> list[Verdict]:
             ok, measured, bound = _wheels_verdict(rec, scn, e)
         elif e.kind in ("lane", "steering_correction", "wheel_lift"):
             ok, measured, bound = _plane_verdict(rec, scn, e)
+        elif e.kind == "yaw_rate_ratio":
+            ok, measured, bound = _yaw_rate_ratio(rec, e)
         elif e.kind in ("within", "status"):
             ok, measured, bound = _within(rec, e)
         elif e.kind == "never_exceeds":

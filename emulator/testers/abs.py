@@ -123,15 +123,16 @@ def chamber_pressures_kpa(y, c) -> tuple[float, float, float, float]:
     (0.25 kPa, 0 to 1000): what the yaw-moment limitation reads."""
     pa = c[K.PA]
     return (
-        _carried_kpa((y[S.pk1] - pa) / 1e3),
-        _carried_kpa((y[S.pk2] - pa) / 1e3),
-        _carried_kpa((y[S.pk3] - pa) / 1e3),
-        _carried_kpa((y[S.pk4] - pa) / 1e3),
+        carried_kpa((y[S.pk1] - pa) / 1e3),
+        carried_kpa((y[S.pk2] - pa) / 1e3),
+        carried_kpa((y[S.pk3] - pa) / 1e3),
+        carried_kpa((y[S.pk4] - pa) / 1e3),
     )
 
 
 @kernel(inline="always")
-def _carried_kpa(kpa: float) -> float:
+def carried_kpa(kpa: float) -> float:
+    """A pressure [kPa] as CHAMBER_PRESSURES or PRESSURE_DEMAND carries it: 0.25 kPa, 0 to 1000."""
     return min(max(np.rint(kpa / PRESSURE_RESOLUTION_KPA), 0.0), PRESSURE_RAW_MAX) * PRESSURE_RESOLUTION_KPA
 
 

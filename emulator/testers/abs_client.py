@@ -38,7 +38,8 @@ import cantools
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.lockstep import Follower
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, WHEELS, CommandSender
-from emulator.testers.abs import AbsSettings, ReferenceAbs
+from emulator.testers.abs import X_V_REF, AbsSettings, ReferenceAbs
+from emulator.testers.esc import VDC2_SIGNALS, EscSettings, ReferenceEsc
 
 WHEEL_SPEEDS = "WHEEL_SPEEDS"
 CHAMBER_PRESSURES = "CHAMBER_PRESSURES"
@@ -79,6 +80,8 @@ class AbsClient:
     stats: ClientStats = field(default_factory=ClientStats)
     #: Answer SIM_STEP as a lock-step client (``emulator abs-reference --lockstep``).
     lockstep: bool = False
+    #: The reference stability controller beside the ABS: it reads VDC2 and sends PRESSURE_DEMAND.
+    esc: EscSettings | None = None
 
     def __post_init__(self) -> None:
         m = dbc.message(self.db, WHEEL_SPEEDS)
@@ -89,6 +92,11 @@ class AbsClient:
         self._pressure_message = dbc.message(self.db, CHAMBER_PRESSURES)
         self._pressure_key = j1939.pgn_key(self._pressure_message.frame_id)
         self.pressures: tuple[float, ...] = (0.0,) * 4
+        self._vdc2 = dbc.message(self.db, "VDC2")
+        self._vdc2_key = j1939.pgn_key(self._vdc2.frame_id)
+        self.vdc2: tuple[float, ...] | None = None
+        self.stability = None if self.esc is None else ReferenceEsc(dbc.frame_ms(self.db) / 1e3, self.esc)
+        self.setpoints: tuple[float | None, ...] = (None,) * 4
         lockstep = self.lockstep and self.bus is not None
         self.follower = (
             Follower(self.bus, self.db, self.source_address, self.answer_frame) if lockstep else None
@@ -122,13 +130,32 @@ class AbsClient:
         received: the last commands again, so that the command stream stays alive)."""
         for m in received:
             self._take_pressures(m)
+            self._take_vdc2(m)
         speeds = [m for m in received if m.is_extended_id and j1939.pgn_key(m.arbitration_id) == self._key]
         if not speeds:
-            return [self.sender.valves(self.commands)]
+            return self._answers(self.sender.valves(self.commands))
         out = None
         for msg in speeds:
             out = self.answer(msg)
-        return [out]
+        return self._answers(out)
+
+    def _answers(self, valves: can.Message) -> list[can.Message]:
+        """VALVE_COMMANDS, and with the ESC its PRESSURE_DEMAND."""
+        return [valves] if self.stability is None else [valves, self.sender.setpoints(self.setpoints)]
+
+    def _take_vdc2(self, msg: can.Message) -> bool:
+        """Keep VDC2's readings (steering angle, yaw rate, lateral and longitudinal acceleration) for
+        the ESC; True if ``msg`` was VDC2."""
+        if (
+            self.stability is None
+            or not msg.is_extended_id
+            or j1939.pgn_key(msg.arbitration_id) != self._vdc2_key
+        ):
+            return False
+        if len(msg.data) == self._vdc2.length:
+            d = self._vdc2.decode(bytes(msg.data), decode_choices=False)
+            self.vdc2 = tuple(float(d[n]) for n in VDC2_SIGNALS)
+        return True
 
     def _take_pressures(self, msg: can.Message) -> bool:
         """Keep the chamber pressures of a CHAMBER_PRESSURES frame (with a good CRC) for the
@@ -146,7 +173,7 @@ class AbsClient:
     def answer(self, msg: can.Message) -> can.Message | None:
         """The VALVE_COMMANDS answering ``msg`` (None: not a WHEEL_SPEEDS frame; a CHAMBER_PRESSURES
         frame's pressures are kept for the yaw-moment limitation)."""
-        if self._take_pressures(msg):
+        if self._take_pressures(msg) or self._take_vdc2(msg):
             return None
         if not msg.is_extended_id or j1939.pgn_key(msg.arbitration_id) != self._key:
             return None
@@ -163,6 +190,9 @@ class AbsClient:
             return self.sender.valves(self.commands)
         speeds = tuple(float(decoded[s]) for s in self._signals)
         self.commands = self.abs.step(speeds, self.pressures)
+        if self.stability is not None and self.vdc2 is not None:
+            v = float(self.abs.state[X_V_REF])
+            self.setpoints = self.stability.step(v, *self.vdc2)
         self.stats.answered += 1
         self.stats.dumps += sum(1 for c in self.commands if c & 4)
         self.stats.holds += sum(1 for c in self.commands if c == 1)
@@ -185,5 +215,6 @@ class AbsClient:
                 continue
             out = self.answer(msg)
             if out is not None:
-                self.bus.send(out)
+                for frame in self._answers(out):
+                    self.bus.send(frame)
         return self.stats
