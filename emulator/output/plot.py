@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from emulator.model.coefficients import K
+from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.states import WHEEL_NAMES, S
 from emulator.model.units import KMH_PER_MPS
 from emulator.model.wheels import TRUTH_AX, truth_rows
@@ -62,15 +62,13 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
     def kpa(s: S):
         return (y[:, s] - pa) / 1e3
 
-    ratios = [3, 3, 3, 3] + ([3, 2, 2, 2] if vehicle else [])
-    fig, axes = plt.subplots(
-        len(ratios),
-        1,
-        sharex=True,
-        figsize=(11, 11 + 7 * vehicle),
-        constrained_layout=True,
-        gridspec_kw={"height_ratios": ratios},
-    )
+    turns = vehicle and turned(y)
+    ratios = [3, 3, 3, 3] + ([3, 2, 2, 2] if vehicle else []) + ([6] if turns else [])
+    fig = plt.figure(figsize=(11, 11 + 7 * vehicle + 6 * turns), constrained_layout=True)
+    grid = fig.add_gridspec(len(ratios), 1, height_ratios=ratios)
+    n_time = len(ratios) - turns
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n_time)]
     ax = axes[0]
     for j, (s, label) in enumerate((*FRONT, *REAR)):
         ax.plot(t, kpa(s), color=f"C{j}", label=label, **_side(j))
@@ -95,7 +93,11 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
     pedal.set_ylim(-5, 105)
     if vehicle:
         _vehicle_panels(trace, *axes[4:8])
+    for a in axes[:-1]:
+        a.tick_params(labelbottom=False)
     axes[-1].set_xlabel("time [s]")
+    if turns:
+        path_from_above(fig.add_subplot(grid[n_time]), trace)
     for a in axes:
         a.grid(True, alpha=0.3)
         if a.get_legend_handles_labels()[0]:
@@ -122,6 +124,53 @@ def _vehicle_panels(trace: Trace, speeds, decel, slips, commands) -> None:
     slips.set_ylim(-0.05, 1.05)
     bits = np.zeros((len(t), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
     command_states(commands, t, bits)
+
+
+#: A run whose lateral states stay within rounding of 0 goes straight: no view from above.
+STRAIGHT_M = 1e-6
+#: The truck's outline drawn on its path, this often [s], and its overhangs beyond the axles [m].
+OUTLINE_EVERY_S = 0.5
+FRONT_OVERHANG_M = 1.4
+REAR_OVERHANG_M = 2.0
+BODY_WIDTH_M = 2.55
+
+
+def turned(y: np.ndarray) -> bool:
+    """Whether the run's truck left its straight line (Y or the heading beyond rounding)."""
+    return bool(np.max(np.abs(y[:, S.Y])) > STRAIGHT_M or np.max(np.abs(y[:, S.psi])) > STRAIGHT_M)
+
+
+def path_from_above(ax, trace: Trace) -> None:
+    """The path of ``trace``'s truck from above (:func:`draw_path`)."""
+    c = trace.coefficients
+    l_f = c[VEHICLE0 + KV.LF]
+    y = trace.y
+    draw_path(ax, y[:, S.X], y[:, S.Y], y[:, S.psi], trace.frame_s, l_f, c[VEHICLE0 + KV.L] - l_f)
+
+
+def draw_path(
+    ax, x: np.ndarray, y: np.ndarray, psi: np.ndarray, frame_s: float, l_f: float, l_r: float
+) -> None:
+    """The path of the centre of gravity (``x``, ``y`` [m], heading ``psi`` [rad] per row of
+    ``frame_s``) seen from above, with the truck's outline every :data:`OUTLINE_EVERY_S`, to scale."""
+    ax.plot(x, y, color="k", lw=1.2, label="centre of gravity")
+    every = max(1, round(OUTLINE_EVERY_S / frame_s))
+    front, rear, half = l_f + FRONT_OVERHANG_M, -(l_r + REAR_OVERHANG_M), 0.5 * BODY_WIDTH_M
+    corners = np.array([[front, half], [front, -half], [rear, -half], [rear, half], [front, half]])
+    for k in range(0, len(x), every):
+        rot = np.array([[np.cos(psi[k]), -np.sin(psi[k])], [np.sin(psi[k]), np.cos(psi[k])]])
+        at = np.array([x[k], y[k]])
+        xy = corners @ rot.T + at
+        label = "truck every 0.5 s" if k == 0 else None
+        ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=0.7, alpha=0.6, label=label)
+        nose = rot @ np.array([front, 0.0]) + at
+        ax.plot([x[k], nose[0]], [y[k], nose[1]], color="tab:blue", lw=0.5, alpha=0.6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("X [m]")
+    ax.set_ylabel("Y [m] (left)")
+    ax.set_title("the path from above", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0)
 
 
 def command_states(ax, t: np.ndarray, bits: np.ndarray) -> None:

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.states import WHEEL_NAMES
 from emulator.output.files import atomic_write
 from emulator.scenario import record, verdicts
@@ -160,15 +161,15 @@ def figure(result: Result):
 
     rec, scn = result.recording, result.scenario
     t = rec.t
-    ratios = [3, 3, 2] + ([3, 2, 2] if rec.vehicle else [])
-    fig, axes = plt.subplots(
-        len(ratios),
-        1,
-        sharex=True,
-        figsize=(11, 9 + 6 * rec.vehicle),
-        constrained_layout=True,
-        gridspec_kw={"height_ratios": ratios},
-    )
+    turns = rec.vehicle and float(np.max(np.abs(rec.column("Y_m", cached=False)))) > plot.STRAIGHT_M
+    ratios = [3, 3, 2] + ([3, 2, 2] if rec.vehicle else []) + ([5] if turns else [])
+    fig = plt.figure(figsize=(11, 9 + 6 * rec.vehicle + 5 * turns), constrained_layout=True)
+    grid = fig.add_gridspec(len(ratios), 1, height_ratios=ratios)
+    n_time = len(ratios) - turns
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, n_time)]
+    for a in axes[:-1]:
+        a.tick_params(labelbottom=False)
     labels = {"pk1": "S1 front left", "pk2": "S2 front right", "pk3": "S3 rear left", "pk4": "S4 rear right"}
     ax = axes[0]
     for j, (k, label) in enumerate(labels.items()):
@@ -212,6 +213,19 @@ def figure(result: Result):
                 label=f"fault {w.id} ({w.kind})" if a is axes[0] else None,
             )
     _expectation_marks(scn, rec, panels)
+    if turns:
+        c = rec.coefficients
+        l_f, length = c[vehicle_slot(KV.LF)], c[vehicle_slot(KV.L)]
+        x, y = rec.column("X_m", cached=False), rec.column("Y_m", cached=False)
+        psi = np.radians(rec.column("psi_deg", cached=False))
+        path = fig.add_subplot(grid[n_time])
+        plot.draw_path(path, x, y, psi, rec.frame_s, l_f, length - l_f)
+        path.set_aspect("equal", adjustable="datalim")
+        path.set_xlabel("X [m]")
+        path.set_ylabel("Y [m] (left)")
+        path.set_title("the path from above", fontsize=9)
+        path.grid(True, alpha=0.3)
+        path.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0)
     for a in axes:
         a.grid(True, alpha=0.3)
         if a.get_legend_handles_labels()[0]:

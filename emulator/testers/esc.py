@@ -16,7 +16,8 @@ pressure setpoint per wheel (PRESSURE_DEMAND); the ABS keeps priority on a wheel
   front for e > 0), by ``gain_kpa_per_rad_s`` per rad/s beyond the band;
 - understeer, |r| < |r_ref| - ``deadband_rad_s`` with r and r_ref of one sign: the inner rear wheel
   (judged first: an understeer's error has the sign of an oversteer the other way);
-- roll-over (RSC): |a_y| + ``rsc_preview_s`` d|a_y|/dt (the lateral acceleration and its rise) above
+- roll-over (RSC): |a_y| + ``rsc_preview_s`` d|a_y|/dt (the lateral acceleration and its rise, the
+  rise's part at most ``rsc_preview_cap`` of the threshold, so that a quick steer alone is not) above
   ``rsc_fraction`` of the roll-over threshold it knows (``rollover_mps2``): every wheel, by
   ``rsc_gain_kpa_per_mps2`` per m/s^2 beyond, to slow the truck;
 - inactive below ``active_above_kmh``; every setpoint at most ``max_kpa``.
@@ -60,7 +61,8 @@ class EscSettings:
     mu_memory_s: float = 1.0
     rsc_fraction: float = 0.8
     rsc_gain_kpa_per_mps2: float = 1000.0
-    rsc_preview_s: float = 0.5  # the lateral acceleration it judges: a_y + this * da_y/dt
+    rsc_preview_s: float = 0.5  # the lateral acceleration it judges: a_y + this * da_y/dt ...
+    rsc_preview_cap: float = 1.0  # ... the rise's part at most this fraction of the threshold
     gravity_mps2: float = 9.80665
 
     def as_array(self) -> np.ndarray:
@@ -98,8 +100,9 @@ class EscSettings:
     SE_RSC_FRACTION,
     SE_RSC_GAIN,
     SE_RSC_PREVIEW,
+    SE_RSC_CAP,
     SE_G,
-) = range(15)
+) = range(16)
 #: The controller's state: the friction estimate's running peak and its age [frames]; what it did
 #: last (0 nothing, 1 oversteer, 2 understeer, 3 roll-over; for the trace); the last lateral
 #: acceleration read (and whether there is one).
@@ -152,7 +155,8 @@ def esc_step(x, s, frame_s: float, v: float, sw_rad: float, yaw: float, ay: floa
         out[0] = min(most, gain * (-e - band))
         x[XE_MODE] = OVERSTEER
     limit = s[SE_RSC_FRACTION] * s[SE_ROLLOVER]
-    judged = abs(ay) + s[SE_RSC_PREVIEW] * max(0.0, rise)  # from the rise of the lateral acceleration
+    ahead = min(s[SE_RSC_PREVIEW] * max(0.0, rise), s[SE_RSC_CAP] * s[SE_ROLLOVER])
+    judged = abs(ay) + ahead  # from the rise of the lateral acceleration
     if judged > limit:  # roll-over: slow the truck on every wheel
         p = min(most, s[SE_RSC_GAIN] * (judged - limit))
         for j in range(4):
