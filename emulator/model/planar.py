@@ -41,13 +41,22 @@ def steer_angle(c, j: int) -> float:
 
 
 @kernel(inline="always")
+def steer_cos_sin(c, j: int) -> tuple[float, float]:
+    """cos and sin of wheel ``j``'s steer angle (exactly 1 and 0 for a wheel straight ahead, the rear
+    ones always, without the calls)."""
+    d = steer_angle(c, j)
+    if d == 0.0:
+        return 1.0, 0.0
+    return math.cos(d), math.sin(d)
+
+
+@kernel(inline="always")
 def contact_velocity(y, c, j: int):
     """Wheel ``j``'s contact-point velocity in the wheel's frame, eq. (P1): along it v_l and across
     it v_s [m/s], with their gradients over (v_x, v_y, r): (v_l, v_s, dl_vx, dl_vy, dl_r, ds_vx,
     ds_vy, ds_r)."""
     x, yw = position(c, j)
-    d = steer_angle(c, j)
-    cd, sd = math.cos(d), math.sin(d)
+    cd, sd = steer_cos_sin(c, j)
     u = y[S.vx] - yw * y[S.r]
     w = y[S.vy] + x * y[S.r]
     v_l = u * cd + w * sd
@@ -73,7 +82,7 @@ def long_slip(v_l: float, w: float, radius: float, v_eps: float) -> tuple[float,
 def lateral_slip(v_l: float, v_s: float, v_eps: float) -> tuple[float, float, float]:
     """Lateral slip s = v_s / max(v_c, v_eps), v_c = |(v_l, v_s)| (the sine of the slip angle),
     eq. (P3); and ds/dv_l, ds/dv_s [s/m]."""
-    v_c = math.sqrt(v_l * v_l + v_s * v_s)
+    v_c = abs(v_l) if v_s == 0.0 else math.sqrt(v_l * v_l + v_s * v_s)
     if v_c > v_eps:
         inv3 = 1.0 / (v_c * v_c * v_c)
         return v_s / v_c, -v_s * v_l * inv3, v_l * v_l * inv3
@@ -126,6 +135,19 @@ def combined_forces(lam: float, s: float, kappa: float, c1: float, c2: float, c3
         -ks * dg_dl,
         -(g * kappa + ks * dg_ds),
     )
+
+
+@kernel(inline="always")
+def combined_force_values(lam: float, s: float, kappa: float, c1: float, c2: float, c3: float, k_mu: float):
+    """:func:`combined_forces`' (f_l, f_s) alone, for the right-hand side (the same expressions)."""
+    if s == 0.0:
+        a = abs(lam)
+        mu = k_mu * (c1 * (1.0 - math.exp(-c2 * a)) - c3 * a)
+        return (-mu if lam >= 0.0 else mu), 0.0
+    ks = kappa * s
+    sigma = math.sqrt(lam * lam + ks * ks)
+    g, _ = friction_over_slip(sigma, c1, c2, c3, k_mu)
+    return -g * lam, -g * ks
 
 
 @kernel(inline="always")

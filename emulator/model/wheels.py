@@ -14,12 +14,14 @@ from emulator.kernel import kernel
 from emulator.model.coefficients import KV, VEHICLE0, K
 from emulator.model.modulator import CHAMBER_OF_WHEEL
 from emulator.model.planar import (
+    combined_force_values,
     combined_forces,
     contact_velocity,
     lateral_slip,
     long_slip,
     position,
     steer_angle,
+    steer_cos_sin,
     wheel_loads,
 )
 from emulator.model.states import S
@@ -93,6 +95,25 @@ def wheel_terms(y, c, j: int):
     )
     sg, _ = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
     return tb, lam, (mu if lam >= 0.0 else -mu), sg
+
+
+@kernel(inline="always")
+def tyre_force_values(y, c, j: int) -> tuple[float, float]:
+    """Wheel ``j``'s tyre forces per unit normal load along and across it, eqs. (P1)-(P5), without
+    their derivatives: what the right-hand side needs, as :func:`tyre_forces` computes them."""
+    b = VEHICLE0
+    v_l, v_s, _, _, _, _, _, _ = contact_velocity(y, c, j)
+    lam, _, _ = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
+    s, _, _ = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
+    return combined_force_values(
+        lam,
+        s,
+        c[b + KV.KAPPA0 + j],
+        c[b + KV.C1_0 + j],
+        c[b + KV.C2_0 + j],
+        c[b + KV.C3_0 + j],
+        c[b + KV.KMU],
+    )
 
 
 @kernel(inline="always")
@@ -232,10 +253,9 @@ def vehicle_rates(y, c, out) -> None:
         fz = loads[j]
         tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
         sg, _ = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
-        f = tyre_forces(y, c, j)
-        fl, fs = fz * f[0], fz * f[1]
-        d = steer_angle(c, j)
-        cd, sd = math.cos(d), math.sin(d)
+        fl1, fs1 = tyre_force_values(y, c, j)
+        fl, fs = fz * fl1, fz * fs1
+        cd, sd = steer_cos_sin(c, j)
         fx, fy = fl * cd - fs * sd, fl * sd + fs * cd
         out[S.w1 + j] = (-fl * r - tb * sg) / c[b + KV.J0 + j]
         x_j, y_j = position(c, j)
@@ -316,8 +336,7 @@ def vehicle_jacobian(y, c, jac) -> None:
         tb, dtb = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
         sg, dsg = regularised_sign(y[wi], c[b + KV.EPS_W])
         fl1, fs1, l_vx, l_vy, l_r, l_w, s_vx, s_vy, s_r, s_w = tyre_forces(y, c, j)
-        d = steer_angle(c, j)
-        cd, sd = math.cos(d), math.sin(d)
+        cd, sd = steer_cos_sin(c, j)
         x_j, y_j = position(c, j)
         inv_j = 1.0 / c[b + KV.J0 + j]
         jac[wi, CHAMBER_OF_WHEEL[j]] = -dtb * sg * inv_j
