@@ -42,7 +42,7 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         "--pedal",
         metavar="T:PCT,...",
         help="pedal breakpoints 'seconds:percent', linear between; 100 %% = yh_full (with --valves or "
-        "--pressure-demand it may be left out: no pedal)",
+        "--pressure-demand, --steer or --driver it may be left out: no pedal)",
     )
     demand.add_argument("--plunger-mm", metavar="T:MM,...", help="plunger travel yh breakpoints 'seconds:mm'")
     add_duration(p, required=True)
@@ -124,10 +124,10 @@ def _do_simulate(args: argparse.Namespace) -> int:
     params = params_from_namespace(args)
     yh_full = params.si("input.yh_full")
     if args.pedal is None and args.plunger_mm is None:
-        if not (args.valves or args.pressure_demand):
+        if not (args.valves or args.pressure_demand or args.steer or args.driver):
             raise ValueError(
                 "give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
-                "which command the modulators with no pedal)"
+                "which command the modulators with no pedal, or --steer / --driver: a coasting turn)"
             )
         args.pedal = NO_PEDAL
     if args.pedal is not None:
