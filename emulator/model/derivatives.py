@@ -1,4 +1,6 @@
-"""The analytic Jacobian d(rhs)/dy of the 55-state model, eqs. (1)-(46), (M1)-(M4), (V1)-(V8) differentiated.
+"""The analytic Jacobian d(rhs)/dy of the 61-state model: (1)-(46), (M1)-(M4), (V1)-(V8), (P1)-(P8).
+
+The right-hand side of :mod:`emulator.model.rhs` differentiated.
 
 Every flow of :func:`emulator.model.rhs.rhs` is q = psi f g(p_a, p_b) with
 the open fraction f = 1 for throttles; its partials are psi f dg/dp_a and

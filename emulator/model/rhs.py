@@ -1,5 +1,5 @@
-"""The right-hand side dy/dt of the 55-state model: eqs. (1)-(30) (docs/model.md, Pressures), the
-modulators (M1)-(M4) and the wheels and vehicle (V1)-(V8).
+"""The right-hand side dy/dt of the 61-state model: eqs. (1)-(30) (docs/model.md, Pressures), the
+modulators (M1)-(M4), the wheels and vehicle (V1)-(V8) and the vehicle in the plane (P1)-(P8).
 
 ``y``: state vector (:class:`emulator.model.states.S`); ``yh``: plunger travel
 [m], held constant by the caller over a frame; ``c``: coefficient vector
