@@ -213,3 +213,46 @@ def test_the_plane_sensors_faults_act_on_vdc2_and_show_their_j1939_dtc(tmp_path,
     (fault,) = scn.make_faults(DB)
     code = dtc.of(fault)
     assert (code.spn, code.fmi) == (spn, fmi)
+
+
+def test_a_truck_that_rolls_over_ends_the_run_there_and_says_where():
+    """The J-turn without RSC: both left wheels off the ground for 0.2 s ends the run on that row,
+    with one line (time, speed, place); the lifts before it are in the recording."""
+    from pathlib import Path
+
+    from emulator.vehicle.rollover import HOLD_S
+
+    scn = load_scenario(Path(__file__).parent.parent / "scenarios" / "j_turn_dry_loaded_no_rsc.yaml")
+    result = run_offline(scn, DB)
+    rec = result.recording
+    (line,) = [x for x in result.log if x.startswith("rolled over")]
+    t_end = (rec.n_rows - 1) * rec.frame_s
+    assert t_end < scn.duration_s
+    assert f"rolled over at {t_end:.2f} s" in line and "both left wheels" in line
+    both = (rec.column("lift_fl") > 0.5) & (rec.column("lift_rl") > 0.5)
+    held = round(HOLD_S / rec.frame_s)
+    assert both[-held:].all() and not both[-held - 1]  # lifted together for exactly the hold, then the end
+    assert result.passed, result.verdicts
+
+
+def test_simulate_ends_a_run_at_the_roll_over_too(tmp_path):
+    from helpers import run_emulator
+
+    out = tmp_path / "jt.csv"
+    r = run_emulator(
+        "simulate",
+        "--duration",
+        "6",
+        "--v0-kmh",
+        "60",
+        "--abs",
+        "reference",
+        "--steer",
+        "0:0,1:0,1.3:137",
+        "--csv",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    assert "rolled over at" in r.stdout
+    rows = out.read_text().splitlines()
+    assert 1 < len(rows) - 1 < 601  # ended before the 6 s

@@ -26,7 +26,7 @@ from emulator.runner.offline import default_frame_s, stream
 from emulator.testers import driver
 from emulator.testers.abs import AbsSettings, ReferenceAbs
 from emulator.testers.esc import EscSettings, ReferenceEsc
-from emulator.vehicle import stops
+from emulator.vehicle import rollover, stops
 from emulator.vehicle.setup import VehicleSetup
 
 
@@ -155,6 +155,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
     if abs(n_frames * frame_s - args.duration) > 1e-9 * max(1.0, args.duration):
         raise ValueError(f"--duration {args.duration} s is not a whole number of {args.frame_ms} ms frames")
     every = max(1, -(-(n_frames + 1) // PLOT_ROWS))
+    ended: list[str] = []  # the roll-over's line, when the truck rolled over
     kept: list[Trace] = []
     peak = -math.inf
     setup = _vehicle(args)
@@ -192,7 +193,11 @@ def _do_simulate(args: argparse.Namespace) -> int:
         )
         bar = stack.enter_context(progress.bar(total=n_frames, unit="frame", desc="simulate"))
         estimate = progress.WallEstimate(n_frames, frame_s, "simulate")
+        watch = rollover.RollOverWatch(frame_s) if setup is not None else None
         for chunk in chunks:
+            if watch is not None:
+                chunk = _until_rolled_over(chunk, watch, ended)
+            last_t = round(float(chunk.t[-1]), 9)
             if out is not None:
                 out.write(chunk)
             peak = max(peak, float(np.max(chunk.y[:, list(CHAMBERS)] - chunk.coefficients[K.PA])))
@@ -203,6 +208,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
             done = min(len(chunk.y), n_frames - chunk.first_row)  # the last chunk is row N alone
             bar.update(done)
             estimate.update(done)
+            if ended:
+                break
     if out is not None:
         print(f"wrote {args.csv} ({out.rows} rows)")
     if args.plot:
@@ -221,10 +228,39 @@ def _do_simulate(args: argparse.Namespace) -> int:
             vehicle=setup is not None,
         )
         print(f"wrote {args.plot}")
-    print(f"simulated {n_frames * frame_s:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
+    for line in ended:
+        print(line)
+    simulated = float(last_t) if ended else n_frames * frame_s
+    print(f"simulated {simulated:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
     if setup is not None:
         print(_stop_line(meter.result()))
     return 0
+
+
+def _until_rolled_over(chunk: Trace, watch: rollover.RollOverWatch, ended: list[str]) -> Trace:
+    """``chunk`` up to the row the truck counts as rolled over (then its line goes to ``ended``)."""
+    from emulator.model.wheels import TRUTH_FZ, truth_rows
+
+    y = np.ascontiguousarray(chunk.y)
+    fz = truth_rows(y, chunk.coefficients, chunk.steer_rad)[:, TRUTH_FZ : TRUTH_FZ + 4]
+    k = watch.first(fz)
+    if k is None:
+        return chunk
+    row = y[k]
+    ended.append(rollover.report(chunk.t[k], row[S.vx] * 3.6, row[S.X], row[S.Y], watch.side))
+    keep = slice(0, k + 1)
+    inputs = None if chunk.valve_inputs is None else chunk.valve_inputs[keep]
+    return Trace(
+        chunk.frame_s,
+        chunk.y[keep],
+        chunk.yh_m[keep],
+        chunk.accepted[keep],
+        chunk.rejected[keep],
+        chunk.coefficients,
+        chunk.params,
+        chunk.first_row,
+        inputs,
+    )
 
 
 def _vehicle_title(setup: VehicleSetup, abs_: str | None, stop: stops.Stop) -> str:

@@ -31,6 +31,7 @@ from emulator.testers.abs_client import AbsClient
 from emulator.testers.driver import driver_for
 from emulator.testers.driver_client import DriverClient
 from emulator.testers.esc import EscSettings
+from emulator.vehicle import rollover
 
 #: Frames between two progress reports of :func:`run_offline`.
 PROGRESS_FRAMES = 100
@@ -132,13 +133,24 @@ def driver_client(scn: Scenario, db) -> DriverClient | None:
     return DriverClient(db, driver_for(scn.steering.driver, scn.vehicle.vehicle, length))
 
 
+def _rolled_over(ecu: Ecu, watch: rollover.RollOverWatch) -> bool:
+    """Whether the truck has now rolled over (its truth's lifts); if so, the ECU's log says where."""
+    truth = ecu.last.truth
+    lifted = tuple(truth.get(f"Lift{w}", 0.0) != 0.0 for w in ("FL", "FR", "RL", "RR"))
+    if not watch.update_lifted(lifted):
+        return False
+    ecu.log.append(rollover.report(ecu.t, truth["VehicleSpeed"], truth["X"], truth["Y"], watch.side))
+    return True
+
+
 def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None = None) -> Result:
     """Run ``scn`` in simulated time; ``progress(k)`` is told of every k frames done.
 
     The clients (the tester, the reference ABS) are called as a lock-step run calls them over the
     bus: after frame k's frames, with them, and what they answer is frame k's input. The ECU reads
     it from the bus's frames, as live (E2E checks, timeouts and the DBC's resolution included), so
-    a lock-step run of the scenario gives the same frames, bit for bit."""
+    a lock-step run of the scenario gives the same frames, bit for bit. A truck that rolls over ends
+    the run there (the log says where), as a stop would end a stop."""
     db = db or dbc.load()
     ecu = make_ecu(scn, db)
     rec = new_recording(scn, ecu, db)
@@ -154,6 +166,7 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
     pending = frames_now(ecu)
     rec.row(ecu)
     rec.frames(0.0, pending)
+    watch = rollover.RollOverWatch(ecu.integrator.frame_s) if scn.vehicle is not None else None
     for n in range(n_frames):
         rx = [m for answer in clients for m in answer(n, pending)]
         rec.frames(n * ecu.integrator.frame_s, rx)
@@ -162,5 +175,7 @@ def run_offline(scn: Scenario, db=None, progress: Callable[[int], None] | None =
         rec.frames(ecu.t, pending)
         if progress is not None and (n + 1) % PROGRESS_FRAMES == 0:
             progress(PROGRESS_FRAMES)
+        if watch is not None and _rolled_over(ecu, watch):
+            break
     wall = time.perf_counter() - t0
     return Result(scn, judge(scn, rec), wall, list(ecu.log), recording=rec)
