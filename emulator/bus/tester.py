@@ -11,6 +11,7 @@ import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import can
 import cantools
@@ -22,24 +23,34 @@ TESTER_SOURCE_ADDRESS = 0x0B
 
 
 @dataclass
-class DemandSender:
+class SealedSender:
+    """A one-value E2E-protected message as its sender sends it: the value of :attr:`SIGNAL` in
+    :attr:`MESSAGE`, the alive counter +1 mod 16, the CRC set."""
+
+    MESSAGE: ClassVar[str] = "BRAKE_DEMAND"
+    SIGNAL: ClassVar[str] = "PedalPosition"
     db: cantools.database.can.Database
     source_address: int = TESTER_SOURCE_ADDRESS
     counter: int = 0
     _msg: cantools.database.can.Message = field(init=False)
 
     def __post_init__(self) -> None:
-        self._msg = dbc.message(self.db, "BRAKE_DEMAND")
+        self._msg = dbc.message(self.db, self.MESSAGE)
 
-    def frame(self, pedal_pct: float) -> can.Message:
-        """The next BRAKE_DEMAND frame (counter +1 mod 16, CRC set)."""
-        data = bytearray(self._msg.encode({"PedalPosition": pedal_pct, "Counter": self.counter, "CRC": 0}))
+    def frame(self, value: float) -> can.Message:
+        """The next frame with ``value`` in the physical unit of :attr:`SIGNAL`."""
+        data = bytearray(self._msg.encode({self.SIGNAL: value, "Counter": self.counter, "CRC": 0}))
         self.counter = (self.counter + 1) % e2e.COUNTER_MODULUS
         return can.Message(
             arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
             is_extended_id=True,
             data=e2e.seal(data),
         )
+
+
+@dataclass
+class DemandSender(SealedSender):
+    """BRAKE_DEMAND: ``frame(pedal_pct)``."""
 
 
 WHEELS = ("FL", "FR", "RL", "RR")
@@ -132,24 +143,9 @@ def drive(
 
 
 @dataclass
-class SteeringSender:
-    """DRIVER_INPUT as a driver node sends it: the steering-wheel angle [deg], counter +1 mod 16, CRC."""
+class SteeringSender(SealedSender):
+    """DRIVER_INPUT as a driver node sends it: ``frame(steering_wheel_deg)``, positive to the left."""
 
-    db: cantools.database.can.Database
+    MESSAGE: ClassVar[str] = DRIVER_INPUT
+    SIGNAL: ClassVar[str] = "SteeringWheelAngle"
     source_address: int = DRIVER_SOURCE_ADDRESS
-    counter: int = 0
-    _msg: cantools.database.can.Message = field(init=False)
-
-    def __post_init__(self) -> None:
-        self._msg = dbc.message(self.db, DRIVER_INPUT)
-
-    def frame(self, steering_wheel_deg: float) -> can.Message:
-        """The next DRIVER_INPUT frame with the angle ``steering_wheel_deg`` (positive to the left)."""
-        values = {"SteeringWheelAngle": steering_wheel_deg, "Counter": self.counter, "CRC": 0}
-        data = bytearray(self._msg.encode(values))
-        self.counter = (self.counter + 1) % e2e.COUNTER_MODULUS
-        return can.Message(
-            arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
-            is_extended_id=True,
-            data=e2e.seal(data),
-        )

@@ -80,19 +80,38 @@ def normal_loads(y, c) -> tuple[float, float]:
 
 
 @kernel(inline="always")
+def surface(c, j: int) -> tuple[float, float, float, float, float]:
+    """Wheel ``j``'s tyre on its surface: kappa [P-4], Burckhardt's c1, c2, c3 and k_mu (V5)."""
+    b = VEHICLE0
+    return c[b + KV.KAPPA0 + j], c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU]
+
+
+@kernel(inline="always")
+def slips(y, c, j: int):
+    """Wheel ``j``'s contact velocity (P1) and its slips (P2), (P3) with their partials:
+    ((v_l, v_s, dl_vx, dl_vy, dl_r, ds_vx, ds_vy, ds_r), (lambda, dlambda/dv_l, dlambda/dw),
+    (s, ds/dv_l, ds/dv_s))."""
+    b = VEHICLE0
+    contact = contact_velocity(y, c, j)
+    v_l, v_s = contact[0], contact[1]
+    return (
+        contact,
+        long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS]),
+        lateral_slip(v_l, v_s, c[b + KV.V_EPS]),
+    )
+
+
+@kernel(inline="always")
 def wheel_terms(y, c, j: int):
     """Wheel ``j``'s brake torque (V2), slip (P2), friction (V5) at its resultant slip (P4) and
     brake sign (V3) at state ``y``: (T_b, lambda, mu, sgn)."""
     b = VEHICLE0
     tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
-    v_l, v_s, _, _, _, _, _, _ = contact_velocity(y, c, j)
-    lam, _, _ = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
-    s, _, _ = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
-    ks = c[b + KV.KAPPA0 + j] * s
+    _, (lam, _, _), (s, _, _) = slips(y, c, j)
+    kappa, c1, c2, c3, k_mu = surface(c, j)
+    ks = kappa * s
     sigma = math.sqrt(lam * lam + ks * ks)
-    mu, _ = burckhardt(
-        min(sigma, 1.0), c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU]
-    )
+    mu, _ = burckhardt(min(sigma, 1.0), c1, c2, c3, k_mu)
     sg, _ = regularised_sign(y[S.w1 + j], c[b + KV.EPS_W])
     return tb, lam, (mu if lam >= 0.0 else -mu), sg
 
@@ -101,19 +120,9 @@ def wheel_terms(y, c, j: int):
 def tyre_force_values(y, c, j: int) -> tuple[float, float]:
     """Wheel ``j``'s tyre forces per unit normal load along and across it, eqs. (P1)-(P5), without
     their derivatives: what the right-hand side needs, as :func:`tyre_forces` computes them."""
-    b = VEHICLE0
-    v_l, v_s, _, _, _, _, _, _ = contact_velocity(y, c, j)
-    lam, _, _ = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
-    s, _, _ = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
-    return combined_force_values(
-        lam,
-        s,
-        c[b + KV.KAPPA0 + j],
-        c[b + KV.C1_0 + j],
-        c[b + KV.C2_0 + j],
-        c[b + KV.C3_0 + j],
-        c[b + KV.KMU],
-    )
+    _, lon, lat = slips(y, c, j)
+    kappa, c1, c2, c3, k_mu = surface(c, j)
+    return combined_force_values(lon[0], lat[0], kappa, c1, c2, c3, k_mu)
 
 
 @kernel(inline="always")
@@ -121,19 +130,9 @@ def tyre_forces(y, c, j: int):
     """Wheel ``j``'s tyre forces per unit normal load along and across it, eqs. (P1)-(P5), with
     their derivatives over v_x, v_y, r and the wheel's own speed w:
     (f_l, f_s, dfl_vx, dfl_vy, dfl_r, dfl_w, dfs_vx, dfs_vy, dfs_r, dfs_w)."""
-    b = VEHICLE0
-    v_l, v_s, l_vx, l_vy, l_r, s_vx, s_vy, s_r = contact_velocity(y, c, j)
-    lam, dl_dvl, dl_dw = long_slip(v_l, y[S.w1 + j], c[b + KV.R], c[b + KV.V_EPS])
-    s, ds_dvl, ds_dvs = lateral_slip(v_l, v_s, c[b + KV.V_EPS])
-    fl, fs, a11, a12, a21, a22 = combined_forces(
-        lam,
-        s,
-        c[b + KV.KAPPA0 + j],
-        c[b + KV.C1_0 + j],
-        c[b + KV.C2_0 + j],
-        c[b + KV.C3_0 + j],
-        c[b + KV.KMU],
-    )
+    (_, _, l_vx, l_vy, l_r, s_vx, s_vy, s_r), (lam, dl_dvl, dl_dw), (s, ds_dvl, ds_dvs) = slips(y, c, j)
+    kappa, c1, c2, c3, k_mu = surface(c, j)
+    fl, fs, a11, a12, a21, a22 = combined_forces(lam, s, kappa, c1, c2, c3, k_mu)
     lam_vx, lam_vy, lam_r = dl_dvl * l_vx, dl_dvl * l_vy, dl_dvl * l_r
     s_dvx = ds_dvl * l_vx + ds_dvs * s_vx
     s_dvy = ds_dvl * l_vy + ds_dvs * s_vy

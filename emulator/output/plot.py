@@ -62,7 +62,7 @@ def figure(trace: Trace, title: str, vehicle: bool = False):
     def kpa(s: S):
         return (y[:, s] - pa) / 1e3
 
-    turns = vehicle and turned(y)
+    turns = vehicle and turned(y[:, S.Y], y[:, S.psi])
     ratios = [3, 3, 3, 3] + ([3, 2, 2, 2] if vehicle else []) + ([6] if turns else [])
     fig = plt.figure(figsize=(11, 11 + 7 * vehicle + 6 * turns), constrained_layout=True)
     grid = fig.add_gridspec(len(ratios), 1, height_ratios=ratios)
@@ -135,9 +135,10 @@ REAR_OVERHANG_M = 2.0
 BODY_WIDTH_M = 2.55
 
 
-def turned(y: np.ndarray) -> bool:
-    """Whether the run's truck left its straight line (Y or the heading beyond rounding)."""
-    return bool(np.max(np.abs(y[:, S.Y])) > STRAIGHT_M or np.max(np.abs(y[:, S.psi])) > STRAIGHT_M)
+def turned(lateral: np.ndarray, heading: np.ndarray) -> bool:
+    """Whether a run's truck left its straight line: its Y [m] or its heading (any unit) beyond
+    rounding."""
+    return bool(np.max(np.abs(lateral)) > STRAIGHT_M or np.max(np.abs(heading)) > STRAIGHT_M)
 
 
 def path_from_above(ax, trace: Trace) -> None:

@@ -56,6 +56,25 @@ NO_ESC = np.zeros(0)
 NO_ESC_FORMAT = np.zeros((4, 4))
 
 
+@kernel(inline="always")
+def _clients_answer(
+    y, c, frame_s, steer, has_abs, abs_x, abs_s, fmt, readings, pressures, pending,
+    has_esc, esc_x, esc_s, esc_fmt, rates, vdc2, setpoints, has_driver, drv_x, drv_s, drv_points,
+) -> float:  # fmt: skip
+    """The clients' answers to state ``y`` (the end of a frame, or the start of the run): the ABS's
+    commands into ``pending``, the ESC's setpoints into ``setpoints``, and the driver's steer angle
+    for the next frame, returned (``steer`` when there is no driver)."""
+    if has_abs:
+        _read_wheels(y, c, fmt, readings)
+        abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
+    if has_esc:
+        read_vdc2(y, c, esc_fmt, rates, vdc2)
+        esc_step(esc_x, esc_s, frame_s, abs_x[X_V_REF], vdc2[0], vdc2[1], vdc2[2], vdc2[3], setpoints)
+    if has_driver:
+        return driver_step(drv_x, drv_s, drv_points, y, frame_s)
+    return steer
+
+
 @kernel
 def _frames(
     state,
@@ -102,14 +121,10 @@ def _frames(
     rates = np.zeros(y.shape[0])
     steer = c[INPUTS_AT + STEER_INPUT]
     if first:
-        if has_abs:
-            _read_wheels(y, c, fmt, readings)
-            abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
-        if has_esc:
-            read_vdc2(y, c, esc_fmt, rates, vdc2)
-            esc_step(esc_x, esc_s, frame_s, abs_x[X_V_REF], vdc2[0], vdc2[1], vdc2[2], vdc2[3], setpoints)
-        if has_driver:
-            steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
+        steer = _clients_answer(
+            y, c, frame_s, steer, has_abs, abs_x, abs_s, fmt, readings, pressures, pending,
+            has_esc, esc_x, esc_s, esc_fmt, rates, vdc2, setpoints, has_driver, drv_x, drv_s, drv_points,
+        )  # fmt: skip
     for k in range(yh_frames.shape[0]):
         if has_abs:
             for i in range(N_VALVE_INPUTS):
@@ -136,14 +151,10 @@ def _frames(
             return status, k
         for i in range(y.shape[0]):
             y_out[k, i] = y[i]
-        if has_abs:
-            _read_wheels(y, c, fmt, readings)
-            abs_step(abs_x, abs_s, frame_s, readings, _pressures(y, c, pressures), pending)
-        if has_esc:
-            read_vdc2(y, c, esc_fmt, rates, vdc2)
-            esc_step(esc_x, esc_s, frame_s, abs_x[X_V_REF], vdc2[0], vdc2[1], vdc2[2], vdc2[3], setpoints)
-        if has_driver:
-            steer = driver_step(drv_x, drv_s, drv_points, y, frame_s)
+        steer = _clients_answer(
+            y, c, frame_s, steer, has_abs, abs_x, abs_s, fmt, readings, pressures, pending,
+            has_esc, esc_x, esc_s, esc_fmt, rates, vdc2, setpoints, has_driver, drv_x, drv_s, drv_points,
+        )  # fmt: skip
         if stop_index >= 0 and y[stop_index] <= stop_at:
             return rodas.OK, k + 1
     return rodas.OK, yh_frames.shape[0]

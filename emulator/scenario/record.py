@@ -163,12 +163,12 @@ class Recording:
         """After a tick: the last row gets the demand applied from it on (and the valve pistons that
         demand sets), then the new row."""
         if len(self._rows):
-            y, _, _, truth, sensed, _, _, active, _ = self._rows.last
+            y, _, _, truth, sensed, _, _, active, steer_then = self._rows.last
             yh = ecu.last.plunger_m
             c = ecu.integrator.coefficients
             pistons = _pistons(y, yh, c)  # as the frame's faults left them
             steer = c[STEER_SLOT]  # the steer angle the frame from this row ran with
-            if self.vehicle:
+            if self.vehicle and steer != steer_then:  # (the truth is the steer's: read again)
                 truth = truth_rows(y[None, :], c, np.array([steer]))[0]
             row = (y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active, steer)
             self._rows.replace_last(row)

@@ -161,7 +161,7 @@ def figure(result: Result):
 
     rec, scn = result.recording, result.scenario
     t = rec.t
-    turns = rec.vehicle and float(np.max(np.abs(rec.column("Y_m", cached=False)))) > plot.STRAIGHT_M
+    turns = rec.vehicle and plot.turned(rec.column("Y_m", cached=False), rec.column("psi_deg", cached=False))
     ratios = [3, 3, 2] + ([3, 2, 2] if rec.vehicle else []) + ([5] if turns else [])
     fig = plt.figure(figsize=(11, 9 + 6 * rec.vehicle + 5 * turns), constrained_layout=True)
     grid = fig.add_gridspec(len(ratios), 1, height_ratios=ratios)
@@ -220,12 +220,6 @@ def figure(result: Result):
         psi = np.radians(rec.column("psi_deg", cached=False))
         path = fig.add_subplot(grid[n_time])
         plot.draw_path(path, x, y, psi, rec.frame_s, l_f, length - l_f)
-        path.set_aspect("equal", adjustable="datalim")
-        path.set_xlabel("X [m]")
-        path.set_ylabel("Y [m] (left)")
-        path.set_title("the path from above", fontsize=9)
-        path.grid(True, alpha=0.3)
-        path.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0)
     for a in axes:
         a.grid(True, alpha=0.3)
         if a.get_legend_handles_labels()[0]:
