@@ -22,6 +22,7 @@ from emulator.cli.main import build_parser
 from emulator.cli.run import ecu_from_namespace
 from emulator.inputs.profile import plunger_m
 from emulator.model import parameters
+from emulator.model.states import S
 from emulator.runner import log_replay
 from emulator.runner.offline import AT_REST, simulate
 from emulator.testers.abs import ReferenceAbs, controller
@@ -37,8 +38,9 @@ LEAD_US = 3000
 #: Ticks either side over which some answer came in time (the least delay there is 0): most answers
 #: come within a few ms, and a loaded machine's late ones in runs of a few frames.
 ANSWER_WINDOW = 25
-#: Live and offline differ by the bus's quantisation of the wheel speeds (1/16 km/h) and by answers
-#: that miss a frame on a loaded machine (docs/bus.md, "Closing the loop").
+#: Started alike and with the answers' delays replayed, live and offline give the same stop to the
+#: truth's millimetre; what is left is a wheel-speed frame the ABS lost on a loaded machine (its state
+#: then misses an update, and an ABS stop is chaotic) (docs/bus.md, "Closing the loop").
 TOLERANCE = 0.03
 
 
@@ -55,10 +57,11 @@ def _start(args: list[str], expect: str) -> subprocess.Popen:
     return proc
 
 
-def _from_braking(db, got: list[can.Message]) -> list[dict]:
+def _from_braking(db, got: list[can.Message]) -> tuple[list[dict], int]:
     """Each frame's EMULATOR_TRUTH with its WHEEL_SPEEDS and CHAMBER_PRESSURES (a tick's messages go out
     together, in the DBC's order: the pressures and speeds before the truth), from the frame over which
-    the demand first acted: the one before the first chamber pressure above 0."""
+    the demand first acted: the one before the first chamber pressure above 0; and that frame's number
+    (the frames the truck coasted before it, from the run's start)."""
     frames: list[dict] = []
     batch: dict = {}
     for msg in got:
@@ -78,7 +81,7 @@ def _from_braking(db, got: list[can.Message]) -> list[dict]:
     assert np.all(np.diff(counters) % 16 == 1), "an EMULATOR_TRUTH frame was not sent"
     braked = [i for i, f in enumerate(frames) if f["PressureFL"] > 0.0]
     assert braked and braked[0] > 0, "no braking seen, or braking from the first frame seen"
-    return frames[braked[0] - 1 :]
+    return frames[braked[0] - 1 :], braked[0] - 1
 
 
 def _ecu(bus_args: list[str], ecu_args: list[str]):
@@ -169,7 +172,7 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     assert abs_client.returncode == 0, abs_err
     # The stop as the ECU sent it (its log: a receiver here, starved on a loaded machine, may lose frames).
     session = log_replay.split(can.LogReader(str(log)), log_replay.batch_order(_ecu(bus_args, ecu_args)))
-    truth = _from_braking(
+    truth, coasted = _from_braking(
         db, [m for batch in (session.first, *(t.sent for t in session.ticks)) for m in batch]
     )
     stopped = [i for i, t in enumerate(truth) if t["Stopped"] == 1]
@@ -182,19 +185,25 @@ def test_a_live_abs_stop_across_processes_matches_the_offline_run(tmp_path):
     found = log_replay.replay(_ecu(bus_args, ecu_args), session, keep=1)
     assert not found.differ, f"{found.differ} frames differ, the first: {found.mismatches[0]}"
 
-    # The same stop offline: the tick's model with the ABS in process, each answer acting as late as the
-    # live one did (offline's one frame of latency, plus a frame for each the live answer missed).
+    # The same stop offline: the tick's model with the ABS in process, coasting from the run's start for as
+    # many frames as the live truck did (an ABS stop is chaotic in its start: a start speed 1/128 km/h
+    # away may end a metre away), each answer acting as late as the live one did (offline's one frame
+    # of latency, plus a frame for each the live answer missed).
     delays = _answer_delays(session, db, truth[0], stopped[0] + 1)
     assert delays.min() >= 0, delays
     brake = parameters.load()
-    setup = VehicleSetup(load_vehicle(VEHICLE), road(SURFACE, SURFACE), v0_kmh=v_brake_kmh)
-    yh = np.full(round(8.0 / 0.01), plunger_m(100.0, brake.si("input.yh_full")))
+    setup = VehicleSetup(load_vehicle(VEHICLE), road(SURFACE, SURFACE), v0_kmh=V0_KMH)
+    yh = np.full(coasted + round(8.0 / 0.01), plunger_m(100.0, brake.si("input.yh_full")))
+    yh[:coasted] = 0.0
 
     def offline_stop(delays: np.ndarray) -> float:
-        step = _delayed(controller(ReferenceAbs(0.01)), delays)
+        coasting = np.zeros(coasted, dtype=int)
+        step = _delayed(controller(ReferenceAbs(0.01)), np.concatenate([coasting, delays]))
         trace = simulate(
             brake, yh, coeffs=setup.coefficients(brake), v0_mps=setup.v0_mps, controller=step, until=AT_REST
         )
+        # the offline truck is where the live one was when it braked (the truth's resolution, 1/256 km/h)
+        assert trace.y[coasted, S.vx] * 3.6 == pytest.approx(v_brake_kmh, abs=1 / 256)
         distance = stops.measure(trace.t, trace.y, trace.yh_m, trace.valve_inputs).distance_m
         assert distance is not None
         return distance
