@@ -79,7 +79,8 @@ def test_valves_or_setpoints_alone_need_no_pedal(tmp_path):
     assert r.returncode == 2
     assert r.stderr == (
         "error: give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
-        "which command the modulators with no pedal, or --steer / --driver: a coasting turn)\n"
+        "which command the modulators with no pedal, --steer / --driver: a coasting turn, "
+        "or --accel: a drive)\n"
     )
     turn = _simulate("--duration", "0.5", "--v0-kmh", "30", "--steer", "0:0,0.2:90", "--csv", str(alone))
     assert turn.returncode == 0, turn.stderr  # a steer alone is a coasting turn

@@ -26,7 +26,7 @@ from emulator.runner.offline import default_frame_s, stream
 from emulator.testers import driver
 from emulator.testers.abs import AbsSettings, ReferenceAbs
 from emulator.testers.esc import EscSettings, ReferenceEsc
-from emulator.vehicle import rollover, stops
+from emulator.vehicle import drive_off, rollover, stops
 from emulator.vehicle.setup import VehicleSetup
 
 
@@ -97,6 +97,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="a driver who steers along a path by pure pursuit: straight, circle:R (radius R m, left for "
         "R > 0) or lane-change (ISO 3888-2); instead of --steer",
     )
+    veh.add_argument(
+        "--accel",
+        metavar="T:PCT,...",
+        help="accelerator pedal breakpoints 'seconds:percent' (0 to 100), linear between: the engine "
+        "runs and drives the rear wheels through a 12-speed automated gearbox (docs/model.md, The drive)",
+    )
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
     p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
     add_model_arguments(p)
@@ -105,6 +111,8 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 #: The pedal of a run commanded by its valves or setpoints alone: released throughout.
 NO_PEDAL = "0:0"
+#: The accelerator's full travel [%].
+ACCEL_FULL_PCT = 100.0
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
 
@@ -113,7 +121,7 @@ def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
     """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
     if not (
         vehicle_args.given(args)
-        or any(getattr(args, k) is not None for k in ("abs", "valves", "steer", "driver"))
+        or any(getattr(args, k) is not None for k in ("abs", "valves", "steer", "driver", "accel"))
         or args.pressure_demand
     ):
         return None
@@ -124,10 +132,11 @@ def _do_simulate(args: argparse.Namespace) -> int:
     params = params_from_namespace(args)
     yh_full = params.si("input.yh_full")
     if args.pedal is None and args.plunger_mm is None:
-        if not (args.valves or args.pressure_demand or args.steer or args.driver):
+        if not (args.valves or args.pressure_demand or args.steer or args.driver or args.accel):
             raise ValueError(
                 "give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
-                "which command the modulators with no pedal, or --steer / --driver: a coasting turn)"
+                "which command the modulators with no pedal, --steer / --driver: a coasting turn, "
+                "or --accel: a drive)"
             )
         args.pedal = NO_PEDAL
     if args.pedal is not None:
@@ -183,8 +192,12 @@ def _do_simulate(args: argparse.Namespace) -> int:
             extra["driver"] = driver.driver_for(
                 args.driver, setup.vehicle, setup.v0_mps * args.duration + 100.0
             )
+        if args.accel is not None:
+            accel = profile.parse(args.accel, option="--accel", low=0.0, high=ACCEL_FULL_PCT, unit="%")
+            extra["accel_rows"] = lambda a, b: accel.rows(a, b, frame_s)
     chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
     meter = stops.StopMeter()  # the stop's figures, folded chunk by chunk (memory does not grow)
+    drove = drive_off.DriveMeter() if args.accel is not None else None
     with contextlib.ExitStack() as stack:
         out = (
             stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None, yh_full_m=yh_full))
@@ -205,6 +218,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
                 kept.append(_every(chunk, every))
             if setup is not None:
                 meter.add(chunk.t, chunk.y[:, S.vx], chunk.y[:, S.dist], chunk.yh_m, chunk.valve_inputs)
+            if drove is not None:
+                drove.add(chunk.t, chunk.y, chunk.accel_pct)
             done = min(len(chunk.y), n_frames - chunk.first_row)  # the last chunk is row N alone
             bar.update(done)
             estimate.update(done)
@@ -232,7 +247,10 @@ def _do_simulate(args: argparse.Namespace) -> int:
         print(line)
     simulated = float(last_t) if ended else n_frames * frame_s
     print(f"simulated {simulated:g} s; peak chamber pressure {peak / 1e3:.1f} kPa gauge")
-    if setup is not None:
+    if drove is not None:
+        for line in drove.lines():
+            print(line)
+    if setup is not None and not (drove is not None and meter.result().braking_from_s is None):
         print(_stop_line(meter.result()))
     return 0
 

@@ -170,21 +170,46 @@ class KV(IntEnum):
     MODE0 = 43  # 1.0: the wheel follows its pressure setpoint; 0.0: its command bits, four
     PSET0 = 47  # pressure setpoint, gauge [Pa], four
     STEER = 51  # the front wheels' steer angle [rad], positive to the left
+    ACCEL = 52  # the accelerator pedal [%], 0-100 (read only while the engine runs)
+    TSC1_MODE = 53  # the engine's override by TSC1 (J1939-71): 0 none, 2 torque control, 3 torque limit
+    TSC1_TORQUE = 54  # ... its requested torque [N m]
     # Faults: a valve's opening held (-1: free), at STUCK0 + 3 j + (0 B, 1 I, 2 E)
-    STUCK0 = 52
+    STUCK0 = 55
     # The road plane (docs/model.md, The vehicle in the plane)
-    TF = 64  # front track [m]
-    TR = 65  # rear track [m]
-    IZ = 66  # yaw inertia [kg m^2]
-    KAPPA0 = 67  # weight of the lateral slip in the resultant slip, c_alpha / mu'(0), four [P-4]
-    TAU_Y = 71  # lag of the lateral load transfer [s]
-    HY = 72  # lever of the lateral load transfer, h_roll h [m]
-    ROLL_GAIN = 73  # roll angle per lateral acceleration [rad/(m/s^2)], truth only
-    STEER_RATIO = 74  # steering-wheel angle per road-wheel angle [1]
+    TF = 67  # front track [m]
+    TR = 68  # rear track [m]
+    IZ = 69  # yaw inertia [kg m^2]
+    KAPPA0 = 70  # weight of the lateral slip in the resultant slip, c_alpha / mu'(0), four [P-4]
+    TAU_Y = 74  # lag of the lateral load transfer [s]
+    HY = 75  # lever of the lateral load transfer, h_roll h [m]
+    ROLL_GAIN = 76  # roll angle per lateral acceleration [rad/(m/s^2)], truth only
+    STEER_RATIO = 77  # steering-wheel angle per road-wheel angle [1]
+    # The drive (docs/model.md, The drive)
+    ENGINE = 78  # 1.0: the engine runs (an accelerator is given); 0.0: off, no drive (Rule 3)
+    N_CURVE0 = 79  # the full-load curve's corners [rad/s], five: idle, peak from, peak to, fall, governor
+    T_CURVE0 = 84  # ... and its torques there [N m], five [D-1]
+    T_MOTOR = 89  # drag at pedal 0 with the clutch closed [N m], positive
+    TAU_E = 90  # lag of the actual torque [s]
+    I_E = 91  # engine inertia [kg m^2]
+    N_LAUNCH0 = 92  # launch: the slipping clutch holds the engine at this, pedal 0 [rad/s] ...
+    N_LAUNCH_FULL = 93  # ... and at this, full pedal [rad/s] [D-2]
+    GEAR_RATIO0 = 94  # gearbox ratios, gears 1-12 [1]
+    I_AXLE = 106  # axle ratio [1]
+    ETA = 107  # driveline efficiency [1]
+    FIRST_GEAR = 108  # the gear it starts in and shifts down to
+    N_UP = 109  # shift up above [rad/s]
+    N_DOWN = 110  # shift down below [rad/s]
+    T_SHIFT = 111  # a shift's time without torque [s]
+    SLIP_HOLD = 112  # no shift while a drive wheel's slip exceeds it [1]
+    # Set at each frame's start (emulator.model.drive): the engine's commanded torque [N m]
+    T_CMD = 113
     # Set by the integrator at each frame's start: 1.0 while the vehicle stands with every valve idle,
     # when the vehicle's rates are exact zeros and the right-hand side skips them
-    IDLE = 75
+    IDLE = 114
 
+
+#: The automated gearbox's gears [D-2].
+GEARS = 12
 
 #: First slot of the vehicle's block.
 VEHICLE0 = VOLUME0 + N_PRESSURES
@@ -243,12 +268,31 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
         (KV.HY, v("vehicle.h_roll") * v("vehicle.h")),
         (KV.ROLL_GAIN, v("vehicle.roll_gain")),
         (KV.STEER_RATIO, v("steering.ratio")),
+        (KV.T_MOTOR, v("engine.T_motoring")),
+        (KV.TAU_E, v("engine.tau")),
+        (KV.I_E, v("engine.I_e")),
+        (KV.N_LAUNCH0, v("engine.n_launch_0")),
+        (KV.N_LAUNCH_FULL, v("engine.n_launch_full")),
+        (KV.I_AXLE, v("driveline.i_axle")),
+        (KV.ETA, v("driveline.eta")),
+        (KV.FIRST_GEAR, v("driveline.first_gear")),
+        (KV.N_UP, v("driveline.n_up")),
+        (KV.N_DOWN, v("driveline.n_down")),
+        (KV.T_SHIFT, v("driveline.t_shift")),
+        (KV.SLIP_HOLD, v("driveline.slip_hold")),
     ):
         c[vehicle_slot(slot)] = value
     for j in range(4):
         axle = "front" if j < 2 else "rear"
         c[vehicle_slot(KV.J0, j)] = v(f"wheels.J_{axle}")
         c[vehicle_slot(KV.KT0, j)] = v(f"brakes.k_T_{axle}")
+    curve = ("idle", "peak_from", "peak_to", "fall", "governor")
+    torques = (v("engine.T_idle"), v("engine.T_peak"), v("engine.T_peak"), v("engine.T_fall"), 0.0)
+    for i, (corner, torque) in enumerate(zip(curve, torques, strict=True)):
+        c[vehicle_slot(KV.N_CURVE0, i)] = v(f"engine.n_{corner}")
+        c[vehicle_slot(KV.T_CURVE0, i)] = torque
+    for g in range(GEARS):
+        c[vehicle_slot(KV.GEAR_RATIO0, g)] = v(f"driveline.i_{g + 1}")
     c_alpha = (v("tyre.c_alpha_front"),) * 2 + (v("tyre.c_alpha_rear"),) * 2
     set_road(c, road, c_alpha)
 

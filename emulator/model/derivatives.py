@@ -41,6 +41,7 @@ from emulator.model.coefficients import (
     VOLUME0,
     K,
 )
+from emulator.model.drive import drive_jacobian
 from emulator.model.flow import dg, g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_jacobian
 from emulator.model.rhs import CHAMBER_INDEX, INLET_SUPPLY
@@ -296,3 +297,4 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
         zero_vehicle_rows(None, jac)
     else:
         vehicle_jacobian(y, c, jac)
+    drive_jacobian(y, c, jac)

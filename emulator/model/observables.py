@@ -10,7 +10,7 @@ import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
-from emulator.model.coefficients import KV, VEHICLE0, K
+from emulator.model.coefficients import GEARS, KV, VEHICLE0, K
 from emulator.model.rhs import valve_flows
 from emulator.model.states import CHAMBERS, PRESSURES, STROKES, S
 
@@ -98,3 +98,25 @@ def roll_angle(y: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The body's roll angle phi = g_phi a_yf [rad] of rows of states ``y``, [P-7] (positive: rolled
     to the right, outward in a left turn). Truth only: nothing in the model depends on it."""
     return c[VEHICLE0 + KV.ROLL_GAIN] * y[..., S.ayf]
+
+
+def _total_ratio(y: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """i_g i_a [1] of rows of states ``y`` (0 with the engine off), as :mod:`emulator.model.drive`."""
+    gear = y[..., S.gear].astype(int)
+    ratios = np.concatenate([[0.0], c[VEHICLE0 + KV.GEAR_RATIO0 : VEHICLE0 + KV.GEAR_RATIO0 + GEARS]])
+    return ratios[np.clip(gear, 0, GEARS)] * c[VEHICLE0 + KV.I_AXLE]
+
+
+def engine_speed(y: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The engine's speed n_e [rad/s] of rows of states ``y``, (D3): i_g i_a times the rear wheels'
+    mean with the clutch closed and no shift under way, the held speed otherwise; 0 off."""
+    engaged = (y[..., S.clutch] == 2.0) & (y[..., S.shift] == 0.0)
+    axle = 0.5 * (y[..., S.w3] + y[..., S.w4])
+    return np.where(engaged, _total_ratio(y, c) * axle, y[..., S.ne_free])
+
+
+def drive_torque(y: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The drive torque at each rear wheel T_d = eta i_g i_a T_e / 2 [N m] of rows of states ``y``,
+    (D4): 0 with the clutch open or a shift under way."""
+    passes = (y[..., S.clutch] != 0.0) & (y[..., S.shift] == 0.0)
+    return np.where(passes, 0.5 * c[VEHICLE0 + KV.ETA] * _total_ratio(y, c) * y[..., S.te], 0.0)

@@ -25,6 +25,7 @@ import numpy as np
 from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
 from emulator.model.coefficients import KV, LEAK0, VEHICLE0, VOLUME0, K
+from emulator.model.drive import drive_rates
 from emulator.model.flow import g
 from emulator.model.modulator import VALVE_B, VALVE_E, VALVE_I, opening, valve_rates
 from emulator.model.states import CHAMBERS, N_PRESSURES, S
@@ -157,3 +158,4 @@ def rhs(y, yh: float, c, out) -> None:
     else:
         valve_rates(y, c, out)
         vehicle_rates(y, c, out)
+    drive_rates(y, c, out)

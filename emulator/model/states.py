@@ -1,4 +1,4 @@
-"""The 61 states of docs/model.md, States, their order, units and initial values.
+"""The 66 states of docs/model.md, States, their order, units and initial values.
 
 The seed's 36 (pressures, rod strokes and speeds) first, then the vehicle's 19:
 four wheel speeds, the vehicle's speed, distance and lagged deceleration, and
@@ -81,6 +81,11 @@ class S(IntEnum):
     X = 58  # position of the centre of gravity on the road [m], X along the start's heading
     Y = 59  # ... and Y to its left
     ayf = 60  # lateral acceleration, lagged (lateral load transfer) [m/s^2]
+    te = 61  # the engine's actual torque [N m]
+    gear = 62  # the gear engaged, 1-12 (0: the engine is off); held over a frame
+    clutch = 63  # the clutch: 0 open, 1 slipping (launch), 2 closed; held over a frame
+    shift = 64  # time left of a shift's torque interruption [s]; held over a frame
+    ne_free = 65  # the engine speed while the clutch is open or slips [rad/s]; held over a frame
 
 
 N_STATES = len(S)
@@ -100,6 +105,9 @@ VALVES: tuple[S, ...] = BACKUP + INLET + EXHAUST
 #: moves): nothing depends on them but themselves.
 PLANAR: tuple[S, ...] = (S.vy, S.r, S.psi, S.X, S.Y, S.ayf)
 PLACE: tuple[S, ...] = (S.psi, S.X, S.Y)
+#: The drive's states: the engine's torque, then those held over a frame (no rate, no Jacobian).
+DRIVE: tuple[S, ...] = (S.te, S.gear, S.clutch, S.shift, S.ne_free)
+HELD: tuple[S, ...] = (S.gear, S.clutch, S.shift, S.ne_free)
 #: The wheel names, in the order of the chambers and wheel states.
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 

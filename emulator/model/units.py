@@ -7,11 +7,15 @@ dimension. Values are converted to SI on load. There are no offset units
 
 from __future__ import annotations
 
+import math
+
 #: One pound-force per square inch [Pa]: 0.45359237 kg x 9.80665 m/s^2 / (0.0254 m)^2 (FMVSS 121 is
 #: written in psi).
 PSI_PA = 0.45359237 * 9.80665 / 0.0254**2
 #: km/h in one m/s.
 KMH_PER_MPS = 3.6
+#: Revolutions a minute per rad/s.
+RPM_PER_RAD_S = 30.0 / math.pi
 
 # dimension -> {unit spelling: factor to SI}
 UNITS: dict[str, dict[str, float]] = {
@@ -37,7 +41,8 @@ UNITS: dict[str, dict[str, float]] = {
     "density": {"kg/m^3": 1.0},
     "acceleration": {"m/s^2": 1.0},
     "velocity": {"m/s": 1.0, "km/h": 1.0 / 3.6},
-    "angular_velocity": {"rad/s": 1.0, "deg/s": 3.141592653589793 / 180.0},
+    "angular_velocity": {"rad/s": 1.0, "deg/s": 3.141592653589793 / 180.0, "rpm": 3.141592653589793 / 30.0},
+    "torque": {"N m": 1.0, "N*m": 1.0, "kN m": 1e3},
     "per_angle": {"1/rad": 1.0, "1/deg": 180.0 / 3.141592653589793},  # cornering stiffness per load
     "angle_per_acceleration": {"rad/(m/s^2)": 1.0, "deg/(m/s^2)": 3.141592653589793 / 180.0},
     "inertia": {"kg m^2": 1.0, "kg*m^2": 1.0},

@@ -12,6 +12,7 @@ import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model.coefficients import KV, VEHICLE0, K
+from emulator.model.drive import axle_inertia, coupling, drive_gain, driving
 from emulator.model.modulator import CHAMBER_OF_WHEEL
 from emulator.model.planar import (
     combined_force_values,
@@ -189,7 +190,7 @@ def holds(y, c) -> bool:
 def held_at_rest(y, c) -> bool:
     """The vehicle is held at rest on a downhill (exact stick, [V-10]): it and every wheel stand
     exactly still (as :func:`settle` leaves them), the grade pulls, and the brakes can hold it."""
-    if y[S.vx] != 0.0 or y[S.vy] != 0.0 or y[S.r] != 0.0 or downhill_force(c) <= 0.0:
+    if y[S.vx] != 0.0 or y[S.vy] != 0.0 or y[S.r] != 0.0 or downhill_force(c) <= 0.0 or driving(y, c):
         return False
     for j in range(4):
         if y[S.w1 + j] != 0.0:
@@ -210,6 +211,8 @@ def settle(y, c) -> None:
       creeping backwards at it (fractions of a millimetre a second) with its wheels turning back."""
     b = VEHICLE0
     v_stick = c[b + KV.V_STICK]
+    if driving(y, c):  # the drive pulls it away
+        return
     for j in range(4):
         if abs(y[S.w1 + j]) * c[b + KV.R] > v_stick:
             return
@@ -248,6 +251,7 @@ def vehicle_rates(y, c, out) -> None:
     fx_sum = 0.0
     fy_sum = 0.0
     moment = 0.0
+    td = drive_gain(y, c) * y[S.te]  # (D4): at each rear wheel
     for j in range(4):
         fz = loads[j]
         tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
@@ -256,11 +260,17 @@ def vehicle_rates(y, c, out) -> None:
         fl, fs = fz * fl1, fz * fs1
         cd, sd = steer_cos_sin(c, j)
         fx, fy = fl * cd - fs * sd, fl * sd + fs * cd
-        out[S.w1 + j] = (-fl * r - tb * sg) / c[b + KV.J0 + j]
+        out[S.w1 + j] = (-fl * r - tb * sg + (td if j >= 2 else 0.0)) / c[b + KV.J0 + j]
         x_j, y_j = position(c, j)
         fx_sum += fx
         fy_sum += fy
         moment += x_j * fy - y_j * fx
+    e = 0.25 * axle_inertia(y, c)
+    if e != 0.0:  # (D5): the engine's inertia through the differential
+        all_, alr, arl, arr = coupling(c, e)
+        fl_, fr_ = out[S.w3], out[S.w4]
+        out[S.w3] = all_ * fl_ + alr * fr_
+        out[S.w4] = arl * fl_ + arr * fr_
     m = c[b + KV.M]
     a_x = (fx_sum - resistance(vx, c)) / m
     dvx = a_x + vy * yaw
@@ -329,6 +339,8 @@ def vehicle_jacobian(y, c, jac) -> None:
     x_vx = x_vy = x_r = x_af = x_ay = 0.0
     y_vx = y_vy = y_r = y_af = y_ay = 0.0
     z_vx = z_vy = z_r = z_af = z_ay = 0.0
+    gain = drive_gain(y, c)
+    _clear_rear_coupling(jac)
     for j in range(4):
         wi = S.w1 + j
         fz, fz_af, fz_ay = loads[j], loads[4 + j], loads[8 + j]
@@ -345,6 +357,8 @@ def vehicle_jacobian(y, c, jac) -> None:
         jac[wi, S.r] = -r * fz * l_r * inv_j
         jac[wi, S.af] = -r * fl1 * fz_af * inv_j
         jac[wi, S.ayf] = -r * fl1 * fz_ay * inv_j
+        if j >= 2:
+            jac[wi, S.te] = gain * inv_j
         # body-frame partials of this wheel's force: (d fx, d fy) = rotation of (d fl, d fs)
         fx, fy = fz * (fl1 * cd - fs1 * sd), fz * (fl1 * sd + fs1 * cd)
         ex_vx, ey_vx = fz * (l_vx * cd - s_vx * sd), fz * (l_vx * sd + s_vx * cd)
@@ -372,6 +386,9 @@ def vehicle_jacobian(y, c, jac) -> None:
         jac[S.vx, wi] = ex_w  # scaled below
         jac[S.vy, wi] = ey_w
         jac[S.r, wi] = x_j * ey_w - y_j * ex_w
+    e = 0.25 * axle_inertia(y, c)
+    if e != 0.0:
+        _couple_rear_rows(c, e, jac)
     a_x = (fx_sum - resistance(vx, c)) / m
     held = stops_here(vx, vy, yaw, a_x + vy * yaw)
     inv_m = 1.0 / m
@@ -427,6 +444,32 @@ def vehicle_jacobian(y, c, jac) -> None:
     jac[S.dist, S.vy] = 0.0 if vy == 0.0 else vy / speed
     jac[S.dist, S.dist] = 0.0
     _place_jacobian(y, jac)
+
+
+#: The columns of the rear wheels' rows: their brakes, their speeds, the motion, the engine's torque.
+REAR_COLUMNS = (S.pk3, S.pk4, S.w3, S.w4, S.vx, S.vy, S.r, S.af, S.ayf, S.te)
+
+
+@kernel(inline="always")
+def _clear_rear_coupling(jac) -> None:
+    """The entries only the differential's coupling (D5) writes, 0: each rear wheel's row in the
+    other's brake and speed, and in the engine's torque (set again where the drive passes)."""
+    jac[S.w3, S.pk4] = 0.0
+    jac[S.w3, S.w4] = 0.0
+    jac[S.w4, S.pk3] = 0.0
+    jac[S.w4, S.w3] = 0.0
+    jac[S.w3, S.te] = 0.0
+    jac[S.w4, S.te] = 0.0
+
+
+@kernel(inline="always")
+def _couple_rear_rows(c, e: float, jac) -> None:
+    """The rear wheels' rows mixed as their rates are, (D5): row = A row, A of :func:`coupling`."""
+    all_, alr, arl, arr = coupling(c, e)
+    for col in REAR_COLUMNS:
+        left, right = jac[S.w3, col], jac[S.w4, col]
+        jac[S.w3, col] = all_ * left + alr * right
+        jac[S.w4, col] = arl * left + arr * right
 
 
 @kernel(inline="always")
@@ -511,6 +554,8 @@ def vehicle_idle(y, c) -> float:
         return 0.0
     if y[S.vy] != 0.0 or y[S.r] != 0.0 or y[S.ayf] != 0.0:
         return 0.0
+    if drive_gain(y, c) != 0.0:  # the drive may pull it away
+        return 0.0
     for j in range(4):
         if y[S.w1 + j] != 0.0 or c[b + KV.CMD0 + j] != 0.0 or c[b + KV.MODE0 + j] != 0.0:
             return 0.0
@@ -541,6 +586,7 @@ def zero_vehicle_rows(out, jac) -> None:
         for row in (S.vx, S.af, S.vy, S.r, S.ayf):
             for col in (S.vx, S.af, S.vy, S.r, S.ayf):
                 jac[row, col] = 0.0
+        _clear_rear_coupling(jac)
         jac[S.dist, S.vx] = 0.0
         jac[S.dist, S.vy] = 0.0
         jac[S.dist, S.dist] = 0.0

@@ -16,9 +16,15 @@ import numpy as np
 
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import KV, K, vehicle_slot
-from emulator.model.observables import roll_angle, side_slip, valve_displacements_rows
+from emulator.model.observables import (
+    drive_torque,
+    engine_speed,
+    roll_angle,
+    side_slip,
+    valve_displacements_rows,
+)
 from emulator.model.states import PRESSURES, STROKES, WHEEL_NAMES, S
-from emulator.model.units import KMH_PER_MPS
+from emulator.model.units import KMH_PER_MPS, RPM_PER_RAD_S
 from emulator.model.wheels import (
     TRUTH_ALPHA,
     TRUTH_AX,
@@ -62,7 +68,8 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
 
 #: The vehicle's columns: its speed, distance and acceleration, per wheel its speed, slip,
 #: friction and brake torque [kN m]; the vehicle in the plane (lateral velocity, yaw rate, heading,
-#: position, lateral acceleration, side slip, roll, steering-wheel angle) and per wheel its slip
+#: position, lateral acceleration, side slip, roll, steering-wheel angle); the drive (accelerator,
+#: the engine's torque and speed, the gear, the drive torque at each rear wheel); per wheel its slip
 #: angle, lateral force, normal load [kN] and lift (1: off the ground); last the modulators'
 #: command bits.
 VEHICLE_COLUMNS: tuple[str, ...] = (
@@ -79,6 +86,12 @@ VEHICLE_COLUMNS: tuple[str, ...] = (
     "beta_deg",
     "roll_deg",
     "delta_sw_deg",
+    "accel_pct",
+    "te_nm",
+    "ne_rpm",
+    "gear",
+    "td_rl_nm",
+    "td_rr_nm",
     *(
         quantity.format(w)
         for quantity in ("alpha_{}_deg", "fy_{}_kn", "fz_{}_kn", "lift_{}", "valves_{}")
@@ -88,13 +101,20 @@ VEHICLE_COLUMNS: tuple[str, ...] = (
 
 
 def vehicle_table(
-    y: np.ndarray, truth: np.ndarray, bits: np.ndarray, c: np.ndarray, steer_rad: np.ndarray | None = None
+    y: np.ndarray,
+    truth: np.ndarray,
+    bits: np.ndarray,
+    c: np.ndarray,
+    steer_rad: np.ndarray | None = None,
+    accel_pct: np.ndarray | None = None,
 ) -> list[np.ndarray]:
     """The :data:`VEHICLE_COLUMNS` of rows of states ``y``, their :func:`truth_rows` ``truth``, the
-    modulators' command ``bits`` (rows x 4) and the road-wheel steer angle ``steer_rad`` [rad] (None:
-    straight), with the coefficients ``c`` (the wheels' radius, the steering ratio, the roll gain)."""
+    modulators' command ``bits`` (rows x 4), the road-wheel steer angle ``steer_rad`` [rad] and the
+    accelerator ``accel_pct`` [%] (None: straight, released), with the coefficients ``c`` (the wheels'
+    radius, the steering ratio, the roll gain, the driveline)."""
     deg = np.degrees
     steer = np.zeros(len(y)) if steer_rad is None else steer_rad
+    td = drive_torque(y, c)
     fz = truth[:, TRUTH_FZ : TRUTH_FZ + 4]
     return [
         stops.speeds_mps(y) * KMH_PER_MPS,
@@ -113,6 +133,12 @@ def vehicle_table(
         deg(side_slip(y)),
         deg(roll_angle(y, c)),
         deg(steer * c[vehicle_slot(KV.STEER_RATIO)]),
+        np.zeros(len(y)) if accel_pct is None else accel_pct,
+        y[:, S.te],
+        engine_speed(y, c) * RPM_PER_RAD_S,
+        y[:, S.gear],
+        td,
+        td,
         deg(truth[:, TRUTH_ALPHA : TRUTH_ALPHA + 4]),
         truth[:, TRUTH_FY : TRUTH_FY + 4] / 1e3,
         fz / 1e3,
@@ -141,7 +167,9 @@ def table(
     if vehicle:
         truth = truth_rows(np.ascontiguousarray(y), c, trace.steer_rad)
         bits = np.zeros((len(y), 4)) if trace.valve_inputs is None else trace.valve_inputs[:, :4]
-        parts += vehicle_table(y, truth, bits, c, trace.steer_rad)  # the bits last: written as integers
+        parts += vehicle_table(
+            y, truth, bits, c, trace.steer_rad, trace.accel_pct
+        )  # the bits last: written as integers
     return np.round(trace.t, 9), np.column_stack(parts)
 
 

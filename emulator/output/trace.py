@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from emulator.model.parameters import ParameterSet
-from emulator.solver.integrator import STEER_INPUT
+from emulator.solver.integrator import ACCEL_INPUT, STEER_INPUT
 
 
 @dataclass
@@ -46,3 +46,10 @@ class Trace:
         if self.valve_inputs is None:
             return np.zeros(len(self.y))
         return np.ascontiguousarray(self.valve_inputs[:, STEER_INPUT])
+
+    @property
+    def accel_pct(self) -> np.ndarray:
+        """The accelerator held from each row on [%] (0 for a run without inputs)."""
+        if self.valve_inputs is None:
+            return np.zeros(len(self.y))
+        return np.ascontiguousarray(self.valve_inputs[:, ACCEL_INPUT])

@@ -15,7 +15,14 @@ import numpy as np
 from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.kernel import kernel
 from emulator.solver import rodas
-from emulator.solver.integrator import INPUTS_AT, N_INPUTS, N_VALVE_INPUTS, STEER_INPUT, Integrator
+from emulator.solver.integrator import (
+    ACCEL_INPUT,
+    INPUTS_AT,
+    N_INPUTS,
+    N_VALVE_INPUTS,
+    STEER_INPUT,
+    Integrator,
+)
 from emulator.testers.abs import (
     X_V_REF,
     ReferenceAbs,
@@ -89,6 +96,7 @@ def _frames(
     pending,
     first,
     steer_frames,
+    accel_frames,
     has_abs,
     drv_x,
     drv_s,
@@ -107,7 +115,8 @@ def _frames(
     (accepted, rejected, failed) steps and the inputs it was run with go to row k of ``y_out``,
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
-    ``steer_frames``: the road-wheel steer angle of each frame [rad] (none: the coefficients' own).
+    ``steer_frames``: the road-wheel steer angle of each frame [rad] (none: the coefficients' own);
+    ``accel_frames``: the accelerator of each frame [%] (none: the coefficients' own).
     With the reference ESC (``esc_s`` not empty; ``esc_fmt``: :func:`emulator.testers.esc.vdc2_format`)
     its ``setpoints`` [kPa] act where the ABS's bits pass, as over the bus.
     ``stop_index`` >= 0: end after the first frame whose end state has ``y[stop_index] <= stop_at``.
@@ -140,6 +149,8 @@ def _frames(
             c[INPUTS_AT + STEER_INPUT] = steer
         elif steer_frames.shape[0] > 0:
             c[INPUTS_AT + STEER_INPUT] = steer_frames[k]
+        if accel_frames.shape[0] > 0:
+            c[INPUTS_AT + ACCEL_INPUT] = accel_frames[k]
         for i in range(N_INPUTS):
             rows_out[k, i] = c[INPUTS_AT + i]
         status = rodas.advance(state, yh_frames[k], frame_s, c, ji, li)
@@ -183,12 +194,16 @@ class ClosedLoop:
         self._no_abs = ReferenceAbs(integrator.frame_s)
 
     def run(
-        self, yh_m: np.ndarray, stop: tuple[int, float] | None = None, steer_rad: np.ndarray | None = None
+        self,
+        yh_m: np.ndarray,
+        stop: tuple[int, float] | None = None,
+        steer_rad: np.ndarray | None = None,
+        accel_pct: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One frame per entry of ``yh_m`` [m] (and of ``steer_rad``, the road-wheel angle [rad], if
-        given): (end states, (accepted, rejected) steps, the inputs each frame ran with, as rows of
-        :func:`emulator.solver.integrator.valve_input_row`). ``stop``: as
-        :meth:`Integrator.advance_many`'s (fewer rows returned)."""
+        """One frame per entry of ``yh_m`` [m] (and of ``steer_rad``, the road-wheel angle [rad], and
+        ``accel_pct``, the accelerator [%], if given): (end states, (accepted, rejected) steps, the
+        inputs each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`).
+        ``stop``: as :meth:`Integrator.advance_many`'s (fewer rows returned)."""
         it = self.integrator
         state, frame_s, c, ji, li = it.kernel_args()
         yh = np.ascontiguousarray(yh_m, dtype=np.float64)
@@ -211,6 +226,7 @@ class ClosedLoop:
             self._pending,
             self._first,
             NO_STEER if steer_rad is None else np.ascontiguousarray(steer_rad, dtype=np.float64),
+            NO_STEER if accel_pct is None else np.ascontiguousarray(accel_pct, dtype=np.float64),
             self.abs is not None,
             NO_DRIVER_STATE if d is None else d.state,
             NO_DRIVER_STATE if d is None else d.settings_array,

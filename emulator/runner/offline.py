@@ -14,10 +14,12 @@ import numpy as np
 
 from emulator.bus import dbc
 from emulator.model import states
+from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.parameters import ParameterSet
 from emulator.output.trace import Trace
 from emulator.runner.abs_loop import ClosedLoop
 from emulator.solver.integrator import (
+    ACCEL_INPUT,
     INPUTS_AT,
     N_INPUTS,
     STEER_INPUT,
@@ -58,6 +60,7 @@ def stream(
     steer_rows: Callable[[int, int], np.ndarray] | None = None,
     driver: Driver | None = None,
     reference_esc: ReferenceEsc | None = None,
+    accel_rows: Callable[[int, int], np.ndarray] | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
@@ -74,12 +77,16 @@ def stream(
     steer angle [rad] of rows a..b-1 (None: straight ahead); or ``driver``, who steers from each
     frame's end state (in compiled code, with the reference ABS if given). ``reference_esc``: the
     reference stability controller with the reference ABS (its setpoints where the ABS passes).
+    ``accel_rows(a, b)``: the accelerator [%] of rows a..b-1; given, the engine runs (docs/model.md,
+    The drive); None: the engine is off.
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
     integrator = make_integrator(
         params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs, v0_mps=v0_mps
     )
     c = integrator.coefficients
+    if accel_rows is not None:
+        c[vehicle_slot(KV.ENGINE)] = 1.0
     inputs: tuple = ((0, 0, 0, 0), (None, None, None, None))
     start = 0
     if reference_abs is not None and (controller is not None or valve_rows is not None):
@@ -91,25 +98,33 @@ def stream(
     closed = reference_abs is not None or driver is not None
     loop = ClosedLoop(integrator, reference_abs, driver=driver, esc=reference_esc) if closed else None
     with_inputs = (
-        valve_rows is not None or controller is not None or loop is not None or steer_rows is not None
+        valve_rows is not None
+        or controller is not None
+        or loop is not None
+        or steer_rows is not None
+        or accel_rows is not None
     )
     compiled_stop = None if until is None else (until.index, until.value)
     while start < n_frames:
         stop = min(start + chunk_frames, n_frames)
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
         steer = None if steer_rows is None else np.asarray(steer_rows(start, stop), dtype=np.float64)
+        accel = None if accel_rows is None else np.asarray(accel_rows(start, stop), dtype=np.float64)
         y0 = integrator.y.copy()
         if loop is not None:
-            y_end, steps, rows = loop.run(yh, compiled_stop, steer)
+            y_end, steps, rows = loop.run(yh, compiled_stop, steer, accel)
         elif controller is None:
             rows = None if valve_rows is None else np.array(valve_rows(start, stop), dtype=np.float64)
-            if steer is not None:
+            if steer is not None or accel is not None:
                 rows = np.zeros((len(yh), N_INPUTS)) if rows is None else rows
-                rows[:, STEER_INPUT] = steer
+                if steer is not None:
+                    rows[:, STEER_INPUT] = steer
+                if accel is not None:
+                    rows[:, ACCEL_INPUT] = accel
             y_end, steps = integrator.advance_many(yh, rows, compiled_stop)
         else:
             y_end, steps, rows, inputs = _controlled(
-                integrator, controller, yh, start == 0, inputs, until, steer
+                integrator, controller, yh, start == 0, inputs, until, steer, accel
             )
         frames = len(y_end)
         yh, rows = yh[:frames], None if rows is None else rows[:frames]
@@ -152,6 +167,8 @@ def stream(
             tail[:, STEER_INPUT] = driver.state[0] / driver.ratio
         if steer_rows is not None:
             tail[:, STEER_INPUT] = np.asarray(steer_rows(start, start + 1), dtype=np.float64)
+        if accel_rows is not None:
+            tail[:, ACCEL_INPUT] = np.asarray(accel_rows(start, start + 1), dtype=np.float64)
     yield Trace(frame_s, y_last[None, :], last, zeros, zeros.copy(), c, params, start, tail)
 
 
@@ -185,6 +202,7 @@ def _controlled(
     inputs: tuple,
     until: Below | None,
     steer: np.ndarray | None = None,
+    accel: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """The frames of ``yh`` with ``controller`` closing the loop from Python: each frame runs with the
     inputs the controller answered to the previous frame's end state (``inputs`` for the first, or,
@@ -203,6 +221,8 @@ def _controlled(
         write_inputs(held, *inputs)
         if steer is not None:
             held[STEER_INPUT] = steer[k]
+        if accel is not None:
+            held[ACCEL_INPUT] = accel[k]
         rows[k] = held
         st = integrator.advance(float(yh[k]))
         steps[k] = st.accepted, st.rejected

@@ -67,6 +67,7 @@ ROW_DTYPE = np.dtype(
         ("valves", "f8", (8,)),
         ("active", "f8"),
         ("steer", "f8"),
+        ("accel", "f8"),
     ]
 )
 FRAME_DTYPE = np.dtype(
@@ -95,6 +96,8 @@ def bytes_per_row(db, frame_s: float) -> int:
 NO_TRUTH = np.zeros(N_TRUTH)
 #: Where the coefficients hold the road-wheel steer angle.
 STEER_SLOT = vehicle_slot(KV.STEER)
+#: ... and the accelerator.
+ACCEL_SLOT = vehicle_slot(KV.ACCEL)
 
 
 def _pistons(y: np.ndarray, yh_m: float, c: np.ndarray) -> np.ndarray:
@@ -156,6 +159,7 @@ class Recording:
             _inputs(ecu),
             ecu.active_faults,
             steer,
+            c[ACCEL_SLOT],
         )
         self._rows.append(row)
 
@@ -163,14 +167,15 @@ class Recording:
         """After a tick: the last row gets the demand applied from it on (and the valve pistons that
         demand sets), then the new row."""
         if len(self._rows):
-            y, _, _, truth, sensed, _, _, active, steer_then = self._rows.last
+            y, _, _, truth, sensed, _, _, active, steer_then, _ = self._rows.last
             yh = ecu.last.plunger_m
             c = ecu.integrator.coefficients
             pistons = _pistons(y, yh, c)  # as the frame's faults left them
             steer = c[STEER_SLOT]  # the steer angle the frame from this row ran with
             if self.vehicle and steer != steer_then:  # (the truth is the steer's: read again)
                 truth = truth_rows(y[None, :], c, np.array([steer]))[0]
-            row = (y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active, steer)
+            accel = c[ACCEL_SLOT]
+            row = (y, yh, pistons, truth, sensed, ecu.last_pedal_pct, _inputs(ecu), active, steer, accel)
             self._rows.replace_last(row)
         self.row(ecu)
 
@@ -301,7 +306,12 @@ class Recording:
             key = (first_row, len(table))
             if self._vehicle_block[0] != key:  # every vehicle column of a block, made once for all
                 parts = csv_trace.vehicle_table(
-                    table["y"], table["truth"], table["valves"][:, :4], self.coefficients, table["steer"]
+                    table["y"],
+                    table["truth"],
+                    table["valves"][:, :4],
+                    self.coefficients,
+                    table["steer"],
+                    table["accel"],
                 )
                 self._vehicle_block = (key, np.column_stack(parts))
             return self._vehicle_block[1][:, csv_trace.VEHICLE_COLUMNS.index(name)]

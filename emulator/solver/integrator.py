@@ -17,6 +17,7 @@ import numpy as np
 from emulator.model import coefficients, states
 from emulator.model.parameters import ParameterSet
 from emulator.model.states import (
+    HELD,
     N_BRAKE_STATES,
     N_PRESSURES,
     N_STATES,
@@ -33,11 +34,15 @@ from emulator.vehicle.setup import VehicleSetup
 
 JACOBIANS = ("analytic", "finite-differences")
 #: A frame's inputs in the coefficient vector, contiguous: the modulators' CMD (4), MODE (4), PSET
-#: (4), then the front wheels' steer angle [rad].
+#: (4), then the front wheels' steer angle [rad], the accelerator [%], and TSC1's override mode and
+#: torque [N m] (docs/model.md, The drive).
 INPUTS_AT = coefficients.vehicle_slot(coefficients.KV.CMD0)
 N_VALVE_INPUTS = 12
 STEER_INPUT = int(coefficients.KV.STEER) - int(coefficients.KV.CMD0)
-N_INPUTS = STEER_INPUT + 1
+ACCEL_INPUT = int(coefficients.KV.ACCEL) - int(coefficients.KV.CMD0)
+TSC1_MODE_INPUT = int(coefficients.KV.TSC1_MODE) - int(coefficients.KV.CMD0)
+TSC1_TORQUE_INPUT = int(coefficients.KV.TSC1_TORQUE) - int(coefficients.KV.CMD0)
+N_INPUTS = TSC1_TORQUE_INPUT + 1
 NO_INPUTS = np.zeros((0, N_INPUTS))
 
 
@@ -79,6 +84,8 @@ class SolverSettings:
     atol_speed_m_s: float = 1e-5
     atol_distance_m: float = 1e-3
     atol_decel_m_s2: float = 1e-4
+    #: The engine's torque [N m]: EEC1 carries it to 1 % of 1900 N m.
+    atol_torque_nm: float = 0.1
     atol_opening: float = 1e-4
     atol_lateral_m_s: float = 1e-5
     atol_yaw_rate_rad_s: float = 1e-5
@@ -118,6 +125,8 @@ class SolverSettings:
         a[S.psi] = self.atol_heading_rad
         a[S.X] = a[S.Y] = self.atol_position_m
         a[S.ayf] = self.atol_decel_m_s2
+        a[S.te] = self.atol_torque_nm
+        a[list(HELD)] = 1.0  # set at a frame's start, no rate: nothing for the step control
         return a
 
 

@@ -13,7 +13,18 @@ import numpy as np
 from emulator.kernel import kernel
 from emulator.model.derivatives import difference_step
 from emulator.model.rhs import rhs
-from emulator.model.states import BACKUP, CHAMBERS, EXHAUST, INLET, N_STATES, STROKES, VELOCITIES, WHEELS, S
+from emulator.model.states import (
+    BACKUP,
+    CHAMBERS,
+    DRIVE,
+    EXHAUST,
+    INLET,
+    N_STATES,
+    STROKES,
+    VELOCITIES,
+    WHEELS,
+    S,
+)
 from emulator.model.states import N_BRAKE_STATES as N_BRAKE
 from emulator.solver import sparse_lu
 
@@ -77,6 +88,10 @@ def dependencies() -> dict[S, set[S]]:
             add(s, w)  # (V6), (P6): the tyre forces, the yaw moment, the accelerations' lags
     for s in _MOTION:
         add(s, *_MOTION)
+    # (D4), (D5): the drive's torque at the rear wheels, and the differential coupling them
+    add(S.te, S.te)
+    add(S.w3, S.te, S.w4, S.pk4)
+    add(S.w4, S.te, S.w3, S.pk3)
     add(S.dist, S.vx, S.vy)
     add(S.psi, S.r)
     add(S.X, S.vx, S.vy, S.psi)
@@ -118,7 +133,7 @@ class Structure:
     def __init__(self) -> None:
         p = pattern()
         self.pattern = p
-        self.lu = sparse_lu.symbolic(p)
+        self.lu = sparse_lu.symbolic(p, last=len(DRIVE))
         #: The brake's states alone: the system of a frame the vehicle stands idle (its rows zero).
         self.brake_lu = sparse_lu.symbolic(p[:N_BRAKE, :N_BRAKE])
         colors = color_columns(p)

@@ -77,11 +77,22 @@ class Symbolic:
         )
 
 
-def symbolic(pattern: np.ndarray) -> Symbolic:
-    """Order the pattern (reverse Cuthill-McKee) and find the fill of its pivot-free LU."""
+def symbolic(pattern: np.ndarray, last: int = 0) -> Symbolic:
+    """Order the pattern (reverse Cuthill-McKee; its ``last`` states after the others, in their own
+    order) and find the fill of its pivot-free LU.
+
+    The drive's states go last: ordered in with the rest, those nearly isolated rows move where the
+    ordering starts, and the brake's rows no longer come in the brake block's own order (an idle
+    frame's block LU, :attr:`Structure.brake_lu`, would then round otherwise than the whole's)."""
     n = pattern.shape[0]
     p = pattern | np.eye(n, dtype=bool)
-    perm = reverse_cuthill_mckee(csr_matrix((p | p.T).astype(np.int8)), symmetric_mode=True).astype(np.int64)
+    head = p[: n - last, : n - last]
+    perm = np.concatenate(
+        [
+            reverse_cuthill_mckee(csr_matrix((head | head.T).astype(np.int8)), symmetric_mode=True),
+            np.arange(n - last, n),
+        ]
+    ).astype(np.int64)
     a = p[np.ix_(perm, perm)].copy()
     work = 0
     for k in range(n):

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import itertools
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -57,7 +58,23 @@ def load_vehicle(name: str | Path = DEFAULT_VEHICLE, *, force: bool = False) -> 
             f"{origin}: vehicle.l_f must be less than vehicle.L (the centre of gravity "
             "lies between the axles)"
         )
+    _check_order(params, origin, "engine", ("n_idle", "n_peak_from", "n_peak_to", "n_fall", "n_governor"))
+    _check_order(params, origin, "engine", ("n_launch_0", "n_launch_full"), strict=False)
+    _check_order(params, origin, "driveline", ("n_down", "n_up"))
+    if params.si("driveline.first_gear") != round(params.si("driveline.first_gear")):
+        raise ParameterError(f"{origin}: driveline.first_gear must be a whole gear")
     return params
+
+
+def _check_order(
+    params: ParameterSet, origin: str, section: str, keys: tuple[str, ...], strict: bool = True
+) -> None:
+    """Refuse, by name, a set whose ``section.keys`` do not rise (``strict``), or fall (not)."""
+    for a, b in itertools.pairwise(keys):
+        va, vb = params.si(f"{section}.{a}"), params.si(f"{section}.{b}")
+        if va > vb or (strict and va == vb):
+            word = "less than" if strict else "at most"
+            raise ParameterError(f"{origin}: {section}.{a} must be {word} {section}.{b}")
 
 
 @dataclass(frozen=True)

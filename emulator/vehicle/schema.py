@@ -7,6 +7,7 @@ Bounds are in SI.
 
 from __future__ import annotations
 
+from emulator.model.coefficients import GEARS
 from emulator.model.schema import INF, Spec
 
 MM = 1e-3
@@ -45,6 +46,32 @@ VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
     },
     "steering": {
         "ratio": Spec("1", 1.0, 100.0, "steering ratio: steering-wheel angle per road-wheel angle"),
+    },
+    "engine": {
+        "n_idle": Spec("angular_velocity", 0.0, 200.0, "idle speed: the full-load curve's first point"),
+        "n_peak_from": Spec("angular_velocity", 0.0, 300.0, "full-load curve: the peak torque from"),
+        "n_peak_to": Spec("angular_velocity", 0.0, 300.0, "full-load curve: the peak torque to"),
+        "n_fall": Spec("angular_velocity", 0.0, 400.0, "full-load curve: the corner before the governor"),
+        "n_governor": Spec("angular_velocity", 0.0, 400.0, "full-load curve: 0 at the governed speed"),
+        "T_idle": Spec("torque", 0.0, 10e3, "full-load torque at idle", low_inclusive=True),
+        "T_peak": Spec("torque", 0.0, 10e3, "full-load (peak) torque"),
+        "T_fall": Spec("torque", 0.0, 10e3, "full-load torque at n_fall", low_inclusive=True),
+        "T_motoring": Spec("torque", 0.0, 2e3, "the engine's drag at pedal 0", low_inclusive=True),
+        "T_reference": Spec("torque", 0.0, 10e3, "J1939's reference engine torque (100 %)"),
+        "tau": Spec("time", 0.0, 5.0, "lag of the actual torque behind the commanded"),
+        "I_e": Spec("inertia", 0.0, 100.0, "engine inertia, the flywheel's included"),
+        "n_launch_0": Spec("angular_velocity", 0.0, 300.0, "launch: the engine's speed at pedal 0"),
+        "n_launch_full": Spec("angular_velocity", 0.0, 300.0, "launch: the engine's speed at full pedal"),
+    },
+    "driveline": {
+        **{f"i_{g}": Spec("1", 0.0, 30.0, f"gearbox ratio, gear {g}") for g in range(1, GEARS + 1)},
+        "i_axle": Spec("1", 0.0, 20.0, "axle ratio"),
+        "eta": Spec("1", 0.0, 1.0, "driveline efficiency, engine to wheels"),
+        "first_gear": Spec("1", 1.0, GEARS, "the gear it starts in and shifts down to", low_inclusive=True),
+        "n_up": Spec("angular_velocity", 0.0, 400.0, "shift up above this engine speed"),
+        "n_down": Spec("angular_velocity", 0.0, 400.0, "shift down below this engine speed"),
+        "t_shift": Spec("time", 0.0, 5.0, "a shift's time without torque", low_inclusive=True),
+        "slip_hold": Spec("1", 0.0, 1.0, "no shift while a drive wheel's slip exceeds this"),
     },
     "brakes": {
         "p_thr": Spec("pressure", 0.0, 300e3, "push-out pressure (gauge)", low_inclusive=True),
