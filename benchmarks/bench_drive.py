@@ -5,7 +5,9 @@ Prints simulated seconds per wall second (median of RUNS, alternated) of
   - a split-mu drive-off (left on ice), full throttle, loaded, 10 s, the ice wheel spinning
     (issue 29's case, here without the reference ASR, which is not built yet);
   - the R13 stop (loaded, dry, 80 km/h, straight, engine off): the drive's states cost it an LU of
-    376 multiply-adds against 367.
+    376 multiply-adds against 367;
+  - the bundled split-mu drive-off with the reference ASR (a scenario: the ASR and the ABS answer
+    over the bus's frames, in Python, and every frame is encoded and checked).
 Target (issue 29): the split-mu drive-off with the reference ASR >= 500x real time.
 
     python benchmarks/bench_drive.py
@@ -51,6 +53,18 @@ def _r13(params) -> float:
     return (len(trace.y) - 1) * FRAME_S / (time.perf_counter() - t0)
 
 
+def _asr_scenario() -> float:
+    from pathlib import Path
+
+    from emulator.scenario.loader import load_scenario
+    from emulator.scenario.runner import run_offline
+
+    scn = load_scenario(Path(__file__).parent.parent / "scenarios" / "drive_off_split_mu_loaded_asr.yaml")
+    t0 = time.perf_counter()
+    run_offline(scn)
+    return scn.duration_s / (time.perf_counter() - t0)
+
+
 def main() -> None:
     from emulator.model import parameters
 
@@ -59,6 +73,7 @@ def main() -> None:
         "full-throttle drive-off, loaded, dry, 40 s": lambda: _drive(params, "dry", 40.0),
         "split-mu drive-off (left on ice), loaded, 10 s, no ASR": lambda: _drive(params, "ice", 10.0),
         "R13 stop, loaded, dry, 80 km/h (engine off)": lambda: _r13(params),
+        "split-mu drive-off with the reference ASR (scenario, over the bus's frames)": _asr_scenario,
     }
     for run in cases.values():  # compile (or load the cache) before timing
         run()

@@ -12,7 +12,7 @@ OURS = ("CHAMBER_PRESSURES", "CIRCUIT_PRESSURES_1", "CIRCUIT_PRESSURES_2", "ROD_
 #: The EBS's commands to the emulator, and the emulator's wheel and vehicle messages (the EBS interface).
 COMMANDS = ("VALVE_COMMANDS", "PRESSURE_DEMAND")
 WHEEL_MESSAGES = ("WHEEL_SPEEDS", "VEHICLE_MOTION", "EMULATOR_TRUTH")
-FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", "SIM_STEP_DONE", *COMMANDS)
+FROM_EBS = ("BRAKE_DEMAND", "EBC1", "EMULATOR_CONTROL", "SIM_STEP_DONE", "TSC1", *COMMANDS)
 
 
 def test_loads_strictly_with_every_message(db):

@@ -39,6 +39,7 @@ TYPICAL = np.r_[
     1.0,  # the plane: v_y [m/s], r [rad/s], psi [rad], X, Y [m], a_yf [m/s^2]
     100.0,  # the engine's torque [N m]
     np.ones(4),  # held over a frame: the gear, the clutch, the shift's time, the engine's speed
+    10.0,  # the signed travel [m]
 ]
 
 FAULTS = {

@@ -194,3 +194,215 @@ def test_the_analytic_jacobian_matches_central_differences_while_the_engine_driv
         state[[S.pk3, S.pk4]] = BRAKE.si("air.p_a") + np.array([250e3, 180e3])  # [Pa]
     checked, skipped = _compare(state, 0.0, c)
     assert checked > 0 and skipped <= 0.02 * checked
+
+
+# --- rolling back (DRIVE.md section 3) -----------------------------------------------------------
+
+GRADE_PCT = 12.0
+
+
+def _on_the_hill(brake_s: float, duration_s: float, accel: float | None = None):
+    """Loaded, dry, standing on a 12 % uphill: the pedal fully applied for ``brake_s``, then released
+    (and the accelerator at ``accel`` [%] from then on, if given)."""
+    setup = VehicleSetup(
+        vparams.load_vehicle("truck-4x2-loaded"), vparams.road("dry"), v0_kmh=0.0, grade_pct=GRADE_PCT
+    )
+    n = round(duration_s / FRAME_S)
+    yh = np.zeros(n + 1)
+    yh[: round(brake_s / FRAME_S)] = BRAKE.si("input.yh_full")
+    kw = {}
+    if accel is not None:
+        released = round(brake_s / FRAME_S)
+        kw["accel_rows"] = lambda a, b: np.where(np.arange(a, b) >= released, accel, 0.0)
+    trace = simulate(BRAKE, yh, coeffs=setup.coefficients(BRAKE), **kw)
+    return trace, setup.vehicle
+
+
+def test_on_a_12_percent_hill_the_brakes_hold_it_and_released_it_rolls_back_as_the_grade_says():
+    """Braked, it stands (after the brakes catch it); released, it rolls back with
+    dv/dt = -(m g sin(theta) - f_r m g + drag) / (m + sum J / r^2) within 1 %, its signed travel
+    falling while its path length grows by as much; the stick rule does not hold it."""
+    trace, vehicle = _on_the_hill(2.0, 5.0)
+    y, c = trace.y, trace.coefficients
+    held = slice(round(1.0 / FRAME_S), round(2.0 / FRAME_S))
+    assert np.all(y[held, S.vx] == 0.0) and np.ptp(y[held, S.s]) == 0.0
+    m, r = vehicle.si("vehicle.m"), vehicle.si("wheels.r")
+    wheels_j = 2 * vehicle.si("wheels.J_front") + 2 * vehicle.si("wheels.J_rear")
+    dvdt = np.gradient(y[:, S.vx], FRAME_S)
+    for k in range(round(3.0 / FRAME_S), round(4.9 / FRAME_S), 20):
+        expected = -resistance(y[k, S.vx], c) / (m + wheels_j / r**2)
+        assert dvdt[k] == pytest.approx(expected, rel=0.01), k
+    back = y[held.stop - 1, S.s] - y[-1, S.s]
+    assert back > 2.0
+    assert y[-1, S.dist] - y[held.stop - 1, S.dist] == pytest.approx(back, rel=1e-6)
+    theta = math.atan(GRADE_PCT / 100)
+    assert -resistance(0.0, c) < 0 and resistance(-1.0, c) < vehicle.si("vehicle.m") * 9.81 * math.sin(theta)
+
+
+def test_rolling_back_the_wheel_speeds_on_the_bus_stay_unsigned_and_the_truth_says_backward():
+    from emulator.bus import sensors
+
+    trace, vehicle = _on_the_hill(2.0, 4.0)
+    y, c = trace.y[-1], trace.coefficients
+    assert y[S.vx] < -1.0 and y[S.w3] < 0.0
+    speeds = sensors.wheel_speeds_kmh(y, c)
+    assert speeds[2] == pytest.approx(-y[S.w3] * vehicle.si("wheels.r") * 3.6)
+    truth = sensors.truth(y, c)
+    assert truth["Direction"] == 1.0 and truth["Stopped"] == 0.0
+    assert truth["VehicleSpeed"] == pytest.approx(-y[S.vx] * 3.6)
+
+
+def test_simulate_reports_how_far_the_truck_rolled_back(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator", "simulate", "--vehicle", "truck-4x2-loaded", "--grade-pct", "12",
+         "--pedal", "0:100,2:100,2.01:0", "--duration", "4", "--csv", str(tmp_path / "t.csv")],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("rolled back "))
+    rows = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
+    head = (tmp_path / "t.csv").read_text().splitlines()[0].split(",")
+    s = rows[:, head.index("s_m")]
+    assert float(line.split()[2]) == pytest.approx(-s.min(), abs=0.01)
+
+
+def test_with_the_accelerator_it_drives_up_the_hill_instead():
+    trace, _ = _on_the_hill(2.0, 8.0, accel=100.0)
+    y = trace.y
+    assert y[-1, S.vx] > 1.0 and y[-1, S.s] > 1.0
+    assert y[:, S.s].min() > -0.3  # the clutch takes up as the brakes let go: a short roll at most
+
+
+# --- the accelerator on the bus (DRIVER_INPUT), and in scenarios ---------------------------------
+
+
+def test_the_accelerator_from_the_bus_drives_the_truck_and_a_timeout_releases_it():
+    """DRIVER_INPUT's AcceleratorPedal through the tick (E2E-checked like the steering wheel) into an
+    ECU whose engine runs; silence past the driver's timeout takes the foot off (0 %)."""
+    from emulator.bus import dbc
+    from emulator.bus.tester import SteeringSender
+    from emulator.pipeline.tick import build, tick
+
+    db = dbc.load()
+    ecu = build(BRAKE, db, vehicle=VehicleSetup(vparams.load_vehicle("truck-4x2-loaded"), engine=True))
+    sender = SteeringSender(db)
+    for _ in range(300):
+        tick(ecu, [sender.driving(0.0, 60.0)])
+    c = ecu.integrator.coefficients
+    assert c[vehicle_slot(KV.ACCEL)] == pytest.approx(60.0, abs=0.2)  # 0.4 % resolution
+    assert ecu.integrator.y[S.vx] > 1.0
+    for _ in range(30):  # past the 100 ms timeout
+        tick(ecu, [])
+    assert c[vehicle_slot(KV.ACCEL)] == 0.0
+
+
+def test_with_the_engine_off_the_accelerator_on_the_bus_moves_nothing():
+    from emulator.bus import dbc
+    from emulator.bus.tester import SteeringSender
+    from emulator.pipeline.tick import build, tick
+
+    db = dbc.load()
+    ecu = build(BRAKE, db, vehicle=VehicleSetup(vparams.load_vehicle("truck-4x2-loaded")))
+    sender = SteeringSender(db)
+    for _ in range(100):
+        tick(ecu, [sender.driving(0.0, 100.0)])
+    assert ecu.integrator.y[S.vx] == 0.0 and np.all(ecu.integrator.y[list(DRIVE)] == 0.0)
+
+
+def test_an_accelerator_beyond_100_percent_on_the_bus_is_rejected_by_range():
+    from emulator.bus import dbc, e2e
+    from emulator.bus.protected import Reason
+    from emulator.bus.tester import SteeringSender
+    from emulator.pipeline.tick import build, tick
+
+    db = dbc.load()
+    ecu = build(BRAKE, db, vehicle=VehicleSetup(vparams.load_vehicle("truck-4x2-loaded"), engine=True))
+    sender = SteeringSender(db)
+    for _ in range(4):
+        tick(ecu, [sender.driving(0.0, 10.0)])
+    msg = sender.driving(0.0, 0.0)
+    data = bytearray(msg.data)
+    data[2] = 0xFB  # 251 * 0.4 = 100.4 %: above the DBC's 100 %
+    msg.data = e2e.seal(data)
+    tick(ecu, [msg])
+    assert ecu.receive.driver.rejected[Reason.RANGE] == 1
+    assert ecu.integrator.coefficients[vehicle_slot(KV.ACCEL)] == pytest.approx(10.0, abs=0.2)
+
+
+def test_a_scenario_with_an_accelerator_out_of_range_is_refused_by_name(tmp_path):
+    from emulator.scenario.document import ScenarioError
+    from emulator.scenario.loader import load_scenario
+
+    text = (REPO / "scenarios" / "drive_off_dry_loaded.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace('accel: "0:100"', 'accel: "0:100,2:120"'))
+    with pytest.raises(ScenarioError, match=r"accel.*120"):
+        load_scenario(bad)
+
+
+# --- TSC1 and the reference ASR ------------------------------------------------------------------
+
+
+def _engine_ecu():
+    from emulator.bus import dbc
+    from emulator.pipeline.tick import build
+
+    db = dbc.load()
+    return db, build(BRAKE, db, vehicle=VehicleSetup(vparams.load_vehicle("truck-4x2-loaded"), engine=True))
+
+
+def test_a_tsc1_limit_of_20_percent_holds_the_engine_there_and_ends_when_tsc1_stops():
+    """DRIVE.md section 7: full accelerator, TSC1 mode 3 at 20 % of the reference torque: after 5 tau
+    the actual torque is within 2 % of the reference torque of the limit; TSC1 stopping ends the
+    override after the timeout (90 ms: 9 frames), and the torque climbs back to the pedal's."""
+    from emulator.bus.tester import SteeringSender
+    from emulator.bus.tsc1 import TIMEOUT_MS, TORQUE_LIMIT, Tsc1Sender
+    from emulator.pipeline.tick import tick
+
+    db, ecu = _engine_ecu()
+    driver, ebs = SteeringSender(db), Tsc1Sender(db)
+    c = ecu.integrator.coefficients
+    t_ref, tau = c[vehicle_slot(KV.T_REF)], c[vehicle_slot(KV.TAU_E)]
+    for _ in range(round(5 * tau / FRAME_S) + 1):  # the launch, limited from its start
+        tick(ecu, [driver.driving(0.0, 100.0), ebs.frame(TORQUE_LIMIT, 20.0)])
+    y = ecu.integrator.y
+    assert y[S.gear] == c[vehicle_slot(KV.FIRST_GEAR)] and y[S.shift] == 0.0 and y[S.clutch] != 0.0
+    assert y[S.te] == pytest.approx(0.2 * t_ref, abs=0.02 * t_ref)
+    assert y[S.vx] > 0.5  # it drives, on a fifth of the torque
+    assert ecu.receive.tsc1.accepted > 0
+    timeout_frames = TIMEOUT_MS // 10
+    for k in range(timeout_frames):
+        tick(ecu, [driver.driving(0.0, 100.0)])
+        assert c[vehicle_slot(KV.TSC1_MODE)] == TORQUE_LIMIT, k  # still limited within the timeout
+    tick(ecu, [driver.driving(0.0, 100.0)])
+    assert c[vehicle_slot(KV.TSC1_MODE)] == 0.0
+    assert any("TSC1 timed out" in line for line in ecu.log)
+
+
+def test_tsc1_from_another_address_or_with_a_bad_checksum_or_speed_control_is_rejected_and_counted():
+    from emulator.bus.tsc1 import SPEED_CONTROL, TORQUE_LIMIT, Rejected, Tsc1Sender
+    from emulator.pipeline.tick import tick
+
+    db, ecu = _engine_ecu()
+    rx = ecu.receive.tsc1
+    tick(ecu, [Tsc1Sender(db, source_address=0x2A).frame(TORQUE_LIMIT, 0.0)])
+    assert rx.rejected[Rejected.SENDER] == 1
+    ebs = Tsc1Sender(db)
+    bad = ebs.frame(TORQUE_LIMIT, 10.0)
+    bad.data[3] ^= 0x01  # the torque changed on the way: the checksum no longer fits
+    tick(ecu, [bad])
+    assert rx.rejected[Rejected.CHECKSUM] == 1
+    tick(ecu, [ebs.frame(SPEED_CONTROL, 10.0)])
+    assert rx.rejected[Rejected.MODE] == 1
+    assert rx.accepted == 0 and ecu.integrator.coefficients[vehicle_slot(KV.TSC1_MODE)] == 0.0
+
+
+def test_the_j1939_checksum_is_the_sum_of_the_bytes_counter_and_identifier_folded_to_a_nibble():
+    from emulator.bus.tsc1 import checksum
+
+    data = bytes([0xFF, 0x00, 0x00, 0x7D, 0xFF, 0xFF, 0xFF, 0x05])
+    frame_id = 0x0C00000B
+    total = 0xFF + 0 + 0 + 0x7D + 3 * 0xFF + 0x05 + 0x0B + 0x00 + 0x00 + 0x0C
+    assert checksum(data, frame_id) == ((total >> 4) + total) & 0x0F

@@ -98,7 +98,8 @@ def test_out_of_range_steering_is_rejected_by_range():
     m = DB.get_message_by_name("DRIVER_INPUT")
     sig = m.get_signal_by_name("SteeringWheelAngle")
     raw = round((950.0 - sig.offset) / sig.scale)
-    data = bytearray(m.encode({"SteeringWheelAngle": 0.0, "Counter": sender.counter, "CRC": 0}))
+    signals = {"SteeringWheelAngle": 0.0, "AcceleratorPedal": 0.0, "Counter": sender.counter, "CRC": 0}
+    data = bytearray(m.encode(signals))
     word = int.from_bytes(data, "little") & ~0xFFFF | raw
     msg = sender.frame(0.0)
     msg.data = e2e.seal(bytearray(word.to_bytes(8, "little")))

@@ -1,11 +1,11 @@
 """The driver's inputs from the bus: ``DRIVER_INPUT`` decoded (docs/bus.md, The driver on the bus).
 
 A driver node (a test tool, a driving simulator; not the EBS, which reads the steering angle in
-VDC2 and never sets it) sends the steering-wheel angle every 10 ms. The stream is judged as the
-brake demand is (:mod:`emulator.bus.protected`: source, length, CRC, range, alive counter), with
-its own timeout (default 100 ms). While no angle is in use (never received, timed out,
-resynchronising) the driver's hands are off and the wheel stays where it was: the last angle
-used, 0 before the first.
+VDC2 and never sets it) sends the steering-wheel angle and the accelerator pedal every 10 ms. The
+stream is judged as the brake demand is (:mod:`emulator.bus.protected`: source, length, CRC, range,
+alive counter), with its own timeout (default 100 ms). While no frame is in use (never received,
+timed out, resynchronising) the driver's hands are off and the wheel stays where it was (the last
+angle used, 0 before the first), and the foot is off the accelerator (0 %).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class DriverConfig(ProtectedConfig):
 
 
 class DriverInputReceiver(ProtectedReceiver):
-    """DRIVER_INPUT: the steering-wheel angle [deg], positive to the left."""
+    """DRIVER_INPUT: the steering-wheel angle [deg], positive to the left, and the accelerator [%]."""
 
     def __init__(
         self, db: cantools.database.can.Database, config: ProtectedConfig, frame_ms: int = 0
@@ -37,7 +37,7 @@ class DriverInputReceiver(ProtectedReceiver):
         super().__init__(
             db,
             DRIVER_INPUT,
-            ("SteeringWheelAngle",),
+            ("SteeringWheelAngle", "AcceleratorPedal"),
             config.e2e_config(frame_ms or dbc.frame_ms(db)),
             config.allowed_sources,
         )
@@ -50,3 +50,11 @@ class DriverInputReceiver(ProtectedReceiver):
             if value is not None:
                 self._held_deg = value
         return math.radians(self._held_deg)
+
+    def accelerator_pct(self, frame: int) -> float:
+        """The accelerator over frame ``frame`` [%]: the stream's while in use, else released (0)."""
+        if self.in_use(frame):
+            value = self.decoded(1)
+            if value is not None:
+                return value
+        return 0.0

@@ -17,7 +17,7 @@ from emulator.model.coefficients import KV, K, vehicle_slot
 from emulator.model.planar import wheel_loads
 from emulator.model.states import N_STATES, S
 from emulator.model.units import KMH_PER_MPS
-from emulator.model.wheels import vehicle_rates
+from emulator.model.wheels import ROLLING_BACK_MPS, vehicle_rates
 
 #: Pressure sensors: name -> state.
 PRESSURE_SENSORS: dict[str, S] = {
@@ -92,17 +92,20 @@ def lateral_acceleration_mps2(y: np.ndarray, c: np.ndarray) -> float:
 
 
 def truth(y: np.ndarray, c: np.ndarray) -> dict[str, float]:
-    """The truth messages' signals: the vehicle's speed [km/h] and distance [m], whether it stands
-    (v = 0: the model holds a stopped vehicle exactly at rest); its heading (wrapped), side slip and
+    """The truth messages' signals: the vehicle's speed [km/h] (its magnitude, with its direction) and
+    distance [m], whether it stands (v = 0: the model holds a stopped vehicle exactly at rest; a
+    stop's overshoot below 0 counts as standing); its heading (wrapped), side slip and
     roll [deg], each wheel's lift, its lateral acceleration [m/s^2] and its place X, Y [m]. For test
     verdicts, never for control."""
     v = float(y[S.vx])
-    stopped = 1.0 if v <= 0.0 else 0.0
+    backward = v < -ROLLING_BACK_MPS
+    stopped = 1.0 if v <= 0.0 and not backward else 0.0
     heading = math.degrees(math.remainder(float(y[S.psi]), 2.0 * math.pi))
     slip = 0.0 if v == 0.0 and y[S.vy] == 0.0 else math.degrees(math.atan2(y[S.vy], v))
     loads = wheel_loads(y, c)
     out = {
-        "VehicleSpeed": v * KMH_PER_MPS,
+        "VehicleSpeed": abs(v) * KMH_PER_MPS,
+        "Direction": 1.0 if backward else 0.0,
         "Distance": float(y[S.dist]),
         "Stopped": stopped,
         "Heading": heading,
@@ -123,17 +126,23 @@ def positive_part(v: float) -> float:
     return v if v > 0.0 else 0.0
 
 
+@kernel(inline="always")
+def magnitude(v: float) -> float:
+    """|v|, 0 for -0.0 and NaN (a sensor reading): a wheel-speed sensor counts teeth either way."""
+    return v if v > 0.0 else (-v if v < 0.0 else 0.0)
+
+
 @kernel
 def wheel_speeds_kmh(y: np.ndarray, c: np.ndarray) -> tuple[float, float, float, float]:
-    """The wheel-speed sensors: w r [km/h] of fl, fr, rl, rr (never below 0: they count teeth).
+    """The wheel-speed sensors: |w| r [km/h] of fl, fr, rl, rr (unsigned: they count teeth either way).
     Compiled: the sensor stage and the offline closed loop (emulator.runner.abs_loop) share it."""
     r = c[RADIUS] * KMH_PER_MPS
     w = WHEEL_STATES
     return (
-        positive_part(y[w[0]] * r),
-        positive_part(y[w[1]] * r),
-        positive_part(y[w[2]] * r),
-        positive_part(y[w[3]] * r),
+        magnitude(y[w[0]] * r),
+        magnitude(y[w[1]] * r),
+        magnitude(y[w[2]] * r),
+        magnitude(y[w[3]] * r),
     )
 
 

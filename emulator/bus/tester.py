@@ -37,9 +37,11 @@ class SealedSender:
     def __post_init__(self) -> None:
         self._msg = dbc.message(self.db, self.MESSAGE)
 
-    def frame(self, value: float) -> can.Message:
-        """The next frame with ``value`` in the physical unit of :attr:`SIGNAL`."""
-        data = bytearray(self._msg.encode({self.SIGNAL: value, "Counter": self.counter, "CRC": 0}))
+    def frame(self, value: float, others: dict[str, float] | None = None) -> can.Message:
+        """The next frame with ``value`` in the physical unit of :attr:`SIGNAL` (and the message's
+        ``others`` signals, if it has more)."""
+        signals = {self.SIGNAL: value, **(others or {}), "Counter": self.counter, "CRC": 0}
+        data = bytearray(self._msg.encode(signals))
         self.counter = (self.counter + 1) % e2e.COUNTER_MODULUS
         return can.Message(
             arbitration_id=j1939.with_source(self._msg.frame_id, self.source_address),
@@ -144,8 +146,17 @@ def drive(
 
 @dataclass
 class SteeringSender(SealedSender):
-    """DRIVER_INPUT as a driver node sends it: ``frame(steering_wheel_deg)``, positive to the left."""
+    """DRIVER_INPUT as a driver node sends it: ``frame(steering_wheel_deg, accelerator_pct)``, the
+    wheel positive to the left, the accelerator 0-100 % (0: released)."""
 
     MESSAGE: ClassVar[str] = DRIVER_INPUT
     SIGNAL: ClassVar[str] = "SteeringWheelAngle"
     source_address: int = DRIVER_SOURCE_ADDRESS
+
+    def frame(self, value: float, others: dict[str, float] | None = None) -> can.Message:
+        return super().frame(value, {"AcceleratorPedal": 0.0, **(others or {})})
+
+    def driving(self, steering_wheel_deg: float, accelerator_pct: float) -> can.Message:
+        """The next frame with the wheel at ``steering_wheel_deg`` and the accelerator at
+        ``accelerator_pct`` [%]."""
+        return self.frame(steering_wheel_deg, {"AcceleratorPedal": accelerator_pct})

@@ -16,6 +16,7 @@ from emulator.cli.common_args import add_dbc, add_duration, add_source_address
 from emulator.inputs.duration import check_duration
 from emulator.testers.abs import AbsSettings
 from emulator.testers.abs_client import AbsClient
+from emulator.testers.asr import AsrSettings
 from emulator.testers.esc import EscSettings
 from emulator.vehicle.parameters import DEFAULT_VEHICLE, load_vehicle
 
@@ -47,6 +48,12 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="the reference stability controller too (ESC and RSC): reads VDC2 and answers with "
         "PRESSURE_DEMAND beside VALVE_COMMANDS",
+    )
+    p.add_argument(
+        "--asr",
+        action="store_true",
+        help="the reference traction controller too: PRESSURE_DEMAND for a spinning rear wheel and TSC1 "
+        "(mode 3) to the engine at 0x00 (the ECU needs --engine)",
     )
     p.add_argument(
         "--yaw-limit",
@@ -86,9 +93,11 @@ def _do_abs(args: argparse.Namespace) -> int:
             )
             print(f"  WHEEL_SPEEDS {text}", flush=True)
 
-    if args.vehicle is not None and not args.esc:
-        raise ValueError("--vehicle is what the ESC knows: give --esc with it")
-    esc = EscSettings.of(load_vehicle(args.vehicle or DEFAULT_VEHICLE)) if args.esc else None
+    if args.vehicle is not None and not (args.esc or args.asr):
+        raise ValueError("--vehicle is what the ESC and the ASR know: give --esc or --asr with it")
+    vehicle = load_vehicle(args.vehicle or DEFAULT_VEHICLE)
+    esc = EscSettings.of(vehicle) if args.esc else None
+    asr = AsrSettings.of(vehicle) if args.asr else None
     client = AbsClient(
         bus,
         db,
@@ -97,11 +106,13 @@ def _do_abs(args: argparse.Namespace) -> int:
         on_step=trace if args.trace else None,
         lockstep=args.lockstep,
         esc=esc,
+        asr=asr,
     )
     print(
         f"reference ABS on {describe(args)}: answering WHEEL_SPEEDS with VALVE_COMMANDS from "
         f"{args.source_address:#04x}"
         + (" and, with the ESC, PRESSURE_DEMAND from VDC2" if args.esc else "")
+        + (" and, with the ASR, PRESSURE_DEMAND and TSC1 for a spinning rear wheel" if args.asr else "")
         + (", in lock-step (SIM_STEP)" if args.lockstep else ""),
         flush=True,
     )

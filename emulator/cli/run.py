@@ -127,7 +127,9 @@ def add_common_ecu_arguments(p: argparse.ArgumentParser) -> None:
         metavar="SA",
         help="accept the commands only from this source address (repeatable; default any)",
     )
-    add_vehicle_arguments(p, "the vehicle around the brake: it starts at --v0-kmh and coasts until braked")
+    add_vehicle_arguments(
+        p, "the vehicle around the brake: it starts at --v0-kmh and coasts until braked", engine=True
+    )
     j = p.add_argument_group("J1939 node (address claim, requests, DM1)")
     j.add_argument(
         "--j1939-identity",

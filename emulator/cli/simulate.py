@@ -111,8 +111,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 #: The pedal of a run commanded by its valves or setpoints alone: released throughout.
 NO_PEDAL = "0:0"
-#: The accelerator's full travel [%].
-ACCEL_FULL_PCT = 100.0
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
 
@@ -193,11 +191,13 @@ def _do_simulate(args: argparse.Namespace) -> int:
                 args.driver, setup.vehicle, setup.v0_mps * args.duration + 100.0
             )
         if args.accel is not None:
-            accel = profile.parse(args.accel, option="--accel", low=0.0, high=ACCEL_FULL_PCT, unit="%")
+            accel = profile.parse(
+                args.accel, option="--accel", low=0.0, high=profile.ACCEL_FULL_PCT, unit="%"
+            )
             extra["accel_rows"] = lambda a, b: accel.rows(a, b, frame_s)
     chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
     meter = stops.StopMeter()  # the stop's figures, folded chunk by chunk (memory does not grow)
-    drove = drive_off.DriveMeter() if args.accel is not None else None
+    drove = drive_off.DriveMeter(drives=args.accel is not None) if setup is not None else None
     with contextlib.ExitStack() as stack:
         out = (
             stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None, yh_full_m=yh_full))
@@ -250,7 +250,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
     if drove is not None:
         for line in drove.lines():
             print(line)
-    if setup is not None and not (drove is not None and meter.result().braking_from_s is None):
+    if setup is not None and not (args.accel is not None and meter.result().braking_from_s is None):
         print(_stop_line(meter.result()))
     return 0
 

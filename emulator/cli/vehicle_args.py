@@ -12,7 +12,10 @@ SURFACES = tuple(vparams.surfaces())
 OPTIONS = ("vehicle", "road", "road_left", "road_right", "v0_kmh", "grade_pct")
 
 
-def add_vehicle_arguments(p: argparse.ArgumentParser, description: str) -> argparse._ArgumentGroup:
+def add_vehicle_arguments(
+    p: argparse.ArgumentParser, description: str, engine: bool = False
+) -> argparse._ArgumentGroup:
+    """The vehicle's options; with ``engine``, ``--engine`` too (the accelerator comes from the bus)."""
     veh = p.add_argument_group("vehicle", description)
     veh.add_argument(
         "--vehicle",
@@ -26,6 +29,13 @@ def add_vehicle_arguments(p: argparse.ArgumentParser, description: str) -> argpa
     veh.add_argument("--road-right", metavar="SURFACE", help="the road under the right wheels (split-mu)")
     veh.add_argument("--v0-kmh", type=float, metavar="V", help="initial speed [km/h] (default 0: standing)")
     veh.add_argument("--grade-pct", type=float, metavar="G", help="road grade [%%], uphill positive")
+    if engine:
+        veh.add_argument(
+            "--engine",
+            action="store_true",
+            help="the engine runs: DRIVER_INPUT's accelerator drives the rear wheels through a 12-speed "
+            "automated gearbox (docs/model.md, The drive); default off, the truck coasts",
+        )
     return veh
 
 
@@ -42,4 +52,10 @@ def vehicle_from_namespace(args: argparse.Namespace) -> VehicleSetup:
     right = args.road_right or args.road or vparams.DEFAULT_SURFACE
     vehicle = vparams.load_vehicle(args.vehicle or vparams.DEFAULT_VEHICLE)
     road = vparams.road(left, right)
-    return VehicleSetup(vehicle, road, grade_pct=args.grade_pct or 0.0, v0_kmh=args.v0_kmh or 0.0)
+    return VehicleSetup(
+        vehicle,
+        road,
+        grade_pct=args.grade_pct or 0.0,
+        v0_kmh=args.v0_kmh or 0.0,
+        engine=bool(getattr(args, "engine", False)),
+    )

@@ -16,6 +16,8 @@ import numpy as np
 
 #: [A-12]: 100 % pedal is the plunger travel ``input.yh_full`` of the parameter set, linear.
 PEDAL_FULL_PCT = 100.0
+#: The accelerator's full travel [%].
+ACCEL_FULL_PCT = 100.0
 
 
 def plunger_m(pedal_pct: float, yh_full_m: float) -> float:

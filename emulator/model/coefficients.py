@@ -201,11 +201,12 @@ class KV(IntEnum):
     N_DOWN = 110  # shift down below [rad/s]
     T_SHIFT = 111  # a shift's time without torque [s]
     SLIP_HOLD = 112  # no shift while a drive wheel's slip exceeds it [1]
+    T_REF = 113  # J1939's reference engine torque (SPN 544): TSC1's 100 % [N m]
     # Set at each frame's start (emulator.model.drive): the engine's commanded torque [N m]
-    T_CMD = 113
+    T_CMD = 114
     # Set by the integrator at each frame's start: 1.0 while the vehicle stands with every valve idle,
     # when the vehicle's rates are exact zeros and the right-hand side skips them
-    IDLE = 114
+    IDLE = 115
 
 
 #: The automated gearbox's gears [D-2].
@@ -280,6 +281,7 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
         (KV.N_DOWN, v("driveline.n_down")),
         (KV.T_SHIFT, v("driveline.t_shift")),
         (KV.SLIP_HOLD, v("driveline.slip_hold")),
+        (KV.T_REF, v("engine.T_reference")),
     ):
         c[vehicle_slot(slot)] = value
     for j in range(4):

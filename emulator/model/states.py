@@ -1,4 +1,4 @@
-"""The 66 states of docs/model.md, States, their order, units and initial values.
+"""The 67 states of docs/model.md, States, their order, units and initial values.
 
 The seed's 36 (pressures, rod strokes and speeds) first, then the vehicle's 19:
 four wheel speeds, the vehicle's speed, distance and lagged deceleration, and
@@ -86,6 +86,7 @@ class S(IntEnum):
     clutch = 63  # the clutch: 0 open, 1 slipping (launch), 2 closed; held over a frame
     shift = 64  # time left of a shift's torque interruption [s]; held over a frame
     ne_free = 65  # the engine speed while the clutch is open or slips [rad/s]; held over a frame
+    s = 66  # signed travel, integral of v_x [m]: a roll-back takes it back (dist counts it forward)
 
 
 N_STATES = len(S)
@@ -105,9 +106,11 @@ VALVES: tuple[S, ...] = BACKUP + INLET + EXHAUST
 #: moves): nothing depends on them but themselves.
 PLANAR: tuple[S, ...] = (S.vy, S.r, S.psi, S.X, S.Y, S.ayf)
 PLACE: tuple[S, ...] = (S.psi, S.X, S.Y)
-#: The drive's states: the engine's torque, then those held over a frame (no rate, no Jacobian).
+#: The drive's states: the engine's torque, then those held over a frame (no rate, no Jacobian);
+#: with the signed travel, the states the LU orders last.
 DRIVE: tuple[S, ...] = (S.te, S.gear, S.clutch, S.shift, S.ne_free)
 HELD: tuple[S, ...] = (S.gear, S.clutch, S.shift, S.ne_free)
+ORDERED_LAST: tuple[S, ...] = (*DRIVE, S.s)
 #: The wheel names, in the order of the chambers and wheel states.
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 

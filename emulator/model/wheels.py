@@ -169,13 +169,27 @@ def downhill_force(c) -> float:
     return -resistance(0.0, c)
 
 
+@kernel(inline="always")
+def uphill_force(c) -> float:
+    """What the grade pulls the vehicle at rest backward beyond its rolling resistance [N]:
+    m g sin(theta) - f_r m g; positive only on an uphill steeper than f_r (DRIVE.md section 3)."""
+    b = VEHICLE0
+    mg = c[b + KV.M] * c[b + KV.G]
+    return mg * c[b + KV.SIN_GRADE] - c[b + KV.FR] * mg
+
+
 @kernel
 def holds(y, c) -> bool:
     """True if the brakes and tyres can hold the vehicle at rest against the grade, eq. (V9) [V-10]:
-    the downhill force is at most sum_i min(T_b,i / r, mu_s,i F_z,i), each wheel's brake or its tyre,
-    whichever gives first."""
+    the grade's pull beyond the rolling resistance, down or up the hill, is at most
+    sum_i min(T_b,i / r, mu_s,i F_z,i), each wheel's brake or its tyre, whichever gives first."""
+    return brake_hold(y, c) >= max(downhill_force(c), uphill_force(c))
+
+
+@kernel
+def brake_hold(y, c) -> float:
+    """sum_i min(T_b,i / r, mu_s,i F_z,i) [N], eq. (V9): the most the brakes and tyres hold at rest."""
     b = VEHICLE0
-    need = downhill_force(c)
     loads = wheel_loads(y, c)
     r = c[b + KV.R]
     can = 0.0
@@ -183,7 +197,14 @@ def holds(y, c) -> bool:
         tb, _ = brake_torque(y[CHAMBER_OF_WHEEL[j]] - c[K.PA], c[b + KV.KT0 + j], c[b + KV.P_THR])
         mu_s = static_friction(c[b + KV.C1_0 + j], c[b + KV.C2_0 + j], c[b + KV.C3_0 + j], c[b + KV.KMU])
         can += min(tb / r, mu_s * loads[j])
-    return can >= need
+    return can
+
+
+@kernel(inline="always")
+def rolls_back(y, c) -> bool:
+    """The vehicle at or below v = 0 rolls back (DRIVE.md section 3): an uphill steeper than f_r pulls
+    it backward beyond what its brakes hold, and no drive pulls it forward."""
+    return uphill_force(c) > 0.0 and not driving(y, c) and not holds(y, c)
 
 
 @kernel(inline="always")
@@ -208,7 +229,8 @@ def settle(y, c) -> None:
       forces balance the grade (millimetres a second), never at rest; or
     - nothing pulls it downhill and it has stopped (v_x <= 0): the step that brought it to a stop may
       overshoot to a speed just below 0, which (V6)'s no-reverse rule would then hold, the truck
-      creeping backwards at it (fractions of a millimetre a second) with its wheels turning back."""
+      creeping backwards at it (fractions of a millimetre a second) with its wheels turning back;
+      unless an uphill pulls it back beyond what its brakes hold: then it rolls back."""
     b = VEHICLE0
     v_stick = c[b + KV.V_STICK]
     if driving(y, c):  # the drive pulls it away
@@ -220,7 +242,7 @@ def settle(y, c) -> None:
     if abs(y[S.vy]) > v_stick or abs(y[S.r]) * reach > v_stick:
         return
     if downhill_force(c) <= 0.0:
-        if y[S.vx] > 0.0:
+        if y[S.vx] > 0.0 or (uphill_force(c) > 0.0 and not holds(y, c)):  # on, or rolling back
             return
     elif y[S.vx] > v_stick or not holds(y, c):
         return
@@ -242,7 +264,7 @@ def vehicle_rates(y, c, out) -> None:
     if held_at_rest(y, c):
         for j in range(4):
             out[S.w1 + j] = 0.0
-        for i in (S.vx, S.dist, S.vy, S.r, S.psi, S.X, S.Y):
+        for i in (S.vx, S.dist, S.vy, S.r, S.psi, S.X, S.Y, S.s):
             out[i] = 0.0
         out[S.af] = -a_f / c[b + KV.TAU_P]
         out[S.ayf] = -y[S.ayf] / c[b + KV.TAU_Y]
@@ -274,13 +296,14 @@ def vehicle_rates(y, c, out) -> None:
     m = c[b + KV.M]
     a_x = (fx_sum - resistance(vx, c)) / m
     dvx = a_x + vy * yaw
-    if stops_here(vx, vy, yaw, dvx):
+    if stops_here(vx, vy, yaw, dvx) and not rolls_back(y, c):
         dvx = 0.0
     a_y = fy_sum / m
     out[S.vx] = dvx
     out[S.vy] = a_y - vx * yaw
     out[S.r] = moment / c[b + KV.IZ]
     out[S.dist] = path_speed(vx, vy)
+    out[S.s] = vx
     cp, sp = math.cos(y[S.psi]), math.sin(y[S.psi])
     out[S.psi] = yaw
     out[S.X] = vx * cp - vy * sp
@@ -288,6 +311,10 @@ def vehicle_rates(y, c, out) -> None:
     out[S.af] = (-(dvx - vy * yaw) - a_f) / c[b + KV.TAU_P]
     out[S.ayf] = (a_y - y[S.ayf]) / c[b + KV.TAU_Y]
 
+
+#: Slower backward than this, a vehicle counts as standing: a stop's overshoot below 0, which the
+#: no-reverse rule holds until the frame's end (far below it), is no roll-back [m/s].
+ROLLING_BACK_MPS = 1e-3
 
 #: Lateral motion below these is the rounding of a straight run (the lateral rows couple into the
 #: solver's linear algebra: v_y and r of order 1e-20 where they are 0 exactly): still straight.
@@ -307,20 +334,25 @@ def stops_here(vx: float, vy: float, yaw: float, dvx: float) -> bool:
 
 @kernel(inline="always")
 def path_speed(vx: float, vy: float) -> float:
-    """The speed along the path, dx/dt = |(v_x, v_y)| [m/s]; going straight, v_x while forward and 0
-    at or below 0 (a step's overshoot below 0 is no way back, (V6))."""
+    """The speed along the path, dx/dt = |(v_x, v_y)| [m/s]; going straight, |v_x| (a stop's
+    overshoot below 0, held by (V6)'s no-reverse rule until the frame's end, adds well below a
+    micrometre; a roll-back adds its way back: the path's length, not the signed travel ``s``)."""
     if vy == 0.0:
-        return vx if vx > 0.0 else 0.0
+        return abs(vx)
     return math.sqrt(vx * vx + vy * vy)
 
 
 @kernel(inline="always")
 def resistance(v: float, c) -> float:
     """Rolling, aerodynamic and grade resistance [N], eq. (V6):
-    f_r m g + 1/2 rho c_d A v|v| + m g sin(theta)."""
+    f_r m g s + 1/2 rho c_d A v|v| + m g sin(theta), s = -1 rolling back (v below
+    -:data:`ROLLING_BACK_MPS`: the rolling resistance pushes forward, DRIVE.md section 3), else 1:
+    a stop's overshoot below 0 is no roll-back, and there the no-reverse rule holds it (V6)."""
     b = VEHICLE0
     mg = c[b + KV.M] * c[b + KV.G]
-    return c[b + KV.FR] * mg + c[b + KV.DRAG] * v * abs(v) + mg * c[b + KV.SIN_GRADE]
+    rolling = c[b + KV.FR] * mg
+    forward = v >= -ROLLING_BACK_MPS
+    return (rolling if forward else -rolling) + c[b + KV.DRAG] * v * abs(v) + mg * c[b + KV.SIN_GRADE]
 
 
 @kernel
@@ -390,7 +422,7 @@ def vehicle_jacobian(y, c, jac) -> None:
     if e != 0.0:
         _couple_rear_rows(c, e, jac)
     a_x = (fx_sum - resistance(vx, c)) / m
-    held = stops_here(vx, vy, yaw, a_x + vy * yaw)
+    held = stops_here(vx, vy, yaw, a_x + vy * yaw) and not rolls_back(y, c)
     inv_m = 1.0 / m
     inv_iz = 1.0 / c[b + KV.IZ]
     inv_tau = 1.0 / c[b + KV.TAU_P]
@@ -440,7 +472,7 @@ def vehicle_jacobian(y, c, jac) -> None:
     jac[S.ayf, S.af] = y_af * inv_m * inv_tau_y
     jac[S.ayf, S.ayf] = (y_ay * inv_m - 1.0) * inv_tau_y
     speed = path_speed(vx, vy)
-    jac[S.dist, S.vx] = (1.0 if vx > 0.0 else 0.0) if vy == 0.0 else vx / speed
+    jac[S.dist, S.vx] = (1.0 if vx > 0.0 else -1.0 if vx < 0.0 else 0.0) if vy == 0.0 else vx / speed
     jac[S.dist, S.vy] = 0.0 if vy == 0.0 else vy / speed
     jac[S.dist, S.dist] = 0.0
     _place_jacobian(y, jac)
@@ -488,6 +520,8 @@ def _place_jacobian(y, jac) -> None:
     jac[S.Y, S.vy] = cp
     jac[S.Y, S.psi] = vx * cp - vy * sp
     jac[S.Y, S.Y] = 0.0
+    jac[S.s, S.vx] = 1.0
+    jac[S.s, S.s] = 0.0
 
 
 @kernel
@@ -554,7 +588,7 @@ def vehicle_idle(y, c) -> float:
         return 0.0
     if y[S.vy] != 0.0 or y[S.r] != 0.0 or y[S.ayf] != 0.0:
         return 0.0
-    if drive_gain(y, c) != 0.0:  # the drive may pull it away
+    if drive_gain(y, c) != 0.0 or rolls_back(y, c):  # the drive may pull it away, the hill back
         return 0.0
     for j in range(4):
         if y[S.w1 + j] != 0.0 or c[b + KV.CMD0 + j] != 0.0 or c[b + KV.MODE0 + j] != 0.0:
@@ -574,6 +608,7 @@ def zero_vehicle_rows(out, jac) -> None:
     if out is not None:
         for i in range(S.w1, S.ayf + 1):
             out[i] = 0.0
+        out[S.s] = 0.0
     if jac is not None:
         for j in range(4):
             wi = S.w1 + j
@@ -597,6 +632,8 @@ def zero_vehicle_rows(out, jac) -> None:
             jac[row, S.vy] = 0.0
             jac[row, S.psi] = 0.0
             jac[row, row] = 0.0
+        jac[S.s, S.vx] = 0.0
+        jac[S.s, S.s] = 0.0
 
 
 def vehicle_at(y: np.ndarray, c: np.ndarray, v_mps: float) -> None:
@@ -608,4 +645,5 @@ def vehicle_at(y: np.ndarray, c: np.ndarray, v_mps: float) -> None:
     for wheel in (S.w1, S.w2, S.w3, S.w4):
         y[wheel] = v_mps / c[VEHICLE0 + KV.R]
     y[S.dist] = 0.0
+    y[S.s] = 0.0
     y[S.af] = 0.0

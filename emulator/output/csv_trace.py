@@ -66,7 +66,8 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
     return out + (list(VEHICLE_COLUMNS) if vehicle else [])
 
 
-#: The vehicle's columns: its speed, distance and acceleration, per wheel its speed, slip,
+#: The vehicle's columns: its speed (signed: negative rolling back), path length, signed travel and
+#: acceleration, per wheel its speed, slip,
 #: friction and brake torque [kN m]; the vehicle in the plane (lateral velocity, yaw rate, heading,
 #: position, lateral acceleration, side slip, roll, steering-wheel angle); the drive (accelerator,
 #: the engine's torque and speed, the gear, the drive torque at each rear wheel); per wheel its slip
@@ -75,6 +76,7 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
 VEHICLE_COLUMNS: tuple[str, ...] = (
     "v_kmh",
     "x_m",
+    "s_m",
     "ax_mps2",
     *(quantity.format(w) for quantity in ("w_{}_kmh", "slip_{}", "mu_{}", "tb_{}_knm") for w in WHEEL_NAMES),
     "vy_mps",
@@ -119,6 +121,7 @@ def vehicle_table(
     return [
         stops.speeds_mps(y) * KMH_PER_MPS,
         y[:, S.dist],
+        y[:, S.s],
         truth[:, TRUTH_AX],
         stops.wheel_speeds_kmh(y, c),
         truth[:, TRUTH_SLIP : TRUTH_SLIP + 4],

@@ -36,6 +36,11 @@ class Frame:
     setpoints_kpa: tuple[float | None, float | None, float | None, float | None] = (None, None, None, None)
     #: The steering-wheel angle over this frame [rad], positive to the left (DRIVER_INPUT).
     steering_wheel_rad: float = 0.0
+    #: The accelerator over this frame [%] (DRIVER_INPUT; read while the engine runs).
+    accelerator_pct: float = 0.0
+    #: TSC1's override over this frame: SPN 695's mode (0: none) and the torque [% of the reference].
+    tsc1_mode: int = 0
+    tsc1_torque_pct: float = 0.0
     #: The vehicle restarted at this speed at the start of this frame [km/h] (EMULATOR_CONTROL).
     restart_kmh: float | None = None
     #: What the sensors read of the state, after the sensor faults; sensors sending an indication.

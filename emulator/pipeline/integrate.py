@@ -16,6 +16,11 @@ from emulator.solver.integrator import INPUTS_AT, N_INPUTS, Integrator, SolverEr
 #: Where the coefficients hold the front wheels' steer angle and the steering ratio.
 STEER_SLOT = vehicle_slot(KV.STEER)
 RATIO_SLOT = vehicle_slot(KV.STEER_RATIO)
+#: ... and the accelerator, TSC1's override and the reference torque its percentages are of.
+ACCEL_SLOT = vehicle_slot(KV.ACCEL)
+TSC1_MODE_SLOT = vehicle_slot(KV.TSC1_MODE)
+TSC1_TORQUE_SLOT = vehicle_slot(KV.TSC1_TORQUE)
+T_REF_SLOT = vehicle_slot(KV.T_REF)
 
 
 def set_valve_inputs(c: np.ndarray, valves: tuple[int, ...], setpoints_kpa: tuple[float | None, ...]) -> None:
@@ -36,6 +41,9 @@ class ModelStage:
         c = self.integrator.coefficients
         set_valve_inputs(c, frame.valves, frame.setpoints_kpa)
         c[STEER_SLOT] = frame.steering_wheel_rad / c[RATIO_SLOT]
+        c[ACCEL_SLOT] = frame.accelerator_pct
+        c[TSC1_MODE_SLOT] = frame.tsc1_mode
+        c[TSC1_TORQUE_SLOT] = frame.tsc1_torque_pct / 100.0 * c[T_REF_SLOT]
         try:
             self.integrator.advance(frame.plunger_m)
         except SolverError as exc:  # keep the loop and simulated time going; the state stays where it got

@@ -18,6 +18,7 @@ from emulator.bus.demand import DemandReceiver
 from emulator.bus.driver_input import DriverInputReceiver
 from emulator.bus.events import EventLog
 from emulator.bus.j1939.stage import J1939Stage
+from emulator.bus.tsc1 import Tsc1Receiver
 from emulator.bus.valve_inputs import ValveSource
 from emulator.faults.control import ControlReceiver
 from emulator.faults.injector import FaultSet
@@ -42,6 +43,8 @@ class ReceiveStage:
     valves: ValveSource | None = None
     #: DRIVER_INPUT from the bus: the steering wheel (None: no driver node; the wheel stays straight).
     driver: DriverInputReceiver | None = None
+    #: TSC1 to the engine (the EBS's torque limit; None: none taken).
+    tsc1: Tsc1Receiver | None = None
 
     def run(self, frame: Frame) -> None:
         n, t = frame.n, frame.t_s
@@ -52,6 +55,8 @@ class ReceiveStage:
                 stream.receive(msg, n)
             elif self.driver is not None and self.driver.handles(msg):
                 self.driver.receive(msg, n)
+            elif self.tsc1 is not None and self.tsc1.handles(msg):
+                self.tsc1.receive(msg, n)
             elif self.control.handles(msg):
                 self.control.receive(msg, n, self.faults, t, self.log)
             elif self.network.handles(msg):
@@ -65,5 +70,10 @@ class ReceiveStage:
         frame.valves, frame.setpoints_kpa = (self.commands if self.valves is None else self.valves).at(n)
         if self.driver is not None:
             frame.steering_wheel_rad = self.driver.steering_wheel_rad(n)
+            frame.accelerator_pct = self.driver.accelerator_pct(n)
         for line in self.commands.transitions(n):
             self.log.append(f"t={t:.2f} s: {line}")
+        if self.tsc1 is not None:
+            frame.tsc1_mode, frame.tsc1_torque_pct = self.tsc1.override(n)
+            for line in self.tsc1.transitions(n):
+                self.log.append(f"t={t:.2f} s: {line}")

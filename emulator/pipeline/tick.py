@@ -31,6 +31,7 @@ from emulator.bus.j1939.network import Node, State
 from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.sensors import Readings
 from emulator.bus.transmit import Transmitter
+from emulator.bus.tsc1 import Tsc1Receiver
 from emulator.bus.valve_inputs import ValveSource
 from emulator.faults.control import ControlConfig, ControlReceiver
 from emulator.faults.injector import Fault, FaultSet
@@ -185,6 +186,7 @@ def build(
         commands_rx,
         valves=valves,
         driver=driver_rx,
+        tsc1=Tsc1Receiver(db, frame_ms=tx.period_ms) if setup.engine else None,
     )
     model = ModelStage(integrator, log)
     sensors = SensorStage(integrator)

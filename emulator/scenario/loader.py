@@ -6,14 +6,16 @@ frames of a candump replay), and the parameter set it starts from.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 import cantools
 
 from emulator.bus import dbc
-from emulator.inputs import steering, valve_timeline
+from emulator.inputs import profile, steering, valve_timeline
 from emulator.inputs.duration import MAX_DURATION_S
+from emulator.inputs.profile import ACCEL_FULL_PCT, Profile
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
@@ -42,6 +44,7 @@ TOP_KEYS = (
     "valves",
     "steer",
     "driver",
+    "accel",
 )
 #: As in a campaign file, the description is optional.
 REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
@@ -103,6 +106,9 @@ def parse(
     if valves is not None and setup is None:
         setup = VehicleSetup()
     steer = _steering(r, top, setup)
+    accel = _accelerator(r, top, setup, steer)
+    if accel is not None and setup is not None:
+        setup = dataclasses.replace(setup, engine=True)
     for i, e in enumerate(expected):
         if e.kind in VEHICLE_KINDS and (setup is None or setup.v0_kmh <= 0):
             raise r.fail(
@@ -130,6 +136,7 @@ def parse(
         setup,
         valves,
         steer,
+        accel,
     )
 
 
@@ -160,17 +167,18 @@ def _vehicle(r: Reader, value: Any) -> VehicleSetup:
 def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     """``valves:``: ``abs: reference`` (with ``yaw_limit: true``, ``esc: reference``), or ``file:``
     (a CSV t_s,fl,fr,rl,rr) and/or ``pressure_demand:`` (wheels -> setpoint breakpoints 't:kPa,...')."""
-    m = r.mapping(value, ("valves",), ("abs", "yaw_limit", "esc", "file", "pressure_demand"))
+    m = r.mapping(value, ("valves",), ("abs", "yaw_limit", "esc", "asr", "file", "pressure_demand"))
     if "yaw_limit" in m and "abs" not in m:
         raise r.fail(
             ("valves", "yaw_limit"), "the yaw-moment limitation is the reference ABS's: give abs: reference"
         )
-    if "esc" in m:
-        r.choice(m["esc"], ("valves", "esc"), ("reference",))
-        if "abs" not in m:
-            raise r.fail(
-                ("valves", "esc"), "the reference ESC works with the reference ABS: give abs: reference"
-            )
+    for key, what in (("esc", "ESC"), ("asr", "ASR")):
+        if key in m:
+            r.choice(m[key], ("valves", key), ("reference",))
+            if "abs" not in m:
+                raise r.fail(
+                    ("valves", key), f"the reference {what} works with the reference ABS: give abs: reference"
+                )
     if "abs" in m:
         r.choice(m["abs"], ("valves", "abs"), ("reference",))
         if m.keys() & {"file", "pressure_demand"}:
@@ -181,7 +189,7 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
         yaw_limit = m.get("yaw_limit", False)
         if not isinstance(yaw_limit, bool):
             raise r.fail(("valves", "yaw_limit"), f"{show(yaw_limit)}: expected true or false")
-        return ValvesSpec(abs=True, yaw_limit=yaw_limit, esc="esc" in m)
+        return ValvesSpec(abs=True, yaw_limit=yaw_limit, esc="esc" in m, asr="asr" in m)
     path = None
     if "file" in m:
         path = str((doc.file.parent / r.text(m["file"], ("valves", "file"))).resolve())
@@ -195,6 +203,27 @@ def _valves(r: Reader, value: Any, doc: Document) -> ValvesSpec:
     except ValueError as exc:
         raise r.fail(("valves",), str(exc)) from None
     return ValvesSpec(timeline=line)
+
+
+def _accelerator(
+    r: Reader, top: dict[str, Any], setup: VehicleSetup | None, steer: SteeringSpec | None
+) -> Profile | None:
+    """``accel:`` (accelerator breakpoints 't:%,...', 0 to 100): the engine runs, and the scenario's
+    driver node sends the pedal in DRIVER_INPUT. It needs ``vehicle:``; the driver of the testers
+    (``driver:``) holds no accelerator yet."""
+    if "accel" not in top:
+        return None
+    if setup is None:
+        raise r.fail(("accel",), "the accelerator needs the vehicle: add vehicle:")
+    if steer is not None and steer.driver is not None:
+        raise r.fail(
+            ("accel",), "give accel or driver, not both: the driver of the testers holds no accelerator yet"
+        )
+    text = r.text(top["accel"], ("accel",), what="accelerator breakpoints")
+    try:
+        return profile.parse(text, option="accel", low=0.0, high=ACCEL_FULL_PCT, unit="%")
+    except ValueError as exc:
+        raise r.fail(("accel",), str(exc).removeprefix("accel: ")) from None
 
 
 def _steering(r: Reader, top: dict[str, Any], setup: VehicleSetup | None) -> SteeringSpec | None:

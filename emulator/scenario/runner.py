@@ -28,6 +28,7 @@ from emulator.scenario.spec import Scenario
 from emulator.scenario.verdicts import Outcome, judge
 from emulator.testers.abs import AbsSettings
 from emulator.testers.abs_client import AbsClient
+from emulator.testers.asr import AsrSettings
 from emulator.testers.driver import driver_for
 from emulator.testers.driver_client import DriverClient
 from emulator.testers.esc import EscSettings
@@ -98,6 +99,7 @@ class Tester:
         self._commands = CommandSender(db, source_address)
         steer = scn.steering.profile if scn.steering is not None else None
         self._steer = None if steer is None else steer.per_frame(n_frames, timeline.FRAME_S)
+        self._accel = None if scn.accel is None else scn.accel.per_frame(n_frames, timeline.FRAME_S)
         self._steering = SteeringSender(db)
 
     def __call__(self, k: int, received: list[can.Message] | None = None) -> list[can.Message]:
@@ -110,8 +112,10 @@ class Tester:
         if self._timeline is not None:
             bits, setpoints = self._timeline.at(k)
             out += [self._commands.valves(bits), self._commands.setpoints(setpoints)]
-        if self._steer is not None:
-            out.append(self._steering.frame(float(self._steer[min(k, len(self._steer) - 1)])))
+        if self._steer is not None or self._accel is not None:
+            steer = 0.0 if self._steer is None else float(self._steer[min(k, len(self._steer) - 1)])
+            accel = 0.0 if self._accel is None else float(self._accel[min(k, len(self._accel) - 1)])
+            out.append(self._steering.driving(steer, accel))
         return out
 
 
@@ -121,7 +125,9 @@ def abs_client(scn: Scenario, db) -> AbsClient | None:
     if scn.valves is None or not scn.valves.abs:
         return None
     esc = EscSettings.of(scn.vehicle.vehicle) if scn.valves.esc else None
-    return AbsClient(None, db, settings=AbsSettings(yaw_limit=1.0 if scn.valves.yaw_limit else 0.0), esc=esc)
+    asr = AsrSettings.of(scn.vehicle.vehicle) if scn.valves.asr else None
+    settings = AbsSettings(yaw_limit=1.0 if scn.valves.yaw_limit else 0.0)
+    return AbsClient(None, db, settings=settings, esc=esc, asr=asr)
 
 
 def driver_client(scn: Scenario, db) -> DriverClient | None:

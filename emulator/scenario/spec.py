@@ -83,6 +83,8 @@ class ValvesSpec:
     yaw_limit: bool = False
     #: The reference stability controller (ESC and RSC) beside the reference ABS.
     esc: bool = False
+    #: The reference traction controller (ASR: brake and engine control) beside the reference ABS.
+    asr: bool = False
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,8 @@ class Scenario:
     vehicle: VehicleSetup | None = None
     valves: ValvesSpec | None = None
     steering: SteeringSpec | None = None
+    #: ``accel:``: the accelerator [%] over time; the engine runs (the vehicle's ``engine``).
+    accel: Profile | None = None
 
     def make_faults(self, db) -> list[Fault]:
         """Fresh fault objects (seeded generators, delay lines start empty): one set per run."""

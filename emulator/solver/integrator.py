@@ -123,7 +123,7 @@ class SolverSettings:
         a[S.vy] = self.atol_lateral_m_s
         a[S.r] = self.atol_yaw_rate_rad_s
         a[S.psi] = self.atol_heading_rad
-        a[S.X] = a[S.Y] = self.atol_position_m
+        a[S.X] = a[S.Y] = a[S.s] = self.atol_position_m
         a[S.ayf] = self.atol_decel_m_s2
         a[S.te] = self.atol_torque_nm
         a[list(HELD)] = 1.0  # set at a frame's start, no rate: nothing for the step control

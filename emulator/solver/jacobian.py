@@ -16,10 +16,10 @@ from emulator.model.rhs import rhs
 from emulator.model.states import (
     BACKUP,
     CHAMBERS,
-    DRIVE,
     EXHAUST,
     INLET,
     N_STATES,
+    ORDERED_LAST,
     STROKES,
     VELOCITIES,
     WHEELS,
@@ -93,6 +93,7 @@ def dependencies() -> dict[S, set[S]]:
     add(S.w3, S.te, S.w4, S.pk4)
     add(S.w4, S.te, S.w3, S.pk3)
     add(S.dist, S.vx, S.vy)
+    add(S.s, S.vx)
     add(S.psi, S.r)
     add(S.X, S.vx, S.vy, S.psi)
     add(S.Y, S.vx, S.vy, S.psi)
@@ -133,7 +134,7 @@ class Structure:
     def __init__(self) -> None:
         p = pattern()
         self.pattern = p
-        self.lu = sparse_lu.symbolic(p, last=len(DRIVE))
+        self.lu = sparse_lu.symbolic(p, last=len(ORDERED_LAST))
         #: The brake's states alone: the system of a frame the vehicle stands idle (its rows zero).
         self.brake_lu = sparse_lu.symbolic(p[:N_BRAKE, :N_BRAKE])
         colors = color_columns(p)

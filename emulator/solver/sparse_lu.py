@@ -81,9 +81,10 @@ def symbolic(pattern: np.ndarray, last: int = 0) -> Symbolic:
     """Order the pattern (reverse Cuthill-McKee; its ``last`` states after the others, in their own
     order) and find the fill of its pivot-free LU.
 
-    The drive's states go last: ordered in with the rest, those nearly isolated rows move where the
-    ordering starts, and the brake's rows no longer come in the brake block's own order (an idle
-    frame's block LU, :attr:`Structure.brake_lu`, would then round otherwise than the whole's)."""
+    The drive's states and the signed travel go last: ordered in with the rest, those nearly
+    isolated rows move where the ordering starts, and the brake's rows no longer come in the brake
+    block's own order (an idle frame's block LU, :attr:`Structure.brake_lu`, would then round
+    otherwise than the whole's)."""
     n = pattern.shape[0]
     p = pattern | np.eye(n, dtype=bool)
     head = p[: n - last, : n - last]

@@ -38,7 +38,9 @@ import cantools
 from emulator.bus import dbc, e2e, j1939
 from emulator.bus.lockstep import Follower
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, WHEELS, CommandSender
+from emulator.bus.tsc1 import Tsc1Sender
 from emulator.testers.abs import X_V_REF, AbsSettings, ReferenceAbs
+from emulator.testers.asr import AsrSettings, ReferenceAsr
 from emulator.testers.esc import VDC2_SIGNALS, EscSettings, ReferenceEsc
 
 WHEEL_SPEEDS = "WHEEL_SPEEDS"
@@ -66,6 +68,13 @@ class ClientStats:
         )
 
 
+def _higher(a: float | None, b: float | None) -> float | None:
+    """The higher of two setpoints [kPa], None where neither is set."""
+    if a is None:
+        return b
+    return a if b is None else max(a, b)
+
+
 @dataclass
 class AbsClient:
     """The reference ABS closing the loop over ``bus``."""
@@ -82,6 +91,9 @@ class AbsClient:
     lockstep: bool = False
     #: The reference stability controller beside the ABS: it reads VDC2 and sends PRESSURE_DEMAND.
     esc: EscSettings | None = None
+    #: The reference traction controller beside the ABS: PRESSURE_DEMAND for a spinning rear wheel,
+    #: TSC1 to the engine.
+    asr: AsrSettings | None = None
 
     def __post_init__(self) -> None:
         m = dbc.message(self.db, WHEEL_SPEEDS)
@@ -97,6 +109,10 @@ class AbsClient:
         self.vdc2: tuple[float, ...] | None = None
         self.stability = None if self.esc is None else ReferenceEsc(dbc.frame_ms(self.db) / 1e3, self.esc)
         self.setpoints: tuple[float | None, ...] = (None,) * 4
+        frame_s = dbc.frame_ms(self.db) / 1e3
+        self.traction = None if self.asr is None else ReferenceAsr(frame_s, self.asr)
+        self.tsc1: tuple[int, float] | None = None
+        self._tsc1_sender = Tsc1Sender(self.db, self.source_address)
         lockstep = self.lockstep and self.bus is not None
         self.follower = (
             Follower(self.bus, self.db, self.source_address, self.answer_frame) if lockstep else None
@@ -140,8 +156,14 @@ class AbsClient:
         return self._answers(out)
 
     def _answers(self, valves: can.Message) -> list[can.Message]:
-        """VALVE_COMMANDS, and with the ESC its PRESSURE_DEMAND."""
-        return [valves] if self.stability is None else [valves, self.sender.setpoints(self.setpoints)]
+        """VALVE_COMMANDS, and with the ESC or the ASR their PRESSURE_DEMAND; with the ASR acting on
+        the engine, its TSC1."""
+        if self.stability is None and self.traction is None:
+            return [valves]
+        out = [valves, self.sender.setpoints(self.setpoints)]
+        if self.tsc1 is not None:
+            out.append(self._tsc1_sender.frame(*self.tsc1))
+        return out
 
     def _take_vdc2(self, msg: can.Message) -> bool:
         """Keep VDC2's readings (steering angle, yaw rate, lateral and longitudinal acceleration) for
@@ -193,6 +215,17 @@ class AbsClient:
         if self.stability is not None and self.vdc2 is not None:
             v = float(self.abs.state[X_V_REF])
             self.setpoints = self.stability.step(v, *self.vdc2)
+        if self.traction is not None:
+            (rl, rr), self.tsc1 = self.traction.step(speeds)
+            fl, fr, esc_rl, esc_rr = self.setpoints if self.stability is not None else (None,) * 4
+            self.setpoints = (fl, fr, _higher(esc_rl, rl), _higher(esc_rr, rr))
+            # a wheel the ASR brakes spins, it does not lock: the ABS's bits (a hold on its
+            # re-acceleration) give way to the ASR's setpoint there
+            c = list(self.commands)
+            for j, p in ((2, rl), (3, rr)):
+                if p is not None:
+                    c[j] = 0
+            self.commands = (c[0], c[1], c[2], c[3])
         self.stats.answered += 1
         self.stats.dumps += sum(1 for c in self.commands if c & 4)
         self.stats.holds += sum(1 for c in self.commands if c == 1)

@@ -1,5 +1,5 @@
-"""What a run that drives shows: its gear changes and its 0-50 km/h time, folded over a trace's
-chunks (memory does not grow with the run)."""
+"""What a run that drives shows: its gear changes, its 0-50 km/h time and how far it rolled back,
+folded over a trace's chunks (memory does not grow with the run)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import numpy as np
 
 from emulator.model.states import S
 from emulator.model.units import KMH_PER_MPS
+from emulator.model.wheels import ROLLING_BACK_MPS
 
 #: The speed a drive-off is timed to [km/h] (the 0-50 km/h time).
 TIMED_TO_KMH = 50.0
@@ -29,11 +30,18 @@ class GearChange:
 
 @dataclass
 class DriveMeter:
-    """``add`` each chunk's rows (times, states, accelerator [%]); then :attr:`changes` and
-    :attr:`zero_to_50_s` (None unless the truck drove off from standing and reached 50 km/h)."""
+    """``add`` each chunk's rows (times, states, accelerator [%]); then :attr:`changes`,
+    :attr:`zero_to_50_s` (None unless the truck drove off from standing and reached 50 km/h) and
+    the roll-back: from when (:attr:`rolled_back_from_s`, None if never) and how far back at most
+    (:attr:`rolled_back_m`, from the signed travel where it began). ``drives``: a run with an
+    accelerator (its gear changes and 0-50 km/h time are reported)."""
 
+    drives: bool = True
     changes: list[GearChange] = field(default_factory=list)
     zero_to_50_s: float | None = None
+    rolled_back_from_s: float | None = None
+    rolled_back_m: float = 0.0
+    _travel_from: float = 0.0
     _gear: int = 0
     _start_s: float | None = None
     _before: tuple[float, float] | None = None  # the last row's (t, v) [s, km/h]
@@ -53,9 +61,20 @@ class DriveMeter:
                 f = 0.0 if v_kmh[k] == v0 else (TIMED_TO_KMH - v0) / (float(v_kmh[k]) - v0)
                 self.zero_to_50_s = t0 + f * (float(t[k]) - t0) - self._start_s
             self._before = (float(t[k]), float(v_kmh[k]))
+            if y[k, S.vx] < -ROLLING_BACK_MPS and self.rolled_back_from_s is None:
+                self.rolled_back_from_s = float(t[k])
+                self._travel_from = float(y[max(k - 1, 0), S.s])
+            if self.rolled_back_from_s is not None:
+                self.rolled_back_m = max(self.rolled_back_m, self._travel_from - float(y[k, S.s]))
 
     def lines(self) -> list[str]:
-        """One line per gear change, then the 0-50 km/h time (or why there is none)."""
+        """One line per gear change, then the 0-50 km/h time (or why there is none); the roll-back."""
+        out = self._drive_lines() if self.drives else []
+        if self.rolled_back_from_s is not None:
+            out.append(f"rolled back {self.rolled_back_m:.2f} m (from {self.rolled_back_from_s:.2f} s)")
+        return out
+
+    def _drive_lines(self) -> list[str]:
         out = [str(change) for change in self.changes]
         if self._start_s is None:
             out.append("0-50 km/h: it did not drive off from standing")

@@ -20,6 +20,9 @@ class VehicleSetup:
     road: Road = field(default_factory=road)
     grade_pct: float = 0.0  # uphill positive [%]
     v0_kmh: float = 0.0
+    #: The engine runs (docs/model.md, The drive): an accelerator drives the rear wheels. Off, the
+    #: drive's states stay 0 (Rule 3).
+    engine: bool = False
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.v0_kmh <= 250.0):
@@ -33,4 +36,7 @@ class VehicleSetup:
 
     def coefficients(self, params: ParameterSet) -> np.ndarray:
         """The coefficient vector of the brake ``params`` with this vehicle."""
-        return coefficients.build(params, self.vehicle, self.road, self.grade_pct)
+        c = coefficients.build(params, self.vehicle, self.road, self.grade_pct)
+        if self.engine:
+            c[coefficients.vehicle_slot(coefficients.KV.ENGINE)] = 1.0
+        return c

@@ -12,7 +12,7 @@ import numpy as np
 from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.states import WHEELS, S
 from emulator.model.units import KMH_PER_MPS
-from emulator.model.wheels import truth_rows
+from emulator.model.wheels import ROLLING_BACK_MPS, truth_rows
 
 #: ECE R13 Annex 4, 1.1.2: the MFDD is taken between these fractions of the initial speed.
 MFDD_FROM, MFDD_TO = 0.8, 0.1
@@ -111,9 +111,9 @@ class StopMeter:
 
 
 def speeds(vx: np.ndarray) -> np.ndarray:
-    """The vehicle's speed [m/s] from its state (the model never reverses; a step's round-off below 0
-    is 0)."""
-    return np.maximum(vx, 0.0)
+    """The vehicle's speed [m/s] from its state, negative rolling back (DRIVE.md section 3); a stop's
+    overshoot below 0 (slower than :data:`ROLLING_BACK_MPS`) is 0."""
+    return np.where(vx < -ROLLING_BACK_MPS, vx, np.maximum(vx, 0.0))
 
 
 def measure(t: np.ndarray, y: np.ndarray, yh_m: np.ndarray, valve_inputs: np.ndarray | None) -> Stop:
