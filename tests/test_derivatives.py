@@ -40,6 +40,8 @@ TYPICAL = np.r_[
     100.0,  # the engine's torque [N m]
     np.ones(4),  # held over a frame: the gear, the clutch, the shift's time, the engine's speed
     10.0,  # the signed travel [m]
+    1e5,  # the supply line's pressure [Pa] (held over a frame)
+    np.ones(4),  # held: the governor, the circuits
 ]
 
 FAULTS = {

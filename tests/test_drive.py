@@ -3,6 +3,7 @@ against a number the test computes from the run's own figures and the vehicle se
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -406,3 +407,21 @@ def test_the_j1939_checksum_is_the_sum_of_the_bytes_counter_and_identifier_folde
     frame_id = 0x0C00000B
     total = 0xFF + 0 + 0 + 0x7D + 3 * 0xFF + 0x05 + 0x0B + 0x00 + 0x00 + 0x0C
     assert checksum(data, frame_id) == ((total >> 4) + total) & 0x0F
+
+
+def test_an_engine_torque_loss_caps_the_engines_torque_at_its_factor():
+    from emulator.faults import pneumatic
+
+    setup = VehicleSetup(vparams.load_vehicle("truck-4x2-loaded"), vparams.road("dry"))
+    for factor in (0.5, 0.0):
+        c = dataclasses.replace(setup, engine=True).coefficients(BRAKE)
+        pneumatic.EngineTorqueLoss(factor).apply(c)
+        trace = simulate(BRAKE, np.zeros(301), coeffs=c, accel_rows=lambda a, b: np.full(b - a, 100.0))
+        peak = vparams.load_vehicle("truck-4x2-loaded").si("engine.T_peak")
+        assert trace.y[:, S.te].max() <= factor * peak * (1 + 1e-9)
+        if factor == 0.0:
+            assert np.all(trace.y[:, S.vx] == 0.0)
+        else:
+            assert trace.y[:, S.te].max() > 0.9 * factor * vparams.load_vehicle("truck-4x2-loaded").si(
+                "engine.T_idle"
+            )

@@ -66,8 +66,9 @@ KINDS: dict[str, tuple[str, int, Lamp]] = {
     "broken_spring": ("chamber", 7, Lamp.RED_STOP),
     "solenoid_stuck": ("solenoid", 7, Lamp.RED_STOP),
 }
-#: Kinds that are no fault of the truck (a change of the world): active, but no DTC in DM1.
-NO_DTC = frozenset({"road_change"})
+#: Kinds that are no fault of the truck (a change of the world), or a fault the EBS cannot know (of
+#: the engine, of the air processing unit): active, but no DTC in the brake node's DM1.
+NO_DTC = frozenset({"road_change", "compressor_failure", "governor_stuck", "engine_torque_loss"})
 KINDS |= {
     "sensor_stuck": ("sensor", 2, Lamp.AMBER_WARNING),
     "sensor_offset": ("sensor", 13, Lamp.AMBER_WARNING),
@@ -137,7 +138,7 @@ def of(fault: Fault) -> Dtc | None:
 def describe(kind: str, choices: tuple = ()) -> str:
     """One line for ``emulator faults``: the DTC the kind shows in DM1, per choice of its place."""
     if kind in NO_DTC:
-        return "DM1: no DTC (not a fault of the truck: the ECU cannot know it)"
+        return "DM1: no DTC (none the brake ECU can know: the world's, the engine's, the air supply's)"
     param, fmi, lamp = KINDS[kind]
     if param and choices:
         where = f"SPN by {param}: " + ", ".join(f"{c} {spn(kind, c)}" for c in choices)

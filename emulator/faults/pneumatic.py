@@ -176,3 +176,36 @@ def road_names(surfaces: tuple[str, ...]) -> tuple[str, ...]:
 def healthy(c: np.ndarray) -> bool:
     """No pneumatic fault in ``c``."""
     return bool(np.all(c[LEAK0 : LEAK0 + len(PRESSURES)] == 0.0)) and c[K.RELAY_STUCK] == RELAY_FREE
+
+
+@dataclass(frozen=True)
+class CompressorFailure:
+    """The compressor delivers no air (the reservoirs are no longer refilled)."""
+
+    def apply(self, c: np.ndarray) -> None:
+        c[vehicle_slot(KV.Q_PER_SPEED)] = 0.0
+
+
+#: A stuck governor's states: the compressor always delivering, or never.
+GOVERNOR_STATES = {"delivering": 1.0, "idling": 0.0}
+
+
+@dataclass(frozen=True)
+class GovernorStuck:
+    """The governor stuck ``state``: ``delivering`` (the supply line climbs past its cut-out) or
+    ``idling`` (the compressor never delivers)."""
+
+    state: str
+
+    def apply(self, c: np.ndarray) -> None:
+        c[vehicle_slot(KV.GOV_STUCK)] = GOVERNOR_STATES[self.state]
+
+
+@dataclass(frozen=True)
+class EngineTorqueLoss:
+    """The engine gives at most ``factor`` of its full-load torque (0: none)."""
+
+    factor: float
+
+    def apply(self, c: np.ndarray) -> None:
+        c[vehicle_slot(KV.TORQUE_FACTOR)] *= self.factor

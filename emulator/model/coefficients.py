@@ -202,11 +202,26 @@ class KV(IntEnum):
     T_SHIFT = 111  # a shift's time without torque [s]
     SLIP_HOLD = 112  # no shift while a drive wheel's slip exceeds it [1]
     T_REF = 113  # J1939's reference engine torque (SPN 544): TSC1's 100 % [N m]
+    # The air supply (docs/model.md, The air supply), pressures gauge [Pa]
+    Q_PER_SPEED = 114  # the compressor's free-air delivery per engine speed [m^3/s per rad/s]
+    CUT_OUT = 115  # the governor: delivery stops at this supply pressure ...
+    CUT_IN = 116  # ... and starts again at this
+    VALVE_OPEN = 117  # the protection valve's circuits open at this supply pressure ...
+    VALVE_CLOSE = 118  # ... and close at this
+    V_SUP = 119  # the supply line's volume [m^3]
+    PSI_CV = 120  # psi of each circuit's check valve [m^3/s]
+    # Faults of the drive and the air supply: the governor held (-1 free, 0 idling, 1 delivering);
+    # the most of its torque the engine gives [1]
+    GOV_STUCK = 121
+    TORQUE_FACTOR = 122
     # Set at each frame's start (emulator.model.drive): the engine's commanded torque [N m]
-    T_CMD = 114
+    T_CMD = 123
+    # ... (emulator.model.air_supply): each circuit's flow into its reservoir over the frame, Z1, Z2,
+    # Z3 [Pa m^3/s]
+    Q_CIRCUIT0 = 124
     # Set by the integrator at each frame's start: 1.0 while the vehicle stands with every valve idle,
     # when the vehicle's rates are exact zeros and the right-hand side skips them
-    IDLE = 115
+    IDLE = 127
 
 
 #: The automated gearbox's gears [D-2].
@@ -217,6 +232,8 @@ VEHICLE0 = VOLUME0 + N_PRESSURES
 N_COEFFICIENTS = VEHICLE0 + int(KV.IDLE) + 1
 #: A valve's opening that no fault holds.
 VALVE_FREE = -1.0
+#: A governor that no fault holds.
+GOVERNOR_FREE = -1.0
 
 RELAY_FREE = 0.0
 RELAY_STUCK_CLOSED = 1.0  # inlet and exhaust shut
@@ -282,6 +299,15 @@ def set_vehicle(c: np.ndarray, vehicle: ParameterSet, road: Road, grade_pct: flo
         (KV.T_SHIFT, v("driveline.t_shift")),
         (KV.SLIP_HOLD, v("driveline.slip_hold")),
         (KV.T_REF, v("engine.T_reference")),
+        (KV.Q_PER_SPEED, v("air_supply.delivery") / v("air_supply.n_delivery")),
+        (KV.CUT_OUT, v("air_supply.cut_out")),
+        (KV.CUT_IN, v("air_supply.cut_in")),
+        (KV.VALVE_OPEN, v("air_supply.valve_open")),
+        (KV.VALVE_CLOSE, v("air_supply.valve_close")),
+        (KV.V_SUP, v("air_supply.V_supply")),
+        (KV.PSI_CV, leak_psi(c, v("air_supply.d_valve"))),
+        (KV.GOV_STUCK, GOVERNOR_FREE),
+        (KV.TORQUE_FACTOR, 1.0),
     ):
         c[vehicle_slot(slot)] = value
     for j in range(4):

@@ -32,6 +32,7 @@ import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model import brake_valve, relay_valve
+from emulator.model.air_supply import supply_jacobian
 from emulator.model.coefficients import (
     KC,
     KC_STRIDE,
@@ -298,3 +299,4 @@ def jacobian(y, yh: float, c, typical, rel_step: float, jac) -> None:
     else:
         vehicle_jacobian(y, c, jac)
     drive_jacobian(y, c, jac)
+    supply_jacobian(y, c, jac)

@@ -167,7 +167,7 @@ def engine_command(y, c, alpha: float) -> float:
     if drive_gain(y, c) == 0.0:
         return 0.0
     n = engine_speed(y, c)
-    t_max = full_load_torque(n, c)
+    t_max = full_load_torque(n, c) * c[b + KV.TORQUE_FACTOR]  # (a torque loss: the fault's factor)
     if alpha == 0.0:
         t = -c[b + KV.T_MOTOR] if y[S.clutch] == CLOSED else 0.0
     else:

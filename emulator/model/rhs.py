@@ -24,6 +24,7 @@ import numpy as np
 
 from emulator.kernel import kernel
 from emulator.model import brake_valve, chambers, relay_valve
+from emulator.model.air_supply import supply_rates
 from emulator.model.coefficients import KV, LEAK0, VEHICLE0, VOLUME0, K
 from emulator.model.drive import drive_rates
 from emulator.model.flow import g
@@ -159,3 +160,4 @@ def rhs(y, yh: float, c, out) -> None:
         valve_rates(y, c, out)
         vehicle_rates(y, c, out)
     drive_rates(y, c, out)
+    supply_rates(y, c, out)

@@ -1,4 +1,4 @@
-"""The 67 states of docs/model.md, States, their order, units and initial values.
+"""The 72 states of docs/model.md, States, their order, units and initial values.
 
 The seed's 36 (pressures, rod strokes and speeds) first, then the vehicle's 19:
 four wheel speeds, the vehicle's speed, distance and lagged deceleration, and
@@ -87,6 +87,11 @@ class S(IntEnum):
     shift = 64  # time left of a shift's torque interruption [s]; held over a frame
     ne_free = 65  # the engine speed while the clutch is open or slips [rad/s]; held over a frame
     s = 66  # signed travel, integral of v_x [m]: a roll-back takes it back (dist counts it forward)
+    p_sup = 67  # the supply line between the compressor and the protection valve [Pa abs]; held over a frame
+    governor = 68  # the governor: 1 the compressor delivers, 0 it idles; held over a frame
+    cv1 = 69  # the protection valve's circuit to Z1: 1 open, 0 closed; held over a frame
+    cv2 = 70  # ... to Z2
+    cv3 = 71  # ... to Z3
 
 
 N_STATES = len(S)
@@ -109,8 +114,10 @@ PLACE: tuple[S, ...] = (S.psi, S.X, S.Y)
 #: The drive's states: the engine's torque, then those held over a frame (no rate, no Jacobian);
 #: with the signed travel, the states the LU orders last.
 DRIVE: tuple[S, ...] = (S.te, S.gear, S.clutch, S.shift, S.ne_free)
-HELD: tuple[S, ...] = (S.gear, S.clutch, S.shift, S.ne_free)
-ORDERED_LAST: tuple[S, ...] = (*DRIVE, S.s)
+HELD: tuple[S, ...] = (S.gear, S.clutch, S.shift, S.ne_free, *(S.p_sup, S.governor, S.cv1, S.cv2, S.cv3))
+#: The air supply's states (docs/model.md, The air supply).
+SUPPLY: tuple[S, ...] = (S.p_sup, S.governor, S.cv1, S.cv2, S.cv3)
+ORDERED_LAST: tuple[S, ...] = (*DRIVE, S.s, *SUPPLY)
 #: The wheel names, in the order of the chambers and wheel states.
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 
@@ -150,5 +157,6 @@ def initial_state(
             y[list(members)] = p_supply_abs
     y[S.vx] = v0_mps
     y[list(WHEELS)] = v0_mps / wheel_radius_m
+    y[S.p_sup] = p_supply_abs  # behind the protection valve, at the reservoirs' pressure
     y[list(BACKUP)] = 1.0
     return y

@@ -43,6 +43,7 @@ UNITS: dict[str, dict[str, float]] = {
     "velocity": {"m/s": 1.0, "km/h": 1.0 / 3.6},
     "angular_velocity": {"rad/s": 1.0, "deg/s": 3.141592653589793 / 180.0, "rpm": 3.141592653589793 / 30.0},
     "torque": {"N m": 1.0, "N*m": 1.0, "kN m": 1e3},
+    "volume_flow": {"m^3/s": 1.0, "L/min": 1e-3 / 60.0, "l/min": 1e-3 / 60.0},
     "per_angle": {"1/rad": 1.0, "1/deg": 180.0 / 3.141592653589793},  # cornering stiffness per load
     "angle_per_acceleration": {"rad/(m/s^2)": 1.0, "deg/(m/s^2)": 3.141592653589793 / 180.0},
     "inertia": {"kg m^2": 1.0, "kg*m^2": 1.0},

@@ -70,7 +70,8 @@ def columns(vehicle: bool = False, pedal: bool = False) -> list[str]:
 #: acceleration, per wheel its speed, slip,
 #: friction and brake torque [kN m]; the vehicle in the plane (lateral velocity, yaw rate, heading,
 #: position, lateral acceleration, side slip, roll, steering-wheel angle); the drive (accelerator,
-#: the engine's torque and speed, the gear, the drive torque at each rear wheel); per wheel its slip
+#: the engine's torque and speed, the gear, the drive torque at each rear wheel) and the air supply
+#: (the supply line's pressure, gauge; 1 while the compressor delivers); per wheel its slip
 #: angle, lateral force, normal load [kN] and lift (1: off the ground); last the modulators'
 #: command bits.
 VEHICLE_COLUMNS: tuple[str, ...] = (
@@ -94,6 +95,8 @@ VEHICLE_COLUMNS: tuple[str, ...] = (
     "gear",
     "td_rl_nm",
     "td_rr_nm",
+    "psup_kpa",
+    "compressor_on",
     *(
         quantity.format(w)
         for quantity in ("alpha_{}_deg", "fy_{}_kn", "fz_{}_kn", "lift_{}", "valves_{}")
@@ -142,6 +145,8 @@ def vehicle_table(
         y[:, S.gear],
         td,
         td,
+        (y[:, S.p_sup] - c[K.PA]) / 1e3,
+        ((y[:, S.governor] != 0.0) & (y[:, S.gear] >= 1.0)).astype(float),
         deg(truth[:, TRUTH_ALPHA : TRUTH_ALPHA + 4]),
         truth[:, TRUTH_FY : TRUTH_FY + 4] / 1e3,
         fz / 1e3,

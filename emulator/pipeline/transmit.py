@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from emulator.bus.air_warning import low_air, merged
 from emulator.bus.j1939.stage import J1939Stage
 from emulator.bus.transmit import Transmitter
 from emulator.pipeline.context import Frame
@@ -22,7 +23,8 @@ class TransmitStage:
     def run(self, frame: Frame) -> None:
         n = frame.n
         values = {**frame.status, **frame.truth} if frame.status else frame.truth
-        out = self.network.outgoing(n, frame.dtcs, self.tx, frame.readings, values, frame.indications)
+        dtcs = merged(frame.dtcs, low_air(frame.readings))  # the faults', and the low-air warning
+        out = self.network.outgoing(n, dtcs, self.tx, frame.readings, values, frame.indications)
         if not self.network.node.silent:
             out += self.tx.frames(n, frame.readings, values, frame.indications)
         frame.out = out

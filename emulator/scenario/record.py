@@ -292,7 +292,8 @@ class Recording:
             return table["pistons"][:, PISTONS.index(name)] * 1e3
         if name == "yh_mm":
             return table["yh"] * 1e3
-        if name.endswith("_kpa") and not name.startswith(("bus.", "status.", "sensor.")):
+        state_kpa = name.endswith("_kpa") and name not in csv_trace.VEHICLE_COLUMNS  # not psup_kpa
+        if state_kpa and not name.startswith(("bus.", "status.", "sensor.")):
             i = next(int(s) for s in PRESSURES if f"{s.name}_kpa" == name)
             return (table["y"][:, i] - self.p_atm) / 1e3
         if name.endswith("_mm") and not name.startswith(("bus.", "status.", "sensor.")):

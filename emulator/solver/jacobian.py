@@ -134,7 +134,7 @@ class Structure:
     def __init__(self) -> None:
         p = pattern()
         self.pattern = p
-        self.lu = sparse_lu.symbolic(p, last=len(ORDERED_LAST))
+        self.lu = sparse_lu.symbolic(p, last=len(ORDERED_LAST), first=(int(S.s),))
         #: The brake's states alone: the system of a frame the vehicle stands idle (its rows zero).
         self.brake_lu = sparse_lu.symbolic(p[:N_BRAKE, :N_BRAKE])
         colors = color_columns(p)

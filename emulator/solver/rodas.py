@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from emulator.kernel import kernel
+from emulator.model.air_supply import supply_frame
 from emulator.model.coefficients import KC, KC_STRIDE, KV, VEHICLE0, K
 from emulator.model.derivatives import jacobian
 from emulator.model.drive import drive_frame
@@ -297,6 +298,7 @@ def advance(state, yh, duration, c, ji, li) -> int:
     max_steps, n_pressures = r.max_steps, r.n_pressures
     settle(y, c)  # a vehicle creeping down a grade its brakes hold comes to rest ([V-10])
     drive_frame(y, c, duration)  # the clutch, the gear and the engine's command for the frame
+    supply_frame(y, c, duration)  # the governor, the protection valve, the supply's flows for the frame
     regions = rod_regions(y, c)
     c[IDLE_SLOT] = vehicle_idle(y, c)  # the vehicle's rows are skipped over a frame it stands idle
     group_ptr, group_cols = part(ji, JI_GROUP_PTR), part(ji, JI_GROUP_COLS)

@@ -77,21 +77,26 @@ class Symbolic:
         )
 
 
-def symbolic(pattern: np.ndarray, last: int = 0) -> Symbolic:
-    """Order the pattern (reverse Cuthill-McKee; its ``last`` states after the others, in their own
-    order) and find the fill of its pivot-free LU.
+def symbolic(pattern: np.ndarray, last: int = 0, first: tuple[int, ...] = ()) -> Symbolic:
+    """Order the pattern (reverse Cuthill-McKee over the states before the ``last`` ones; the
+    ``first`` states, which must be among those last, before it all) and find the fill of its
+    pivot-free LU.
 
-    The drive's states and the signed travel go last: ordered in with the rest, those nearly
+    The drive's and the air supply's states go last: ordered in with the rest, those nearly
     isolated rows move where the ordering starts, and the brake's rows no longer come in the brake
     block's own order (an idle frame's block LU, :attr:`Structure.brake_lu`, would then round
-    otherwise than the whole's)."""
+    otherwise than the whole's). A quadrature nothing depends on (the signed travel) goes first:
+    its column is empty, so it fills nothing there, where last its row would take the fill of every
+    row it depends on."""
     n = pattern.shape[0]
     p = pattern | np.eye(n, dtype=bool)
     head = p[: n - last, : n - last]
+    trailing = [i for i in range(n - last, n) if i not in first]
     perm = np.concatenate(
         [
+            np.array(first, dtype=np.int64),
             reverse_cuthill_mckee(csr_matrix((head | head.T).astype(np.int8)), symmetric_mode=True),
-            np.arange(n - last, n),
+            np.array(trailing, dtype=np.int64),
         ]
     ).astype(np.int64)
     a = p[np.ix_(perm, perm)].copy()

@@ -61,6 +61,7 @@ def load_vehicle(name: str | Path = DEFAULT_VEHICLE, *, force: bool = False) -> 
     _check_order(params, origin, "engine", ("n_idle", "n_peak_from", "n_peak_to", "n_fall", "n_governor"))
     _check_order(params, origin, "engine", ("n_launch_0", "n_launch_full"), strict=False)
     _check_order(params, origin, "driveline", ("n_down", "n_up"))
+    _check_order(params, origin, "air_supply", ("valve_close", "valve_open", "cut_in", "cut_out"))
     if params.si("driveline.first_gear") != round(params.si("driveline.first_gear")):
         raise ParameterError(f"{origin}: driveline.first_gear must be a whole gear")
     return params

@@ -73,6 +73,16 @@ VEHICLE_SCHEMA: dict[str, dict[str, Spec]] = {
         "t_shift": Spec("time", 0.0, 5.0, "a shift's time without torque", low_inclusive=True),
         "slip_hold": Spec("1", 0.0, 1.0, "no shift while a drive wheel's slip exceeds this"),
     },
+    "air_supply": {
+        "delivery": Spec("volume_flow", 0.0, 1.0, "the compressor's free-air delivery at n_delivery"),
+        "n_delivery": Spec("angular_velocity", 0.0, 400.0, "the engine speed of that delivery"),
+        "cut_out": Spec("pressure", 0.0, 2e6, "the governor stops delivery at this supply pressure (gauge)"),
+        "cut_in": Spec("pressure", 0.0, 2e6, "... and starts it again at this (gauge)"),
+        "valve_open": Spec("pressure", 0.0, 2e6, "a protection valve circuit opens at this supply pressure"),
+        "valve_close": Spec("pressure", 0.0, 2e6, "... and close at this (gauge)"),
+        "V_supply": Spec("volume", 0.0, 1.0, "the supply line between compressor and protection valve"),
+        "d_valve": Spec("length", 0.0, 0.05, "bore of each circuit's check valve"),
+    },
     "brakes": {
         "p_thr": Spec("pressure", 0.0, 300e3, "push-out pressure (gauge)", low_inclusive=True),
         "k_T_front": Spec("torque_per_pressure", 0.0, 1.0, "brake torque per chamber pressure, front"),
