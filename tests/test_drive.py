@@ -425,3 +425,22 @@ def test_an_engine_torque_loss_caps_the_engines_torque_at_its_factor():
             assert trace.y[:, S.te].max() > 0.9 * factor * vparams.load_vehicle("truck-4x2-loaded").si(
                 "engine.T_idle"
             )
+
+
+def test_simulate_holds_the_drivers_set_point_and_refuses_a_hold_without_the_driver(tmp_path):
+    csv = tmp_path / "hold.csv"
+    args = ["--vehicle", "truck-4x2-loaded", "--v0-kmh", "30", "--hold-kmh", "40", "--duration", "25"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator", "simulate", *args, "--driver", "straight", "--csv", str(csv)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert proc.returncode == 0, proc.stderr
+    head = csv.read_text().splitlines()[0].split(",")
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert rows[-200:, head.index("v_kmh")] == pytest.approx(40.0, abs=0.5)
+    proc = subprocess.run(
+        [sys.executable, "-m", "emulator", "simulate", *args], capture_output=True, text=True, cwd=REPO
+    )
+    assert proc.returncode == 2 and "--hold-kmh" in proc.stderr and "--driver" in proc.stderr

@@ -18,6 +18,7 @@ from emulator.model.coefficients import KV, vehicle_slot
 from emulator.model.planar import wheel_loads
 from emulator.model.states import N_STATES, S
 from emulator.model.wheels import (
+    TRUTH_AY,
     TRUTH_FY,
     TRUTH_FZ,
     TRUTH_TB,
@@ -395,3 +396,58 @@ def test_the_controllers_read_the_bus_at_the_dbcs_resolution():
     m = db.get_message_by_name("VDC2")
     for row, name in zip(fmt, VDC2_SIGNALS, strict=True):
         assert (row[0], row[1]) == (m.get_signal_by_name(name).scale, m.get_signal_by_name(name).offset)
+
+
+# --- the speed hold [P-9] and the 50 m circle ----------------------------------------------------
+
+
+def _held(setup: VehicleSetup, spec: str, hold_mps: np.ndarray):
+    """The driver of the testers on ``spec`` with the speed hold's set point ``hold_mps`` per frame."""
+    from emulator.testers.driver import driver_for
+
+    c = setup.coefficients(BRAKE)
+    driver = driver_for(spec, setup.vehicle, setup.v0_mps * len(hold_mps) * 0.01 + 500.0)
+    yh = np.zeros(len(hold_mps))
+    return simulate(
+        BRAKE, yh, coeffs=c, v0_mps=setup.v0_mps, driver=driver, hold_rows=lambda a, b: hold_mps[a:b]
+    )
+
+
+def test_the_speed_hold_brings_the_truck_to_its_set_point_and_keeps_it_there():
+    """[P-9]: from 30 km/h the driver's PI on the accelerator takes the loaded truck to 50 km/h on a
+    straight and holds it: over the last 5 s within 0.3 km/h on the mean and 1 km/h at most (a
+    gear change's 0.4 s without torque dips it); the accelerator within its travel throughout."""
+    setup = _setup("truck-4x2-loaded", v0_kmh=30.0)
+    target = 50.0 / 3.6
+    trace = _held(setup, "straight", np.full(3001, target))
+    v = trace.y[:, S.vx]
+    assert abs(np.mean(v[-500:]) - target) * 3.6 < 0.3
+    assert np.all(np.abs(v[-500:] - target) * 3.6 < 1.0)
+    accel = trace.accel_pct
+    assert accel.min() >= 0.0 and accel.max() <= 100.0 and accel.max() > 50.0
+
+
+def test_on_a_50_m_circle_the_rear_inner_wheel_lifts_at_the_threshold_of_its_geometry():
+    """PLANAR section 9: on a 50 m circle, loaded, dry, the held speed raised slowly (0.25 km/h a
+    second): the rear inner wheel lifts before the tyres saturate (the truck still on its circle), at
+    the lateral acceleration the load transfer takes (its lag's, (P8)) within 2 % of t_r / (2 h_y) g,
+    and at the unlagged one within 5 %."""
+    setup = _setup("truck-4x2-loaded", v0_kmh=40.0)
+    v = setup.vehicle
+    g, t_r = v.si("vehicle.g"), v.si("vehicle.t_r")
+    h_y = v.si("vehicle.h_roll") * v.si("vehicle.h")
+    rear_lift = t_r / (2 * h_y) * g
+    n = 9001
+    ramp = (40.0 + 0.25 * np.arange(n) * 0.01) / 3.6
+    trace = _held(setup, "circle:50", ramp)
+    truth = _truth(trace)
+    lifted = np.flatnonzero(truth[:, TRUTH_FZ + 2] == 0.0)  # the rear left: inner on a left circle
+    assert len(lifted), "the rear inner wheel never lifted"
+    k = lifted[0]
+    y = trace.y[k]
+    assert abs(y[S.ayf]) == pytest.approx(rear_lift, rel=0.02)
+    assert abs(truth[k, TRUTH_AY]) == pytest.approx(rear_lift, rel=0.05)
+    assert y[S.vx] / y[S.r] == pytest.approx(50.0, rel=0.1)  # on its circle: not sliding out
+    assert np.all(truth[:k, TRUTH_FZ : TRUTH_FZ + 4] > 0.0)
+    a_y = abs(y[S.ayf])
+    print(f"circle:50, loaded, dry: the rear inner wheel lifts at {a_y / g:.3f} g ({rear_lift / g:.3f} g)")

@@ -257,3 +257,34 @@ def test_simulate_ends_a_run_at_the_roll_over_too(tmp_path):
     assert "rolled over at" in r.stdout
     rows = out.read_text().splitlines()
     assert 1 < len(rows) - 1 < 601  # ended before the 6 s
+
+
+def test_a_scenario_with_a_speed_hold_drives_the_driver_on_the_bus_at_its_set_point(tmp_path):
+    """[P-9] over the bus: the driver of the testers reads the truth's speed and works
+    DRIVER_INPUT's accelerator (the engine runs): on the straight from 30 km/h it brings the loaded
+    truck to its 50 km/h set point and holds it (over the last 5 s within 0.5 km/h: the speed it
+    reads is the truth's, at 1/256 km/h)."""
+    f = tmp_path / "hold.yaml"
+    f.write_text(
+        "name: hold\nduration_s: 30.0\n"
+        "vehicle: {set: truck-4x2-loaded, road: dry, v0_kmh: 30}\n"
+        "driver: straight\nhold_kmh: 50\n"
+        "demand: {breakpoints: '0:0'}\n"
+        "expect:\n  - {id: held, kind: within, signal: v_kmh, min: 49.5, max: 50.5, during: [25, 30]}\n"
+    )
+    scn = load_scenario(f)
+    assert scn.vehicle.engine and scn.hold is not None
+    result = run_offline(scn, DB)
+    assert result.passed, result.verdicts
+    accel = result.recording.column("accel_pct")
+    assert accel.max() > 50.0 and accel.min() >= 0.0
+
+
+def test_a_speed_hold_without_the_driver_is_refused_by_name(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text(
+        "name: bad\nduration_s: 1.0\nvehicle: {set: truck-4x2-loaded}\nhold_kmh: 50\n"
+        "demand: {breakpoints: '0:0'}\nexpect:\n  - {id: v, kind: within, signal: v_kmh, min: 0}\n"
+    )
+    with pytest.raises(ValueError, match=r"hold_kmh.*driver"):
+        load_scenario(f)

@@ -18,6 +18,7 @@ from emulator.inputs.duration import check_duration
 from emulator.inputs.profile import PEDAL_FULL_PCT
 from emulator.model.coefficients import K
 from emulator.model.states import CHAMBERS, S
+from emulator.model.units import KMH_PER_MPS
 from emulator.output import csv_trace, progress
 from emulator.output.files import check_output_file
 from emulator.output.plot_format import plot_format
@@ -103,6 +104,13 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
         help="accelerator pedal breakpoints 'seconds:percent' (0 to 100), linear between: the engine "
         "runs and drives the rear wheels through a 12-speed automated gearbox (docs/model.md, The drive)",
     )
+    veh.add_argument(
+        "--hold-kmh",
+        metavar="T:KMH,...",
+        help="the driver's speed hold (with --driver): its set point's breakpoints 'seconds:km/h', linear "
+        "between (a single value: held); it works the accelerator (the engine runs), released while the "
+        "pedal brakes",
+    )
     p.add_argument("--csv", metavar="PATH", help="write the trace as CSV")
     p.add_argument("--plot", metavar="PATH.png", help="write a figure (.png, .jpg, .svg or .pdf by suffix)")
     add_model_arguments(p)
@@ -111,6 +119,10 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 
 #: The pedal of a run commanded by its valves or setpoints alone: released throughout.
 NO_PEDAL = "0:0"
+#: The options of simulate's own that bring the vehicle in.
+VEHICLE_OPTIONS = ("abs", "valves", "steer", "driver", "accel", "hold_kmh")
+#: The fastest set point of the speed hold [km/h].
+HOLD_MAX_KMH = 120.0
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
 
@@ -119,7 +131,7 @@ def _vehicle(args: argparse.Namespace) -> VehicleSetup | None:
     """The run's vehicle, or None when no vehicle option is given (the brake alone, as before)."""
     if not (
         vehicle_args.given(args)
-        or any(getattr(args, k) is not None for k in ("abs", "valves", "steer", "driver", "accel"))
+        or any(getattr(args, k) is not None for k in VEHICLE_OPTIONS)
         or args.pressure_demand
     ):
         return None
@@ -130,7 +142,9 @@ def _do_simulate(args: argparse.Namespace) -> int:
     params = params_from_namespace(args)
     yh_full = params.si("input.yh_full")
     if args.pedal is None and args.plunger_mm is None:
-        if not (args.valves or args.pressure_demand or args.steer or args.driver or args.accel):
+        if not (
+            args.valves or args.pressure_demand or args.steer or args.driver or args.accel or args.hold_kmh
+        ):
             raise ValueError(
                 "give the demand: --pedal or --plunger-mm (or --valves / --pressure-demand, "
                 "which command the modulators with no pedal, --steer / --driver: a coasting turn, "
@@ -190,6 +204,14 @@ def _do_simulate(args: argparse.Namespace) -> int:
             extra["driver"] = driver.driver_for(
                 args.driver, setup.vehicle, setup.v0_mps * args.duration + 100.0
             )
+        if args.hold_kmh is not None:
+            if args.driver is None or args.accel is not None:
+                raise ValueError(
+                    "--hold-kmh is the driver's speed hold: give --driver, and no --accel, with it"
+                )
+            text = args.hold_kmh if ":" in args.hold_kmh else f"0:{args.hold_kmh}"
+            hold = profile.parse(text, option="--hold-kmh", low=0.0, high=HOLD_MAX_KMH, unit="km/h")
+            extra["hold_rows"] = lambda a, b: hold.rows(a, b, frame_s) / KMH_PER_MPS
         if args.accel is not None:
             accel = profile.parse(
                 args.accel, option="--accel", low=0.0, high=profile.ACCEL_FULL_PCT, unit="%"
@@ -197,7 +219,8 @@ def _do_simulate(args: argparse.Namespace) -> int:
             extra["accel_rows"] = lambda a, b: accel.rows(a, b, frame_s)
     chunks = stream(params, lambda a, b: prof.rows(a, b, frame_s), n_frames, frame_s=frame_s, **extra)
     meter = stops.StopMeter()  # the stop's figures, folded chunk by chunk (memory does not grow)
-    drove = drive_off.DriveMeter(drives=args.accel is not None) if setup is not None else None
+    drives = args.accel is not None or args.hold_kmh is not None
+    drove = drive_off.DriveMeter(drives=drives) if setup is not None else None
     with contextlib.ExitStack() as stack:
         out = (
             stack.enter_context(csv_trace.CsvTrace(args.csv, vehicle=setup is not None, yh_full_m=yh_full))
@@ -250,7 +273,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
     if drove is not None:
         for line in drove.lines():
             print(line)
-    if setup is not None and not (args.accel is not None and meter.result().braking_from_s is None):
+    if setup is not None and not (drives and meter.result().braking_from_s is None):
         print(_stop_line(meter.result()))
     return 0
 

@@ -10,10 +10,13 @@ stop runs about 1.4x faster (docs/benchmarks.md).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from emulator.bus.sensors import wheel_speeds_kmh
 from emulator.kernel import kernel
+from emulator.model.states import S
 from emulator.solver import rodas
 from emulator.solver.integrator import (
     ACCEL_INPUT,
@@ -32,7 +35,7 @@ from emulator.testers.abs import (
     chamber_pressures_kpa,
     speed_format,
 )
-from emulator.testers.driver import Driver, driver_step
+from emulator.testers.driver import Driver, driver_step, hold_step
 from emulator.testers.esc import NO_SETPOINT, ReferenceEsc, esc_step, read_vdc2, vdc2_format
 
 
@@ -97,6 +100,7 @@ def _frames(
     first,
     steer_frames,
     accel_frames,
+    hold_frames,
     has_abs,
     drv_x,
     drv_s,
@@ -116,7 +120,9 @@ def _frames(
     ``steps_out`` and ``rows_out``. ``pending``: the commands for the first frame, computed here
     first from the current state when ``first``; on return, those for the frame after the last.
     ``steer_frames``: the road-wheel steer angle of each frame [rad] (none: the coefficients' own);
-    ``accel_frames``: the accelerator of each frame [%] (none: the coefficients' own).
+    ``accel_frames``: the accelerator of each frame [%] (none: the coefficients' own);
+    ``hold_frames``: the driver's speed hold's set point of each frame [m/s] (none: no hold; with one,
+    the driver works the accelerator).
     With the reference ESC (``esc_s`` not empty; ``esc_fmt``: :func:`emulator.testers.esc.vdc2_format`)
     its ``setpoints`` [kPa] act where the ABS's bits pass, as over the bus.
     ``stop_index`` >= 0: end after the first frame whose end state has ``y[stop_index] <= stop_at``.
@@ -151,6 +157,11 @@ def _frames(
             c[INPUTS_AT + STEER_INPUT] = steer_frames[k]
         if accel_frames.shape[0] > 0:
             c[INPUTS_AT + ACCEL_INPUT] = accel_frames[k]
+        if hold_frames.shape[0] > 0:
+            speed = math.sqrt(y[S.vx] * y[S.vx] + y[S.vy] * y[S.vy])
+            c[INPUTS_AT + ACCEL_INPUT] = hold_step(
+                drv_x, drv_s, speed, hold_frames[k], yh_frames[k] > 0.0, frame_s
+            )
         for i in range(N_INPUTS):
             rows_out[k, i] = c[INPUTS_AT + i]
         status = rodas.advance(state, yh_frames[k], frame_s, c, ji, li)
@@ -199,9 +210,11 @@ class ClosedLoop:
         stop: tuple[int, float] | None = None,
         steer_rad: np.ndarray | None = None,
         accel_pct: np.ndarray | None = None,
+        hold_mps: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One frame per entry of ``yh_m`` [m] (and of ``steer_rad``, the road-wheel angle [rad], and
-        ``accel_pct``, the accelerator [%], if given): (end states, (accepted, rejected) steps, the
+        ``accel_pct``, the accelerator [%], and ``hold_mps``, the driver's speed hold's set point
+        [m/s], if given): (end states, (accepted, rejected) steps, the
         inputs each frame ran with, as rows of :func:`emulator.solver.integrator.valve_input_row`).
         ``stop``: as :meth:`Integrator.advance_many`'s (fewer rows returned)."""
         it = self.integrator
@@ -227,6 +240,7 @@ class ClosedLoop:
             self._first,
             NO_STEER if steer_rad is None else np.ascontiguousarray(steer_rad, dtype=np.float64),
             NO_STEER if accel_pct is None else np.ascontiguousarray(accel_pct, dtype=np.float64),
+            NO_STEER if hold_mps is None else np.ascontiguousarray(hold_mps, dtype=np.float64),
             self.abs is not None,
             NO_DRIVER_STATE if d is None else d.state,
             NO_DRIVER_STATE if d is None else d.settings_array,

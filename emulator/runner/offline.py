@@ -61,6 +61,7 @@ def stream(
     driver: Driver | None = None,
     reference_esc: ReferenceEsc | None = None,
     accel_rows: Callable[[int, int], np.ndarray] | None = None,
+    hold_rows: Callable[[int, int], np.ndarray] | None = None,
 ) -> Iterator[Trace]:
     """Run ``n_frames`` frames; ``yh_rows(a, b)`` [m] gives the input of rows a..b-1 (held over each
     frame; ``frame_s`` defaults to the DBC's frame). Yields the rows 0..n_frames in order, in chunks
@@ -78,14 +79,17 @@ def stream(
     frame's end state (in compiled code, with the reference ABS if given). ``reference_esc``: the
     reference stability controller with the reference ABS (its setpoints where the ABS passes).
     ``accel_rows(a, b)``: the accelerator [%] of rows a..b-1; given, the engine runs (docs/model.md,
-    The drive); None: the engine is off.
+    The drive); None: the engine is off. ``hold_rows(a, b)``: the ``driver``'s speed hold's set point
+    [m/s] of rows a..b-1 [P-9]: the engine runs and the driver works its accelerator.
     """
     frame_s = default_frame_s() if frame_s is None else frame_s
     integrator = make_integrator(
         params, frame_s=frame_s, settings=settings, drained=drained, coeffs=coeffs, v0_mps=v0_mps
     )
     c = integrator.coefficients
-    if accel_rows is not None:
+    if hold_rows is not None and (driver is None or accel_rows is not None):
+        raise ValueError("the speed hold is the driver's: give driver, and no accel_rows, with hold_rows")
+    if accel_rows is not None or hold_rows is not None:
         c[vehicle_slot(KV.ENGINE)] = 1.0
     inputs: tuple = ((0, 0, 0, 0), (None, None, None, None))
     start = 0
@@ -110,9 +114,10 @@ def stream(
         yh = np.asarray(yh_rows(start, stop), dtype=np.float64)
         steer = None if steer_rows is None else np.asarray(steer_rows(start, stop), dtype=np.float64)
         accel = None if accel_rows is None else np.asarray(accel_rows(start, stop), dtype=np.float64)
+        hold = None if hold_rows is None else np.asarray(hold_rows(start, stop), dtype=np.float64)
         y0 = integrator.y.copy()
         if loop is not None:
-            y_end, steps, rows = loop.run(yh, compiled_stop, steer, accel)
+            y_end, steps, rows = loop.run(yh, compiled_stop, steer, accel, hold)
         elif controller is None:
             rows = None if valve_rows is None else np.array(valve_rows(start, stop), dtype=np.float64)
             if steer is not None or accel is not None:

@@ -45,7 +45,10 @@ TOP_KEYS = (
     "steer",
     "driver",
     "accel",
+    "hold_kmh",
 )
+#: The fastest set point of the speed hold [km/h].
+HOLD_MAX_KMH = 120.0
 #: As in a campaign file, the description is optional.
 REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
 #: ``parameters: {long_pipe_m: ...}`` sets these four at once, as ``--long-pipe-m`` does.
@@ -107,7 +110,8 @@ def parse(
         setup = VehicleSetup()
     steer = _steering(r, top, setup)
     accel = _accelerator(r, top, setup, steer)
-    if accel is not None and setup is not None:
+    hold = _hold(r, top, steer, accel)
+    if (accel is not None or hold is not None) and setup is not None:
         setup = dataclasses.replace(setup, engine=True)
     for i, e in enumerate(expected):
         if e.kind in VEHICLE_KINDS and (setup is None or setup.v0_kmh <= 0):
@@ -137,6 +141,7 @@ def parse(
         valves,
         steer,
         accel,
+        hold,
     )
 
 
@@ -224,6 +229,24 @@ def _accelerator(
         return profile.parse(text, option="accel", low=0.0, high=ACCEL_FULL_PCT, unit="%")
     except ValueError as exc:
         raise r.fail(("accel",), str(exc).removeprefix("accel: ")) from None
+
+
+def _hold(
+    r: Reader, top: dict[str, Any], steer: SteeringSpec | None, accel: Profile | None
+) -> Profile | None:
+    """``hold_kmh:`` (the speed hold's set point, 't:km/h,...' or one number): the driver of the
+    testers (``driver:``) works the accelerator [P-9]; the engine runs."""
+    if "hold_kmh" not in top:
+        return None
+    if steer is None or steer.driver is None or accel is not None:
+        raise r.fail(("hold_kmh",), "the speed hold is the driver's: give driver:, and no accel:, with it")
+    value = top["hold_kmh"]
+    text = f"0:{value}" if isinstance(value, int | float) and not isinstance(value, bool) else value
+    text = r.text(text, ("hold_kmh",), what="speed breakpoints")
+    try:
+        return profile.parse(text, option="hold_kmh", low=0.0, high=HOLD_MAX_KMH, unit="km/h")
+    except ValueError as exc:
+        raise r.fail(("hold_kmh",), str(exc).removeprefix("hold_kmh: ")) from None
 
 
 def _steering(r: Reader, top: dict[str, Any], setup: VehicleSetup | None) -> SteeringSpec | None:

@@ -21,6 +21,7 @@ from emulator.bus.demand import DemandConfig, Policy
 from emulator.bus.tester import TESTER_SOURCE_ADDRESS, CommandSender, DemandSender, SteeringSender
 from emulator.faults.injector import Fault
 from emulator.inputs.valve_timeline import ValveTimeline
+from emulator.model.units import KMH_PER_MPS
 from emulator.pipeline.tick import Ecu, build, frames_now, tick
 from emulator.scenario import timeline
 from emulator.scenario.record import FaultWindow, Recording
@@ -136,7 +137,11 @@ def driver_client(scn: Scenario, db) -> DriverClient | None:
     if scn.steering is None or scn.steering.driver is None:
         return None
     length = scn.vehicle.v0_mps * scn.duration_s + 100.0
-    return DriverClient(db, driver_for(scn.steering.driver, scn.vehicle.vehicle, length))
+    n_frames = round(scn.duration_s / timeline.FRAME_S)
+    hold = None if scn.hold is None else scn.hold.per_frame(n_frames, timeline.FRAME_S) / KMH_PER_MPS
+    if hold is not None:
+        length = max(length, float(hold.max()) * scn.duration_s + 100.0)
+    return DriverClient(db, driver_for(scn.steering.driver, scn.vehicle.vehicle, length), hold)
 
 
 def _rolled_over(ecu: Ecu, watch: rollover.RollOverWatch) -> bool:

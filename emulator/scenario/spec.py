@@ -115,6 +115,8 @@ class Scenario:
     steering: SteeringSpec | None = None
     #: ``accel:``: the accelerator [%] over time; the engine runs (the vehicle's ``engine``).
     accel: Profile | None = None
+    #: ``hold_kmh:``: the driver's speed hold's set point [km/h] over time [P-9].
+    hold: Profile | None = None
 
     def make_faults(self, db) -> list[Fault]:
         """Fresh fault objects (seeded generators, delay lines start empty): one set per run."""

@@ -37,15 +37,22 @@ class DriverSettings:
     lag_s: float = 0.15  # the hands' first-order lag [s]
     rate_deg_s: float = 500.0  # the fastest the hands turn the wheel [deg/s]
     max_deg: float = 900.0  # the steering wheel's travel either way [deg]
+    hold_kp_pct: float = 60.0  # the speed hold's PI [P-9]: accelerator per speed error [% per m/s]
+    hold_ki_pct_s: float = 6.0  # ... and its integral's rate [% per m/s per s]
 
     def as_array(self, wheelbase_m: float, l_r_m: float, ratio: float, closed: bool) -> np.ndarray:
         """The settings and the vehicle's geometry as the compiled step reads them (DS_* slots)."""
         return np.array([*astuple(self), wheelbase_m, l_r_m, ratio, 1.0 if closed else 0.0], dtype=np.float64)
 
 
-DS_PREVIEW, DS_PREVIEW_MIN, DS_LAG, DS_RATE, DS_MAX, DS_L, DS_LR, DS_RATIO, DS_CLOSED = range(9)
-#: The driver's state: the steering-wheel angle [rad] and the index of the path point it is past.
-DX_SW, DX_INDEX = 0, 1
+DS_PREVIEW, DS_PREVIEW_MIN, DS_LAG, DS_RATE, DS_MAX, DS_KP, DS_KI, DS_L, DS_LR, DS_RATIO, DS_CLOSED = range(
+    11
+)
+#: The driver's state: the steering-wheel angle [rad], the index of the path point it is past, and
+#: the speed hold's integral [%].
+DX_SW, DX_INDEX, DX_HOLD = 0, 1, 2
+#: The accelerator's travel [%].
+ACCEL_FULL_PCT = 100.0
 
 #: ISO 3888-2 (obstacle avoidance), its sections along X [m] after a run-up of ``RUN_UP_M``: the
 #: entry lane, the lateral offset, the side lane, the offset back, the exit lane; the side lane's
@@ -141,6 +148,22 @@ def driver_step(x, s, points, y, frame_s: float) -> float:
     return sw / s[DS_RATIO]
 
 
+@kernel
+def hold_step(x, s, v_mps: float, target_mps: float, braking: bool, frame_s: float) -> float:
+    """The speed hold [P-9]: the accelerator [%] for the next frame from the speed ``v_mps`` and the
+    set point ``target_mps``, a PI on the error with its integral (``x``, in place); the integral
+    stands while the pedal's travel cuts the output off in the error's direction (anti-windup: a
+    long drive-off at full pedal would wind it up and overshoot the set point by kilometres an hour);
+    0 while the pedal brakes (the integral held)."""
+    if braking:
+        return 0.0
+    error = target_mps - v_mps
+    u = s[DS_KP] * error + x[DX_HOLD]
+    if not ((u >= ACCEL_FULL_PCT and error > 0.0) or (u <= 0.0 and error < 0.0)):
+        x[DX_HOLD] = min(max(x[DX_HOLD] + s[DS_KI] * error * frame_s, 0.0), ACCEL_FULL_PCT)
+    return min(max(s[DS_KP] * error + x[DX_HOLD], 0.0), ACCEL_FULL_PCT)
+
+
 @dataclass
 class Driver:
     """The driver on path ``spec`` for a vehicle of wheelbase ``wheelbase_m``, rear axle ``l_r_m``
@@ -156,7 +179,7 @@ class Driver:
     def __post_init__(self) -> None:
         self.points, closed = path(self.spec, self.length_m)
         self.settings_array = self.settings.as_array(self.wheelbase_m, self.l_r_m, self.ratio, closed)
-        self.state = np.zeros(2)
+        self.state = np.zeros(3)
 
     def step(self, y: np.ndarray, frame_s: float) -> float:
         """The steer angle [rad] for the next frame, from the state at this frame's end."""

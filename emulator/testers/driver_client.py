@@ -3,7 +3,8 @@
 A client of the ECU as the reference ABS is: for each frame it reads where the truck is from the
 ECU's truth messages (EMULATOR_TRUTH's speed, EMULATOR_TRUTH_PLANE's heading and side slip,
 EMULATOR_TRUTH_POSITION's X and Y, at their resolution), steers as :mod:`emulator.testers.driver`
-does, and answers with DRIVER_INPUT. A driving simulator on the bus does the same.
+does, and answers with DRIVER_INPUT; with a speed hold it works the accelerator in it too (the
+hold's PI on the truth's speed). A driving simulator on the bus does the same.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from emulator.bus import dbc, e2e, j1939
 from emulator.bus.tester import SteeringSender
 from emulator.model.states import N_STATES, S
 from emulator.model.units import KMH_PER_MPS
-from emulator.testers.driver import Driver
+from emulator.testers.driver import Driver, hold_step
 
 TRUTH = ("EMULATOR_TRUTH", "EMULATOR_TRUTH_PLANE", "EMULATOR_TRUTH_POSITION")
 
@@ -26,8 +27,14 @@ TRUTH = ("EMULATOR_TRUTH", "EMULATOR_TRUTH_PLANE", "EMULATOR_TRUTH_POSITION")
 class DriverClient:
     """``driver`` steering from the truth on the bus; ``answer_frame(k, received)`` -> [DRIVER_INPUT]."""
 
-    def __init__(self, db: cantools.database.can.Database, driver: Driver) -> None:
+    def __init__(
+        self, db: cantools.database.can.Database, driver: Driver, hold_mps: np.ndarray | None = None
+    ) -> None:
+        """``hold_mps``: the speed hold's set point per frame [m/s] [P-9] (the last held on); with it
+        the driver works the accelerator too, from the truth's speed."""
         self.driver = driver
+        self.hold_mps = hold_mps
+        self.accelerator_pct = 0.0
         self.frame_s = dbc.frame_ms(db) / 1e3
         self._messages = {j1939.pgn_key(dbc.message(db, n).frame_id): dbc.message(db, n) for n in TRUTH}
         self._truth: dict[str, float] = {}
@@ -56,4 +63,8 @@ class DriverClient:
             y[S.vx], y[S.vy] = v, v * math.tan(beta) if abs(beta) < math.pi / 2 else 0.0
             y[S.psi], y[S.X], y[S.Y] = math.radians(t["Heading"]), t["X"], t["Y"]
             self.driver.step(y, self.frame_s)
-        return [self.sender.frame(self.driver.steering_wheel_deg)]
+            if self.hold_mps is not None and len(self.hold_mps):
+                target = float(self.hold_mps[min(frame, len(self.hold_mps) - 1)])
+                d = self.driver
+                self.accelerator_pct = hold_step(d.state, d.settings_array, v, target, False, self.frame_s)
+        return [self.sender.driving(self.driver.steering_wheel_deg, self.accelerator_pct)]
