@@ -19,6 +19,7 @@ import statistics
 import time
 
 import numpy as np
+from bench_planar import _r13  # the same R13 stop, timed the same way
 
 FRAME_S = 0.01
 RUNS = 5
@@ -39,18 +40,6 @@ def _drive(params, left: str, seconds: float) -> float:
         accel_rows=lambda a, b: np.full(b - a, 100.0),
     )
     return seconds / (time.perf_counter() - t0)
-
-
-def _r13(params) -> float:
-    from emulator.runner.offline import AT_REST, simulate
-    from emulator.vehicle.setup import VehicleSetup
-
-    setup = VehicleSetup(v0_kmh=80.0)
-    yh = np.full(801, params.si("input.yh_full"))
-    yh[:1] = 0.0
-    t0 = time.perf_counter()
-    trace = simulate(params, yh, coeffs=setup.coefficients(params), v0_mps=setup.v0_mps, until=AT_REST)
-    return (len(trace.y) - 1) * FRAME_S / (time.perf_counter() - t0)
 
 
 def _asr_scenario() -> float:

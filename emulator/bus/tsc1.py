@@ -159,9 +159,9 @@ class Tsc1Receiver:
             return OVERRIDE_DISABLED, 0.0
         return self._last[1], self._last[2]
 
-    def transitions(self, frame: int) -> list[str]:
-        """A line when the override starts or ends (by the mode, or by the timeout)."""
-        mode, _ = self.override(frame)
+    def transitions(self, frame: int, mode: int) -> list[str]:
+        """A line when the override starts or ends (by the mode, or by the timeout); ``mode``: this
+        frame's, as :meth:`override` gave it."""
         active = mode != OVERRIDE_DISABLED
         if active == self._active:
             return []

@@ -121,8 +121,6 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> None:
 NO_PEDAL = "0:0"
 #: The options of simulate's own that bring the vehicle in.
 VEHICLE_OPTIONS = ("abs", "valves", "steer", "driver", "accel", "hold_kmh")
-#: The fastest set point of the speed hold [km/h].
-HOLD_MAX_KMH = 120.0
 #: Rows the figure keeps at most: a longer run is plotted from every k-th row.
 PLOT_ROWS = 20_000
 
@@ -210,7 +208,7 @@ def _do_simulate(args: argparse.Namespace) -> int:
                     "--hold-kmh is the driver's speed hold: give --driver, and no --accel, with it"
                 )
             text = args.hold_kmh if ":" in args.hold_kmh else f"0:{args.hold_kmh}"
-            hold = profile.parse(text, option="--hold-kmh", low=0.0, high=HOLD_MAX_KMH, unit="km/h")
+            hold = profile.parse(text, option="--hold-kmh", low=0.0, high=profile.HOLD_MAX_KMH, unit="km/h")
             extra["hold_rows"] = lambda a, b: hold.rows(a, b, frame_s) / KMH_PER_MPS
         if args.accel is not None:
             accel = profile.parse(

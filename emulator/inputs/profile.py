@@ -18,6 +18,8 @@ import numpy as np
 PEDAL_FULL_PCT = 100.0
 #: The accelerator's full travel [%].
 ACCEL_FULL_PCT = 100.0
+#: The fastest set point of the driver's speed hold [km/h].
+HOLD_MAX_KMH = 120.0
 
 
 def plunger_m(pedal_pct: float, yh_full_m: float) -> float:

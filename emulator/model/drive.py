@@ -153,7 +153,7 @@ def drive_frame(y, c, frame_s: float) -> None:
 
 @kernel(inline="always")
 def _may_shift(y, c) -> bool:
-    """An AMT does not shift on a spinning drive wheel (D2), nor with a zero shift time refused."""
+    """An AMT does not shift on a spinning drive wheel (D2)."""
     hold = c[VEHICLE0 + KV.SLIP_HOLD]
     return drive_slip(y, c, 2) <= hold and drive_slip(y, c, 3) <= hold
 

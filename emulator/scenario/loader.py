@@ -15,7 +15,7 @@ import cantools
 from emulator.bus import dbc
 from emulator.inputs import profile, steering, valve_timeline
 from emulator.inputs.duration import MAX_DURATION_S
-from emulator.inputs.profile import ACCEL_FULL_PCT, Profile
+from emulator.inputs.profile import ACCEL_FULL_PCT, HOLD_MAX_KMH, Profile
 from emulator.model import parameters
 from emulator.model.parameters import ParameterError, ParameterSet
 from emulator.model.states import RESERVOIR_CIRCUITS
@@ -47,8 +47,6 @@ TOP_KEYS = (
     "accel",
     "hold_kmh",
 )
-#: The fastest set point of the speed hold [km/h].
-HOLD_MAX_KMH = 120.0
 #: As in a campaign file, the description is optional.
 REQUIRED_KEYS = ("name", "duration_s", "demand", "expect")
 #: ``parameters: {long_pipe_m: ...}`` sets these four at once, as ``--long-pipe-m`` does.

@@ -94,6 +94,8 @@ def bytes_per_row(db, frame_s: float) -> int:
 
 
 NO_TRUTH = np.zeros(N_TRUTH)
+#: Each pressure state's column (<state>_kpa, gauge) and its state.
+PRESSURE_COLUMNS = {f"{s.name}_kpa": int(s) for s in PRESSURES}
 #: Where the coefficients hold the road-wheel steer angle.
 STEER_SLOT = vehicle_slot(KV.STEER)
 #: ... and the accelerator.
@@ -292,9 +294,8 @@ class Recording:
             return table["pistons"][:, PISTONS.index(name)] * 1e3
         if name == "yh_mm":
             return table["yh"] * 1e3
-        state_kpa = name.endswith("_kpa") and name not in csv_trace.VEHICLE_COLUMNS  # not psup_kpa
-        if state_kpa and not name.startswith(("bus.", "status.", "sensor.")):
-            i = next(int(s) for s in PRESSURES if f"{s.name}_kpa" == name)
+        if name in PRESSURE_COLUMNS:
+            i = PRESSURE_COLUMNS[name]
             return (table["y"][:, i] - self.p_atm) / 1e3
         if name.endswith("_mm") and not name.startswith(("bus.", "status.", "sensor.")):
             i = next(int(s) for s in STROKES if f"{s.name}_mm" == name)

@@ -20,6 +20,7 @@ from dataclasses import astuple, dataclass, field
 import numpy as np
 
 from emulator.inputs import steering
+from emulator.inputs.profile import ACCEL_FULL_PCT
 from emulator.kernel import kernel
 from emulator.model.parameters import ParameterSet
 from emulator.model.states import S
@@ -51,8 +52,6 @@ DS_PREVIEW, DS_PREVIEW_MIN, DS_LAG, DS_RATE, DS_MAX, DS_KP, DS_KI, DS_L, DS_LR, 
 #: The driver's state: the steering-wheel angle [rad], the index of the path point it is past, and
 #: the speed hold's integral [%].
 DX_SW, DX_INDEX, DX_HOLD = 0, 1, 2
-#: The accelerator's travel [%].
-ACCEL_FULL_PCT = 100.0
 
 #: ISO 3888-2 (obstacle avoidance), its sections along X [m] after a run-up of ``RUN_UP_M``: the
 #: entry lane, the lateral offset, the side lane, the offset back, the exit lane; the side lane's
